@@ -1,0 +1,3 @@
+"""The compiler: world -> C-space manifolds -> feature graph JSON, and the CLI."""
+
+__all__: list = []

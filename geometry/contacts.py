@@ -1,0 +1,91 @@
+"""Contacts: the shared node vocabulary of the ``cspace`` and graph files.
+
+A :class:`Contact` names one feature pair and carries the geometry of the
+obstacle's own line, plane or vertex in the world frame (never the C-space
+surface, which a disk or sphere offsets by its radius), exactly as
+``../shared/CONTRACT.md`` spells it.  Contacts are hashable and ordered by
+their canonical ``key`` so manifolds can be compared and sorted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Contact"]
+
+
+def _r(v):
+    """Round-trip-safe float (drop -0.0)."""
+    v = float(v)
+    return 0.0 if v == 0 else v
+
+
+@dataclass(frozen=True, order=True)
+class Contact:
+    """One contact between a moving feature and an obstacle feature.
+
+    Attributes
+    ----------
+    key : str
+        Canonical name, e.g. ``E0.1.3`` (edge 3 of ring 1 of obstacle 0),
+        ``V0.0.2`` (vertex), ``B0.0.3/v1`` (moving vertex 1 on obstacle edge),
+        ``A0.0.4/e2`` (moving edge 2 on obstacle vertex), ``F2.5`` (face),
+        ``L2.3-7`` (3-D edge between vertices 3 and 7), ``P2.4`` (3-D vertex).
+    type : {"edge", "vertex", "A", "B", "face"}
+    obstacle : int
+    ring : int or None
+        Planar obstacles only.
+    feature : int or None
+        Edge, vertex or face index (which one the ``type`` says).
+    moving : int or None
+        Moving vertex (type B) or moving edge (type A) index.
+    normal : tuple or None
+        Unit normal of the obstacle's line or plane, pointing into free space.
+    offset : float or None
+        ``normal . x = offset`` on that line or plane.
+    point : tuple or None
+        The obstacle vertex.
+    extra : tuple
+        Further ``(name, value)`` pairs written to JSON (e.g. a 3-D edge's
+        end points).
+    """
+
+    key: str
+    type: str
+    obstacle: int
+    ring: int | None = None
+    feature: int | None = None
+    moving: int | None = None
+    normal: tuple | None = None
+    offset: float | None = None
+    point: tuple | None = None
+    extra: tuple = ()
+
+    def to_json(self) -> dict:
+        """The contract's contact object (plus ``key`` and any extras)."""
+        out = {"type": self.type, "obstacle": self.obstacle}
+        if self.ring is not None:
+            out["ring"] = self.ring
+        if self.type in ("edge", "B"):
+            if self.extra and dict(self.extra).get("vertices") is not None:
+                out["vertices"] = list(dict(self.extra)["vertices"])
+            out["edge"] = self.feature
+        elif self.type in ("vertex", "A"):
+            out["vertex"] = self.feature
+        elif self.type == "face":
+            out["face"] = self.feature
+        if self.type == "B":
+            out["moving_vertex"] = self.moving
+        elif self.type == "A":
+            out["moving_edge"] = self.moving
+        if self.normal is not None:
+            out["normal"] = [_r(v) for v in self.normal]
+            out["offset"] = _r(self.offset)
+        if self.point is not None:
+            out["point"] = [_r(v) for v in self.point]
+        for name, value in self.extra:
+            if name == "vertices":
+                continue
+            out[name] = value
+        out["key"] = self.key
+        return out

@@ -1,0 +1,112 @@
+"""The featuregraph exception tree.
+
+Every exception raised on purpose by featuregraph derives from
+:class:`FeatureGraphError`.  Classes that signal bad *values* also derive from
+:class:`ValueError`, classes that signal bad *types* from :class:`TypeError`, so
+callers that only know the built-in hierarchy still catch them.
+
+Input problems are collected, not raised one at a time: :class:`InputError`
+carries a list of :class:`Problem` records (file, field path, message) so that
+every problem in a file is reported at once, as ``../shared/CONTRACT.md`` asks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = [
+    "FeatureGraphError",
+    "Problem",
+    "InputError",
+    "WorldError",
+    "FormatError",
+    "GeometryError",
+    "ParameterTypeError",
+    "format_path",
+]
+
+
+class FeatureGraphError(Exception):
+    """Base class of every exception featuregraph raises on purpose."""
+
+
+def format_path(parts) -> str:
+    """Render a JSON field path the way the contract spells it.
+
+    Parameters
+    ----------
+    parts : iterable of str or int
+        Keys and list indices from the document root.
+
+    Returns
+    -------
+    str
+        For example ``obstacles[2].vertices[5]``; ``"(root)"`` for the root.
+
+    Examples
+    --------
+    >>> format_path(["obstacles", 2, "vertices", 5])
+    'obstacles[2].vertices[5]'
+    """
+    out = ""
+    for p in parts:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            out += ("." if out else "") + str(p)
+    return out or "(root)"
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem found in an input file.
+
+    Attributes
+    ----------
+    file : str
+        The file as the user named it.
+    path : str
+        Field path inside the file (``obstacles[2].vertices[5]``), or
+        ``"(root)"`` / ``"(file)"``.
+    message : str
+        What is wrong, in words.
+    """
+
+    file: str
+    path: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.file}: {self.path}: {self.message}"
+
+
+class InputError(FeatureGraphError, ValueError):
+    """Bad user input: one or more :class:`Problem` records.
+
+    Parameters
+    ----------
+    problems : list of Problem
+        Every problem found (never empty).
+    """
+
+    def __init__(self, problems):
+        self.problems = list(problems)
+        if not self.problems:
+            raise ValueError("InputError needs at least one problem")
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+
+class WorldError(InputError):
+    """A world file is unreadable or invalid."""
+
+
+class FormatError(InputError):
+    """A cspace/graph/trace file does not match its format."""
+
+
+class GeometryError(FeatureGraphError, ValueError):
+    """A geometric computation met a case it cannot resolve (degenerate input)."""
+
+
+class ParameterTypeError(FeatureGraphError, TypeError):
+    """An API function was called with an argument of the wrong type."""

@@ -1,0 +1,342 @@
+"""Planar features and fixed-orientation C-space slices.
+
+Obstacle features (edges with free-side normals, convex and reflex vertices)
+are computed against each obstacle's *own* boundary rings, never against a
+convex decomposition, so no seam ever becomes a contact.
+
+For a body at a fixed orientation the C-space slice is the (x, y) plane and
+every contact sweeps a curve:
+
+* point / disk: an edge offset by the radius along its free normal (``edge``
+  contact), an arc of radius ``r`` around a convex corner (``vertex``; an
+  isolated point for a point robot);
+* polygon: type B, moving vertex ``p`` on obstacle edge ``e``: the segment
+  ``e - R p`` (eq. 8.33 at fixed theta), applicable when both body edges at
+  ``p`` lie on the free side of ``e``; type A, obstacle vertex ``q`` on moving
+  edge ``k``: the segment ``q - R k`` (eq. 8.35), applicable when both
+  obstacle edges at ``q`` lie outside the body's edge.
+
+:func:`slice_arrangement` turns the candidates into the exact boundary with
+:func:`~featuregraph.geometry.arrangement.arrange`, using an independent
+inside test (shapely distances to the real obstacles, or the placed body
+shrunk by the tolerance intersected with them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.ops import unary_union
+
+from .arrangement import Curve, arrange
+from .contacts import Contact
+
+__all__ = [
+    "RingFeatures",
+    "ObstacleFeatures",
+    "BodyFeatures",
+    "obstacle_features",
+    "body_features",
+    "rotation",
+    "point_disk_candidates",
+    "polygon_candidates",
+    "point_disk_inside",
+    "polygon_inside",
+    "slice_arrangement",
+]
+
+_X = np.array([[0.0, -1.0], [1.0, 0.0]])  # the cross-product matrix X of eq. 8.36
+
+
+def rotation(theta: float) -> np.ndarray:
+    """Planar rotation R(theta), eq. 8.30."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+def _signed_area(v):
+    x, y = v[:, 0], v[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+@dataclass(frozen=True)
+class RingFeatures:
+    """Edges and vertices of one ring of an obstacle.
+
+    Attributes
+    ----------
+    vertices : numpy.ndarray
+        ``(n, 2)`` in file order.
+    normals : numpy.ndarray
+        ``(n, 2)``; row ``j`` is edge ``j``'s unit normal pointing out of the
+        obstacle (into free space).
+    offsets : numpy.ndarray
+        ``normals[j] . x = offsets[j]`` on edge ``j``.
+    convex : numpy.ndarray of bool
+        Vertex ``j`` is convex seen from the obstacle (a corner the body can
+        touch alone).
+    reflex : numpy.ndarray of bool
+        Vertex ``j`` is reflex (a concave corner of the obstacle).
+    """
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    offsets: np.ndarray
+    convex: np.ndarray
+    reflex: np.ndarray
+
+
+@dataclass(frozen=True)
+class ObstacleFeatures:
+    """Features of one planar obstacle: one :class:`RingFeatures` per ring."""
+
+    index: int
+    rings: list
+
+
+def _ring_features(v, interior_left: bool, angle_tol=1e-12):
+    d = np.roll(v, -1, axis=0) - v
+    L = np.linalg.norm(d, axis=1)
+    right = np.stack([d[:, 1], -d[:, 0]], axis=1) / L[:, None]
+    normals = right if interior_left else -right
+    offsets = np.einsum("ij,ij->i", normals, v)
+    dprev = np.roll(d, 1, axis=0)
+    cross = (dprev[:, 0] * d[:, 1] - dprev[:, 1] * d[:, 0]) / (np.roll(L, 1) * L)
+    s = 1.0 if interior_left else -1.0
+    return RingFeatures(v, normals, offsets, s * cross > angle_tol, s * cross < -angle_tol)
+
+
+def obstacle_features(world) -> list:
+    """Features of every obstacle of a planar world."""
+    out = []
+    for i, ob in enumerate(world.obstacles):
+        rings = []
+        for k, ring in enumerate(ob.rings):
+            ccw = _signed_area(ring) > 0
+            interior_left = ccw if k == 0 else not ccw
+            rings.append(_ring_features(np.asarray(ring, float), interior_left))
+        out.append(ObstacleFeatures(i, rings))
+    return out
+
+
+@dataclass(frozen=True)
+class BodyFeatures:
+    """Features of a moving polygon in its body frame.
+
+    Attributes
+    ----------
+    vertices : numpy.ndarray
+        ``(n, 2)`` body-frame vertices in file order.
+    normals, offsets : numpy.ndarray
+        Outward unit normal of body edge ``k`` and ``normals[k] . v = offsets[k]``.
+    convex : numpy.ndarray of bool
+        Convex body vertices (only these can touch an obstacle edge alone).
+    """
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    offsets: np.ndarray
+    convex: np.ndarray
+
+
+def body_features(vertices) -> BodyFeatures:
+    """Features of a moving polygon given its body-frame vertices."""
+    v = np.asarray(vertices, float)
+    rf = _ring_features(v, _signed_area(v) > 0)
+    return BodyFeatures(v, rf.normals, rf.offsets, rf.convex)
+
+
+# ----------------------------------------------------------------------------- candidates
+
+def point_disk_candidates(features, radius: float) -> list:
+    """Candidate curves for a point (``radius == 0``) or disk among obstacles.
+
+    Returns
+    -------
+    list of Curve
+        One offset segment per obstacle edge, one arc (or point) per convex
+        obstacle vertex, each carrying its single contact.
+    """
+    out = []
+    for of in features:
+        for k, rf in enumerate(of.rings):
+            n = len(rf.vertices)
+            for j in range(n):
+                nrm = rf.normals[j]
+                a = rf.vertices[j] + radius * nrm
+                b = rf.vertices[(j + 1) % n] + radius * nrm
+                c = Contact(f"E{of.index}.{k}.{j}", "edge", of.index, k, j,
+                            normal=tuple(nrm), offset=float(rf.offsets[j]))
+                out.append(Curve("segment", a, b, contacts=frozenset([c]), free_normal=nrm))
+            for j in np.nonzero(rf.convex)[0]:
+                j = int(j)
+                v = rf.vertices[j]
+                c = Contact(f"V{of.index}.{k}.{j}", "vertex", of.index, k, j,
+                            point=tuple(v))
+                n_in, n_out = rf.normals[j - 1], rf.normals[j]
+                if radius > 0:
+                    a0 = math.atan2(n_in[1], n_in[0])
+                    a1 = math.atan2(n_out[1], n_out[0])
+                    sweep = (a1 - a0) % (2 * math.pi)
+                    if sweep > math.pi:  # traversal with the interior on the right
+                        a0, sweep = a1, 2 * math.pi - sweep
+                    out.append(Curve("arc", v.copy(), None, radius, a0, sweep,
+                                     frozenset([c])))
+                else:
+                    bis = n_in + n_out
+                    bis = bis / np.linalg.norm(bis)
+                    own = frozenset([f"E{of.index}.{k}.{(j - 1) % n}", f"E{of.index}.{k}.{j}"])
+                    out.append(Curve("point", v.copy(), contacts=frozenset([c]),
+                                     free_normal=bis, companions=own))
+    return out
+
+
+def polygon_candidates(features, body: BodyFeatures, theta: float, angle_tol=1e-9) -> list:
+    """Type A and type B candidate segments for a polygon at orientation ``theta``.
+
+    Parameters
+    ----------
+    features : list of ObstacleFeatures
+    body : BodyFeatures
+    theta : float
+        Body orientation (radians).
+    angle_tol : float
+        A neighbouring edge within this angle of the contact line still counts
+        as on the free side (flush contacts are applicable at their theta).
+
+    Returns
+    -------
+    list of Curve
+        Segments in the (x, y) slice; a type B segment is ``e - R p``, a type A
+        segment is ``q - R k``.
+    """
+    R = rotation(theta)
+    w = body.vertices @ R.T
+    m = body.normals @ R.T
+    nb = len(w)
+    wd_next = np.roll(w, -1, axis=0) - w
+    wd_prev = np.roll(w, 1, axis=0) - w
+    wd_next /= np.linalg.norm(wd_next, axis=1)[:, None]
+    wd_prev /= np.linalg.norm(wd_prev, axis=1)[:, None]
+    out = []
+    for of in features:
+        for k, rf in enumerate(of.rings):
+            v = rf.vertices
+            n = len(v)
+            # type B: moving vertex i on obstacle edge j
+            for j in range(n):
+                nrm = rf.normals[j]
+                ok = (wd_next @ nrm >= -angle_tol) & (wd_prev @ nrm >= -angle_tol) & body.convex
+                for i in np.nonzero(ok)[0]:
+                    i = int(i)
+                    c = Contact(f"B{of.index}.{k}.{j}/v{i}", "B", of.index, k, j, i,
+                                normal=tuple(nrm), offset=float(rf.offsets[j]))
+                    out.append(Curve("segment", v[j] - w[i], v[(j + 1) % n] - w[i],
+                                     contacts=frozenset([c]), free_normal=nrm))
+            # type A: obstacle vertex j on moving edge i
+            ud_next = np.roll(v, -1, axis=0) - v
+            ud_prev = np.roll(v, 1, axis=0) - v
+            ud_next /= np.linalg.norm(ud_next, axis=1)[:, None]
+            ud_prev /= np.linalg.norm(ud_prev, axis=1)[:, None]
+            for j in np.nonzero(rf.convex)[0]:
+                j = int(j)
+                ok = (m @ ud_next[j] >= -angle_tol) & (m @ ud_prev[j] >= -angle_tol)
+                for i in np.nonzero(ok)[0]:
+                    i = int(i)
+                    c = Contact(f"A{of.index}.{k}.{j}/e{i}", "A", of.index, k, j, i,
+                                point=tuple(v[j]),
+                                extra=(("moving_normal", [float(x) for x in body.normals[i]]),
+                                       ("moving_offset", float(body.offsets[i]))))
+                    out.append(Curve("segment", v[j] - w[i], v[j] - w[(i + 1) % nb],
+                                     contacts=frozenset([c]), free_normal=-m[i]))
+    return out
+
+
+# ----------------------------------------------------------------------------- inside tests
+
+def _union(world):
+    u = unary_union([ob.polygon for ob in world.obstacles])
+    shapely.prepare(u)
+    return u
+
+
+def point_disk_inside(world, pen_tol: float):
+    """Inside test for a point or disk: signed distance to the obstacles < r - tol.
+
+    Returns
+    -------
+    callable
+        ``f(points (N, 2)) -> bool (N,)``.
+    """
+    union = _union(world)
+    boundary = union.boundary
+    shapely.prepare(boundary)
+    r = world.moving.radius
+
+    def inside(pts):
+        pts = np.asarray(pts, float)
+        if len(pts) == 0:
+            return np.zeros(0, bool)
+        d = shapely.distance(boundary, shapely.points(pts))
+        sd = np.where(shapely.contains_xy(union, pts[:, 0], pts[:, 1]), -d, d)
+        return sd < r - pen_tol
+
+    return inside
+
+
+def polygon_inside(world, theta: float, pen_tol: float):
+    """Inside test for a polygon at ``theta``: the placed body shrunk by the
+    tolerance intersects the obstacles.
+
+    Returns
+    -------
+    callable
+        ``f(points (N, 2)) -> bool (N,)``.
+    """
+    union = _union(world)
+    body = shapely.Polygon(world.moving.vertices).buffer(-pen_tol, join_style="mitre")
+    bv = np.asarray(body.exterior.coords)
+    local = bv @ rotation(theta).T
+
+    def inside(pts):
+        pts = np.asarray(pts, float)
+        if len(pts) == 0:
+            return np.zeros(0, bool)
+        coords = local[None, :, :] + pts[:, None, :]
+        polys = shapely.polygons(coords)
+        return shapely.intersects(union, polys)
+
+    return inside
+
+
+def slice_arrangement(world, features=None, theta: float = 0.0, body=None):
+    """The exact C-obstacle boundary of a planar world at orientation ``theta``.
+
+    Parameters
+    ----------
+    world : World
+        A planar world.
+    features : list of ObstacleFeatures, optional
+        Precomputed :func:`obstacle_features`.
+    theta : float
+        Orientation of a polygon body (ignored for points and disks).
+    body : BodyFeatures, optional
+        Precomputed :func:`body_features`.
+
+    Returns
+    -------
+    BoundaryArrangement
+    """
+    features = obstacle_features(world) if features is None else features
+    tol = world.tol.length
+    if world.moving.shape in ("point", "disk"):
+        cands = point_disk_candidates(features, world.moving.radius)
+        inside = point_disk_inside(world, 10 * tol)
+    else:
+        body = body_features(world.moving.vertices) if body is None else body
+        cands = polygon_candidates(features, body, theta)
+        inside = polygon_inside(world, theta, 10 * tol)
+    return arrange(cands, inside, tol)

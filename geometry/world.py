@@ -1,0 +1,588 @@
+"""World files: loading, schema and semantic validation, and the in-memory model.
+
+The format is fixed in ``../shared/CONTRACT.md`` (``"format":
+"featuregraph.world", "version": 1``).  :func:`load_world` reads a file,
+validates it against the shipped JSON Schema and then checks what a schema
+cannot: polygon validity (shapely ``is_valid_reason``), closed and consistently
+wound polyhedra (trimesh), vector dimensions, mesh paths that stay inside the
+world file's folder, and a start pose that is not in collision.  Every problem
+is reported, not only the first.
+
+Index conventions (they name contacts in the ``cspace`` and graph files):
+
+* 2-D obstacle ring 0 is ``vertices``, ring ``k >= 1`` is ``holes[k-1]``; edge
+  ``j`` of a ring runs from vertex ``j`` to vertex ``j+1`` (cyclic).
+* 3-D ``vertices``/``faces`` obstacles use the file's own indices.  A ``mesh``
+  obstacle uses the vertex and face order of the mesh after trimesh merges
+  duplicate vertices (``trimesh.load(..., process=True)``).  A ``box`` has
+  vertices ``i = 4*bx + 2*by + bz`` at ``center + R(rpy) (b - 1/2) * size``
+  for bits ``bx, by, bz`` and 12 triangles listed in :data:`BOX_FACES`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+
+from .errors import Problem, WorldError, format_path
+from .formats import read_json_document
+from .tolerances import Tolerances
+
+__all__ = [
+    "BOX_FACES",
+    "MovingBody",
+    "Obstacle2D",
+    "Obstacle3D",
+    "World",
+    "load_world",
+    "world_from_dict",
+    "rpy_matrix",
+    "place_polygon",
+    "signed_distance_2d",
+]
+
+#: Triangles of a box, vertex ``i = 4*bx + 2*by + bz``, wound outward.
+BOX_FACES = np.array([
+    [0, 1, 3], [0, 3, 2],  # -x
+    [4, 6, 7], [4, 7, 5],  # +x
+    [0, 4, 5], [0, 5, 1],  # -y
+    [2, 3, 7], [2, 7, 6],  # +y
+    [0, 2, 6], [0, 6, 4],  # -z
+    [1, 5, 7], [1, 7, 3],  # +z
+], dtype=np.int64)
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """Rotation matrix ``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` for ``rpy`` in radians."""
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
+                              math.cos(y), math.sin(y))
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+@dataclass(frozen=True)
+class MovingBody:
+    """The moving body.
+
+    Attributes
+    ----------
+    shape : {"point", "disk", "polygon", "sphere"}
+    radius : float
+        Disk/sphere radius; 0 for points and polygons.
+    vertices : numpy.ndarray or None
+        Polygon vertices in the body frame, shape ``(n, 2)``, file order.
+    rotation : bool
+        Whether a polygon body may rotate (C-space is then (x, y, theta)).
+    """
+
+    shape: str
+    radius: float = 0.0
+    vertices: np.ndarray | None = None
+    rotation: bool = False
+
+
+@dataclass(frozen=True)
+class Obstacle2D:
+    """A fixed planar polygon with optional holes.
+
+    Attributes
+    ----------
+    name : str
+    rings : list of numpy.ndarray
+        Ring 0 is the outer boundary, ring ``k`` is hole ``k-1``; each
+        ``(n, 2)`` in file order (any orientation).
+    polygon : shapely.Polygon
+        The same region as a shapely polygon.
+    """
+
+    name: str
+    rings: list
+    polygon: Polygon
+
+
+@dataclass(frozen=True)
+class Obstacle3D:
+    """A fixed closed polyhedron.
+
+    Attributes
+    ----------
+    name : str
+    kind : {"box", "faces", "mesh"}
+    vertices : numpy.ndarray
+        ``(n, 3)`` world coordinates, index convention in the module docstring.
+    faces : numpy.ndarray
+        ``(m, 3)`` triangles wound outward.
+    """
+
+    name: str
+    kind: str
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    def trimesh(self):
+        """A ``trimesh.Trimesh`` on the same vertices and faces (no reordering)."""
+        import trimesh
+        return trimesh.Trimesh(self.vertices, self.faces, process=False)
+
+
+@dataclass(frozen=True)
+class World:
+    """A validated world.
+
+    Attributes
+    ----------
+    name, description : str
+    dimension : int
+        2 or 3.
+    moving : MovingBody
+    obstacles : list of Obstacle2D or Obstacle3D
+    start_pose, start_sigma : numpy.ndarray
+        Nominal start pose and its per-coordinate standard deviation.
+    obstacle_sigma : numpy.ndarray or None
+    friction : float
+    damping : numpy.ndarray
+    cone_half_angle_deg : float
+    actions : dict
+        Action name -> commanded generalized force (numpy array), file order.
+    sensor : dict
+    document : dict
+        The world document exactly as read (echoed into output files).
+    source : str
+        The file as the user named it.
+    """
+
+    name: str
+    description: str
+    dimension: int
+    moving: MovingBody
+    obstacles: list
+    start_pose: np.ndarray
+    start_sigma: np.ndarray
+    obstacle_sigma: np.ndarray | None
+    friction: float
+    damping: np.ndarray
+    cone_half_angle_deg: float
+    actions: dict
+    sensor: dict
+    document: dict
+    source: str = "(world)"
+    folder: Path | None = None
+    units: dict = field(default_factory=dict)
+
+    @property
+    def dof(self) -> int:
+        """Number of generalized coordinates (2 or 3)."""
+        if self.dimension == 3:
+            return 3
+        if self.moving.shape == "polygon" and self.moving.rotation:
+            return 3
+        return 2
+
+    @property
+    def rotating(self) -> bool:
+        """True for a rotating planar polygon (C-space is (x, y, theta))."""
+        return self.dimension == 2 and self.moving.shape == "polygon" and self.moving.rotation
+
+    @property
+    def scale(self) -> float:
+        """Diagonal of the bounding box of obstacles, body and start pose."""
+        pts = [np.atleast_2d(self.start_pose[: self.dimension])]
+        for ob in self.obstacles:
+            pts.append(ob.rings[0] if self.dimension == 2 else ob.vertices)
+        if self.moving.vertices is not None:
+            pts.append(self.moving.vertices)
+        allp = np.vstack(pts)
+        diag = float(np.linalg.norm(allp.max(axis=0) - allp.min(axis=0)))
+        return max(diag, 4.0 * self.moving.radius, 1e-12)
+
+    @property
+    def tol(self) -> Tolerances:
+        """Absolute tolerances for this world."""
+        return Tolerances(self.scale)
+
+
+# --------------------------------------------------------------------------- loading
+
+def load_world(path, display_name: str | None = None) -> World:
+    """Read and validate a world file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The world file.
+    display_name : str, optional
+        How to name the file in error messages (the bundled world's name, say).
+
+    Returns
+    -------
+    World
+
+    Raises
+    ------
+    WorldError
+        Listing every problem found, each with its field path.
+    """
+    path = Path(path)
+    file = display_name or str(path)
+    doc = read_json_document(path, "world", expected_format="featuregraph.world",
+                             error_class=WorldError, display_name=file)
+    return world_from_dict(doc, file=file, folder=path.resolve().parent)
+
+
+def world_from_dict(doc: dict, file: str = "(world)", folder=None) -> World:
+    """Validate an already parsed world document and build a :class:`World`.
+
+    Parameters
+    ----------
+    doc : dict
+        The document (it is validated against the schema here as well).
+    file : str
+        Name used in error messages.
+    folder : Path, optional
+        Folder that relative mesh paths are resolved against (and must stay
+        inside).  Without it, ``mesh`` obstacles are an error.
+
+    Raises
+    ------
+    WorldError
+    """
+    from .formats import schema_problems
+    problems = schema_problems(doc, "world", file)
+    if problems:
+        raise WorldError(problems)
+    checker = _Checker(file, folder)
+    world = checker.build(doc)
+    if checker.problems:
+        raise WorldError(checker.problems)
+    return world
+
+
+class _Checker:
+    """Semantic checks; appends to ``self.problems`` and keeps going."""
+
+    def __init__(self, file, folder):
+        self.file = file
+        self.folder = Path(folder) if folder is not None else None
+        self.problems: list[Problem] = []
+
+    def bad(self, path, message):
+        self.problems.append(Problem(self.file, format_path(path), message))
+
+    # ---- 2-D rings
+    def ring(self, pts, path, min_vertices=3):
+        arr = np.asarray(pts, dtype=float)
+        ok = True
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            self.bad(path, "vertices must be [x, y] pairs")
+            return None
+        n = len(arr)
+        if n < min_vertices:
+            self.bad(path, f"needs at least {min_vertices} vertices, has {n}")
+            return None
+        for j in range(n):
+            if np.array_equal(arr[j], arr[(j + 1) % n]):
+                what = ("the last vertex repeats the first (rings are closed implicitly)"
+                        if j == n - 1 else f"vertex {j} equals vertex {j + 1}")
+                self.bad(path + [(j + 1) % n], f"zero-length edge {j}: {what}")
+                ok = False
+        if ok and abs(_ring_area(arr)) <= 0.0:
+            self.bad(path, "ring has zero area (all vertices collinear)")
+            ok = False
+        return arr if ok else None
+
+    def polygon(self, rings, path_of_ring):
+        if any(r is None for r in rings):
+            return None
+        poly = Polygon(rings[0], rings[1:])
+        reason = shapely.is_valid_reason(poly)
+        if reason != "Valid Geometry":
+            where = path_of_ring(0)
+            if "Hole lies outside shell" in reason or "Self-intersection" in reason \
+                    or "Ring Self-intersection" in reason:
+                where = self._locate(reason, rings, path_of_ring)
+            self.bad(where, f"invalid polygon: {reason}")
+            return None
+        return poly
+
+    def _locate(self, reason, rings, path_of_ring):
+        # find which ring the reported location belongs to
+        import re
+        m = re.search(r"\[([-0-9.eE+]+) ([-0-9.eE+]+)\]", reason)
+        if not m:
+            return path_of_ring(0)
+        p = Point(float(m.group(1)), float(m.group(2)))
+        best, bestd = 0, math.inf
+        for k, r in enumerate(rings):
+            d = shapely.LinearRing(r).distance(p)
+            if d < bestd:
+                best, bestd = k, d
+        return path_of_ring(best)
+
+    # ---- 3-D
+    def polyhedron(self, vertices, faces, path):
+        import trimesh
+        v = np.asarray(vertices, dtype=float)
+        f = np.asarray(faces, dtype=np.int64)
+        ok = True
+        if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4:
+            self.bad(path + ["vertices"], "needs at least 4 vertices of [x, y, z]")
+            return None
+        if f.ndim != 2 or f.shape[1] != 3:
+            self.bad(path + ["faces"], "faces must be [i, j, k] triangles")
+            return None
+        for i, tri in enumerate(f):
+            if tri.max() >= len(v):
+                self.bad(path + ["faces", i], f"vertex index {int(tri.max())} out of range "
+                         f"(there are {len(v)} vertices)")
+                ok = False
+            elif len(set(tri.tolist())) < 3:
+                self.bad(path + ["faces", i], "repeats a vertex")
+                ok = False
+        if not ok:
+            return None
+        area = np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+        scale = float(np.linalg.norm(v.max(0) - v.min(0)))
+        for i in np.nonzero(area <= (1e-12 * scale) ** 2)[0]:
+            self.bad(path + ["faces", int(i)], "degenerate triangle (zero area)")
+            ok = False
+        if not ok:
+            return None
+        mesh = trimesh.Trimesh(v, f, process=False)
+        if not mesh.is_watertight:
+            self.bad(path, "polyhedron is not closed (some edge is not shared by exactly two "
+                     "faces)")
+            return None
+        if not mesh.is_winding_consistent:
+            self.bad(path, "faces are not consistently wound")
+            return None
+        if mesh.volume <= 0:
+            self.bad(path, "faces are wound inward (negative volume); wind them "
+                     "counter-clockwise seen from outside")
+            return None
+        return v, f
+
+    def mesh_file(self, rel, path):
+        import trimesh
+        if self.folder is None:
+            self.bad(path, "mesh paths need a world file to be relative to")
+            return None
+        if Path(rel).is_absolute():
+            self.bad(path, f"mesh path {rel!r} must be relative to the world file's folder")
+            return None
+        target = (self.folder / rel).resolve()
+        try:
+            target.relative_to(self.folder.resolve())
+        except ValueError:
+            self.bad(path, f"mesh path {rel!r} leaves the world file's folder")
+            return None
+        if not target.is_file():
+            self.bad(path, f"mesh file {rel!r} does not exist")
+            return None
+        if target.suffix.lower() not in (".stl", ".obj", ".ply", ".off"):
+            self.bad(path, f"mesh file {rel!r}: unsupported type (use STL, OBJ, PLY or OFF)")
+            return None
+        try:
+            mesh = trimesh.load(str(target), force="mesh", process=True)
+        except Exception as exc:  # trimesh raises many kinds; report, never trace
+            self.bad(path, f"cannot read mesh {rel!r}: {exc}")
+            return None
+        if len(mesh.faces) == 0:
+            self.bad(path, f"mesh {rel!r} has no faces")
+            return None
+        return self.polyhedron(mesh.vertices, mesh.faces, path)
+
+    # ---- the whole document
+    def build(self, doc):
+        dim = doc["dimension"]
+        mv = doc["moving"]
+        shape = mv["shape"]
+        if dim == 2 and shape == "sphere":
+            self.bad(["moving", "shape"], "a sphere needs dimension 3 (use 'disk' in 2-D)")
+        if dim == 3 and shape in ("disk", "polygon"):
+            self.bad(["moving", "shape"], f"{shape!r} is planar; dimension 3 takes 'point' or "
+                     "'sphere'")
+        for key in ("radius",):
+            if key in mv and shape in ("point", "polygon"):
+                self.bad(["moving", key], f"a {shape} has no radius")
+        if shape != "polygon":
+            for key in ("vertices", "rotation"):
+                if key in mv:
+                    self.bad(["moving", key], f"only a polygon body has {key!r}")
+        body_vertices = None
+        if shape == "polygon":
+            ring = self.ring(mv["vertices"], ["moving", "vertices"])
+            if ring is not None:
+                poly = self.polygon([ring], lambda k: ["moving", "vertices"])
+                if poly is not None:
+                    body_vertices = ring
+        moving = MovingBody(shape=shape, radius=float(mv.get("radius", 0.0)),
+                            vertices=body_vertices, rotation=bool(mv.get("rotation", False)))
+        dof = 3 if (dim == 3 or (shape == "polygon" and moving.rotation)) else 2
+
+        obstacles = []
+        names = set()
+        for i, ob in enumerate(doc["obstacles"]):
+            p = ["obstacles", i]
+            if ob["name"] in names:
+                self.bad(p + ["name"], f"duplicate obstacle name {ob['name']!r}")
+            names.add(ob["name"])
+            built = self.obstacle2d(ob, p) if dim == 2 else self.obstacle3d(ob, p)
+            if built is not None:
+                obstacles.append(built)
+
+        start = doc["start"]
+        for key in ("pose", "sigma"):
+            if len(start[key]) != dof:
+                self.bad(["start", key], f"needs {dof} numbers {_coords(dim, dof)}, has "
+                         f"{len(start[key])}")
+        osig = doc.get("obstacle_sigma")
+        ctrl = doc["controller"]
+        if len(ctrl["damping"]) != dof:
+            self.bad(["controller", "damping"], f"needs {dof} numbers {_coords(dim, dof)}, "
+                     f"has {len(ctrl['damping'])}")
+        actions = {}
+        for i, act in enumerate(doc["actions"]):
+            if act["name"] in actions:
+                self.bad(["actions", i, "name"], f"duplicate action name {act['name']!r}")
+            if len(act["force"]) != dof:
+                self.bad(["actions", i, "force"], f"needs {dof} numbers {_forces(dim, dof)}, "
+                         f"has {len(act['force'])}")
+            actions[act["name"]] = np.asarray(act["force"], dtype=float)
+        sensor = dict(doc["sensor"])
+        for key in ("force_sigma", "position_sigma"):
+            val = sensor[key]
+            if isinstance(val, list) and len(val) != dof:
+                self.bad(["sensor", key], f"needs one number or {dof}, has {len(val)}")
+
+        if self.problems:
+            return None
+        world = World(
+            name=doc["name"], description=doc.get("description", ""), dimension=dim,
+            moving=moving, obstacles=obstacles,
+            start_pose=np.asarray(start["pose"], dtype=float),
+            start_sigma=np.asarray(start["sigma"], dtype=float),
+            obstacle_sigma=None if osig is None else np.asarray(osig, dtype=float),
+            friction=float(doc["friction"]), damping=np.asarray(ctrl["damping"], dtype=float),
+            cone_half_angle_deg=float(ctrl["cone_half_angle_deg"]), actions=actions,
+            sensor=sensor, document=doc, source=self.file, folder=self.folder,
+            units=dict(doc.get("units", {})))
+        self.start_collision(world)
+        return world
+
+    def obstacle2d(self, ob, p):
+        for key in ("box", "faces", "mesh"):
+            if key in ob:
+                self.bad(p + [key], f"{key!r} is a 3-D obstacle field; this world has "
+                         "dimension 2")
+        if "vertices" not in ob:
+            self.bad(p, "a planar obstacle needs 'vertices'")
+            return None
+        rings = [self.ring(ob["vertices"], p + ["vertices"])]
+        for k, h in enumerate(ob.get("holes", [])):
+            rings.append(self.ring(h, p + ["holes", k]))
+        poly = self.polygon(rings, lambda k: p + (["vertices"] if k == 0 else ["holes", k - 1]))
+        if poly is None:
+            return None
+        return Obstacle2D(name=ob["name"], rings=rings, polygon=poly)
+
+    def obstacle3d(self, ob, p):
+        if "holes" in ob:
+            self.bad(p + ["holes"], "'holes' is a planar obstacle field; this world has "
+                     "dimension 3")
+        kinds = [k for k in ("box", "faces", "mesh") if k in ob]
+        if len(kinds) != 1:
+            self.bad(p, "a 3-D obstacle needs exactly one of 'box', 'vertices'+'faces' or "
+                     "'mesh'")
+            return None
+        kind = kinds[0]
+        if kind == "box":
+            if "vertices" in ob:
+                self.bad(p + ["vertices"], "a box obstacle takes no 'vertices'")
+                return None
+            box = ob["box"]
+            bits = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(8)], float)
+            local = (bits - 0.5) * np.asarray(box["size"], float)
+            verts = local @ rpy_matrix(box.get("rpy", [0, 0, 0])).T + np.asarray(box["center"])
+            return Obstacle3D(ob["name"], "box", verts, BOX_FACES.copy())
+        if kind == "faces":
+            if "vertices" not in ob:
+                self.bad(p, "'faces' needs 'vertices'")
+                return None
+            bad_len = [i for i, v in enumerate(ob["vertices"]) if len(v) != 3]
+            for i in bad_len:
+                self.bad(p + ["vertices", i], "needs [x, y, z]")
+            if bad_len:
+                return None
+            got = self.polyhedron(ob["vertices"], ob["faces"], p)
+        else:
+            if "vertices" in ob:
+                self.bad(p + ["vertices"], "a mesh obstacle takes no 'vertices'")
+                return None
+            got = self.mesh_file(ob["mesh"], p + ["mesh"])
+        if got is None:
+            return None
+        return Obstacle3D(ob["name"], kind, np.asarray(got[0], float), np.asarray(got[1]))
+
+    def start_collision(self, world):
+        tol = world.tol.length * 10
+        pose = world.start_pose
+        if world.dimension == 2:
+            if world.moving.shape == "polygon":
+                theta = pose[2] if world.rotating else 0.0
+                body = Polygon(place_polygon(world.moving.vertices, pose[0], pose[1], theta))
+                shrunk = body.buffer(-tol)
+                for i, ob in enumerate(world.obstacles):
+                    if shrunk.intersects(ob.polygon):
+                        self.bad(["start", "pose"], f"the body at the start pose overlaps "
+                                 f"obstacle {i} ({ob.name!r})")
+            else:
+                r = world.moving.radius
+                for i, ob in enumerate(world.obstacles):
+                    if signed_distance_2d(ob.polygon, pose[0], pose[1]) < r - tol:
+                        self.bad(["start", "pose"], f"the start pose is in collision with "
+                                 f"obstacle {i} ({ob.name!r})")
+        else:
+            import trimesh
+            r = world.moving.radius
+            for i, ob in enumerate(world.obstacles):
+                mesh = ob.trimesh()
+                sd = float(trimesh.proximity.signed_distance(mesh, pose[None, :3])[0])
+                # trimesh: positive inside
+                if sd > tol or -sd < r - tol:
+                    self.bad(["start", "pose"], f"the start pose is in collision with "
+                             f"obstacle {i} ({ob.name!r})")
+
+
+def place_polygon(vertices, x, y, theta=0.0) -> np.ndarray:
+    """World coordinates ``R(theta) v + (x, y)`` of body-frame vertices (eq. 8.30)."""
+    c, s = math.cos(theta), math.sin(theta)
+    v = np.asarray(vertices, float)
+    return v @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def signed_distance_2d(polygon, x, y) -> float:
+    """Signed distance from (x, y) to a shapely polygon: negative inside."""
+    pt = Point(x, y)
+    d = polygon.boundary.distance(pt)
+    return -d if polygon.contains(pt) else d
+
+
+def _ring_area(arr) -> float:
+    x, y = arr[:, 0], arr[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _coords(dim, dof):
+    return {2: "(x, y)", 3: "(x, y, theta)" if dim == 2 else "(x, y, z)"}[dof]
+
+
+def _forces(dim, dof):
+    return {2: "(fx, fy)", 3: "(fx, fy, tau)" if dim == 2 else "(fx, fy, fz)"}[dof]
