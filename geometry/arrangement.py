@@ -591,6 +591,17 @@ def _free_faces(pieces, junctions, inside, free_offset):
     prepared = [f.polygon for f in faces[1:]]
     for q in prepared:
         shapely.prepare(q)
+    # exact areas: a face bounded by an arc was polygonised through its chords;
+    # add back the circular segments between chords and arc, signed by which side
+    # of the arc the face lies on (the free side of an arc is outside its circle)
+    sliver = {}
+    for p in pieces:
+        if p.curve.kind != "arc":
+            continue
+        n = len(p.curve.polyline()) - 1
+        delta = p.curve.sweep / n
+        seg_area = n * 0.5 * p.curve.radius ** 2 * (delta - math.sin(delta))
+        sliver[id(p)] = seg_area
     for p in pieces:
         if p.curve.kind == "point":
             probe = p.curve.a + free_offset * np.asarray(p.curve.free_normal, float)
@@ -602,6 +613,8 @@ def _free_faces(pieces, junctions, inside, free_offset):
             if q.contains(pt):
                 p.face = fi + 1
                 break
+        if p.face and id(p) in sliver:
+            faces[p.face].area -= sliver[id(p)]
     # the unbounded component: a point far outside everything
     if pieces:
         allpts = np.vstack([p.curve.polyline() for p in pieces])

@@ -86,6 +86,6 @@ class Contact:
         for name, value in self.extra:
             if name == "vertices":
                 continue
-            out[name] = value
+            out[name] = [_r(v) for v in value] if isinstance(value, tuple) else value
         out["key"] = self.key
         return out

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
+from .errors import GeometryError
 from .formats import validate_document
 
 __all__ = ["Manifold", "CSpace", "compute_cspace", "manifolds_from_arrangement",
@@ -234,12 +235,10 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
         from .planar import slice_arrangement
         arr = slice_arrangement(world)
         manifolds, adjacency = manifolds_from_arrangement(arr)
-    elif world.dimension == 2:
-        from .rotating import rotating_cspace
-        manifolds, adjacency = rotating_cspace(world, progress=progress, **options)
     else:
-        from .spatial import spatial_cspace
-        manifolds, adjacency = spatial_cspace(world)
+        what = "rotating polygons" if world.dimension == 2 else "3-D worlds"
+        raise GeometryError(f"{world.source}: the C-space of {what} is not computed by this "
+                            "release yet")
     cs = CSpace(world, manifolds, adjacency)
     cs.stats["seconds"] = time.perf_counter() - t0
     return cs

@@ -248,7 +248,7 @@ def polygon_candidates(features, body: BodyFeatures, theta: float, angle_tol=1e-
                     i = int(i)
                     c = Contact(f"A{of.index}.{k}.{j}/e{i}", "A", of.index, k, j, i,
                                 point=tuple(v[j]),
-                                extra=(("moving_normal", [float(x) for x in body.normals[i]]),
+                                extra=(("moving_normal", tuple(float(x) for x in body.normals[i])),
                                        ("moving_offset", float(body.offsets[i]))))
                     out.append(Curve("segment", v[j] - w[i], v[j] - w[(i + 1) % nb],
                                      contacts=frozenset([c]), free_normal=-m[i]))

@@ -1,0 +1,320 @@
+"""World validation (every bad input named with its field path), the bundled worlds,
+the CLI's exit codes, and the package layout."""
+
+from __future__ import annotations
+
+import ast
+import copy
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from featuregraph.compiler.cli import main
+from featuregraph.geometry.errors import InputError, WorldError
+from featuregraph.geometry.formats import validate_document
+from featuregraph.geometry.world import load_world
+from featuregraph.worlds import bundled_world_paths
+
+REPO = Path(__file__).resolve().parents[1]
+
+BASE = {
+    "format": "featuregraph.world", "version": 1, "name": "t", "dimension": 2,
+    "moving": {"shape": "disk", "radius": 0.1},
+    "obstacles": [{"name": "a", "vertices": [[0, 0], [1, 0], [1, 1], [0, 1]]}],
+    "start": {"pose": [3.0, 3.0], "sigma": [0.1, 0.1]},
+    "friction": 0.2,
+    "controller": {"type": "generalized-damper", "damping": [1.0, 1.0],
+                   "cone_half_angle_deg": 5.0},
+    "actions": [{"name": "down", "force": [0.0, -1.0]}],
+    "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5},
+}
+
+
+def write(tmp_path, doc, name="w.json"):
+    p = tmp_path / name
+    p.write_text(doc if isinstance(doc, str) else json.dumps(doc))
+    return p
+
+
+def problems_of(tmp_path, doc):
+    with pytest.raises(WorldError) as exc:
+        load_world(write(tmp_path, doc))
+    return [(p.path, p.message) for p in exc.value.problems]
+
+
+def mutate(fn):
+    doc = copy.deepcopy(BASE)
+    fn(doc)
+    return doc
+
+
+# ----------------------------------------------------------------------------- bundled
+
+EXPECTED_BUNDLED = {"gearshift-maze": 2, "point-hole": 2, "planar-assembly": 2,
+                    "triangle-block": 2, "peg-in-hole": 2, "guarded-corner": 3,
+                    "wedge-ramp": 3}
+
+
+def test_bundled_worlds_load():
+    paths = bundled_world_paths()
+    assert set(EXPECTED_BUNDLED) <= set(paths)
+    for name, dim in EXPECTED_BUNDLED.items():
+        w = load_world(paths[name])
+        assert w.dimension == dim and w.name == name
+        assert len(w.description) > 80
+    maze = load_world(paths["gearshift-maze"])
+    # the disk cut from a 6.35 mm sphere at 3 mm depth, channel wider than the disk
+    assert maze.moving.radius == pytest.approx(math.sqrt(6.35 ** 2 - 3.35 ** 2) / 1000,
+                                               rel=1e-4)
+    assert len(maze.actions) == 8
+    assert len(maze.obstacles[0].rings) == 2
+    wedge = load_world(paths["wedge-ramp"])
+    assert wedge.obstacles[1].kind == "mesh"
+    assert wedge.obstacles[1].trimesh().volume == pytest.approx(0.06 * 0.04 * 0.02 / 2)
+
+
+def test_worlds_verb_lists_everything(capsys):
+    assert main(["worlds"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    names = {line.split()[0]: line.split()[1] for line in out}
+    for name, dim in EXPECTED_BUNDLED.items():
+        assert names[name] == f"{dim}-D"
+
+
+# ----------------------------------------------------------------------------- bad input
+
+BAD = [
+    ("self-intersection", lambda d: d["obstacles"][0].update(
+        vertices=[[0, 0], [2, 2], [2, 0], [0, 1]]), "obstacles[0].vertices", "Self-intersection"),
+    ("too few vertices", lambda d: d["obstacles"][0].update(vertices=[[0, 0], [1, 0]]),
+     "obstacles[0].vertices", "needs at least 3 vertices, has 2"),
+    ("zero-length edge", lambda d: d["obstacles"][0].update(
+        vertices=[[0, 0], [1, 0], [1, 0], [0, 1]]), "obstacles[0].vertices[2]",
+     "zero-length edge 1"),
+    ("closed ring repeats first", lambda d: d["obstacles"][0].update(
+        vertices=[[0, 0], [1, 0], [0, 1], [0, 0]]), "obstacles[0].vertices[0]",
+     "repeats the first"),
+    ("hole outside", lambda d: d["obstacles"][0].update(
+        holes=[[[5, 5], [6, 5], [6, 6]]]), "obstacles[0].holes[0]", "Hole lies outside shell"),
+    ("negative radius", lambda d: d["moving"].update(radius=-1), "moving.radius",
+     "less than or equal to the minimum"),
+    ("zero damping", lambda d: d["controller"].update(damping=[0, 1]), "controller.damping[0]",
+     "less than or equal to the minimum"),
+    ("negative friction", lambda d: d.update(friction=-0.1), "friction", "less than the minimum"),
+    ("cone angle 90", lambda d: d["controller"].update(cone_half_angle_deg=90),
+     "controller.cone_half_angle_deg", "greater than or equal to the maximum"),
+    ("unknown shape", lambda d: d["moving"].update(shape="blob"), "moving.shape", "blob"),
+    ("wrong version", lambda d: d.update(version=2), "version", "1 was expected"),
+    ("wrong format", lambda d: d.update(format="featuregraph.graph"), "format",
+     "expected 'featuregraph.world'"),
+    ("action dimension", lambda d: d["actions"][0].update(force=[1.0, 0.0, 0.0]),
+     "actions[0].force", "needs 2 numbers"),
+    ("start dimension", lambda d: d["start"].update(pose=[1.0, 2.0, 0.0]), "start.pose",
+     "needs 2 numbers"),
+    ("start in collision", lambda d: d["start"].update(pose=[0.5, 0.5]), "start.pose",
+     "collision with obstacle 0"),
+    ("start too close for the disk", lambda d: d["start"].update(pose=[1.05, 0.5]),
+     "start.pose", "collision"),
+    ("sphere in 2-D", lambda d: d["moving"].update(shape="sphere"), "moving.shape",
+     "needs dimension 3"),
+    ("duplicate action", lambda d: d["actions"].append({"name": "down", "force": [1, 0]}),
+     "actions[1].name", "duplicate action name"),
+    ("unknown field", lambda d: d.update(frictoin=0.2), "(root)", "frictoin"),
+]
+
+
+@pytest.mark.parametrize("label,fn,path,needle", BAD, ids=[b[0] for b in BAD])
+def test_bad_world_reports_field_and_reason(tmp_path, label, fn, path, needle):
+    probs = problems_of(tmp_path, mutate(fn))
+    assert any(p == path and needle in m for p, m in probs), probs
+
+
+def test_non_finite_and_duplicate_keys(tmp_path):
+    text = json.dumps(BASE).replace('"friction": 0.2', '"friction": 0.1, "friction": 0.3')
+    text = text.replace('"rate_hz": 1000', '"rate_hz": Infinity')
+    probs = problems_of(tmp_path, text)
+    assert ("sensor.rate_hz", "not a finite number (inf)") in probs
+    assert any("duplicate key 'friction'" in m for _, m in probs)
+
+
+def test_every_problem_is_reported(tmp_path):
+    def many(d):
+        d["friction"] = -1
+        d["controller"]["damping"] = [0, 1]
+        d["moving"]["radius"] = 0
+    probs = problems_of(tmp_path, mutate(many))
+    paths = {p for p, _ in probs}
+    assert {"friction", "controller.damping[0]", "moving.radius"} <= paths
+
+
+def test_semantic_problems_all_reported(tmp_path):
+    def many(d):
+        d["actions"][0]["force"] = [1.0]  * 3
+        d["start"]["sigma"] = [1.0] * 3
+        d["obstacles"].append({"name": "a", "vertices": [[0, 0], [2, 2], [2, 0], [0, 1]]})
+    probs = problems_of(tmp_path, mutate(many))
+    paths = [p for p, _ in probs]
+    assert "actions[0].force" in paths and "start.sigma" in paths
+    assert "obstacles[1].name" in paths and "obstacles[1].vertices" in paths
+
+
+def test_polyhedra_checks(tmp_path):
+    base3 = {**copy.deepcopy(BASE), "dimension": 3, "moving": {"shape": "sphere", "radius": 0.1},
+             "start": {"pose": [3.0, 3.0, 3.0], "sigma": [0.1, 0.1, 0.1]},
+             "controller": {"type": "generalized-damper", "damping": [1.0, 1.0, 1.0],
+                            "cone_half_angle_deg": 5.0},
+             "actions": [{"name": "down", "force": [0.0, 0.0, -1.0]}]}
+    tet_v = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    good = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]
+    cases = [
+        ([[0, 2, 1], [0, 1, 3], [0, 3, 2]], "obstacles[0].faces", "is too short"),
+        ([[0, 2, 1], [0, 1, 3], [0, 3, 2], [0, 1, 3]], "obstacles[0]", "not closed"),
+        ([[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]], "obstacles[0]", "wound inward"),
+        ([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 3, 2]], "obstacles[0]", "not consistently"),
+        ([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 9]], "obstacles[0].faces[3]", "out of range"),
+    ]
+    for faces, path, needle in cases:
+        doc = copy.deepcopy(base3)
+        doc["obstacles"] = [{"name": "t", "vertices": tet_v, "faces": faces}]
+        probs = problems_of(tmp_path, doc)
+        assert any(p == path and needle in m for p, m in probs), (faces, probs)
+    doc = copy.deepcopy(base3)
+    doc["obstacles"] = [{"name": "t", "vertices": tet_v, "faces": good}]
+    assert load_world(write(tmp_path, doc)).obstacles[0].trimesh().is_watertight
+    # start pose inside the tetrahedron's sphere-swept region
+    doc["start"]["pose"] = [0.1, 0.1, 0.1]
+    assert any(p == "start.pose" for p, _ in problems_of(tmp_path, doc))
+
+
+def test_mesh_paths_stay_inside_the_folder(tmp_path):
+    base3 = json.loads((REPO / "worlds" / "wedge-ramp.json").read_text())
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "wedge.stl").write_text((REPO / "worlds" / "meshes" /
+                                                  "wedge.stl").read_text())
+    outside = tmp_path.parent / "outside.stl"
+    for rel, needle in [("../outside.stl", "leaves the world file's folder"),
+                        (str(outside), "must be relative"),
+                        ("sub/missing.stl", "does not exist")]:
+        doc = copy.deepcopy(base3)
+        doc["obstacles"][1]["mesh"] = rel
+        probs = problems_of(tmp_path, doc)
+        assert any(p == "obstacles[1].mesh" and needle in m for p, m in probs), probs
+    doc = copy.deepcopy(base3)
+    doc["obstacles"][1]["mesh"] = "sub/wedge.stl"
+    assert load_world(write(tmp_path, doc)).obstacles[1].kind == "mesh"
+
+
+# ----------------------------------------------------------------------------- CLI
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "featuregraph.compiler.cli", *args],
+                          capture_output=True, text=True, cwd=cwd)
+
+
+def test_cli_bad_world_exit_2_no_traceback_no_output(tmp_path):
+    bad = write(tmp_path, mutate(lambda d: (d.update(friction=-1),
+                                            d["controller"].update(damping=[0, 1]))))
+    out = tmp_path / "out.json"
+    r = run_cli("cspace", str(bad), "-o", str(out))
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 2
+    assert all(line.startswith(f"featuregraph: {bad}: ") for line in lines)
+    assert not out.exists() and list(tmp_path.iterdir()) == [bad]
+
+
+def test_cli_unknown_world_and_bad_flag(tmp_path):
+    r = run_cli("cspace", "no-such-world")
+    assert r.returncode == 2 and "bundled world" in r.stderr and "Traceback" not in r.stderr
+    r = run_cli("cspace", "point-hole", "--bogus")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    r = run_cli("cspace", "point-hole", "-o", str(tmp_path / "nodir" / "x.json"))
+    assert r.returncode == 2 and "output folder" in r.stderr
+
+
+def test_cli_cspace_output_valid_and_deterministic(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    assert main(["cspace", "gearshift-maze", "-o", str(a), "--quiet"]) == 0
+    assert main(["cspace", str(bundled_world_paths()["gearshift-maze"]), "-o", str(b),
+                 "--quiet"]) == 0
+    assert a.read_bytes() == b.read_bytes()
+    doc = json.loads(a.read_text())
+    validate_document(doc, "cspace")
+    ids = [m["id"] for m in doc["manifolds"]]
+    assert len(ids) == len(set(ids))
+    assert all(x in ids and y in ids for x, y in doc["adjacency"])
+    assert doc["world"] == json.loads(bundled_world_paths()["gearshift-maze"].read_text())
+
+
+def test_cli_plot_writes_png(tmp_path):
+    out = tmp_path / "maze.png"
+    assert main(["plot", "cspace", "gearshift-maze", "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ----------------------------------------------------------------------------- layout
+
+def test_import_geometry_fails_outside_the_repository(tmp_path):
+    code = ("import importlib.util, sys\n"
+            "assert importlib.util.find_spec('featuregraph.geometry') is not None\n"
+            "for name in ('geometry', 'runtime', 'compiler', 'projection', 'worlds'):\n"
+            "    assert importlib.util.find_spec(name) is None, name\n"
+            "print('ok')\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                       text=True, env=env)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def _imports(path):
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names, tree
+
+
+@pytest.mark.parametrize("pkg,forbidden", [
+    ("geometry", ("featuregraph.compiler", "featuregraph.projection", "featuregraph.runtime",
+                  "featuregraph.worlds")),
+    ("runtime", ("featuregraph.compiler", "featuregraph.projection")),
+])
+def test_subpackage_dependencies_flow_one_way(pkg, forbidden):
+    for f in (REPO / pkg).rglob("*.py"):
+        names, _ = _imports(f)
+        bad = [n for n in names if n.startswith(forbidden)]
+        assert not bad, (f, bad)
+
+
+def test_every_module_has_all_and_no_star_imports_or_bare_except():
+    for pkg in ("geometry", "compiler", "projection", "runtime", "worlds"):
+        for f in (REPO / pkg).rglob("*.py"):
+            text = f.read_text()
+            _, tree = _imports(f)
+            assert any(isinstance(n, (ast.Assign, ast.AnnAssign)) and any(
+                getattr(t, "id", None) == "__all__"
+                for t in (n.targets if isinstance(n, ast.Assign) else [n.target]))
+                for n in tree.body), f"{f} has no __all__"
+            assert "import *" not in text, f
+            for node in ast.walk(tree):
+                if isinstance(node, ast.ExceptHandler):
+                    assert node.type is not None, f"bare except in {f}"
+                assert not isinstance(node, ast.Assert), f"assert in {f}"
+
+
+def test_exceptions_subclass_builtins():
+    from featuregraph.geometry import errors
+    assert issubclass(errors.InputError, ValueError)
+    assert issubclass(errors.GeometryError, ValueError)
+    assert issubclass(errors.ParameterTypeError, TypeError)
+    assert issubclass(errors.WorldError, errors.FeatureGraphError)
+    assert issubclass(InputError, errors.FeatureGraphError)
