@@ -46,6 +46,7 @@ __all__ = [
     "point_disk_inside",
     "polygon_inside",
     "slice_arrangement",
+    "applicability_intervals",
 ]
 
 _X = np.array([[0.0, -1.0], [1.0, 0.0]])  # the cross-product matrix X of eq. 8.36
@@ -340,3 +341,87 @@ def slice_arrangement(world, features=None, theta: float = 0.0, body=None):
         cands = polygon_candidates(features, body, theta)
         inside = polygon_inside(world, theta, 10 * tol)
     return arrange(cands, inside, tol)
+
+
+def _half_circle(center):
+    """The theta-arc [center - pi/2, center + pi/2] as (start, length)."""
+    return (center - math.pi / 2, math.pi)
+
+
+def _intersect_arcs(a, b):
+    """Intersection of two circular arcs given as (start, length <= pi)."""
+    (s1, l1), (s2, l2) = a, b
+    d = (s2 - s1) % (2 * math.pi)
+    out = []
+    # arc b starts inside arc a
+    if d <= l1:
+        out.append((s2, min(l2, l1 - d)))
+    # arc a starts inside arc b
+    e = (s1 - s2) % (2 * math.pi)
+    if e <= l2 and e > 0:
+        out.append((s1, min(l1, l2 - e)))
+    return [x for x in out if x[1] >= 0]
+
+
+def _to_intervals(arcs):
+    out = []
+    for s, length in arcs:
+        lo = (s + math.pi) % (2 * math.pi) - math.pi
+        hi = lo + length
+        if hi <= math.pi:
+            out.append([lo, hi])
+        else:
+            out.append([lo, math.pi])
+            out.append([-math.pi, hi - 2 * math.pi])
+    return sorted(out)
+
+
+def applicability_intervals(world, features=None) -> dict:
+    """Theta-intervals where each type A / type B contact of a rotating polygon applies.
+
+    The normal-cone condition: a moving vertex p can rest on an obstacle edge
+    with normal n only while both body edges at p lie on the free side,
+    ``n . R(theta) u >= 0`` for the two edge directions u at p; an obstacle
+    vertex q can rest on a moving edge with body normal m only while
+    ``R(theta) m . u >= 0`` for the two obstacle edge directions u at q.  Each
+    condition is a half circle in theta; their intersection is one arc.
+
+    Returns
+    -------
+    dict
+        Contact key -> sorted list of ``[lo, hi]`` in [-pi, pi] (an arc through
+        +-pi is split in two).  Contacts that never apply are absent.
+    """
+    features = obstacle_features(world) if features is None else features
+    body = body_features(world.moving.vertices)
+    bv = body.vertices
+    nb = len(bv)
+    out = {}
+    for of in features:
+        for k, rf in enumerate(of.rings):
+            v = rf.vertices
+            n = len(v)
+            for j in range(n):
+                phi_n = math.atan2(rf.normals[j][1], rf.normals[j][0])
+                for i in np.nonzero(body.convex)[0]:
+                    i = int(i)
+                    arcs = None
+                    for u in (bv[(i + 1) % nb] - bv[i], bv[i - 1] - bv[i]):
+                        half = _half_circle(phi_n - math.atan2(u[1], u[0]))
+                        arcs = [half] if arcs is None else \
+                            [x for a in arcs for x in _intersect_arcs(a, half)]
+                    if arcs:
+                        out[f"B{of.index}.{k}.{j}/v{i}"] = _to_intervals(arcs)
+            for j in np.nonzero(rf.convex)[0]:
+                j = int(j)
+                for i in range(nb):
+                    m = body.normals[i]
+                    phi_m = math.atan2(m[1], m[0])
+                    arcs = None
+                    for u in (v[(j + 1) % n] - v[j], v[j - 1] - v[j]):
+                        half = _half_circle(math.atan2(u[1], u[0]) - phi_m)
+                        arcs = [half] if arcs is None else \
+                            [x for a in arcs for x in _intersect_arcs(a, half)]
+                    if arcs:
+                        out[f"A{of.index}.{k}.{j}/e{i}"] = _to_intervals(arcs)
+    return out

@@ -185,7 +185,7 @@ def minkowski_boundary(world, theta=0.0):
     return unary_union(pieces)
 
 
-def check_cspace(world, cs, n_samples=7):
+def check_cspace(world, cs, n_samples=7, theta=0.0):
     tol = world.tol.sample
     by = cs.by_id()
     g = cs.graph()
@@ -196,13 +196,14 @@ def check_cspace(world, cs, n_samples=7):
         declared = set(m.contact_keys)
         for p in sample_geometry(m.geometry, n_samples):
             if polygon:
-                body = Polygon(placed_body(world, p)).buffer(-tol, join_style="mitre")
+                body = Polygon(placed_body(world, p, theta)).buffer(-tol, join_style="mitre")
                 assert not any(body.intersects(ob.polygon) for ob in world.obstacles), \
                     (m.id, p, "penetrates")
-                got = polygon_touching(world, p, tol)
+                got = polygon_touching(world, p, tol, theta)
                 if m.dimension == 0:
                     # a corner: every declared contact touches (possibly at a feature end)
-                    assert all(_polygon_contact_holds(world, key, p, tol) for key in declared), \
+                    assert all(_polygon_contact_holds(world, key, p, tol, theta)
+                               for key in declared), \
                         (m.id, declared)
                 else:
                     assert got == declared, (m.id, p, got, declared)
@@ -240,8 +241,8 @@ def nx_connected_components_ok(g):
     return True
 
 
-def _polygon_contact_holds(world, key, x, tol):
-    body = placed_body(world, x)
+def _polygon_contact_holds(world, key, x, tol, theta=0.0):
+    body = placed_body(world, x, theta)
     typ, rest = key[0], key[1:]
     feat, mov = rest.split("/")
     i, k, j = map(int, feat.split("."))
@@ -254,11 +255,11 @@ def _polygon_contact_holds(world, key, x, tol):
     return LineString([body[e], body[(e + 1) % nb]]).distance(Point(ring[j])) < tol
 
 
-def check_complete(world, cs):
+def check_complete(world, cs, theta=0.0):
     """Points of the true C-obstacle boundary lie on some manifold."""
     tol = world.tol.sample
     if world.moving.shape == "polygon":
-        boundary = minkowski_boundary(world).boundary
+        boundary = minkowski_boundary(world, theta).boundary
         pts = []
         for line in shapely.get_parts(boundary):
             c = np.asarray(line.coords)
@@ -398,3 +399,19 @@ def test_random_translating_polygon_worlds(seed):
     cs = compute_cspace(world)
     check_cspace(world, cs, n_samples=5)
     check_complete(world, cs)
+
+
+@pytest.mark.parametrize("name", ["triangle-block", "peg-in-hole"])
+def test_rotating_worlds_fixed_theta_slices(name):
+    """For many theta, the exact slice of a rotating world against placed-body checks
+    and the per-triangle Minkowski union (an independent fixed-theta slice)."""
+    from featuregraph.geometry.cspace import CSpace, manifolds_from_arrangement
+    from featuregraph.geometry.planar import slice_arrangement
+    world = load_world(bundled_world_paths()[name])
+    rng = np.random.default_rng(7)
+    thetas = list(rng.uniform(-math.pi, math.pi, 10)) + [0.0, math.pi / 2]
+    for th in thetas:
+        manifolds, adjacency = manifolds_from_arrangement(slice_arrangement(world, theta=th))
+        cs = CSpace(world, manifolds, adjacency)
+        check_cspace(world, cs, n_samples=4, theta=th)
+        check_complete(world, cs, theta=th)

@@ -1,0 +1,161 @@
+"""Constraint functions C(g, x), cotangent and tangent bases for every contact.
+
+Conventions: ``C >= 0`` in free space, ``C = 0`` on the contact manifold
+(eq. 4.1-4.2).  The cotangent ``Y(x) = dC/dx`` spans the constraint wrenches; the
+tangent basis spans the velocities that stay on the manifold (§4.2.3).
+
+Planar polygons (x = (r_x, r_y, theta), eq. 8.30-8.48, with X the cross-product
+matrix of eq. 8.36):
+
+* type B, moving vertex p on obstacle line (n, d):
+  ``C = n.(R p + r) - d`` (8.33), ``Y_B = [n; n^T X R p]`` (8.36),
+  ``J_B1 = [X n; 0]``, ``J_B2 = [R X^T p; 1]`` (8.40);
+* type A, obstacle vertex q on moving line (m, d_m) in the body frame:
+  ``C = m^T R^T (q - r) - d_m`` (8.35), ``Y_A = [-R m; m^T X^T R^T (q - r)]``
+  (8.43), ``J_A1 = [R X^T m; 0]``, ``J_A2 = [-X (q - r); 1]`` (8.46).
+
+Without rotation the same formulas hold at the fixed theta = 0 restricted to
+(r_x, r_y).  Points and disks: ``C = n.x - d - r`` on a line, ``C = |x - v| - r``
+on a corner.  Several contacts stack their cotangents; the tangent basis is the
+null space of the stack.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import null_space
+
+from .errors import ParameterTypeError
+from .planar import rotation
+
+__all__ = ["ContactConstraint", "constraint_for", "stacked_constraints", "X_MATRIX"]
+
+#: The planar cross-product matrix X of eq. 8.36.
+X_MATRIX = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+@dataclass(frozen=True)
+class ContactConstraint:
+    """The constraint of one contact in a given world.
+
+    Attributes
+    ----------
+    contact : Contact
+    kind : str
+        ``"line"``, ``"corner"`` (point/disk), ``"A"``, ``"B"`` (polygon).
+    rotating : bool
+        Whether x includes theta.
+    n : numpy.ndarray
+        Line normal (obstacle line for B and line contacts, body-frame moving
+        edge normal for A).
+    d : float
+        Line offset in the same frame.
+    p : numpy.ndarray
+        Body-frame moving vertex (B) or obstacle vertex (A, corner).
+    radius : float
+        Disk radius (0 otherwise).
+    """
+
+    contact: object
+    kind: str
+    rotating: bool
+    n: np.ndarray | None
+    d: float
+    p: np.ndarray | None
+    radius: float = 0.0
+
+    @property
+    def dof(self) -> int:
+        return 3 if self.rotating else 2
+
+    def _split(self, x):
+        x = np.asarray(x, float)
+        if x.shape != (self.dof,):
+            raise ParameterTypeError(f"x must have shape ({self.dof},), got {x.shape}")
+        r = x[:2]
+        theta = x[2] if self.rotating else 0.0
+        return r, theta, rotation(theta)
+
+    def value(self, x) -> float:
+        """C(g, x): signed gap, zero on the manifold, positive in free space."""
+        r, _, R = self._split(x)
+        if self.kind == "line":
+            return float(self.n @ r - self.d - self.radius)
+        if self.kind == "corner":
+            return float(np.linalg.norm(r - self.p) - self.radius)
+        if self.kind == "B":
+            return float(self.n @ (R @ self.p + r) - self.d)          # eq. 8.33
+        return float(self.n @ (R.T @ (self.p - r)) - self.d)          # eq. 8.35
+
+    def cotangent(self, x) -> np.ndarray:
+        """dC/dx: eq. 8.36 (type B), 8.43 (type A); the line/corner normal otherwise."""
+        r, _, R = self._split(x)
+        X = X_MATRIX
+        if self.kind == "line":
+            return self.n.copy()
+        if self.kind == "corner":
+            u = r - self.p
+            return u / np.linalg.norm(u)
+        if self.kind == "B":
+            y = np.concatenate([self.n, [self.n @ X @ R @ self.p]])
+        else:
+            y = np.concatenate([-R @ self.n, [self.n @ X.T @ R.T @ (self.p - r)]])
+        return y if self.rotating else y[:2]
+
+    def tangent(self, x) -> np.ndarray:
+        """Tangent basis, columns (eq. 8.40 for type B, 8.46 for type A)."""
+        r, _, R = self._split(x)
+        X = X_MATRIX
+        if self.kind in ("line", "corner"):
+            y = self.cotangent(x)
+            return (X @ y)[:, None]
+        if self.kind == "B":
+            j1 = np.concatenate([X @ self.n, [0.0]])
+            j2 = np.concatenate([R @ X.T @ self.p, [1.0]])
+        else:
+            j1 = np.concatenate([R @ X.T @ self.n, [0.0]])
+            j2 = np.concatenate([-X @ (self.p - r), [1.0]])
+        if self.rotating:
+            return np.stack([j1, j2], axis=1)
+        return j1[:2, None]
+
+
+def constraint_for(world, contact) -> ContactConstraint:
+    """Build the :class:`ContactConstraint` of ``contact`` in a planar ``world``."""
+    if world.dimension != 2:
+        raise ParameterTypeError("constraint_for handles planar worlds")
+    rot = world.rotating
+    if contact.type == "edge":
+        return ContactConstraint(contact, "line", False, np.asarray(contact.normal, float),
+                                 float(contact.offset), None, world.moving.radius)
+    if contact.type == "vertex":
+        return ContactConstraint(contact, "corner", False, None, 0.0,
+                                 np.asarray(contact.point, float), world.moving.radius)
+    verts = np.asarray(world.moving.vertices, float)
+    if contact.type == "B":
+        return ContactConstraint(contact, "B", rot, np.asarray(contact.normal, float),
+                                 float(contact.offset), verts[contact.moving])
+    if contact.type == "A":
+        extra = dict(contact.extra)
+        return ContactConstraint(contact, "A", rot, np.asarray(extra["moving_normal"], float),
+                                 float(extra["moving_offset"]),
+                                 np.asarray(contact.point, float))
+    raise ParameterTypeError(f"unknown planar contact type {contact.type!r}")
+
+
+def stacked_constraints(world, contacts, x):
+    """Values, cotangents and tangent basis of several simultaneous contacts (eq. 4.3).
+
+    Returns
+    -------
+    values : numpy.ndarray, shape (k,)
+    cotangents : numpy.ndarray, shape (k, dof)
+    tangent : numpy.ndarray, shape (dof, dof - rank)
+        Orthonormal basis of the null space of the cotangents.
+    """
+    cons = [constraint_for(world, c) for c in contacts]
+    values = np.array([c.value(x) for c in cons])
+    cot = np.array([c.cotangent(x) for c in cons]).reshape(len(cons), -1)
+    return values, cot, null_space(cot, rcond=1e-9)
