@@ -318,3 +318,10 @@ def test_exceptions_subclass_builtins():
     assert issubclass(errors.ParameterTypeError, TypeError)
     assert issubclass(errors.WorldError, errors.FeatureGraphError)
     assert issubclass(InputError, errors.FeatureGraphError)
+
+
+def test_cli_unsupported_cspace_is_a_clear_error(tmp_path):
+    out = tmp_path / "x.json"
+    r = run_cli("cspace", "guarded-corner", "-o", str(out))
+    assert r.returncode == 1 and "not computed by this release yet" in r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
