@@ -33,7 +33,10 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point
 
-from .tolerances import ARC_SEGMENTS_PER_RADIAN
+from .tolerances import ANGLE_TOL, ARC_SEGMENTS_PER_RADIAN
+
+#: Two pieces meeting within this angle (radians) continue each other smoothly.
+SMOOTH_ANGLE_TOL = ANGLE_TOL
 
 __all__ = ["Curve", "Piece", "Junction", "FreeFace", "BoundaryArrangement", "arrange"]
 
@@ -413,7 +416,8 @@ def arrange(candidates, inside, tol, free_offset=None) -> BoundaryArrangement:
             for x in range(len(members)):
                 for y in range(x + 1, len(members)):
                     a, b = members[x], members[y]
-                    if cands[subs[a][0]].kind != cands[subs[b][0]].kind:
+                    ca, cb = cands[subs[a][0]], cands[subs[b][0]]
+                    if ca.kind != cb.kind or not _same_carrier(ca, cb, tol):
                         continue
                     ga, gb = geo[a], geo[b]
                     same = (np.hypot(*(ga[0] - gb[0])) <= 10 * tol and
@@ -521,6 +525,20 @@ def arrange(candidates, inside, tol, free_offset=None) -> BoundaryArrangement:
     return BoundaryArrangement(pieces, junctions, faces, links)
 
 
+def _same_carrier(c1, c2, tol):
+    """Whether two candidates lie on one line (segments) or one circle (arcs)."""
+    if c1.kind == "segment":
+        d1 = c1.tangent(0.0)
+        d2 = c2.tangent(0.0)
+        if abs(d1[0] * d2[1] - d1[1] * d2[0]) > SMOOTH_ANGLE_TOL:
+            return False
+        off = c2.a - c1.a
+        return abs(d1[0] * off[1] - d1[1] * off[0]) <= 10 * tol
+    if c1.kind == "arc":
+        return np.hypot(*(c1.a - c2.a)) <= 10 * tol and abs(c1.radius - c2.radius) <= 10 * tol
+    return np.hypot(*(c1.a - c2.a)) <= 10 * tol
+
+
 def _piece_ends(pieces):
     end_pts, owners = [], []
     for k, p in enumerate(pieces):
@@ -564,7 +582,8 @@ def _smooth(pieces, others):
     # directions pointing away from the junction along each piece
     d1 = c1.tangent(float(e1)) * (1 if e1 == 0 else -1)
     d2 = c2.tangent(float(e2)) * (1 if e2 == 0 else -1)
-    return float(d1 @ d2) < -1.0 + 1e-7
+    cross = float(d1[0] * d2[1] - d1[1] * d2[0])
+    return float(d1 @ d2) < 0.0 and abs(cross) < SMOOTH_ANGLE_TOL
 
 
 def _free_faces(pieces, junctions, inside, free_offset):

@@ -235,10 +235,12 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
         from .planar import slice_arrangement
         arr = slice_arrangement(world)
         manifolds, adjacency = manifolds_from_arrangement(arr)
+    elif world.dimension == 2:
+        from .rotating import rotating_cspace
+        manifolds, adjacency = rotating_cspace(world, progress=progress, **options)
     else:
-        what = "rotating polygons" if world.dimension == 2 else "3-D worlds"
-        raise GeometryError(f"{world.source}: the C-space of {what} is not computed by this "
-                            "release yet")
+        raise GeometryError(f"{world.source}: the C-space of 3-D worlds is not computed by "
+                            "this release yet")
     cs = CSpace(world, manifolds, adjacency)
     cs.stats["seconds"] = time.perf_counter() - t0
     return cs
