@@ -62,6 +62,30 @@ def _check_output(out: str | None):
             raise InputError([Problem(out, "(file)", "the output folder does not exist")])
 
 
+class _progress_bar:
+    """Context manager giving a ``progress(done, total)`` callback drawing a tqdm
+    bar on stderr (``None`` when quiet)."""
+
+    def __init__(self, quiet, desc):
+        self.quiet, self.desc, self.bar = quiet, desc, None
+
+    def __enter__(self):
+        if self.quiet:
+            return None
+
+        def progress(done, total):
+            if self.bar is None:
+                from tqdm import tqdm
+                self.bar = tqdm(total=total, desc=self.desc, file=sys.stderr, leave=False)
+            self.bar.update(done - self.bar.n)
+        return progress
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
+        return False
+
+
 def cmd_worlds(args):
     from featuregraph.worlds import describe_bundled
     rows = describe_bundled()
@@ -76,7 +100,8 @@ def cmd_cspace(args):
     from featuregraph.geometry.formats import dumps_document
     _check_output(args.output)
     world = resolve_world(args.world)
-    cs = compute_cspace(world)
+    with _progress_bar(args.quiet, "C-space slices") as progress:
+        cs = compute_cspace(world, progress=progress)
     _emit(dumps_document(cs.to_json()), args.output)
     if not args.quiet:
         counts = cs.counts()
@@ -108,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("cspace", help="C-space contact manifolds and their adjacency, as JSON")
     c.add_argument("world", metavar="WORLD", help="world file or bundled world name")
     c.add_argument("-o", "--output", metavar="FILE")
-    c.add_argument("--quiet", action="store_true", help="no summary on stderr")
+    c.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
     c.set_defaults(func=cmd_cspace)
     pl = sub.add_parser("plot", help="pictures (PNG/SVG/PDF by the file's extension)")
     pl.add_argument("what", choices=["cspace"], help="cspace: the C-space slice of a world")

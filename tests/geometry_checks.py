@@ -46,6 +46,16 @@ def sample_geometry(geo, n=7):
     return np.zeros((0, 2))
 
 
+def _ends(geo):
+    if geo["type"] == "segment":
+        return [geo["start"], geo["end"]]
+    if geo["type"] == "arc":
+        c = np.array(geo["center"])
+        return [c + geo["radius"] * np.array([math.cos(a), math.sin(a)])
+                for a in (geo["start_angle"], geo["end_angle"])]
+    return [geo["point"]]
+
+
 def geometry_distance(geo, p):
     if geo["type"] == "segment":
         return LineString([geo["start"], geo["end"]]).distance(Point(p))
@@ -208,11 +218,16 @@ def check_cspace(world, cs, n_samples=7, theta=0.0):
                     assert got == declared, (m.id, p, got, declared)
     # adjacency: corners contain their pieces' contacts; every 1-contact boundary piece
     # of codimension 1 bounds exactly one free component
+    # closures meet: an end point of one of two adjacent contact manifolds lies on
+    # the other
     for a, b in cs.adjacency:
         ma, mb = by[a], by[b]
-        lo, hi = (ma, mb) if ma.dimension <= mb.dimension else (mb, ma)
-        if lo.is_free or hi.is_free:
+        if ma.is_free or mb.is_free:
             continue
+        ends_a = _ends(ma.geometry)
+        ends_b = _ends(mb.geometry)
+        assert min(min(geometry_distance(mb.geometry, p) for p in ends_a),
+                   min(geometry_distance(ma.geometry, p) for p in ends_b)) < tol, (a, b)
     for m in cs.manifolds:
         if m.contacts and m.dimension == 1:
             free_nb = [n for n in g.neighbors(m.id) if by[n].is_free]

@@ -119,6 +119,18 @@ def test_bundled_rotating_manifolds(name):
     assert all(a in ids and b in ids for a, b in doc["adjacency"])
     free = [m for m in cs.manifolds if m.is_free]
     assert len(free) == 1  # everything is reachable from outside
+    # the graph of Def. 5.1: connected, surfaces bound free space, k-contact
+    # manifolds meet (k-1)-contact ones whose contacts they contain
+    import networkx as nx
+    g = cs.graph()
+    assert nx.is_connected(g)
+    by = cs.by_id()
+    for m in cs.manifolds:
+        nbrs = [by[n] for n in g.neighbors(m.id)]
+        if m.dimension == 2:
+            assert any(n.is_free for n in nbrs), m.id
+        if len(m.contacts) >= 2:
+            assert any(set(n.contact_keys) < set(m.contact_keys) for n in nbrs), m.id
 
 
 def test_peg_in_hole_thin_insertion_slice():
