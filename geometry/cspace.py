@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-from .errors import GeometryError
 from .formats import validate_document
 
 __all__ = ["Manifold", "CSpace", "compute_cspace", "manifolds_from_arrangement",
@@ -239,8 +238,8 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
         from .rotating import rotating_cspace
         manifolds, adjacency = rotating_cspace(world, progress=progress, **options)
     else:
-        raise GeometryError(f"{world.source}: the C-space of 3-D worlds is not computed by "
-                            "this release yet")
+        from .spatial import spatial_cspace
+        manifolds, adjacency = spatial_cspace(world, **options)
     cs = CSpace(world, manifolds, adjacency)
     cs.stats["seconds"] = time.perf_counter() - t0
     return cs

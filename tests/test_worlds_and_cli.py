@@ -321,7 +321,10 @@ def test_exceptions_subclass_builtins():
 
 
 def test_cli_unsupported_cspace_is_a_clear_error(tmp_path):
+    doc = json.loads((REPO / "worlds" / "guarded-corner.json").read_text())
+    doc["moving"] = {"shape": "point"}
+    src = write(tmp_path, doc)
     out = tmp_path / "x.json"
-    r = run_cli("cspace", "guarded-corner", "-o", str(out))
+    r = run_cli("cspace", str(src), "-o", str(out))
     assert r.returncode == 1 and "not computed by this release yet" in r.stderr
     assert "Traceback" not in r.stderr and not out.exists()

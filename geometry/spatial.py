@@ -1,0 +1,897 @@
+"""C-space manifolds of a point or sphere among polyhedra (3-D worlds).
+
+Features are read from each obstacle's own boundary with trimesh: planar
+*facets* (coplanar adjacent triangles), *feature edges* between two facets
+(convex or concave), and *corner vertices* where three or more facets meet
+(convex when all their edges are).  Candidate one-contact patches are
+
+* a facet offset by r along its normal (``face`` contact, plane n.x = d + r),
+* a cylinder of radius r around a convex edge between its two facet normals
+  (``edge``; for a point the edge segment itself),
+* a sphere of radius r around a convex corner over its normal cone (``vertex``;
+  for a point the corner itself).
+
+Each patch has an exact 2-D parameter domain (the facet polygon in plane
+coordinates; the rectangle (s, phi) of the cylinder; the gnomonic image of the
+normal cone, a straight-edged polygon because great circles project to lines).
+The part of a patch that is not inside another C-obstacle is
+``{f >= 0}``, ``f(X) = dist(X, obstacles) - r`` (-1 inside an obstacle, by
+winding number): ``f`` is 0 on the patch and drops below 0 where another
+feature comes closer than r.  It is contoured on a grid of the domain
+(contourpy) and every contour vertex is moved onto the true boundary by
+bisection along its grid line, so vertices are exact to 1e-12 of a cell and the
+clip curves (lines, circles, ellipses) are polylines through exact points.
+
+Connected parts of a patch are separate manifolds.  A clipped boundary chain is
+labelled by the other feature that attains distance r there; chains of the two
+patches with the same pair of contacts form a two-contact curve; where a chain's
+label changes there is a three-contact point, refined by Gauss-Newton on the
+three constraint functions.  Free-space components are found by flood-filling
+a voxel grid of safely-free cells.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, Polygon, box
+
+from .contacts import Contact
+from .errors import GeometryError
+from .mesh3d import closest_on_triangles, winding_numbers
+
+__all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CELLS",
+           "MAX_CELLS"]
+
+#: Grid cells across the longest side of a patch domain (at least).
+DEFAULT_CELLS = 64
+#: Face domains get cells of at most r / 8, but never more than this many across.
+MAX_CELLS = 256
+
+
+def _f(v):
+    v = float(v)
+    return 0.0 if v == 0 else v
+
+
+@dataclass
+class Facet:
+    obstacle: int
+    index: int              # smallest triangle index of the facet
+    tris: list
+    normal: np.ndarray
+    offset: float
+    e1: np.ndarray
+    e2: np.ndarray
+    origin: np.ndarray
+    polygon: Polygon        # in (u, v) plane coordinates
+    contact: Contact = None
+
+
+@dataclass
+class FeatureEdge:
+    obstacle: int
+    index: int
+    a: int
+    b: int
+    pa: np.ndarray
+    pb: np.ndarray
+    facets: tuple           # (facet i, facet j) positions in the obstacle's facet list
+    convex: bool
+    contact: Contact = None
+
+
+@dataclass
+class Corner:
+    obstacle: int
+    vertex: int
+    point: np.ndarray
+    facets: list
+    edges: list
+    convex: bool
+    contact: Contact = None
+
+
+@dataclass
+class SpatialFeatures:
+    """Facets, feature edges and corners of every obstacle, plus lookup tables."""
+
+    facets: list = field(default_factory=list)      # all obstacles
+    edges: list = field(default_factory=list)
+    corners: list = field(default_factory=list)
+    tri_A: np.ndarray = None
+    tri_B: np.ndarray = None
+    tri_C: np.ndarray = None
+    tri_facet: np.ndarray = None                    # global facet index per triangle
+    tri_obstacle: np.ndarray = None
+    tri_verts: np.ndarray = None                    # (M, 3) vertex ids (obstacle-local)
+    edge_of: dict = field(default_factory=dict)     # (obstacle, a, b) -> global edge index
+    corner_of: dict = field(default_factory=dict)   # (obstacle, v) -> global corner index
+    vertex_edge: dict = field(default_factory=dict)  # (obstacle, v) -> global edge index
+    meshes: list = field(default_factory=list)
+
+
+def _plane_basis(n):
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(n, a)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    return e1, e2
+
+
+def _loops(edges):
+    """Chain undirected boundary edges into closed vertex loops."""
+    nxt = {}
+    for a, b in edges:
+        nxt.setdefault(a, []).append(b)
+        nxt.setdefault(b, []).append(a)
+    seen = set()
+    loops = []
+    for start in sorted(nxt):
+        if start in seen:
+            continue
+        loop = [start]
+        seen.add(start)
+        prev, cur = None, start
+        while True:
+            cands = [x for x in nxt[cur] if x != prev]
+            nx_ = cands[0] if cands else None
+            if nx_ is None or nx_ == start:
+                break
+            if nx_ in seen:
+                break
+            loop.append(nx_)
+            seen.add(nx_)
+            prev, cur = cur, nx_
+        loops.append(loop)
+    return loops
+
+
+def spatial_features(world) -> SpatialFeatures:
+    """Read facets, feature edges and corners of every obstacle of a 3-D world."""
+    import trimesh
+    feats = SpatialFeatures()
+    A, B, C, tf, to, tv = [], [], [], [], [], []
+    for oi, ob in enumerate(world.obstacles):
+        mesh = trimesh.Trimesh(ob.vertices, ob.faces, process=False)
+        feats.meshes.append(mesh)
+        V, F = mesh.vertices, mesh.faces
+        groups = [sorted(g.tolist()) for g in mesh.facets]
+        in_group = {t for g in groups for t in g}
+        groups += [[t] for t in range(len(F)) if t not in in_group]
+        groups.sort(key=lambda g: g[0])
+        facet_local = np.empty(len(F), int)
+        base = len(feats.facets)
+        for k, g in enumerate(groups):
+            facet_local[g] = k
+            n = mesh.face_normals[g[0]].copy()
+            d = float(n @ V[F[g[0], 0]])
+            # boundary edges of the facet: triangle edges used once inside the facet
+            count = {}
+            for t in g:
+                for i in range(3):
+                    e = tuple(sorted((int(F[t, i]), int(F[t, (i + 1) % 3]))))
+                    count[e] = count.get(e, 0) + 1
+            bedges = [e for e, c in count.items() if c == 1]
+            e1, e2 = _plane_basis(n)
+            origin = V[F[g[0], 0]]
+            rings = []
+            for loop in _loops(bedges):
+                uv = [((V[v] - origin) @ e1, (V[v] - origin) @ e2) for v in loop]
+                if len(uv) >= 3:
+                    rings.append(uv)
+            rings.sort(key=lambda r: -abs(Polygon(r).area))
+            poly = Polygon(rings[0], rings[1:]) if rings else Polygon()
+            poly = shapely.make_valid(poly) if not poly.is_valid else poly
+            fct = Facet(oi, g[0], g, n, d, e1, e2, origin, poly)
+            fct.contact = Contact(f"F{oi}.{g[0]}", "face", oi, feature=g[0],
+                                  normal=tuple(_f(x) for x in n), offset=d,
+                                  extra=(("triangles", tuple(g)),))
+            feats.facets.append(fct)
+        # feature edges: mesh edges between different facets, merged per facet pair
+        pair_edges = {}
+        for (t1, t2), (va, vb), cvx in zip(mesh.face_adjacency, mesh.face_adjacency_edges,
+                                          mesh.face_adjacency_convex):
+            f1, f2 = int(facet_local[t1]), int(facet_local[t2])
+            if f1 == f2:
+                continue
+            key = (min(f1, f2), max(f1, f2))
+            pair_edges.setdefault(key, []).append((int(min(va, vb)), int(max(va, vb)),
+                                                   bool(cvx)))
+        local_edges = []
+        for key in sorted(pair_edges):
+            segs = pair_edges[key]
+            # chain collinear mesh edges into maximal segments
+            adj = {}
+            for a, b, _ in segs:
+                adj.setdefault(a, []).append(b)
+                adj.setdefault(b, []).append(a)
+            done = set()
+            for a, b, cvx in segs:
+                if (a, b) in done:
+                    continue
+                chain = {a, b}
+                stack = [a, b]
+                while stack:
+                    x = stack.pop()
+                    for y in adj[x]:
+                        e = (min(x, y), max(x, y))
+                        done.add(e)
+                        if y not in chain:
+                            chain.add(y)
+                            stack.append(y)
+                ends = [v for v in chain if len(adj[v]) == 1] or sorted(chain)[:2]
+                ea, eb = sorted(ends)[:2]
+                local_edges.append((ea, eb, key, cvx, sorted(chain)))
+        local_edges.sort(key=lambda e: (e[0], e[1]))
+        for k, (ea, eb, key, cvx, chain) in enumerate(local_edges):
+            gi = len(feats.edges)
+            fe = FeatureEdge(oi, k, ea, eb, V[ea].copy(), V[eb].copy(),
+                             (base + key[0], base + key[1]), cvx)
+            fe.contact = Contact(f"L{oi}.{ea}-{eb}", "edge", oi, feature=k,
+                                 extra=(("vertices", (ea, eb)),
+                                        ("points", tuple(_f(x) for x in
+                                                         np.concatenate([V[ea], V[eb]])))))
+            feats.edges.append(fe)
+            for i in range(len(chain)):
+                for j in range(len(chain)):
+                    feats.edge_of[(oi, min(chain[i], chain[j]), max(chain[i], chain[j]))] = gi
+            for v in chain:
+                feats.vertex_edge[(oi, v)] = gi
+        # corners: vertices where three or more facets meet
+        vfacets = {}
+        for t in range(len(F)):
+            for v in F[t]:
+                vfacets.setdefault(int(v), set()).add(base + int(facet_local[t]))
+        for v in sorted(vfacets):
+            if len(vfacets[v]) < 3:
+                continue
+            inc = [gi for gi in range(len(feats.edges)) if feats.edges[gi].obstacle == oi
+                   and v in (feats.edges[gi].a, feats.edges[gi].b)]
+            convex = all(feats.edges[gi].convex for gi in inc)
+            cn = Corner(oi, v, V[v].copy(), sorted(vfacets[v]), inc, convex)
+            cn.contact = Contact(f"P{oi}.{v}", "vertex", oi, feature=v,
+                                 point=tuple(_f(x) for x in V[v]))
+            feats.corner_of[(oi, v)] = len(feats.corners)
+            feats.corners.append(cn)
+        A.append(V[F[:, 0]])
+        B.append(V[F[:, 1]])
+        C.append(V[F[:, 2]])
+        tf.append(base + facet_local)
+        to.append(np.full(len(F), oi))
+        tv.append(F.copy())
+    feats.tri_A, feats.tri_B, feats.tri_C = np.vstack(A), np.vstack(B), np.vstack(C)
+    feats.tri_facet = np.concatenate(tf)
+    feats.tri_obstacle = np.concatenate(to)
+    feats.tri_verts = np.vstack(tv)
+    return feats
+
+
+class _Field:
+    """f(X) = dist(X, obstacles) - r, -1 inside; and the nearest feature."""
+
+    def __init__(self, world, feats, lo=None, hi=None, exclude_facets=()):
+        self.world, self.feats = world, feats
+        self.exclude_facets = frozenset(exclude_facets)
+        self.r = world.moving.radius
+        tri = np.stack([feats.tri_A, feats.tri_B, feats.tri_C], 1)
+        tlo, thi = tri.min(1), tri.max(1)
+        if lo is None:
+            self.tri = np.arange(len(tri))
+            self.meshes = list(feats.meshes)
+        else:
+            # only triangles and obstacles that can come within r of the box matter
+            m = self.r * 1.01 + 1e-9 * world.scale
+            sel = np.all(tlo <= hi + m, axis=1) & np.all(thi >= lo - m, axis=1)
+            if self.exclude_facets:
+                sel &= ~np.isin(feats.tri_facet, list(self.exclude_facets))
+            self.tri = np.nonzero(sel)[0]
+            self.meshes = [mesh for mesh in feats.meshes
+                           if np.all(mesh.bounds[0] <= hi + m) and np.all(mesh.bounds[1] >= lo - m)]
+        self.A, self.B, self.C = feats.tri_A[self.tri], feats.tri_B[self.tri], feats.tri_C[self.tri]
+
+    def restricted(self, X, exclude_facets=()):
+        """The same field, valid for points near the set ``X`` only (faster),
+        ignoring the triangles of ``exclude_facets`` (global facet indices)."""
+        X = np.atleast_2d(X)
+        return _Field(self.world, self.feats, X.min(0), X.max(0), exclude_facets)
+
+    def value(self, X):
+        X = np.atleast_2d(X)
+        if len(self.tri) == 0:
+            return np.full(len(X), np.inf)
+        d, _ = closest_on_triangles(X, self.A, self.B, self.C)
+        f = d.min(axis=1) - self.r
+        for mesh in self.meshes:
+            inside = winding_numbers(X, mesh.vertices, mesh.faces) > 0.5
+            f = np.where(inside, -1.0, f)
+        return f
+
+    def nearest_features(self, X, exclude=None, slack=0.0):
+        """Contacts of the features at the minimum distance (within ``slack``)."""
+        X = np.atleast_2d(X)
+        if len(self.tri) == 0:
+            return [set() for _ in range(len(X))]
+        d, region = closest_on_triangles(X, self.A, self.B, self.C)
+        out = []
+        for i in range(len(X)):
+            dmin = d[i].min()
+            found = set()
+            for t in np.nonzero(d[i] <= dmin + slack)[0]:
+                c = self.feature_of(int(self.tri[t]), int(region[i, t]))
+                if exclude is None or c.key not in exclude:
+                    found.add(c)
+            out.append(found)
+        return out
+
+    def feature_of(self, t, region):
+        feats = self.feats
+        oi = int(feats.tri_obstacle[t])
+        verts = feats.tri_verts[t]
+        if region == 6:
+            return feats.facets[feats.tri_facet[t]].contact
+        if region >= 3:
+            i, j = {3: (0, 1), 4: (0, 2), 5: (1, 2)}[region]
+            a, b = sorted((int(verts[i]), int(verts[j])))
+            gi = feats.edge_of.get((oi, a, b))
+            if gi is not None:
+                return feats.edges[gi].contact
+            return feats.facets[feats.tri_facet[t]].contact
+        v = int(verts[region])
+        ci = feats.corner_of.get((oi, v))
+        if ci is not None:
+            return feats.corners[ci].contact
+        gi = feats.vertex_edge.get((oi, v))
+        if gi is not None:
+            return feats.edges[gi].contact
+        return feats.facets[feats.tri_facet[t]].contact
+
+
+# ----------------------------------------------------------------------------- patches
+
+@dataclass
+class _Patch:
+    contact: Contact
+    domain: Polygon
+    to3d: object            # (N, 2) -> (N, 3)
+    normal3d: object        # (N, 2) -> (N, 3) outward unit normal (into free space)
+    boundary_owner: object  # (u, v) on the domain boundary -> neighbouring patch key or None
+    kind: str
+    radius: float = 0.0
+    exclude: frozenset = frozenset()   # facets that cannot clip this patch (convexity)
+
+
+def _face_patch(fct, r, feats):
+    o, e1, e2, n = fct.origin, fct.e1, fct.e2, fct.normal
+
+    def to3d(uv):
+        uv = np.atleast_2d(uv)
+        return o + uv[:, :1] * e1 + uv[:, 1:2] * e2 + r * n
+
+    def normal3d(uv):
+        return np.broadcast_to(n, (len(np.atleast_2d(uv)), 3))
+
+    # a domain edge lies on a feature edge of this facet
+    def owner(p):
+        X = o + p[0] * e1 + p[1] * e2
+        for fe in feats.edges:
+            if fct is feats.facets[fe.facets[0]] or fct is feats.facets[fe.facets[1]]:
+                seg = fe.pb - fe.pa
+                t = np.clip((X - fe.pa) @ seg / (seg @ seg), 0, 1)
+                if np.linalg.norm(fe.pa + t * seg - X) < 1e-9 * (1 + np.linalg.norm(seg)):
+                    return fe
+        return None
+
+    me = feats.facets.index(fct)
+    excl = set()
+    for fe in feats.edges:
+        if fe.convex and me in fe.facets:
+            excl.update(fe.facets)
+    for cn in feats.corners:
+        if cn.convex and me in cn.facets:
+            excl.update(cn.facets)
+    excl.discard(me)
+    return _Patch(fct.contact, fct.polygon, to3d, normal3d, owner, "face", r, frozenset(excl))
+
+
+def _edge_patch(fe, r, feats):
+    n1 = feats.facets[fe.facets[0]].normal
+    n2 = feats.facets[fe.facets[1]].normal
+    t = fe.pb - fe.pa
+    L = float(np.linalg.norm(t))
+    t = t / L
+    w = n2 - (n2 @ n1) * n1
+    w /= np.linalg.norm(w)
+    phi = math.acos(max(-1.0, min(1.0, float(n1 @ n2))))
+
+    # parameters (s, a): s along the edge, a = r * phi arc length round it (metres)
+    def normal3d(sp):
+        sp = np.atleast_2d(sp)
+        ang = sp[:, 1:2] / r
+        return np.cos(ang) * n1 + np.sin(ang) * w
+
+    def to3d(sp):
+        sp = np.atleast_2d(sp)
+        return fe.pa + sp[:, :1] * t + r * normal3d(sp)
+
+    excl = set(fe.facets)
+    for v in (fe.a, fe.b):
+        ci = feats.corner_of.get((fe.obstacle, v))
+        if ci is not None and feats.corners[ci].convex:
+            excl.update(feats.corners[ci].facets)
+    return _Patch(fe.contact, box(0.0, 0.0, L, r * phi), to3d, normal3d, None, "edge", r,
+                  frozenset(excl))
+
+
+def _corner_patch(cn, r, feats):
+    normals = [feats.facets[f].normal for f in cn.facets]
+    m = np.mean(normals, axis=0)
+    m /= np.linalg.norm(m)
+    e1, e2 = _plane_basis(m)
+    # gnomonic coordinates scaled by r (metres)
+    pts = r * np.array([[(nn @ e1) / (nn @ m), (nn @ e2) / (nn @ m)] for nn in normals])
+    dom = shapely.MultiPoint(pts).convex_hull
+    if dom.geom_type != "Polygon" or dom.area <= 0:
+        return None
+
+    def normal3d(uv):
+        uv = np.atleast_2d(uv) / r
+        d = m + uv[:, :1] * e1 + uv[:, 1:2] * e2
+        return d / np.linalg.norm(d, axis=1)[:, None]
+
+    def to3d(uv):
+        return cn.point + r * normal3d(uv)
+
+    return _Patch(cn.contact, dom, to3d, normal3d, None, "vertex", r, frozenset(cn.facets))
+
+
+# ----------------------------------------------------------------------------- clipping
+
+def _clip(patch, field, cells, eps):
+    """Kept region of a patch domain: polygon(s) with vertices on the true boundary."""
+    import contourpy
+    minx, miny, maxx, maxy = patch.domain.bounds
+    span = max(maxx - minx, maxy - miny)
+    h = span / cells
+    # at least 8 cells per radius: clip curves have curvature radius >= r
+    h = min(h, max(field.r / 8.0, span / MAX_CELLS))
+    pad = 2 * h
+    xs = np.arange(minx - pad, maxx + pad + h, h)
+    ys = np.arange(miny - pad, maxy + pad + h, h)
+    XX, YY = np.meshgrid(xs, ys)
+    uv = np.stack([XX.ravel(), YY.ravel()], 1)
+    X3 = patch.to3d(uv)
+    field = field.restricted(X3, patch.exclude)
+    F = field.value(X3).reshape(XX.shape)
+    if np.all(F >= -eps):
+        kept = patch.domain
+    else:
+        gen = contourpy.contour_generator(xs, ys, F, fill_type="OuterOffset")
+        polys, offsets = gen.filled(-eps, np.inf)
+        rings_all = []
+        for pts, offs in zip(polys, offsets):
+            rings = [pts[offs[k]:offs[k + 1]] for k in range(len(offs) - 1)]
+            rings = [_refine_ring(r_, xs, ys, h, patch, field, eps) for r_ in rings]
+            rings_all.append(Polygon(rings[0], rings[1:]))
+        kept = shapely.union_all([shapely.make_valid(p) for p in rings_all]) \
+            if rings_all else Polygon()
+        kept = kept.intersection(patch.domain)
+    parts = [p for p in shapely.get_parts(kept) if p.geom_type == "Polygon" and
+             p.area > (1e-6 * h) ** 2 and p.area > 1e-8 * patch.domain.area]
+    return parts, h, field
+
+
+def _refine_ring(ring, xs, ys, h, patch, field, eps):
+    """Move contour vertices (on grid lines) onto f = -eps by bisection."""
+    ring = np.array(ring, float)
+    gx = (ring[:, 0] - xs[0]) / h
+    gy = (ring[:, 1] - ys[0]) / h
+    on_x = np.abs(gx - np.round(gx)) < 1e-7     # vertex on a vertical grid line
+    on_y = np.abs(gy - np.round(gy)) < 1e-7
+    lo = ring.copy()
+    hi = ring.copy()
+    vert = on_x & ~on_y
+    horiz = on_y & ~on_x
+    lo[vert, 1] = ys[0] + np.floor(gy[vert]) * h
+    hi[vert, 1] = lo[vert, 1] + h
+    lo[horiz, 0] = xs[0] + np.floor(gx[horiz]) * h
+    hi[horiz, 0] = lo[horiz, 0] + h
+    move = vert | horiz
+    if not np.any(move):
+        return ring
+    a, b = lo[move], hi[move]
+
+    def g(uv):
+        return field.value(patch.to3d(uv)) + eps
+
+    fa = g(a)
+    fb = g(b)
+    ok = (fa >= 0) != (fb >= 0)
+    for _ in range(44):
+        mid = 0.5 * (a + b)
+        fm = g(mid)
+        same = (fm >= 0) == (fa >= 0)
+        a = np.where(same[:, None], mid, a)
+        fa = np.where(same, fm, fa)
+        b = np.where(same[:, None], b, mid)
+    sel = np.nonzero(move)[0]
+    # keep the point on the kept side (f >= -eps)
+    best = np.where((fa >= 0)[:, None], a, b)
+    ring[sel[ok]] = best[ok]
+    return ring
+
+
+# ----------------------------------------------------------------------------- assembly
+
+def spatial_cspace(world, cells=DEFAULT_CELLS):
+    """Manifolds and adjacency of a point or sphere among polyhedra.
+
+    Parameters
+    ----------
+    world : World
+        A 3-D world.
+    cells : int
+        Grid cells across the longest side of each patch domain.
+
+    Returns
+    -------
+    (list of Manifold, list of (str, str))
+    """
+    from .cspace import Manifold, assign_ids
+    r = world.moving.radius
+    if r <= 0:
+        raise GeometryError(f"{world.source}: the 3-D C-space of a point robot is not "
+                            "computed by this release yet (use a sphere)")
+    feats = spatial_features(world)
+    field_ = _Field(world, feats)
+    tol = world.tol.length
+    eps = 10 * tol
+    patches = [_face_patch(f, r, feats) for f in feats.facets]
+    patches += [_edge_patch(e, r, feats) for e in feats.edges if e.convex]
+    patches += [p for p in (_corner_patch(c, r, feats) for c in feats.corners if c.convex)
+                if p is not None]
+    parts = []  # (patch, polygon, cell)
+    local_fields = []
+    for patch in patches:
+        polys, h, local = _clip(patch, field_, cells, eps)
+        for poly in polys:
+            parts.append((patch, poly, h))
+            local_fields.append(local)
+    # boundary chains of every part, labelled by the other contact
+    chains = []   # (part index, own contact, other contact or None, (N, 3) points)
+    for pi_, (patch, poly, h) in enumerate(parts):
+        dom_b = patch.domain.boundary
+        for ring in [poly.exterior, *poly.interiors]:
+            pts = np.asarray(ring.coords)[:-1]
+            if len(pts) < 2:
+                continue
+            mids = 0.5 * (pts + np.roll(pts, -1, axis=0))
+            on_dom = np.array([dom_b.distance(Point(m)) < 1e-6 * h for m in mids])
+            labels = []
+            X = patch.to3d(mids)
+            nearest = local_fields[pi_].nearest_features(X, exclude={patch.contact.key},
+                                                         slack=1e-3 * h)
+            for k in range(len(mids)):
+                if on_dom[k]:
+                    labels.append(None)
+                else:
+                    cands = sorted(nearest[k])
+                    labels.append(cands[0] if cands else None)
+            # split the ring into runs of equal label
+            n = len(labels)
+            start = next((k for k in range(n) if labels[k] != labels[k - 1]), None)
+            if start is None:
+                if labels[0] is not None:
+                    chains.append((pi_, patch.contact, labels[0],
+                                   patch.to3d(np.vstack([pts, pts[:1]])), True))
+                continue
+            k = start
+            while True:
+                lab = labels[k]
+                run = [k]
+                j = (k + 1) % n
+                while labels[j] == lab and j != start:
+                    run.append(j)
+                    j = (j + 1) % n
+                if lab is not None:
+                    idx = run + [(run[-1] + 1) % n]
+                    chains.append((pi_, patch.contact, lab, patch.to3d(pts[idx]), False))
+                k = j
+                if k == start:
+                    break
+    # two-contact curves: chains of the same contact pair that coincide
+    curves = []   # [pair, points, parts set, end points]
+    for pi_, own, other, pts3, closed in chains:
+        pair = frozenset([own, other])
+        placed = False
+        for cv in curves:
+            if cv[0] != pair:
+                continue
+            if _polyline_distance(cv[1], pts3) < 4 * parts[pi_][2] + 1e3 * tol:
+                cv[2].add(pi_)
+                placed = True
+                break
+        if not placed:
+            curves.append([pair, pts3, {pi_}, closed])
+    # three-contact points: where chain labels change along a part boundary
+    points = []   # [contacts, point, curve indices]
+    for ci, (pair, pts3, pset, closed) in enumerate(curves):
+        if closed:
+            continue
+        for end in (pts3[0], pts3[-1]):
+            others = [cj for cj, cv in enumerate(curves) if cj != ci and not cv[3]
+                      and min(np.linalg.norm(cv[1][0] - end), np.linalg.norm(cv[1][-1] - end))
+                      < 1e3 * tol + 4 * max(parts[p][2] for p in pset)]
+            contacts = set(pair)
+            for cj in others:
+                contacts |= set(curves[cj][0])
+            if len(contacts) < 3:
+                continue
+            cset = frozenset(contacts)
+            for pt in points:
+                if pt[0] == cset and np.linalg.norm(pt[1] - end) < 1e3 * tol + 1e-3 * world.scale:
+                    pt[2].add(ci)
+                    pt[2].update(others)
+                    break
+            else:
+                points.append([cset, end.copy(), {ci, *others}])
+    smooth_curve_pairs = []
+    genuine = []
+    for pt in points:
+        pt[1] = _solve3(world, feats, sorted(pt[0]), pt[1])
+        grads = np.array([_constraint3(world, feats, c, pt[1])[1] for c in pt[0]])
+        if np.linalg.matrix_rank(grads, tol=1e-6) >= 3:
+            genuine.append(pt)
+        else:
+            # a face and its own edge (or corner) both at distance r: the curves
+            # continue each other smoothly, there is no three-contact point
+            cis = sorted(pt[2])
+            smooth_curve_pairs.extend((a, b) for i, a in enumerate(cis) for b in cis[i + 1:])
+    merged = []
+    for pt in genuine:
+        for q in merged:
+            if q[0] == pt[0] and np.linalg.norm(q[1] - pt[1]) < 1e3 * tol:
+                q[2] |= pt[2]
+                break
+        else:
+            merged.append(pt)
+    points = merged
+    # free components (voxel flood fill) and the free side of each part
+    comp_of_part, n_free, free_info = _free_components(world, field_, parts)
+    # records and ids
+    recs = []
+    for k in range(n_free):
+        geo = {"type": "region", "bounded": k != 0}
+        if k != 0:
+            geo["representative_point"] = [float(v) for v in free_info[k]]
+        recs.append(((), 3, (0 if k == 0 else 1, k), geo))
+    part_rec = []
+    for pi_, (patch, poly, h) in enumerate(parts):
+        rp = poly.representative_point()
+        X = patch.to3d(np.array([[rp.x, rp.y]]))[0]
+        geo = {"type": f"{patch.kind}-patch",
+               "area": float(_patch_area(patch, poly)),
+               "representative_point": [float(v) for v in X],
+               "samples": [[float(v) for v in p] for p in
+                           patch.to3d(_interior_samples(poly))],
+               "boundary": [[float(v) for v in p] for p in
+                            patch.to3d(np.asarray(poly.exterior.coords)[::1 if patch.kind ==
+                                                                        "face" else max(
+                                1, len(poly.exterior.coords) // 48)])]}
+        if patch.kind == "face" and poly.interiors:
+            geo["holes"] = [[[float(v) for v in p] for p in
+                             patch.to3d(np.asarray(h.coords))] for h in poly.interiors]
+        part_rec.append(len(recs))
+        recs.append(((patch.contact,), 2, (tuple(np.round(X, 12)),), geo))
+    curve_rec = []
+    for pair, pts3, pset, closed in curves:
+        step = max(1, len(pts3) // 32)
+        geo = {"type": "curve", "closed": bool(closed),
+               "points": [[float(v) for v in p] for p in pts3[::step]] +
+               ([] if (len(pts3) - 1) % step == 0 else [[float(v) for v in pts3[-1]]])}
+        curve_rec.append(len(recs))
+        recs.append((tuple(sorted(pair)), 1, (tuple(np.round(pts3[len(pts3) // 2], 12)),),
+                     geo))
+    point_rec = []
+    for cset, pt, _ in points:
+        point_rec.append(len(recs))
+        recs.append((tuple(sorted(cset)), 0, (tuple(np.round(pt, 12)),),
+                     {"type": "point", "point": [float(v) for v in pt]}))
+    ids = assign_ids(recs)
+    manifolds = [Manifold(ids[i], dim, contacts, geo) for i, (contacts, dim, _, geo)
+                 in enumerate(recs)]
+    adj = set()
+
+    def link(i, j):
+        a, b = ids[i], ids[j]
+        if a != b:
+            adj.add((a, b) if a < b else (b, a))
+
+    for pi_ in range(len(parts)):
+        link(part_rec[pi_], comp_of_part[pi_])
+    for ci, (pair, pts3, pset, closed) in enumerate(curves):
+        for pi_ in pset:
+            link(curve_rec[ci], part_rec[pi_])
+        # the patch of each contact of the pair that the curve bounds
+        for pj, (patch, poly, h) in enumerate(parts):
+            if patch.contact in pair and pj not in pset:
+                X = patch.to3d(np.asarray(poly.exterior.coords))
+                if _polyline_distance(X, pts3) < 1e3 * tol + 4 * h:
+                    link(curve_rec[ci], part_rec[pj])
+    for k, (cset, pt, cis) in enumerate(points):
+        for ci in cis:
+            link(point_rec[k], curve_rec[ci])
+    for a, b in smooth_curve_pairs:
+        link(curve_rec[a], curve_rec[b])
+    # smooth junctions between patches (a face and the cylinder of its edge, ...)
+    for pa in range(len(parts)):
+        for pb in range(pa + 1, len(parts)):
+            ka, kb = parts[pa][0].kind, parts[pb][0].kind
+            if ka == kb:
+                continue
+            if _smooth_neighbours(parts[pa], parts[pb], feats, tol):
+                link(part_rec[pa], part_rec[pb])
+    manifolds.sort(key=lambda m: (bool(m.contacts), -m.dimension, m.id))
+    return manifolds, sorted(adj)
+
+
+def _patch_area(patch, poly):
+    """Surface area of a part.
+
+    Face and edge parameters are isometric (plane coordinates; length along
+    the edge and arc length round it), so the area is the domain's.  A corner
+    patch uses the gnomonic Jacobian ``(1 + |u/r|^2)^(-3/2)`` integrated with
+    a 3-point rule on a fine triangulation of the domain.
+    """
+    if patch.kind in ("face", "edge"):
+        return float(poly.area)
+
+    def solid_angle(ring):
+        P = patch.normal3d(np.asarray(ring.coords)[:-1])
+        p0 = P[0]
+        total = 0.0
+        for a, b in zip(P[1:-1], P[2:]):
+            num = p0 @ np.cross(a, b)
+            den = 1.0 + p0 @ a + a @ b + b @ p0
+            total += 2.0 * math.atan2(num, den)
+        return abs(total)
+
+    omega = solid_angle(poly.exterior) - sum(solid_angle(h) for h in poly.interiors)
+    return patch.radius ** 2 * omega
+
+
+def _interior_samples(poly, k=9):
+    """Up to ``k`` points well inside a polygon (deterministic grid)."""
+    inner = poly.buffer(-0.05 * math.sqrt(poly.area)) if poly.area > 0 else poly
+    if inner.is_empty:
+        inner = poly
+    minx, miny, maxx, maxy = inner.bounds
+    out = [np.array(poly.representative_point().coords[0])]
+    for x in np.linspace(minx, maxx, 5)[1:-1]:
+        for y in np.linspace(miny, maxy, 5)[1:-1]:
+            if inner.contains(Point(x, y)):
+                out.append(np.array([x, y]))
+    return np.array(out[:k])
+
+
+def _polyline_distance(P, Q):
+    a = LineString(P) if len(P) > 1 else Point(P[0])
+    b = LineString(Q) if len(Q) > 1 else Point(Q[0])
+    # 3-D: compare vertex sets both ways
+    da = min(np.min(np.linalg.norm(Q - p, axis=1)) for p in P[:: max(1, len(P) // 8)])
+    db = min(np.min(np.linalg.norm(P - q, axis=1)) for q in Q[:: max(1, len(Q) // 8)])
+    del a, b
+    return max(da, db)
+
+
+def _smooth_neighbours(pa, pb, feats, tol):
+    """A face or corner patch and an edge cylinder of that face/corner that meet."""
+    (p1, poly1, h1), (p2, poly2, h2) = pa, pb
+    c1, c2 = p1.contact, p2.contact
+    keys = {c1.type: c1, c2.type: c2}
+    if "edge" not in keys:
+        return False
+    edge = feats.edges[[e.contact.key for e in feats.edges].index(keys["edge"].key)]
+    other = keys.get("face") or keys.get("vertex")
+    if other is None:
+        return False
+    if other.type == "face":
+        fidx = [f.contact.key for f in feats.facets].index(other.key)
+        if fidx not in edge.facets:
+            return False
+    else:
+        if other.key not in (f"P{edge.obstacle}.{edge.a}", f"P{edge.obstacle}.{edge.b}"):
+            return False
+    X1 = p1.to3d(np.asarray(poly1.exterior.coords))
+    X2 = p2.to3d(np.asarray(poly2.exterior.coords))
+    d = np.min(np.linalg.norm(X1[:, None, :] - X2[None, ::max(1, len(X2) // 64), :], axis=2))
+    return d < 1e3 * tol + 2 * max(h1, h2)
+
+
+def _constraint3(world, feats, contact, X):
+    r = world.moving.radius
+    if contact.type == "face":
+        n = np.asarray(contact.normal)
+        return float(n @ X - contact.offset - r), n
+    if contact.type == "vertex":
+        u = X - np.asarray(contact.point)
+        return float(np.linalg.norm(u) - r), u / max(np.linalg.norm(u), 1e-300)
+    pts = np.asarray(dict(contact.extra)["points"]).reshape(2, 3)
+    t = pts[1] - pts[0]
+    t /= np.linalg.norm(t)
+    u = X - pts[0]
+    u = u - (u @ t) * t
+    return float(np.linalg.norm(u) - r), u / max(np.linalg.norm(u), 1e-300)
+
+
+def _solve3(world, feats, contacts, X0):
+    """Gauss-Newton on the contacts' constraint functions from X0 (kept if it fails)."""
+    X = np.array(X0, float)
+    for _ in range(30):
+        vals, grads = zip(*(_constraint3(world, feats, c, X) for c in contacts))
+        J = np.array(grads)
+        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(vals))):
+            return np.array(X0, float)
+        step, *_ = np.linalg.lstsq(J, -np.array(vals), rcond=None)
+        if np.linalg.norm(step) > 0.1 * world.scale:
+            return np.array(X0, float)
+        X = X + step
+        if np.linalg.norm(step) < 1e-14 * world.scale:
+            break
+    return X
+
+
+def _free_components(world, field_, parts, target_cells=48):
+    """Label free space by flood fill of safely-free voxels; map part probes to labels.
+
+    Returns
+    -------
+    comp_of_part : list of int
+        Record index of the free component on each part's free side (0 = unbounded).
+    n_free : int
+    info : dict
+        Representative points of bounded components.
+    """
+    from scipy import ndimage
+    r = world.moving.radius
+    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0) - 2 * r - 1e-3 * world.scale
+    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0) + 2 * r + 1e-3 * world.scale
+    h = float(np.max(hi - lo)) / target_cells
+    axes = [np.arange(lo[k] + h / 2, hi[k], h) for k in range(3)]
+    G = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    f = field_.value(G).reshape(len(axes[0]), len(axes[1]), len(axes[2]))
+    free = f > h * math.sqrt(3) / 2
+    labels, n = ndimage.label(free)
+    border = set(np.unique(np.concatenate([labels[0].ravel(), labels[-1].ravel(),
+                                           labels[:, 0].ravel(), labels[:, -1].ravel(),
+                                           labels[:, :, 0].ravel(),
+                                           labels[:, :, -1].ravel()]))) - {0}
+    order = {}
+    for lab in sorted(border):
+        order[lab] = 0
+    k = 1
+    info = {}
+    for lab in range(1, n + 1):
+        if lab not in order:
+            order[lab] = k
+            idx = np.argwhere(labels == lab)[0]
+            info[k] = [axes[d][idx[d]] for d in range(3)]
+            k += 1
+    comp = []
+    for patch, poly, hp in parts:
+        rp = poly.representative_point()
+        uv = np.array([[rp.x, rp.y]])
+        X = patch.to3d(uv)[0] + 1.5 * h * patch.normal3d(uv)[0]
+        idx = np.clip(np.round((X - lo - h / 2) / h).astype(int), 0,
+                      np.array(labels.shape) - 1)
+        best = 0
+        sl = tuple(slice(max(0, i - 2), i + 3) for i in idx)
+        cand = labels[sl]
+        vals = cand[cand > 0]
+        if len(vals):
+            best = order[int(np.bincount(vals).argmax())]
+        comp.append(best)
+    return comp, max(1, k), info

@@ -1,0 +1,250 @@
+"""3-D worlds: sphere among polyhedra, checked against trimesh's exact closest points,
+fcl signed distances and analytic areas (Steiner's formula, shapely footprints)."""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+
+import fcl
+import numpy as np
+import pytest
+import shapely
+import trimesh
+from shapely.geometry import Point, Polygon, box
+
+from featuregraph.geometry.cspace import compute_cspace
+from featuregraph.geometry.formats import validate_document
+from featuregraph.geometry.world import load_world, world_from_dict
+from featuregraph.worlds import bundled_world_paths
+
+
+@lru_cache(maxsize=None)
+def bundled(name):
+    world = load_world(bundled_world_paths()[name])
+    return world, compute_cspace(world)
+
+
+def _fcl_objects(world):
+    out = []
+    for ob in world.obstacles:
+        m = ob.trimesh()
+        faces = np.hstack([np.full((len(m.faces), 1), 3), m.faces]).ravel()
+        out.append(fcl.CollisionObject(fcl.Convex(m.vertices, len(m.faces), faces),
+                                       fcl.Transform()))
+    return out
+
+
+def _touching(world, X, tol):
+    """Contact keys touching a sphere at X, from trimesh's exact closest points.
+
+    The closest point is classified against the mesh itself: a corner vertex where
+    three or more planes meet, an edge between two non-coplanar faces, or a facet."""
+    r = world.moving.radius
+    keys = set()
+    for oi, ob in enumerate(world.obstacles):
+        mesh = ob.trimesh()
+        cp, dist, tri = trimesh.proximity.closest_point(mesh, X[None, :])
+        if abs(dist[0] - r) > tol:
+            continue
+        p = cp[0]
+        near_v = np.nonzero(np.linalg.norm(mesh.vertices - p, axis=1) < tol)[0]
+        normals = {tuple(np.round(mesh.face_normals[f], 9)) for v in near_v
+                   for f in mesh.vertex_faces[v] if f >= 0}
+        if len(near_v) and len(normals) >= 3:
+            keys.add(f"P{oi}.{int(near_v[0])}")
+            continue
+        edge_hit = None
+        for (a, b), (f1, f2) in zip(mesh.face_adjacency_edges, mesh.face_adjacency):
+            if np.allclose(mesh.face_normals[f1], mesh.face_normals[f2], atol=1e-9):
+                continue
+            pa, pb = mesh.vertices[a], mesh.vertices[b]
+            t = np.clip((p - pa) @ (pb - pa) / ((pb - pa) @ (pb - pa)), 0, 1)
+            if np.linalg.norm(pa + t * (pb - pa) - p) < tol:
+                edge_hit = (min(a, b), max(a, b))
+        if edge_hit is not None:
+            keys.add(("edge", oi, edge_hit))
+            continue
+        keys.add(("face", oi, tuple(np.round(mesh.face_normals[tri[0]], 9))))
+    return keys
+
+
+def _declared(world, m):
+    """The same vocabulary for a manifold's declared contacts."""
+    out = set()
+    for c in m.contacts:
+        if c.type == "vertex":
+            out.add(c.key)
+        elif c.type == "edge":
+            a, b = dict(c.extra)["vertices"]
+            out.add(("edge", c.obstacle, (a, b)))
+        else:
+            out.add(("face", c.obstacle, tuple(np.round(c.normal, 9))))
+    return out
+
+
+def _edge_keys_match(got, want):
+    """An edge contact names a maximal edge; the classifier names the mesh edge on it."""
+    def norm(keys):
+        out = set()
+        for k in keys:
+            out.add(k[:2] if isinstance(k, tuple) and k[0] == "edge" else k)
+        return out
+    return norm(got) == norm(want)
+
+
+def check_spatial(world, cs):
+    tol = world.tol.sample
+    r = world.moving.radius
+    objs = _fcl_objects(world)
+    shrunk = fcl.Sphere(r - 1e-6 * world.scale)
+
+    def no_penetration(X):
+        s = fcl.CollisionObject(shrunk, fcl.Transform(np.asarray(X, float)))
+        for o in objs:
+            hit = fcl.collide(o, s, fcl.CollisionRequest(), fcl.CollisionResult())
+            assert hit == 0, (X, "penetrates")
+
+    for m in cs.manifolds:
+        if m.is_free:
+            continue
+        want = _declared(world, m)
+        if m.dimension == 2:
+            pts = m.geometry["samples"]
+        elif m.dimension == 1:
+            P = np.asarray(m.geometry["points"])
+            pts = P[1:-1] if len(P) > 2 else P
+        else:
+            pts = [m.geometry["point"]]
+        for X in pts:
+            X = np.asarray(X, float)
+            no_penetration(X)
+            got = _touching(world, X, tol)
+            if m.dimension == 2:
+                assert _edge_keys_match(got, want), (m.id, X, got, want)
+            else:
+                assert _edge_keys_match(got & want, want) or \
+                    _edge_keys_match(want, got), (m.id, X, got, want)
+
+
+def check_graph(cs):
+    import networkx as nx
+    g = cs.graph()
+    assert nx.is_connected(g)
+    by = cs.by_id()
+    for m in cs.manifolds:
+        nbrs = [by[n] for n in g.neighbors(m.id)]
+        if m.dimension == 2:
+            assert any(n.is_free for n in nbrs), m.id
+        if len(m.contacts) >= 2:
+            assert any(set(n.contact_keys) < set(m.contact_keys) for n in nbrs), m.id
+
+
+@pytest.mark.parametrize("name", ["guarded-corner", "wedge-ramp"])
+def test_bundled_spatial_manifolds(name):
+    world, cs = bundled(name)
+    check_spatial(world, cs)
+    check_graph(cs)
+    doc = json.loads(json.dumps(cs.to_json()))
+    validate_document(doc, "cspace")
+
+
+def test_guarded_corner_structure_and_areas():
+    world, cs = bundled("guarded-corner")
+    r = world.moving.radius
+    by = cs.by_id()
+    # the table top minus the two walls' footprints grown by r (walls are taller than r)
+    fp = shapely.union_all([box(-0.1, -0.1, 0.1, -0.08), box(0.07, -0.08, 0.09, 0.1)])
+    want = box(-0.12, -0.12, 0.12, 0.12).difference(fp.buffer(r, quad_segs=2048)).area
+    assert by["F0.10"].geometry["area"] == pytest.approx(want, rel=1e-4)
+    # the inner face of wall-x is interrupted by wall-y: two pieces of its
+    # line with the table
+    assert {"F0.10+F1.6#0", "F0.10+F1.6#1"} <= set(by)
+    # the two three-contact corners of Fig 9.2 (table, wall-x, each face of wall-y)
+    corners = sorted(tuple(np.round(m.geometry["point"], 12))
+                     for m in cs.manifolds if len(m.contacts) == 3)
+    assert corners == [(0.065, -0.075, 0.005), (0.095, -0.075, 0.005)]
+    # a table corner is an exact sphere octant
+    assert by["P0.0"].geometry["area"] == pytest.approx(math.pi * r * r / 2, rel=1e-12)
+
+
+def test_single_box_steiner_formula():
+    """One box: 6 faces, 12 edge cylinders, 8 corner octants, nothing clipped; the
+    total area is Steiner's A + r * sum(L * pi/2) + 4 pi r^2."""
+    size = np.array([0.3, 0.2, 0.1])
+    r = 0.02
+    doc = {"format": "featuregraph.world", "version": 1, "name": "box", "dimension": 3,
+           "moving": {"shape": "sphere", "radius": r},
+           "obstacles": [{"name": "b", "box": {"center": [0.0, 0.0, 0.0],
+                                               "size": size.tolist(),
+                                               "rpy": [0.3, -0.2, 0.5]}}],
+           "start": {"pose": [1.0, 1.0, 1.0], "sigma": [0, 0, 0]}, "friction": 0.1,
+           "controller": {"type": "generalized-damper", "damping": [1, 1, 1],
+                          "cone_half_angle_deg": 5},
+           "actions": [{"name": "a", "force": [0, 0, 0]}],
+           "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}}
+    world = world_from_dict(doc)
+    cs = compute_cspace(world)
+    counts = cs.counts()
+    assert counts["1-contact"] == 26 and counts["free"] == 1 and "2-contact" not in counts
+    total = sum(m.geometry["area"] for m in cs.manifolds if m.contacts)
+    sx, sy, sz = size
+    A = 2 * (sx * sy + sy * sz + sx * sz)
+    steiner = A + r * 4 * (sx + sy + sz) * math.pi / 2 + 4 * math.pi * r * r
+    assert total == pytest.approx(steiner, rel=1e-9)
+    check_spatial(world, cs)
+    check_graph(cs)
+
+
+def test_point_robot_3d_is_a_clear_error():
+    from featuregraph.geometry.errors import GeometryError
+    world, _ = bundled("guarded-corner")
+    doc = json.loads(json.dumps(world.document))
+    doc["moving"] = {"shape": "point"}
+    w = world_from_dict(doc)
+    with pytest.raises(GeometryError, match="point robot"):
+        compute_cspace(w)
+
+
+@pytest.mark.parametrize("name", ["guarded-corner", "wedge-ramp"])
+def test_true_boundary_points_lie_on_face_manifolds(name):
+    """Random points of the true C-obstacle boundary over obstacle faces (a surface
+    point pushed out by r along its normal, kept when no obstacle is closer than r)
+    lie inside the region of a face manifold of that face."""
+    world, cs = bundled(name)
+    r = world.moving.radius
+    tol = world.tol.sample
+    meshes = [ob.trimesh() for ob in world.obstacles]
+    by_key = {}
+    for m in cs.manifolds:
+        if len(m.contacts) == 1 and m.contacts[0].type == "face":
+            by_key.setdefault(m.contacts[0].key, []).append(m)
+    checked = 0
+    for oi, mesh in enumerate(meshes):
+        facet_of = {}
+        for g in mesh.facets:
+            for t in g:
+                facet_of[int(t)] = int(min(g))
+        pts, tri = trimesh.sample.sample_surface(mesh, 200, seed=oi)
+        for p, t in zip(pts, tri):
+            n = mesh.face_normals[t]
+            X = p + r * n
+            if any(trimesh.proximity.closest_point(mm, X[None])[1][0] < r - tol or
+                   bool(mm.contains(X[None])[0]) for mm in meshes):
+                continue
+            key = f"F{oi}.{facet_of.get(int(t), int(t))}"
+            e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(n, e1)
+            uv = np.array([X @ e1, X @ e2])
+            inside = False
+            for m in by_key.get(key, []):
+                B = np.asarray(m.geometry["boundary"])
+                holes = [np.asarray(h) for h in m.geometry.get("holes", [])]
+                poly = Polygon(np.c_[B @ e1, B @ e2], [np.c_[h @ e1, h @ e2] for h in holes])
+                if poly.buffer(r / 2).contains(Point(uv)):
+                    inside = True
+            assert inside, (name, key, X)
+            checked += 1
+    assert checked > 100
