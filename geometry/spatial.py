@@ -40,7 +40,6 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 
 from .contacts import Contact
-from .errors import GeometryError
 from .mesh3d import closest_on_triangles, winding_numbers
 
 __all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CELLS",
@@ -302,9 +301,10 @@ class _Field:
     def value(self, X):
         X = np.atleast_2d(X)
         if len(self.tri) == 0:
-            return np.full(len(X), np.inf)
-        d, _ = closest_on_triangles(X, self.A, self.B, self.C)
-        f = d.min(axis=1) - self.r
+            f = np.full(len(X), np.inf)
+        else:
+            d, _ = closest_on_triangles(X, self.A, self.B, self.C)
+            f = d.min(axis=1) - self.r
         for mesh in self.meshes:
             inside = winding_numbers(X, mesh.vertices, mesh.faces) > 0.5
             f = np.where(inside, -1.0, f)
@@ -362,6 +362,14 @@ class _Patch:
     kind: str
     radius: float = 0.0
     exclude: frozenset = frozenset()   # facets that cannot clip this patch (convexity)
+    probe: float = 0.0                 # point robots: test just off the surface
+    own: frozenset = frozenset()       # keys of the patch's own feature and its sub-features
+
+    def probe3d(self, uv):
+        """Where the inside test is evaluated: on the patch, or (for a point robot)
+        ``probe`` along its free normal."""
+        X = self.to3d(uv)
+        return X if self.probe == 0 else X + self.probe * self.normal3d(uv)
 
 
 def _face_patch(fct, r, feats):
@@ -457,13 +465,14 @@ def _clip(patch, field, cells, eps):
     span = max(maxx - minx, maxy - miny)
     h = span / cells
     # at least 8 cells per radius: clip curves have curvature radius >= r
-    h = min(h, max(field.r / 8.0, span / MAX_CELLS))
+    if field.r > 0:
+        h = min(h, max(field.r / 8.0, span / MAX_CELLS))
     pad = 2 * h
     xs = np.arange(minx - pad, maxx + pad + h, h)
     ys = np.arange(miny - pad, maxy + pad + h, h)
     XX, YY = np.meshgrid(xs, ys)
     uv = np.stack([XX.ravel(), YY.ravel()], 1)
-    X3 = patch.to3d(uv)
+    X3 = patch.probe3d(uv)
     field = field.restricted(X3, patch.exclude)
     F = field.value(X3).reshape(XX.shape)
     if np.all(F >= -eps):
@@ -505,7 +514,7 @@ def _refine_ring(ring, xs, ys, h, patch, field, eps):
     a, b = lo[move], hi[move]
 
     def g(uv):
-        return field.value(patch.to3d(uv)) + eps
+        return field.value(patch.probe3d(uv)) + eps
 
     fa = g(a)
     fb = g(b)
@@ -542,17 +551,21 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
     """
     from .cspace import Manifold, assign_ids
     r = world.moving.radius
-    if r <= 0:
-        raise GeometryError(f"{world.source}: the 3-D C-space of a point robot is not "
-                            "computed by this release yet (use a sphere)")
     feats = spatial_features(world)
     field_ = _Field(world, feats)
     tol = world.tol.length
     eps = 10 * tol
     patches = [_face_patch(f, r, feats) for f in feats.facets]
-    patches += [_edge_patch(e, r, feats) for e in feats.edges if e.convex]
-    patches += [p for p in (_corner_patch(c, r, feats) for c in feats.corners if c.convex)
-                if p is not None]
+    if r > 0:
+        patches += [_edge_patch(e, r, feats) for e in feats.edges if e.convex]
+        patches += [p for p in (_corner_patch(c, r, feats) for c in feats.corners
+                                if c.convex) if p is not None]
+    else:
+        for p in patches:
+            p.probe = 1e3 * tol
+            me = [f.contact.key for f in feats.facets].index(p.contact.key)
+            p.own = frozenset([e.contact.key for e in feats.edges if me in e.facets] +
+                              [c.contact.key for c in feats.corners if me in c.facets])
     parts = []  # (patch, polygon, cell)
     local_fields = []
     for patch in patches:
@@ -562,6 +575,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
             local_fields.append(local)
     # boundary chains of every part, labelled by the other contact
     chains = []   # (part index, own contact, other contact or None, (N, 3) points)
+    transitions = []  # (contacts, position, chain a, chain b)
     for pi_, (patch, poly, h) in enumerate(parts):
         dom_b = patch.domain.boundary
         for ring in [poly.exterior, *poly.interiors]:
@@ -571,9 +585,11 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
             mids = 0.5 * (pts + np.roll(pts, -1, axis=0))
             on_dom = np.array([dom_b.distance(Point(m)) < 1e-6 * h for m in mids])
             labels = []
-            X = patch.to3d(mids)
-            nearest = local_fields[pi_].nearest_features(X, exclude={patch.contact.key},
-                                                         slack=1e-3 * h)
+            # (a point robot is labelled from just off its face: there the face of
+            # the other obstacle, not its edge, is nearest)
+            X = patch.probe3d(mids)
+            nearest = local_fields[pi_].nearest_features(
+                X, exclude={patch.contact.key} | set(patch.own), slack=1e-3 * h)
             for k in range(len(mids)):
                 if on_dom[k]:
                     labels.append(None)
@@ -589,6 +605,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
                                    patch.to3d(np.vstack([pts, pts[:1]])), True))
                 continue
             k = start
+            runs = []   # (label, chain index or None, first vertex, last vertex)
             while True:
                 lab = labels[k]
                 run = [k]
@@ -596,48 +613,43 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
                 while labels[j] == lab and j != start:
                     run.append(j)
                     j = (j + 1) % n
+                idx = run + [(run[-1] + 1) % n]
                 if lab is not None:
-                    idx = run + [(run[-1] + 1) % n]
-                    chains.append((pi_, patch.contact, lab, patch.to3d(pts[idx]), False))
+                    chains.append((pi_, patch.contact, lab,
+                                   _project_pair(world, feats, (patch.contact, lab),
+                                                 patch.to3d(pts[idx])), False))
+                    runs.append((lab, len(chains) - 1, idx[0], idx[-1]))
+                else:
+                    runs.append((None, None, idx[0], idx[-1]))
                 k = j
                 if k == start:
                     break
+            # where the label changes from one feature to another, the part's own
+            # contact and both labels hold: a three-contact point
+            for (la, ca, _, enda), (lb, cb, startb, _) in zip(runs, runs[1:] + runs[:1]):
+                if la is not None and lb is not None and la != lb:
+                    transitions.append((frozenset([patch.contact, la, lb]),
+                                        patch.to3d(pts[startb:startb + 1])[0], ca, cb))
     # two-contact curves: chains of the same contact pair that coincide
-    curves = []   # [pair, points, parts set, end points]
-    for pi_, own, other, pts3, closed in chains:
+    curves = []   # [pair, points, parts set, closed]
+    curve_of_chain = {}
+    for ch, (pi_, own, other, pts3, closed) in enumerate(chains):
         pair = frozenset([own, other])
         placed = False
-        for cv in curves:
+        for ci, cv in enumerate(curves):
             if cv[0] != pair:
                 continue
             if _polyline_distance(cv[1], pts3) < 4 * parts[pi_][2] + 1e3 * tol:
                 cv[2].add(pi_)
+                curve_of_chain[ch] = ci
                 placed = True
                 break
         if not placed:
+            curve_of_chain[ch] = len(curves)
             curves.append([pair, pts3, {pi_}, closed])
-    # three-contact points: where chain labels change along a part boundary
-    points = []   # [contacts, point, curve indices]
-    for ci, (pair, pts3, pset, closed) in enumerate(curves):
-        if closed:
-            continue
-        for end in (pts3[0], pts3[-1]):
-            others = [cj for cj, cv in enumerate(curves) if cj != ci and not cv[3]
-                      and min(np.linalg.norm(cv[1][0] - end), np.linalg.norm(cv[1][-1] - end))
-                      < 1e3 * tol + 4 * max(parts[p][2] for p in pset)]
-            contacts = set(pair)
-            for cj in others:
-                contacts |= set(curves[cj][0])
-            if len(contacts) < 3:
-                continue
-            cset = frozenset(contacts)
-            for pt in points:
-                if pt[0] == cset and np.linalg.norm(pt[1] - end) < 1e3 * tol + 1e-3 * world.scale:
-                    pt[2].add(ci)
-                    pt[2].update(others)
-                    break
-            else:
-                points.append([cset, end.copy(), {ci, *others}])
+    # three-contact points from the label transitions, refined and merged below
+    points = [[cset, pos.copy(), {curve_of_chain[ca], curve_of_chain[cb]}]
+              for cset, pos, ca, cb in transitions]
     smooth_curve_pairs = []
     genuine = []
     for pt in points:
@@ -653,12 +665,13 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
     merged = []
     for pt in genuine:
         for q in merged:
-            if q[0] == pt[0] and np.linalg.norm(q[1] - pt[1]) < 1e3 * tol:
+            if q[0] == pt[0] and np.linalg.norm(q[1] - pt[1]) < 1e5 * tol:
                 q[2] |= pt[2]
                 break
         else:
             merged.append(pt)
     points = merged
+    lines, corners0 = ([], []) if r > 0 else _point_robot_features(world, feats, field_, tol)
     # free components (voxel flood fill) and the free side of each part
     comp_of_part, n_free, free_info = _free_components(world, field_, parts)
     # records and ids
@@ -695,6 +708,14 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
         curve_rec.append(len(recs))
         recs.append((tuple(sorted(pair)), 1, (tuple(np.round(pts3[len(pts3) // 2], 12)),),
                      geo))
+    line_rec = []
+    for contacts, (a, b), _ in lines:
+        line_rec.append(len(recs))
+        recs.append((contacts, 1, (tuple(np.round(0.5 * (a + b), 12)),),
+                     {"type": "segment", "start": [float(v) for v in a],
+                      "end": [float(v) for v in b]}))
+    for contacts, pt in corners0:
+        points.append([frozenset(contacts), pt, set()])
     point_rec = []
     for cset, pt, _ in points:
         point_rec.append(len(recs))
@@ -726,6 +747,24 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
             link(point_rec[k], curve_rec[ci])
     for a, b in smooth_curve_pairs:
         link(curve_rec[a], curve_rec[b])
+    # point robots: edges and concave edges bound the faces they belong to; corners
+    # end the edges and curves that meet there
+    for li, (contacts, (a, b), face_keys) in enumerate(lines):
+        seg = np.array([a, 0.5 * (a + b), b])
+        for pj, (patch, poly, h) in enumerate(parts):
+            if patch.contact.key in face_keys:
+                X = patch.to3d(np.asarray(poly.exterior.coords))
+                if _polyline_distance(seg, X) < 1e3 * tol + 2 * h:
+                    link(line_rec[li], part_rec[pj])
+        for k, (cset, pt, _) in enumerate(points):
+            if min(np.linalg.norm(pt - a), np.linalg.norm(pt - b)) < 1e3 * tol:
+                link(line_rec[li], point_rec[k])
+    if r == 0:
+        for k, (cset, pt, _) in enumerate(points):
+            for ci, (pair, pts3, pset, closed) in enumerate(curves):
+                if min(np.linalg.norm(pts3[0] - pt), np.linalg.norm(pts3[-1] - pt)) < \
+                        1e3 * tol + 4 * max(parts[q][2] for q in pset):
+                    link(point_rec[k], curve_rec[ci])
     # smooth junctions between patches (a face and the cylinder of its edge, ...)
     for pa in range(len(parts)):
         for pb in range(pa + 1, len(parts)):
@@ -736,6 +775,73 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
                 link(part_rec[pa], part_rec[pb])
     manifolds.sort(key=lambda m: (bool(m.contacts), -m.dimension, m.id))
     return manifolds, sorted(adj)
+
+
+def _point_robot_features(world, feats, field_, tol, samples=256):
+    """Point robot: kept pieces of edges (1-D) and corners (0-D).
+
+    A convex edge is a one-contact manifold, a concave edge the two-contact line
+    of its two faces; a convex corner a one-contact point, a corner whose edges
+    are all concave the point of all its faces.  A piece is kept where a probe
+    just off the surface, along the bisector of the face normals, is outside
+    every obstacle; its ends are found by bisection.
+    """
+    delta = 1e3 * tol
+    lines = []
+    for fe in feats.edges:
+        n1 = feats.facets[fe.facets[0]].normal
+        n2 = feats.facets[fe.facets[1]].normal
+        bis = n1 + n2
+        bis /= np.linalg.norm(bis)
+        d = fe.pb - fe.pa
+
+        def inside(t):
+            return field_.value(fe.pa + np.outer(t, d) + delta * bis) < 0
+
+        ts = np.linspace(0.0, 1.0, samples + 1)
+        ins = inside(ts)
+        face_keys = {feats.facets[fe.facets[0]].contact.key,
+                     feats.facets[fe.facets[1]].contact.key}
+        contacts = (fe.contact,) if fe.convex else tuple(sorted(
+            [feats.facets[fe.facets[0]].contact, feats.facets[fe.facets[1]].contact]))
+        k = 0
+        while k <= samples:
+            if ins[k]:
+                k += 1
+                continue
+            j = k
+            while j + 1 <= samples and not ins[j + 1]:
+                j += 1
+            lo = ts[k] if k == 0 else _bisect_t(inside, ts[k - 1], ts[k])
+            hi = ts[j] if j == samples else _bisect_t(inside, ts[j + 1], ts[j])
+            if (hi - lo) * np.linalg.norm(d) > 10 * tol:
+                lines.append((contacts, (fe.pa + lo * d, fe.pa + hi * d), face_keys))
+            k = j + 1
+    corners = []
+    for cn in feats.corners:
+        inc = [feats.edges[g] for g in cn.edges]
+        if not (cn.convex or all(not e.convex for e in inc)):
+            continue
+        nsum = np.sum([feats.facets[f].normal for f in cn.facets], axis=0)
+        nsum /= np.linalg.norm(nsum)
+        if field_.value(cn.point + delta * nsum)[0] < 0:
+            continue
+        contacts = (cn.contact,) if cn.convex else tuple(sorted(
+            feats.facets[f].contact for f in cn.facets))
+        corners.append((contacts, cn.point.copy()))
+    return lines, corners
+
+
+def _bisect_t(inside, t_in, t_out, iters=50):
+    """Parameter of the boundary between an inside and an outside sample."""
+    a, b = float(t_in), float(t_out)
+    for _ in range(iters):
+        m = 0.5 * (a + b)
+        if bool(inside(np.array([m]))[0]):
+            a = m
+        else:
+            b = m
+    return b
 
 
 def _patch_area(patch, poly):
@@ -825,6 +931,33 @@ def _constraint3(world, feats, contact, X):
     u = X - pts[0]
     u = u - (u @ t) * t
     return float(np.linalg.norm(u) - r), u / max(np.linalg.norm(u), 1e-300)
+
+
+def _project_pair(world, feats, contacts, P):
+    """Move curve points onto both contacts' constraints (min-norm Gauss-Newton).
+
+    The contoured points satisfy the patch's own constraint exactly and the
+    other to within the contour level (and, for a point robot, the probe
+    offset); this makes both exact.  Edges and corners are skipped for a point
+    robot, whose distance to them is not differentiable on the curve.
+    """
+    if world.moving.radius == 0 and any(c.type != "face" for c in contacts):
+        return P
+    out = np.array(P, float)
+    for k in range(len(out)):
+        X = out[k].copy()
+        for _ in range(6):
+            vals, grads = zip(*(_constraint3(world, feats, c, X) for c in contacts))
+            J = np.array(grads)
+            if not np.all(np.isfinite(J)):
+                break
+            step = np.linalg.pinv(J) @ (-np.array(vals))
+            X = X + step
+            if np.linalg.norm(step) < 1e-15 * world.scale:
+                break
+        if np.all(np.isfinite(X)) and np.linalg.norm(X - out[k]) < 1e-4 * world.scale:
+            out[k] = X
+    return out
 
 
 def _solve3(world, feats, contacts, X0):

@@ -197,14 +197,50 @@ def test_single_box_steiner_formula():
     check_graph(cs)
 
 
-def test_point_robot_3d_is_a_clear_error():
-    from featuregraph.geometry.errors import GeometryError
-    world, _ = bundled("guarded-corner")
+@pytest.mark.parametrize("name", ["guarded-corner", "wedge-ramp"])
+def test_point_robot_3d(name):
+    """A point among the same polyhedra: faces clipped by the obstacles standing on
+    them, edges as 1-D manifolds, concave meets as two-contact lines, and the
+    corners where three planes meet."""
+    world, _ = bundled(name)
     doc = json.loads(json.dumps(world.document))
     doc["moving"] = {"shape": "point"}
-    w = world_from_dict(doc)
-    with pytest.raises(GeometryError, match="point robot"):
-        compute_cspace(w)
+    w = world_from_dict(doc, folder=world.folder)
+    cs = compute_cspace(w)
+    tol = w.tol.sample
+    meshes = [ob.trimesh() for ob in w.obstacles]
+    for m in cs.manifolds:
+        if m.is_free:
+            continue
+        geo = m.geometry
+        if m.dimension == 2:
+            pts = geo["samples"]
+        elif geo["type"] == "segment":
+            a, b = np.array(geo["start"]), np.array(geo["end"])
+            pts = [a + t * (b - a) for t in (0.25, 0.5, 0.75)]
+        elif geo["type"] == "curve":
+            pts = geo["points"][1:-1] or geo["points"]
+        else:
+            pts = [geo["point"]]
+        for X in pts:
+            X = np.asarray(X, float)
+            for c in m.contacts:
+                if c.type == "face":
+                    assert abs(np.dot(c.normal, X) - c.offset) < tol, (m.id, c.key)
+                d = trimesh.proximity.closest_point(meshes[c.obstacle], X[None])[1][0]
+                assert d < tol, (m.id, c.key, d)
+            if m.dimension == 2:
+                got = _touching(w, X, tol)
+                assert _edge_keys_match(got, _declared(w, m)), (m.id, got)
+    check_graph(cs)
+    three = [m for m in cs.manifolds if len(m.contacts) == 3]
+    for m in three:  # three independent planes meet at each
+        normals = [np.asarray(c.normal) for c in m.contacts]
+        assert abs(np.linalg.det(np.array(normals))) > 1e-6
+    if name == "guarded-corner":
+        # the foot of every vertical wall edge that stands free, and the two meets
+        # of wall-y with wall-x (at the table and at wall-y's top)
+        assert len(three) == 10
 
 
 @pytest.mark.parametrize("name", ["guarded-corner", "wedge-ramp"])

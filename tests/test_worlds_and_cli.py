@@ -319,12 +319,3 @@ def test_exceptions_subclass_builtins():
     assert issubclass(errors.WorldError, errors.FeatureGraphError)
     assert issubclass(InputError, errors.FeatureGraphError)
 
-
-def test_cli_unsupported_cspace_is_a_clear_error(tmp_path):
-    doc = json.loads((REPO / "worlds" / "guarded-corner.json").read_text())
-    doc["moving"] = {"shape": "point"}
-    src = write(tmp_path, doc)
-    out = tmp_path / "x.json"
-    r = run_cli("cspace", str(src), "-o", str(out))
-    assert r.returncode == 1 and "not computed by this release yet" in r.stderr
-    assert "Traceback" not in r.stderr and not out.exists()
