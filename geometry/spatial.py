@@ -402,7 +402,10 @@ def _face_patch(fct, r, feats):
         if cn.convex and me in cn.facets:
             excl.update(cn.facets)
     excl.discard(me)
-    return _Patch(fct.contact, fct.polygon, to3d, normal3d, owner, "face", r, frozenset(excl))
+    own = frozenset([e.contact.key for e in feats.edges if me in e.facets] +
+                    [c.contact.key for c in feats.corners if me in c.facets])
+    return _Patch(fct.contact, fct.polygon, to3d, normal3d, owner, "face", r, frozenset(excl),
+                  own=own)
 
 
 def _edge_patch(fe, r, feats):
@@ -430,8 +433,11 @@ def _edge_patch(fe, r, feats):
         ci = feats.corner_of.get((fe.obstacle, v))
         if ci is not None and feats.corners[ci].convex:
             excl.update(feats.corners[ci].facets)
+    own = frozenset([feats.facets[f].contact.key for f in fe.facets] +
+                    [feats.corners[feats.corner_of[(fe.obstacle, v)]].contact.key
+                     for v in (fe.a, fe.b) if (fe.obstacle, v) in feats.corner_of])
     return _Patch(fe.contact, box(0.0, 0.0, L, r * phi), to3d, normal3d, None, "edge", r,
-                  frozenset(excl))
+                  frozenset(excl), own=own)
 
 
 def _corner_patch(cn, r, feats):
@@ -453,7 +459,10 @@ def _corner_patch(cn, r, feats):
     def to3d(uv):
         return cn.point + r * normal3d(uv)
 
-    return _Patch(cn.contact, dom, to3d, normal3d, None, "vertex", r, frozenset(cn.facets))
+    own = frozenset([feats.facets[f].contact.key for f in cn.facets] +
+                    [feats.edges[g].contact.key for g in cn.edges])
+    return _Patch(cn.contact, dom, to3d, normal3d, None, "vertex", r, frozenset(cn.facets),
+                  own=own)
 
 
 # ----------------------------------------------------------------------------- clipping
@@ -563,9 +572,6 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
     else:
         for p in patches:
             p.probe = 1e3 * tol
-            me = [f.contact.key for f in feats.facets].index(p.contact.key)
-            p.own = frozenset([e.contact.key for e in feats.edges if me in e.facets] +
-                              [c.contact.key for c in feats.corners if me in c.facets])
     parts = []  # (patch, polygon, cell)
     local_fields = []
     for patch in patches:
@@ -589,7 +595,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
             # the other obstacle, not its edge, is nearest)
             X = patch.probe3d(mids)
             nearest = local_fields[pi_].nearest_features(
-                X, exclude={patch.contact.key} | set(patch.own), slack=1e-3 * h)
+                X, exclude={patch.contact.key} | set(patch.own), slack=10 * tol)
             for k in range(len(mids)):
                 if on_dom[k]:
                     labels.append(None)
@@ -617,7 +623,8 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
                 if lab is not None:
                     chains.append((pi_, patch.contact, lab,
                                    _project_pair(world, feats, (patch.contact, lab),
-                                                 patch.to3d(pts[idx])), False))
+                                                 patch.to3d(pts[idx]), tol,
+                                                 local_fields[pi_] if r > 0 else None), False))
                     runs.append((lab, len(chains) - 1, idx[0], idx[-1]))
                 else:
                     runs.append((None, None, idx[0], idx[-1]))
@@ -653,9 +660,28 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
     smooth_curve_pairs = []
     genuine = []
     for pt in points:
+        if r == 0:
+            # a point touching both faces of a convex edge touches the edge: the
+            # meet of a plane with that edge is a point of its own
+            for fe in feats.edges:
+                fk = {feats.facets[f].contact for f in fe.facets}
+                if fe.convex and fk <= pt[0]:
+                    pt[0] = (pt[0] - fk) | {fe.contact}
+            pt[1] = _meet_point(pt[0], pt[1])
+            real = all(_feature_distance(feats, c, pt[1]) < 1e3 * tol for c in pt[0])
+            if real and len(pt[0]) >= 2:
+                genuine.append(pt)
+            continue
         pt[1] = _solve3(world, feats, sorted(pt[0]), pt[1])
         grads = np.array([_constraint3(world, feats, c, pt[1])[1] for c in pt[0]])
-        if np.linalg.matrix_rank(grads, tol=1e-6) >= 3:
+        probe = pt[1]
+        if r == 0:  # test just off the surfaces, along the mean of their normals
+            nsum = np.sum(grads, axis=0)
+            probe = pt[1] + 1e3 * tol * nsum / max(np.linalg.norm(nsum), 1e-300)
+        real = all(abs(_feature_distance(feats, c, pt[1]) - r) < 1e3 * tol for c in pt[0]) \
+            and field_.value(probe)[0] >= -1e3 * tol
+        if np.linalg.matrix_rank(grads, tol=1e-6) >= 3 and real and \
+                not _has_incident_pair(feats, pt[0]):
             genuine.append(pt)
         else:
             # a face and its own edge (or corner) both at distance r: the curves
@@ -933,7 +959,76 @@ def _constraint3(world, feats, contact, X):
     return float(np.linalg.norm(u) - r), u / max(np.linalg.norm(u), 1e-300)
 
 
-def _project_pair(world, feats, contacts, P):
+def _meet_point(contacts, X0):
+    """Least-squares meet of planes (faces), lines (edges) and points (corners)
+    nearest X0: the exact multi-contact point of a point robot."""
+    rows, rhs = [], []
+    for c in contacts:
+        if c.type == "face":
+            rows.append(np.asarray(c.normal))
+            rhs.append(c.offset)
+        elif c.type == "edge":
+            pa, pb = np.asarray(dict(c.extra)["points"]).reshape(2, 3)
+            t = (pb - pa) / np.linalg.norm(pb - pa)
+            for e in _plane_basis(t):
+                rows.append(e)
+                rhs.append(e @ pa)
+        else:
+            for e in np.eye(3):
+                rows.append(e)
+                rhs.append(e @ np.asarray(c.point))
+    A, b = np.array(rows), np.array(rhs)
+    # minimum-norm correction from X0 (the meet may be a line if under-determined)
+    step = np.linalg.pinv(A) @ (b - A @ X0)
+    return X0 + step
+
+
+def _has_incident_pair(feats, contacts):
+    """Whether two of the contacts are a feature and one of its own sub-features
+    (a face and its edge or corner, an edge and its end corner).  Touching both
+    means touching the larger one at its boundary: the curves there continue each
+    other smoothly and there is no three-contact point."""
+    keys = {c.key for c in contacts}
+    for fe in feats.edges:
+        if fe.contact.key in keys:
+            if any(feats.facets[f].contact.key in keys for f in fe.facets):
+                return True
+            if any(f"P{fe.obstacle}.{v}" in keys for v in (fe.a, fe.b)):
+                return True
+    for cn in feats.corners:
+        if cn.contact.key in keys and any(feats.facets[f].contact.key in keys
+                                          for f in cn.facets):
+            return True
+    touched_edges = [fe for fe in feats.edges if fe.contact.key in keys]
+    for i, e1 in enumerate(touched_edges):
+        for e2 in touched_edges[i + 1:]:
+            if e1.obstacle == e2.obstacle and {e1.a, e1.b} & {e2.a, e2.b}:
+                return True   # two edges of one corner: touched at that corner
+    for fe in feats.edges:
+        if fe.convex and all(feats.facets[f].contact.key in keys for f in fe.facets):
+            return True       # two faces of one convex edge: touched at that edge
+    return False
+
+
+def _feature_distance(feats, contact, X):
+    """Exact distance from X to the contact's feature itself (facet polygon,
+    edge segment or corner point), not to its infinite plane or line."""
+    if contact.type == "vertex":
+        return float(np.linalg.norm(X - np.asarray(contact.point)))
+    if contact.type == "edge":
+        pa, pb = np.asarray(dict(contact.extra)["points"]).reshape(2, 3)
+        d = pb - pa
+        t = np.clip((X - pa) @ d / (d @ d), 0.0, 1.0)
+        return float(np.linalg.norm(pa + t * d - X))
+    fct = next(f for f in feats.facets if f.contact.key == contact.key)
+    rel = X - fct.origin
+    h = float(rel @ fct.normal)
+    uv = Point(rel @ fct.e1, rel @ fct.e2)
+    inplane = fct.polygon.distance(uv)
+    return math.hypot(h, inplane)
+
+
+def _project_pair(world, feats, contacts, P, tol, field=None):
     """Move curve points onto both contacts' constraints (min-norm Gauss-Newton).
 
     The contoured points satisfy the patch's own constraint exactly and the
@@ -955,7 +1050,10 @@ def _project_pair(world, feats, contacts, P):
             X = X + step
             if np.linalg.norm(step) < 1e-15 * world.scale:
                 break
-        if np.all(np.isfinite(X)) and np.linalg.norm(X - out[k]) < 1e-4 * world.scale:
+        # a correction larger than the contour's own error means the label is
+        # ambiguous there (a face giving way to its own edge): keep the point
+        if np.all(np.isfinite(X)) and np.linalg.norm(X - out[k]) < 1e4 * tol and \
+                (field is None or field.value(X)[0] >= -100 * tol):
             out[k] = X
     return out
 
@@ -1027,4 +1125,9 @@ def _free_components(world, field_, parts, target_cells=48):
         if len(vals):
             best = order[int(np.bincount(vals).argmax())]
         comp.append(best)
-    return comp, max(1, k), info
+    # a component that bounds no patch is an artefact of the voxel size (a
+    # passage narrower than a cell): drop it and renumber
+    used = sorted(set(comp) | {0})
+    renum = {old: new for new, old in enumerate(used)}
+    info = {renum[c]: info[c] for c in used if c in info}
+    return [renum[c] for c in comp], len(used), info

@@ -27,12 +27,15 @@ def bundled(name):
 
 
 def _fcl_objects(world):
+    """fcl triangle-mesh (BVH) objects: exact surface collision, convex or not."""
     out = []
     for ob in world.obstacles:
         m = ob.trimesh()
-        faces = np.hstack([np.full((len(m.faces), 1), 3), m.faces]).ravel()
-        out.append(fcl.CollisionObject(fcl.Convex(m.vertices, len(m.faces), faces),
-                                       fcl.Transform()))
+        bvh = fcl.BVHModel()
+        bvh.beginModel(len(m.vertices), len(m.faces))
+        bvh.addSubModel(m.vertices, m.faces)
+        bvh.endModel()
+        out.append((fcl.CollisionObject(bvh, fcl.Transform()), m))
     return out
 
 
@@ -94,6 +97,21 @@ def _edge_keys_match(got, want):
     return norm(got) == norm(want)
 
 
+def _feature_distance_indep(world, c, X):
+    """Distance from X to one contact's feature: the face's own triangles through
+    trimesh's exact closest point, the edge segment, or the corner point."""
+    if c.type == "vertex":
+        return float(np.linalg.norm(X - np.asarray(c.point)))
+    if c.type == "edge":
+        pa, pb = np.asarray(dict(c.extra)["points"]).reshape(2, 3)
+        t = np.clip((X - pa) @ (pb - pa) / ((pb - pa) @ (pb - pa)), 0, 1)
+        return float(np.linalg.norm(pa + t * (pb - pa) - X))
+    ob = world.obstacles[c.obstacle]
+    tris = list(dict(c.extra)["triangles"])
+    sub = trimesh.Trimesh(ob.vertices, ob.faces[tris], process=False)
+    return float(trimesh.proximity.closest_point(sub, X[None])[1][0])
+
+
 def check_spatial(world, cs):
     tol = world.tol.sample
     r = world.moving.radius
@@ -101,10 +119,12 @@ def check_spatial(world, cs):
     shrunk = fcl.Sphere(r - 1e-6 * world.scale)
 
     def no_penetration(X):
+        # the shrunk sphere meets no obstacle surface, and its centre is in none
         s = fcl.CollisionObject(shrunk, fcl.Transform(np.asarray(X, float)))
-        for o in objs:
+        for o, mesh in objs:
             hit = fcl.collide(o, s, fcl.CollisionRequest(), fcl.CollisionResult())
             assert hit == 0, (X, "penetrates")
+            assert not bool(mesh.contains(np.asarray(X, float)[None])[0]), (X, "inside")
 
     for m in cs.manifolds:
         if m.is_free:
@@ -114,7 +134,11 @@ def check_spatial(world, cs):
             pts = m.geometry["samples"]
         elif m.dimension == 1:
             P = np.asarray(m.geometry["points"])
-            pts = P[1:-1] if len(P) > 2 else P
+            # points next to a curve's ends are where it meets the next curve
+            # (possibly smoothly, through a face's own edge): skip those
+            far = np.minimum(np.linalg.norm(P - P[0], axis=1),
+                             np.linalg.norm(P - P[-1], axis=1)) > 1e-4 * world.scale
+            pts = P[far]   # (a curve shorter than that is only a junction: skipped)
         else:
             pts = [m.geometry["point"]]
         for X in pts:
@@ -124,8 +148,10 @@ def check_spatial(world, cs):
             if m.dimension == 2:
                 assert _edge_keys_match(got, want), (m.id, X, got, want)
             else:
-                assert _edge_keys_match(got & want, want) or \
-                    _edge_keys_match(want, got), (m.id, X, got, want)
+                # every declared contact holds: distance r to that feature itself
+                for c in m.contacts:
+                    d = _feature_distance_indep(world, c, X)
+                    assert abs(d - r) < tol, (m.id, c.key, d - r)
 
 
 def check_graph(cs):
@@ -237,10 +263,15 @@ def test_point_robot_3d(name):
     for m in three:  # three independent planes meet at each
         normals = [np.asarray(c.normal) for c in m.contacts]
         assert abs(np.linalg.det(np.array(normals))) > 1e-6
+    meets = [m for m in cs.manifolds if m.dimension == 0 and len(m.contacts) >= 2]
     if name == "guarded-corner":
-        # the foot of every vertical wall edge that stands free, and the two meets
-        # of wall-y with wall-x (at the table and at wall-y's top)
-        assert len(three) == 10
+        # the table meets the six free-standing vertical wall edges; three planes
+        # meet where wall-y stands against wall-x; wall-y's two top edges meet
+        # wall-x's face
+        assert len(three) == 2 and len(meets) == 10
+        feet = [m for m in meets if {c.type for c in m.contacts} == {"face", "edge"}
+                and m.geometry["point"][2] == pytest.approx(0.0, abs=1e-12)]
+        assert len(feet) == 6
 
 
 @pytest.mark.parametrize("name", ["guarded-corner", "wedge-ramp"])
@@ -284,3 +315,87 @@ def test_true_boundary_points_lie_on_face_manifolds(name):
             assert inside, (name, key, X)
             checked += 1
     assert checked > 100
+
+
+def _world3(obstacles, r, start):
+    return world_from_dict({
+        "format": "featuregraph.world", "version": 1, "name": "t", "dimension": 3,
+        "moving": {"shape": "sphere", "radius": r} if r > 0 else {"shape": "point"},
+        "obstacles": obstacles, "start": {"pose": start, "sigma": [0, 0, 0]},
+        "friction": 0.1,
+        "controller": {"type": "generalized-damper", "damping": [1, 1, 1],
+                       "cone_half_angle_deg": 5},
+        "actions": [{"name": "a", "force": [0, 0, 0]}],
+        "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}})
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_boxes(seed):
+    """Seeded random boxes, some overlapping, randomly rotated."""
+    rng = np.random.default_rng(40 + seed)
+    obs = []
+    for i in range(3):
+        obs.append({"name": f"b{i}", "box": {
+            "center": rng.uniform(-0.06, 0.06, 3).round(4).tolist(),
+            "size": rng.uniform(0.03, 0.09, 3).round(4).tolist(),
+            "rpy": rng.uniform(-0.6, 0.6, 3).round(3).tolist()}})
+    r = float(rng.uniform(0.004, 0.012))
+    world = _world3(obs, r, [1.0, 1.0, 1.0])
+    cs = compute_cspace(world)
+    check_spatial(world, cs)
+    check_graph(cs)
+
+
+def _extrude(poly, height):
+    """A closed, outward-wound prism over a simple polygon (shapely triangulation)."""
+    ring = np.asarray(shapely.geometry.polygon.orient(poly, 1.0).exterior.coords)[:-1]
+    n = len(ring)
+    V = np.vstack([np.c_[ring, np.zeros(n)], np.c_[ring, np.full(n, height)]])
+    index = {tuple(p): i for i, p in enumerate(ring)}
+    F = []
+    for tri in shapely.get_parts(shapely.constrained_delaunay_triangles(poly)):
+        c = np.asarray(shapely.geometry.polygon.orient(tri, 1.0).exterior.coords)[:3]
+        i, j, k = (index[tuple(p)] for p in c)
+        F.append([i, k, j])            # bottom, facing down
+        F.append([i + n, j + n, k + n])  # top, facing up
+    for i in range(n):
+        j = (i + 1) % n
+        F.append([i, j, j + n])
+        F.append([i, j + n, i + n])
+    mesh = trimesh.Trimesh(V, np.array(F), process=False)
+    assert mesh.is_watertight and mesh.volume > 0
+    return mesh
+
+
+def test_concave_polyhedron_from_faces():
+    """An L-shaped prism given as vertices and faces: its concave edge is labelled
+    against the prism itself and gives a two-contact line of its two faces."""
+    L = shapely.Polygon([(0, 0), (0.06, 0), (0.06, 0.02), (0.02, 0.02), (0.02, 0.06),
+                         (0, 0.06)])
+    mesh = _extrude(L, 0.03)
+    world = _world3([{"name": "L", "vertices": mesh.vertices.round(9).tolist(),
+                      "faces": mesh.faces.tolist()}], 0.005, [0.2, 0.2, 0.2])
+    cs = compute_cspace(world)
+    check_spatial(world, cs)
+    check_graph(cs)
+    two = [m for m in cs.manifolds if len(m.contacts) == 2]
+    # the concave edge's line of its two faces, and at each end of it, where the
+    # sphere wraps under (over) the saddle corner, the curve of the two convex
+    # edges that meet the concave one there
+    faces2 = [m for m in two if {c.type for c in m.contacts} == {"face"}]
+    edges2 = [m for m in two if {c.type for c in m.contacts} == {"edge"}]
+    assert len(faces2) == 1 and len(edges2) == 2 and len(two) == 3
+    for m in edges2:
+        P = np.asarray(m.geometry["points"])
+        z = 0.0 if P[:, 2].min() < 0.015 else 0.03
+        s_ = -1 if z == 0.0 else 1
+        want = np.array(sorted([(0.02, 0.02, z + s_ * 0.005), (0.025, 0.025, z)]))
+        got = np.array(sorted([tuple(P[0]), tuple(P[-1])]))
+        # (a curve's end on a patch's domain boundary is a chord intersection:
+        # good to about a hundredth of a grid cell)
+        assert np.allclose(got, want, atol=2e-5), got
+    pts = np.asarray(faces2[0].geometry["points"])
+    # the sphere centre runs along the inner corner at x = y = 0.02 + r
+    assert np.allclose(pts[:, :2], 0.025, atol=1e-9)
+    assert pts[:, 2].min() == pytest.approx(0.0, abs=1e-9)
+    assert pts[:, 2].max() == pytest.approx(0.03, abs=1e-9)
