@@ -118,6 +118,12 @@ class _Slice:
                                for j in arr.junctions if j.kind == "corner"))
         self.sig = (pieces, corners, len(arr.faces))
 
+    def at_theta(self, theta):
+        """The same slice labelled with another (unwrapped) theta."""
+        view = _Slice.__new__(_Slice)
+        view.theta, view.arr, view.sig, view.critical = theta, self.arr, self.sig, False
+        return view
+
 
 def _piece_extent(world, body, features, contact, piece, theta):
     """Extent [t0, t1] of a piece along its contact's own features (theta-invariant)."""
@@ -215,10 +221,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
                 b.theta - a.theta <= 3 * CRITICAL_OFFSET:
             return []
         mid_t = 0.5 * (a.theta + b.theta)
-        mid = slice_at(_wrap(mid_t))
-        mid_view = _Slice.__new__(_Slice)
-        mid_view.theta, mid_view.arr, mid_view.sig, mid_view.critical = mid_t, mid.arr, \
-            mid.sig, False
+        mid_view = slice_at(_wrap(mid_t)).at_theta(mid_t)
         return refine(a, mid_view, depth + 1) + [mid_view] + refine(mid_view, b, depth + 1)
 
     seq = []
@@ -226,10 +229,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
         a = slices[k]
         b = slices[(k + 1) % len(slices)]
         if k == len(slices) - 1:
-            b_view = _Slice.__new__(_Slice)
-            b_view.theta, b_view.arr, b_view.sig, b_view.critical = b.theta + TWO_PI, b.arr, \
-                b.sig, False
-            b = b_view
+            b = b.at_theta(b.theta + TWO_PI)
         seq.append(a)
         seq.extend(refine(a, b))
     # normalise every slice theta into [-pi, pi)
@@ -276,7 +276,6 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
     for key in list(dsu.p):
         comps.setdefault(dsu.find(key), []).append(key)
     records = []
-    comp_index = {}
     for root, members in comps.items():
         kind = root[0]
         if kind == "f":

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, Polygon, box
+from shapely.geometry import Point, Polygon, box
 
 from .contacts import Contact
 from .mesh3d import closest_on_triangles, winding_numbers
@@ -358,7 +358,6 @@ class _Patch:
     domain: Polygon
     to3d: object            # (N, 2) -> (N, 3)
     normal3d: object        # (N, 2) -> (N, 3) outward unit normal (into free space)
-    boundary_owner: object  # (u, v) on the domain boundary -> neighbouring patch key or None
     kind: str
     radius: float = 0.0
     exclude: frozenset = frozenset()   # facets that cannot clip this patch (convexity)
@@ -382,17 +381,6 @@ def _face_patch(fct, r, feats):
     def normal3d(uv):
         return np.broadcast_to(n, (len(np.atleast_2d(uv)), 3))
 
-    # a domain edge lies on a feature edge of this facet
-    def owner(p):
-        X = o + p[0] * e1 + p[1] * e2
-        for fe in feats.edges:
-            if fct is feats.facets[fe.facets[0]] or fct is feats.facets[fe.facets[1]]:
-                seg = fe.pb - fe.pa
-                t = np.clip((X - fe.pa) @ seg / (seg @ seg), 0, 1)
-                if np.linalg.norm(fe.pa + t * seg - X) < 1e-9 * (1 + np.linalg.norm(seg)):
-                    return fe
-        return None
-
     me = feats.facets.index(fct)
     excl = set()
     for fe in feats.edges:
@@ -404,7 +392,7 @@ def _face_patch(fct, r, feats):
     excl.discard(me)
     own = frozenset([e.contact.key for e in feats.edges if me in e.facets] +
                     [c.contact.key for c in feats.corners if me in c.facets])
-    return _Patch(fct.contact, fct.polygon, to3d, normal3d, owner, "face", r, frozenset(excl),
+    return _Patch(fct.contact, fct.polygon, to3d, normal3d, "face", r, frozenset(excl),
                   own=own)
 
 
@@ -436,7 +424,7 @@ def _edge_patch(fe, r, feats):
     own = frozenset([feats.facets[f].contact.key for f in fe.facets] +
                     [feats.corners[feats.corner_of[(fe.obstacle, v)]].contact.key
                      for v in (fe.a, fe.b) if (fe.obstacle, v) in feats.corner_of])
-    return _Patch(fe.contact, box(0.0, 0.0, L, r * phi), to3d, normal3d, None, "edge", r,
+    return _Patch(fe.contact, box(0.0, 0.0, L, r * phi), to3d, normal3d, "edge", r,
                   frozenset(excl), own=own)
 
 
@@ -461,7 +449,7 @@ def _corner_patch(cn, r, feats):
 
     own = frozenset([feats.facets[f].contact.key for f in cn.facets] +
                     [feats.edges[g].contact.key for g in cn.edges])
-    return _Patch(cn.contact, dom, to3d, normal3d, None, "vertex", r, frozenset(cn.facets),
+    return _Patch(cn.contact, dom, to3d, normal3d, "vertex", r, frozenset(cn.facets),
                   own=own)
 
 
@@ -910,12 +898,10 @@ def _interior_samples(poly, k=9):
 
 
 def _polyline_distance(P, Q):
-    a = LineString(P) if len(P) > 1 else Point(P[0])
-    b = LineString(Q) if len(Q) > 1 else Point(Q[0])
-    # 3-D: compare vertex sets both ways
+    """How far apart two 3-D polylines are: the larger of the two one-sided minimum
+    vertex distances (0 when they share vertices; small when they run together)."""
     da = min(np.min(np.linalg.norm(Q - p, axis=1)) for p in P[:: max(1, len(P) // 8)])
     db = min(np.min(np.linalg.norm(P - q, axis=1)) for q in Q[:: max(1, len(Q) // 8)])
-    del a, b
     return max(da, db)
 
 

@@ -79,8 +79,7 @@ def ring_list(world):
     for i, ob in enumerate(world.obstacles):
         for k, r in enumerate(ob.rings):
             r = np.asarray(r, float)
-            ccw = LineString(np.vstack([r, r[:1]])).is_ccw if False else \
-                shapely.LinearRing(r).is_ccw
+            ccw = shapely.LinearRing(r).is_ccw
             out.append((i, k, r, ccw if k == 0 else not ccw))
     return out
 
@@ -109,8 +108,6 @@ def disk_touching(world, x, tol, closed=False):
             turn = (d0[0] * d1[1] - d0[1] * d1[0]) * (1 if left else -1)
             if turn <= 0:
                 continue
-            n0 = np.array([d0[1], -d0[0]]) * (1 if left else -1)
-            n1 = np.array([d1[1], -d1[0]]) * (1 if left else -1)
             u = x - v
             if r == 0:
                 if np.hypot(*u) < tol:

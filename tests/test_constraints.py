@@ -8,8 +8,7 @@ import math
 
 import numpy as np
 import pytest
-import shapely
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import Polygon
 
 from featuregraph.geometry.constraints import constraint_for, stacked_constraints
 from featuregraph.geometry.cspace import compute_cspace
