@@ -220,9 +220,11 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
     ----------
     world : World
     progress : callable, optional
-        ``progress(done, total)`` for long computations (rotating polygons).
+        ``progress(done, total)`` for long computations (rotating polygons: theta
+        slices; 3-D worlds: patches).
     **options
-        Passed to the rotating-polygon solver (``slices``).
+        Passed to the solver: ``base_step``, ``min_gap`` (rotating polygons) or
+        ``cells`` (3-D).
 
     Returns
     -------
@@ -239,7 +241,7 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
         manifolds, adjacency = rotating_cspace(world, progress=progress, **options)
     else:
         from .spatial import spatial_cspace
-        manifolds, adjacency = spatial_cspace(world, **options)
+        manifolds, adjacency = spatial_cspace(world, progress=progress, **options)
     cs = CSpace(world, manifolds, adjacency)
     cs.stats["seconds"] = time.perf_counter() - t0
     return cs

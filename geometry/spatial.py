@@ -532,7 +532,7 @@ def _refine_ring(ring, xs, ys, h, patch, field, eps):
 
 # ----------------------------------------------------------------------------- assembly
 
-def spatial_cspace(world, cells=DEFAULT_CELLS):
+def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     """Manifolds and adjacency of a point or sphere among polyhedra.
 
     Parameters
@@ -541,6 +541,8 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
         A 3-D world.
     cells : int
         Grid cells across the longest side of each patch domain.
+    progress : callable, optional
+        ``progress(done, total)`` after each patch.
 
     Returns
     -------
@@ -562,11 +564,13 @@ def spatial_cspace(world, cells=DEFAULT_CELLS):
             p.probe = 1e3 * tol
     parts = []  # (patch, polygon, cell)
     local_fields = []
-    for patch in patches:
+    for k, patch in enumerate(patches):
         polys, h, local = _clip(patch, field_, cells, eps)
         for poly in polys:
             parts.append((patch, poly, h))
             local_fields.append(local)
+        if progress is not None:
+            progress(k + 1, len(patches))
     # boundary chains of every part, labelled by the other contact
     chains = []   # (part index, own contact, other contact or None, (N, 3) points)
     transitions = []  # (contacts, position, chain a, chain b)
