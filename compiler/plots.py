@@ -8,8 +8,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from featuregraph.geometry.errors import InputError, Problem  # noqa: E402
-
 __all__ = ["plot_cspace"]
 
 _COLOURS = {"edge": "#1f77b4", "vertex": "#d62728", "B": "#1f77b4", "A": "#2ca02c",
@@ -26,11 +24,12 @@ def plot_cspace(world, path, theta=None):
     path : str
         Output file; the format follows the extension.
     theta : float, optional
-        Orientation of a polygon body (default: the start orientation).
+        Orientation of a polygon body (default: the start orientation).  A 3-D
+        world is drawn in perspective: obstacles, the boundaries of the contact
+        patches, the two-contact curves and the multi-contact points.
     """
-    if world.dimension != 2:
-        raise InputError([Problem(world.source, "dimension",
-                                  "plot cspace draws planar worlds only")])
+    if world.dimension == 3:
+        return _plot_cspace_3d(world, path)
     from featuregraph.geometry.planar import slice_arrangement
     if theta is None:
         theta = float(world.start_pose[2]) if world.rotating else 0.0
@@ -71,6 +70,61 @@ def plot_cspace(world, path, theta=None):
                  fontsize=9)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _plot_cspace_3d(world, path):
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from featuregraph.geometry.cspace import compute_cspace
+    cs = compute_cspace(world)
+    fig = plt.figure(figsize=(8, 6.5), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    for ob in world.obstacles:
+        tris = ob.vertices[ob.faces]
+        ax.add_collection3d(Poly3DCollection(tris, facecolor="#bbbbbb", alpha=0.18,
+                                             edgecolor="#999999", linewidths=0.2))
+    seen = set()
+
+    def lab(name):
+        if name in seen:
+            return None
+        seen.add(name)
+        return name
+
+    for m in cs.manifolds:
+        geo = m.geometry
+        if m.dimension == 2 and m.contacts:
+            B = np.asarray(geo["boundary"])
+            kind = m.contacts[0].type
+            colour = {"face": "#1f77b4", "edge": "#d62728", "vertex": "#ff7f0e"}[kind]
+            name = {"face": "face patch", "edge": "edge cylinder",
+                    "vertex": "corner sphere"}[kind]
+            ax.plot(B[:, 0], B[:, 1], B[:, 2], color=colour, lw=0.6, label=lab(name))
+        elif m.dimension == 1:
+            P = np.asarray(geo["points"] if "points" in geo else [geo["start"], geo["end"]])
+            ax.plot(P[:, 0], P[:, 1], P[:, 2], color="black", lw=1.6,
+                    label=lab("two-contact curve"))
+        elif m.dimension == 0 and len(m.contacts) >= 2:
+            x, y, z = geo["point"]
+            ax.scatter([x], [y], [z], color="#2ca02c", s=30, depthshade=False,
+                       label=lab("multi-contact point"))
+    sp = world.start_pose
+    ax.scatter([sp[0]], [sp[1]], [sp[2]], marker="*", color="#ff7f0e", s=90,
+               label="start")
+    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0)
+    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0)
+    c, half = (lo + hi) / 2, (hi - lo).max() / 2
+    ax.set_xlim(c[0] - half, c[0] + half)
+    ax.set_ylim(c[1] - half, c[1] + half)
+    ax.set_zlim(c[2] - half, c[2] + half)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    ax.legend(loc="upper left", fontsize=7)
+    ax.set_title(f"{world.name}: C-space of the {world.moving.shape} (centre)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

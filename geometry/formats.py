@@ -7,6 +7,7 @@ Reading goes through :func:`read_json_document`, which reports *every* problem
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -189,8 +190,6 @@ def write_text_atomic(path, text: str) -> None:
         os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; give the usual mode
         os.replace(tmp, path)
     except BaseException:
-        try:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
-        except OSError:
-            pass
         raise

@@ -252,9 +252,10 @@ def test_cli_cspace_output_valid_and_deterministic(tmp_path):
     assert doc["world"] == json.loads(bundled_world_paths()["gearshift-maze"].read_text())
 
 
-def test_cli_plot_writes_png(tmp_path):
-    out = tmp_path / "maze.png"
-    assert main(["plot", "cspace", "gearshift-maze", "-o", str(out)]) == 0
+@pytest.mark.parametrize("name", ["gearshift-maze", "triangle-block", "wedge-ramp"])
+def test_cli_plot_writes_png(tmp_path, name):
+    out = tmp_path / f"{name}.png"
+    assert main(["plot", "cspace", name, "-o", str(out)]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
