@@ -16,7 +16,9 @@ matrix of eq. 8.36):
 
 Without rotation the same formulas hold at the fixed theta = 0 restricted to
 (r_x, r_y).  Points and disks: ``C = n.x - d - r`` on a line, ``C = |x - v| - r``
-on a corner.  Several contacts stack their cotangents; the tangent basis is the
+on a corner.  In 3-D (point or sphere): ``C = n.x - d - r`` on a face,
+``C = dist(x, line) - r`` on an edge, ``C = |x - v| - r`` on a corner
+(:class:`SpatialConstraint`).  Several contacts stack their cotangents; the tangent basis is the
 null space of the stack.
 """
 
@@ -30,7 +32,8 @@ from scipy.linalg import null_space
 from .errors import ParameterTypeError
 from .planar import rotation
 
-__all__ = ["ContactConstraint", "constraint_for", "stacked_constraints", "X_MATRIX"]
+__all__ = ["ContactConstraint", "SpatialConstraint", "constraint_for", "stacked_constraints",
+           "X_MATRIX"]
 
 #: The planar cross-product matrix X of eq. 8.36.
 X_MATRIX = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -122,10 +125,87 @@ class ContactConstraint:
         return j1[:2, None]
 
 
-def constraint_for(world, contact) -> ContactConstraint:
-    """Build the :class:`ContactConstraint` of ``contact`` in a planar ``world``."""
-    if world.dimension != 2:
-        raise ParameterTypeError("constraint_for handles planar worlds")
+@dataclass(frozen=True)
+class SpatialConstraint:
+    """The constraint of one 3-D contact of a point or sphere (radius r).
+
+    ``C = n.x - d - r`` on a face (plane ``n.x = d``), ``C = |x - p(x)| - r`` on an
+    edge line (p the foot on the line) and ``C = |x - v| - r`` on a corner.
+
+    Attributes
+    ----------
+    contact : Contact
+    kind : {"plane", "line", "corner"}
+    a : numpy.ndarray
+        Plane normal, a point of the line, or the corner.
+    b : numpy.ndarray or float
+        Plane offset, or the line's unit direction.
+    radius : float
+    """
+
+    contact: object
+    kind: str
+    a: np.ndarray
+    b: object
+    radius: float = 0.0
+
+    dof = 3
+
+    def _check(self, x):
+        x = np.asarray(x, float)
+        if x.shape != (3,):
+            raise ParameterTypeError(f"x must have shape (3,), got {x.shape}")
+        return x
+
+    def offset_vector(self, x):
+        """x minus its foot on the corner or line (not used for planes)."""
+        if self.kind == "corner":
+            return x - self.a
+        u = x - self.a
+        return u - (u @ self.b) * self.b
+
+    def value(self, x) -> float:
+        """C(g, x): zero on the manifold, positive in free space."""
+        x = self._check(x)
+        if self.kind == "plane":
+            return float(self.a @ x - self.b - self.radius)
+        return float(np.linalg.norm(self.offset_vector(x)) - self.radius)
+
+    def cotangent(self, x) -> np.ndarray:
+        """dC/dx: the contact normal at x."""
+        x = self._check(x)
+        if self.kind == "plane":
+            return self.a.copy()
+        u = self.offset_vector(x)
+        return u / np.linalg.norm(u)
+
+    def tangent(self, x) -> np.ndarray:
+        """Orthonormal tangent basis (3 x 2), the null space of the cotangent."""
+        return null_space(self.cotangent(x)[None, :])
+
+
+def constraint_for(world, contact):
+    """Build the constraint of ``contact`` in ``world``.
+
+    Returns
+    -------
+    ContactConstraint or SpatialConstraint
+        Planar contacts (types ``edge``, ``vertex``, ``A``, ``B``) in a planar
+        world, spatial ones (``face``, ``edge``, ``vertex``) in a 3-D world.
+    """
+    if world.dimension == 3:
+        r = world.moving.radius
+        if contact.type == "face":
+            return SpatialConstraint(contact, "plane", np.asarray(contact.normal, float),
+                                     float(contact.offset), r)
+        if contact.type == "edge":
+            pa, pb = np.asarray(dict(contact.extra)["points"], float).reshape(2, 3)
+            return SpatialConstraint(contact, "line", pa, (pb - pa) / np.linalg.norm(pb - pa),
+                                     r)
+        if contact.type == "vertex":
+            return SpatialConstraint(contact, "corner", np.asarray(contact.point, float),
+                                     None, r)
+        raise ParameterTypeError(f"unknown 3-D contact type {contact.type!r}")
     rot = world.rotating
     if contact.type == "edge":
         return ContactConstraint(contact, "line", False, np.asarray(contact.normal, float),

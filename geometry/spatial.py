@@ -934,19 +934,13 @@ def _smooth_neighbours(pa, pb, feats, tol):
 
 
 def _constraint3(world, feats, contact, X):
-    r = world.moving.radius
-    if contact.type == "face":
-        n = np.asarray(contact.normal)
-        return float(n @ X - contact.offset - r), n
-    if contact.type == "vertex":
-        u = X - np.asarray(contact.point)
-        return float(np.linalg.norm(u) - r), u / max(np.linalg.norm(u), 1e-300)
-    pts = np.asarray(dict(contact.extra)["points"]).reshape(2, 3)
-    t = pts[1] - pts[0]
-    t /= np.linalg.norm(t)
-    u = X - pts[0]
-    u = u - (u @ t) * t
-    return float(np.linalg.norm(u) - r), u / max(np.linalg.norm(u), 1e-300)
+    """Value and gradient of a contact's constraint (:class:`SpatialConstraint`)."""
+    from .constraints import constraint_for
+    con = constraint_for(world, contact)
+    u = con.offset_vector(X) if con.kind != "plane" else None
+    if u is not None and np.linalg.norm(u) == 0:
+        return -world.moving.radius, np.full(3, np.nan)
+    return con.value(X), con.cotangent(X)
 
 
 def _meet_point(contacts, X0):

@@ -119,3 +119,28 @@ def test_applicability_intervals_match_brute_force():
         alpha = math.acos(a @ b / np.linalg.norm(a) / np.linalg.norm(b))
         iv = intervals[f"B0.0.0/v{i}"]
         assert sum(hi - lo for lo, hi in iv) == pytest.approx(math.pi - alpha)
+
+
+def test_spatial_constraints_vanish_on_manifolds_and_match_gradients():
+    world = load_world(bundled_world_paths()["guarded-corner"])
+    cs = compute_cspace(world)
+    rng = np.random.default_rng(5)
+    from featuregraph.geometry.constraints import constraint_for as cf
+    for m in cs.manifolds:
+        if m.is_free:
+            continue
+        geo = m.geometry
+        X = np.asarray(geo["samples"][0] if m.dimension == 2 else
+                       geo["points"][len(geo["points"]) // 2] if m.dimension == 1 else
+                       geo["point"])
+        values, cot, tangent = stacked_constraints(world, m.contacts, X)
+        assert np.allclose(values, 0.0, atol=1e-9), m.id
+        assert tangent.shape == (3, 3 - np.linalg.matrix_rank(cot))
+        for c in m.contacts:
+            con = cf(world, c)
+            x = X + rng.normal(scale=0.002, size=3)
+            h = 1e-7
+            num = np.array([(con.value(x + h * e) - con.value(x - h * e)) / (2 * h)
+                            for e in np.eye(3)])
+            assert np.allclose(con.cotangent(x), num, atol=1e-6)
+            assert np.allclose(con.cotangent(x) @ con.tangent(x), 0.0, atol=1e-12)
