@@ -111,6 +111,85 @@ def cmd_cspace(args):
     return 0
 
 
+def cmd_compile(args):
+    from featuregraph.compiler.graph import build_graph_document
+    from featuregraph.geometry.cspace import compute_cspace
+    from featuregraph.geometry.formats import dumps_document, validate_document
+    _check_output(args.output)
+    world = resolve_world(args.world)
+    problems = []
+    for name in args.action or []:
+        if name not in world.actions:
+            problems.append(Problem(args.world, "actions", f"no action named {name!r} (the "
+                                    f"world has {', '.join(world.actions)})"))
+    for flag, value in (("--rollouts", args.rollouts), ("--seed", args.seed),
+                        ("--workers", args.workers), ("--curved-pieces", args.curved_pieces)):
+        if value is not None and value < (1 if flag == "--workers" else 0):
+            problems.append(Problem(flag, "(argument)", f"must be "
+                                    f"{'positive' if flag == '--workers' else 'non-negative'}, "
+                                    f"got {value}"))
+    if problems:
+        raise InputError(problems)
+    with _progress_bar(args.quiet, "C-space") as progress:
+        cs = compute_cspace(world, progress=progress)
+    doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
+                               actions=args.action, curved_pieces=args.curved_pieces)
+    validate_document(doc, "graph", "(graph output)")
+    _emit(dumps_document(doc), args.output)
+    if not args.quiet:
+        if args.scheduler or args.workers != 1:
+            sys.stderr.write("featuregraph: note: --workers/--scheduler have no effect yet: "
+                             "this release computes no Monte-Carlo action edges\n")
+        sys.stderr.write(f"{world.name}: {len(doc['nodes'])} nodes, {len(doc['edges'])} edges, "
+                         f"{len(doc['models'])} models, {len(doc['ambiguity_groups'])} "
+                         f"ambiguity groups\n")
+    return 0
+
+
+def _load_graph_arg(path):
+    from featuregraph.runtime.graphio import load_graph
+    if not Path(path).is_file():
+        raise InputError([Problem(path, "(file)", "no such file")])
+    return load_graph(path, display_name=path)
+
+
+def cmd_inspect(args):
+    import json
+    from featuregraph.runtime.graphio import graph_statistics
+    graph = _load_graph_arg(args.graph)
+    if args.action is not None and args.action not in graph.actions:
+        raise InputError([Problem(args.graph, "actions", f"no action named {args.action!r} "
+                                  f"(the graph has {', '.join(graph.actions)})")])
+    st = graph_statistics(graph, args.action)
+    if args.json:
+        print(json.dumps(st, indent=1))
+        return 0
+    w = graph.document["world"]["name"]
+    print(f"graph of {w}: {st['nodes']} nodes, {st['edges']} edges, {st['models']} models, "
+          f"{st['ambiguity_groups']} ambiguity groups")
+    for title, key in (("nodes", "nodes_by_kind"), ("edges", "edges_by_kind"),
+                       ("models", "models_by_kind")):
+        print(f"  {title:<7} " + ", ".join(f"{k} {v}" for k, v in st[key].items()))
+    b = st["branching"]
+    print(f"  branching  mean {b['mean']:.3f}  max {b['max']}")
+    for a, s_ in b["per_action"].items():
+        print(f"    {a:<14} mean {s_['mean']:.3f}  max {s_['max']}")
+    print(f"  reachable from the start distribution: {st['reachable_from_start']} nodes")
+    if any(t["targets"] for t in st["most_branching"]):
+        print("  most branching nodes:")
+        for t in st["most_branching"]:
+            print(f"    {t['targets']:>3}  {t['node']}")
+    return 0
+
+
+def cmd_export(args):
+    from featuregraph.runtime.exports import export_graph
+    _check_output(args.output)
+    graph = _load_graph_arg(args.graph)
+    _emit(export_graph(graph, args.format), args.output)
+    return 0
+
+
 def cmd_plot(args):
     from featuregraph.compiler.plots import plot_cspace
     if args.what != "cspace":
@@ -135,6 +214,31 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", metavar="FILE")
     c.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
     c.set_defaults(func=cmd_cspace)
+    co = sub.add_parser("compile", help="the feature graph of a world, as graph JSON")
+    co.add_argument("world", metavar="WORLD")
+    co.add_argument("-o", "--output", metavar="FILE")
+    co.add_argument("--rollouts", type=int, default=200,
+                    help="Monte-Carlo rollouts per start region and action (recorded; the "
+                         "action edges arrive with forward projection)")
+    co.add_argument("--seed", type=int, default=0)
+    co.add_argument("--workers", type=int, default=1)
+    co.add_argument("--scheduler", metavar="ADDRESS", default=None)
+    co.add_argument("--action", action="append", metavar="NAME",
+                    help="only these actions (repeatable; default all)")
+    co.add_argument("--curved-pieces", type=int, default=0, metavar="K",
+                    help="also approximate each curved contact by K linear models (§9.2)")
+    co.add_argument("--quiet", action="store_true")
+    co.set_defaults(func=cmd_compile)
+    ins = sub.add_parser("inspect", help="node, edge and model counts, branching factors")
+    ins.add_argument("graph", metavar="GRAPH")
+    ins.add_argument("--action", metavar="NAME")
+    ins.add_argument("--json", action="store_true", help="print one JSON object")
+    ins.set_defaults(func=cmd_inspect)
+    ex = sub.add_parser("export", help="the graph in other tools' formats")
+    ex.add_argument("graph", metavar="GRAPH")
+    ex.add_argument("--format", required=True, choices=["graphml", "dot", "node-link"])
+    ex.add_argument("-o", "--output", metavar="FILE")
+    ex.set_defaults(func=cmd_export)
     pl = sub.add_parser("plot", help="pictures (PNG/SVG/PDF by the file's extension)")
     pl.add_argument("what", choices=["cspace"], help="cspace: the C-space slice of a world")
     pl.add_argument("world", metavar="WORLD")

@@ -187,6 +187,9 @@ def manifolds_from_arrangement(arr):
                "representative_point": [_f(v) for v in face.representative]}
         if face.bounded:
             geo["area"] = _f(face.area)
+            poly = face.polygon
+            geo["polygon"] = [[[_f(v) for v in p] for p in np.asarray(r.coords)[:-1]]
+                              for r in (poly.exterior, *poly.interiors)]
         face_rec[fi] = len(records)
         records.append(((), 2, (0 if not face.bounded else 1, fi), geo))
     for k, p in enumerate(arr.pieces):

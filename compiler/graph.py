@@ -1,0 +1,181 @@
+"""Feature nodes and path edges from C-space manifolds (thesis §5.1, §5.3.1, §9.1-9.2).
+
+* Every manifold becomes a *fixed* and a *moving* node (§9.2: "each partition
+  was simply doubled"); a 0-dimensional manifold (a corner a translating body
+  cannot move along) has only its fixed node.
+* Impact transient nodes (§5.3.1, §4.3.2): a move from a manifold into an adjacent
+  one of lower dimension (more constraint) enters with a velocity that is not
+  tangent to the new manifold - an impact.  An impact node sits between the
+  moving node of the source and both nodes of the target; it has the target's
+  constraint and velocity models and the impact high-frequency model.  The direct
+  edges are kept as well, since an impact may be too small to see.
+* Path edges join adjacent manifolds' moving nodes both ways, a moving node to
+  the fixed node of a neighbour (arriving and stopping there), the fixed and
+  moving twins of each region, and a corner's fixed node to the moving nodes of
+  its neighbours (a corner is left by moving along or away from a wall).  Their probability is uniform over a node's path
+  edges.  The action-dependent edges of forward projection (issue 4) go into
+  the same ``edges`` list with ``kind: "action"``.
+* pi(0): Monte-Carlo samples of the start pose (``start.sigma``) that are free,
+  assigned to the free component containing them (planar translation worlds) or
+  to the start's component.
+
+The result is the contract's graph document (:func:`build_graph_document`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .models import ModelTable, constraint_model, hf_models, velocity_model
+
+__all__ = ["build_graph_document", "GRAPH_FORMAT", "GRAPH_VERSION", "compiler_version"]
+
+GRAPH_FORMAT = "featuregraph.graph"
+GRAPH_VERSION = 1
+
+
+def compiler_version() -> str:
+    """The installed featuregraph version (recorded in every graph file)."""
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("featuregraph")
+    except PackageNotFoundError:  # running from a source tree
+        return "0+unknown"
+
+
+def _initial_distribution(world, cs, seed, samples=2000):
+    """pi(0) over free components from the start pose and its sigma."""
+    free = [m for m in cs.manifolds if m.is_free]
+    if len(free) == 1:
+        return {free[0].id: 1.0}
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+    pose = world.start_pose
+    pts = pose + rng.normal(size=(samples, len(pose))) * world.start_sigma
+    if world.dimension == 2 and not world.rotating:
+        import shapely
+        from featuregraph.geometry.planar import point_disk_inside, polygon_inside
+        tol = world.tol.length
+        inside = (point_disk_inside(world, 10 * tol) if world.moving.shape != "polygon"
+                  else polygon_inside(world, 0.0, 10 * tol))
+        ok = ~inside(pts[:, :2])
+        counts = {}
+        bounded = [(m, shapely.Polygon(m.geometry["polygon"][0], m.geometry["polygon"][1:]))
+                   for m in free if m.geometry.get("bounded")]
+        for p in pts[ok, :2]:
+            where = next((m.id for m, poly in bounded if poly.contains(shapely.Point(*p))),
+                         free[0].id)
+            counts[where] = counts.get(where, 0) + 1
+        total = sum(counts.values())
+        return {k: v / total for k, v in sorted(counts.items())} if total else \
+            {free[0].id: 1.0}
+    return {free[0].id: 1.0}
+
+
+def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pieces=0):
+    """The contract's graph document: models, nodes and path edges.
+
+    Parameters
+    ----------
+    world : World
+    cs : CSpace
+    seed : int
+        Root seed (pi(0) sampling; projection rollouts in issue 4).
+    rollouts : int
+        Recorded in ``compiler``; forward projection uses it.
+    actions : list of str, optional
+        Actions to include (default: all of the world's, in file order).
+    curved_pieces : int
+        Tangent-line pieces per curved contact (0: exact curved models only).
+
+    Returns
+    -------
+    dict
+    """
+    names = list(world.actions) if actions is None else list(actions)
+    table = ModelTable()
+    hf = {k: table.add(v) for k, v in hf_models(world).items()}
+    vel = {k: table.add(velocity_model(world, k)) for k in ("fixed", "moving")}
+    by_id = cs.by_id()
+    cmodel = {m.id: table.add(constraint_model(world, m, curved_pieces))
+              for m in cs.manifolds}
+    initial = _initial_distribution(world, cs, seed)
+    nodes, index = [], {}
+
+    def add_node(node):
+        index[node["id"]] = len(nodes)
+        nodes.append(node)
+
+    for m in cs.manifolds:
+        kind = "free" if m.is_free else "contact"
+        contacts = [c.to_json() for c in m.contacts]
+        twins = ("fixed", "moving") if m.dimension > 0 else ("fixed",)
+        for v in twins:
+            h = hf["stationary"] if v == "fixed" else \
+                hf["moving-free" if m.is_free else "moving-contact"]
+            add_node({"id": f"{m.id}|{v[0]}", "kind": kind, "manifold": m.id,
+                      "dimension": m.dimension, "contacts": contacts, "velocity": v,
+                      "models": {"constraint": cmodel[m.id], "velocity": vel[v], "hf": h},
+                      "initial_probability": float(initial.get(m.id, 0.0))
+                      if v == "fixed" else 0.0})
+    edges = []
+
+    def edge(a, b):
+        if a in index and b in index and a != b:
+            edges.append((a, b))
+
+    for m in cs.manifolds:
+        edge(f"{m.id}|f", f"{m.id}|m")
+        edge(f"{m.id}|m", f"{m.id}|f")
+    for a, b in cs.adjacency:
+        for src, dst in ((a, b), (b, a)):
+            ms, md = by_id[src], by_id[dst]
+            edge(f"{src}|m", f"{dst}|m")
+            edge(f"{src}|m", f"{dst}|f")
+            if ms.dimension == 0:
+                # a corner has no moving twin: it is left by moving into a neighbour
+                edge(f"{src}|f", f"{dst}|m")
+            if md.dimension < ms.dimension and f"{src}|m" in index:
+                # entering more constraint: an impact between the two
+                imp = f"{src}>{dst}|i"
+                add_node({"id": imp, "kind": "impact", "manifold": dst,
+                          "dimension": md.dimension,
+                          "contacts": [c.to_json() for c in md.contacts],
+                          "velocity": "fixed" if md.dimension == 0 else "moving",
+                          "from": src,
+                          "models": {"constraint": cmodel[dst],
+                                     "velocity": vel["fixed" if md.dimension == 0
+                                                     else "moving"],
+                                     "hf": hf["impact"]},
+                          "initial_probability": 0.0})
+                edge(f"{src}|m", imp)
+                edge(imp, f"{dst}|f")
+                edge(imp, f"{dst}|m")
+    edges = sorted(set(edges), key=lambda e: (index[e[0]], index[e[1]]))
+    outdeg = {}
+    for a, _ in edges:
+        outdeg[a] = outdeg.get(a, 0) + 1
+    edge_docs = [{"source": a, "target": b, "kind": "path", "action": None, "count": 0,
+                  "probability": 1.0 / outdeg[a]} for a, b in edges]
+    # ambiguity groups: nodes sharing all three models (only context tells them apart)
+    groups = {}
+    for n in nodes:
+        key = (n["models"]["constraint"], n["models"]["velocity"], n["models"]["hf"])
+        groups.setdefault(key, []).append(n["id"])
+    ambiguity = [ids for ids in groups.values() if len(ids) > 1]
+    for g in ambiguity:
+        for nid in g:
+            nodes[index[nid]]["ambiguity_group"] = ambiguity.index(g)
+    return {
+        "format": GRAPH_FORMAT, "version": GRAPH_VERSION, "world": world.document,
+        "compiler": {"version": compiler_version(), "seed": int(seed),
+                     "rollouts": int(rollouts), "curved_pieces": int(curved_pieces),
+                     "action_edges": "not computed (forward projection: issue 4)"},
+        "actions": [{"name": a, "force": [float(v) for v in world.actions[a]]} for a in names],
+        "manifolds": [m.to_json() for m in cs.manifolds],
+        "adjacency": [list(p) for p in cs.adjacency],
+        "models": table.models,
+        "nodes": nodes,
+        "edges": edge_docs,
+        "ambiguity_groups": ambiguity,
+        "initial": {k: v for k, v in sorted(initial.items())},
+    }

@@ -1,0 +1,284 @@
+"""Measurement models of feature nodes (thesis §5.1, §7.1-7.3, §8.1-8.3, §9.1-9.2).
+
+Every node of a feature graph carries three models, each written once in the
+graph file's ``models`` list and referenced by id:
+
+* a **constraint** model from the C-space geometry: ``null`` in free space;
+  ``linear`` for line and plane contacts (the normals of the active contacts, the
+  nominal frame ``P_N`` of eq. 8.69 - an orthonormal basis of their span - and its
+  complementary tangent basis); ``polygon`` for type A / type B contacts, with the
+  parameters ``(n, a)`` of eq. 8.39 and the contact's theta-intervals; ``curved``
+  for a disk or sphere on a corner, or a sphere on an edge (centre or axis, and
+  radius), optionally approximated by K linear pieces as the thesis did for its
+  maze (§9.2).  Multi-contact manifolds stack one component per contact.  Prior
+  covariances of the parameters are the world's ``obstacle_sigma`` propagated
+  through each parameter's Jacobian with respect to the obstacle's pose (rotation
+  about the obstacle's centroid).
+* a **velocity** model, ``fixed`` or ``moving`` (§9.1.1).
+* a **high-frequency** model (§7.3): ``stationary``, ``moving-free``,
+  ``moving-contact`` or ``impact`` (trailing edge of an impact, linear decay in the
+  log-energy domain), with defaults derived from the world's ``sensor`` block and
+  marked ``"source": "sensor-defaults"`` so calibrated ones can replace them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["ModelTable", "constraint_model", "velocity_model", "hf_models",
+           "block_log_energy_var",
+           "obstacle_centroid", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR"]
+
+#: E[log |z|] for a standard normal z: -(Euler gamma + log 2) / 2.
+LOG_ABS_NORMAL_MEAN = -(0.5772156649015329 + math.log(2.0)) / 2.0
+#: Var[log |z|] for a standard normal z: pi^2 / 8.
+LOG_ABS_NORMAL_VAR = math.pi ** 2 / 8.0
+#: Samples averaged per block of the log-energy signal (§7.1).
+HF_BLOCK = 8
+
+_X = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def _r(v, digits=12):
+    """Round for canonical comparison and output (drops -0.0)."""
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_r(x, digits) for x in v]
+    v = float(v)
+    if v == 0 or not math.isfinite(v):
+        return 0.0
+    out = float(f"{v:.{digits}g}")
+    return 0.0 if out == 0 else out
+
+
+def obstacle_centroid(world, index) -> np.ndarray:
+    """Centre the obstacle's pose error rotates about: its area (volume) centroid."""
+    ob = world.obstacles[index]
+    if world.dimension == 2:
+        c = ob.polygon.centroid
+        return np.array([c.x, c.y])
+    return np.asarray(ob.trimesh().center_mass, float)
+
+
+def _pose_cov(world):
+    s = world.obstacle_sigma
+    if s is None:
+        return None
+    return np.diag(np.asarray(s, float) ** 2)
+
+
+def _cov(J, S):
+    return None if S is None else _r((J @ S @ J.T).tolist())
+
+
+def _planar_line(world, c, radius):
+    n = np.asarray(c.normal, float)
+    cen = obstacle_centroid(world, c.obstacle)
+    # (phi, d) of n = (cos phi, sin phi), n.x = d; obstacle pose (dx, dy, dtheta)
+    J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)]])
+    return {"type": "line", "normal": _r(n), "offset": _r(c.offset + radius),
+            "parameters": ["phi", "d"], "prior_cov": _cov(J, _pose_cov(world))}
+
+
+def _planar_corner(world, c, radius, pieces):
+    v = np.asarray(c.point, float)
+    cen = obstacle_centroid(world, c.obstacle)
+    J = np.array([[1.0, 0.0, -(v - cen)[1]], [0.0, 1.0, (v - cen)[0]]])
+    out = {"type": "circle" if radius > 0 else "point", "center": _r(v),
+           "radius": _r(radius), "parameters": ["cx", "cy"],
+           "prior_cov": _cov(J, _pose_cov(world))}
+    return out
+
+
+def _polygon_contact(world, c, intervals):
+    body = np.asarray(world.moving.vertices, float)
+    S = _pose_cov(world)
+    cen = obstacle_centroid(world, c.obstacle)
+    if c.type == "B":
+        n = np.asarray(c.normal, float)
+        p = body[c.moving]
+        a = np.array([n @ _X @ p, n @ p])                      # eq. 8.37-8.38
+        # (phi, d, a1, a2) against the obstacle pose: da1 = a2 dphi, da2 = -a1 dphi
+        J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)],
+                      [0.0, 0.0, a[1]], [0.0, 0.0, -a[0]]])
+        return {"type": "B", "n": _r(n), "d": _r(c.offset), "a": _r(a),
+                "moving_vertex": _r(p), "parameters": ["phi", "d", "a1", "a2"],
+                "prior_cov": _cov(J, S), "theta_intervals": intervals}
+    extra = dict(c.extra)
+    n = np.asarray(extra["moving_normal"], float)
+    q = np.asarray(c.point, float)
+    a = np.array([n @ _X @ q, n @ q])
+    J = np.array([[1.0, 0.0, -(q - cen)[1]], [0.0, 1.0, (q - cen)[0]]])
+    return {"type": "A", "n": _r(n), "d": _r(extra["moving_offset"]), "a": _r(a),
+            "obstacle_vertex": _r(q), "parameters": ["qx", "qy"], "prior_cov": _cov(J, S),
+            "theta_intervals": intervals}
+
+
+def _spatial(world, c):
+    r = world.moving.radius
+    S = _pose_cov(world)   # 3-D obstacle_sigma is a translation (x, y, z)
+    if c.type == "face":
+        n = np.asarray(c.normal, float)
+        return {"type": "plane", "normal": _r(n), "offset": _r(c.offset + r),
+                "parameters": ["d"], "prior_cov": _cov(n[None, :], S)}
+    if c.type == "edge":
+        pa, pb = np.asarray(dict(c.extra)["points"], float).reshape(2, 3)
+        return {"type": "cylinder" if r > 0 else "line", "axis_point": _r(pa),
+                "axis_direction": _r((pb - pa) / np.linalg.norm(pb - pa)), "radius": _r(r),
+                "parameters": ["px", "py", "pz"], "prior_cov": _cov(np.eye(3), S)}
+    v = np.asarray(c.point, float)
+    return {"type": "sphere" if r > 0 else "point", "center": _r(v), "radius": _r(r),
+            "parameters": ["cx", "cy", "cz"], "prior_cov": _cov(np.eye(3), S)}
+
+
+def _linear_pieces(center, radius, a0, a1, k):
+    """K tangent lines approximating an arc (the thesis's maze simplification)."""
+    out = []
+    for i in range(k):
+        ang = a0 + (i + 0.5) * (a1 - a0) / k
+        n = np.array([math.cos(ang), math.sin(ang)])
+        out.append({"normal": _r(n), "offset": _r(n @ np.asarray(center) + radius),
+                    "angles": _r([a0 + i * (a1 - a0) / k, a0 + (i + 1) * (a1 - a0) / k])})
+    return out
+
+
+def constraint_model(world, manifold, curved_pieces=0) -> dict:
+    """The constraint model of a manifold (free space: the null constraint).
+
+    Parameters
+    ----------
+    world : World
+    manifold : Manifold
+    curved_pieces : int
+        When positive, curved planar contacts (a disk on a corner) also carry
+        ``linear_pieces``: that many tangent-line models along the arc.
+    """
+    dof = world.dof
+    if not manifold.contacts:
+        return {"kind": "constraint", "type": "null", "dof": dof, "constraints": 0}
+    comps = []
+    for c in manifold.contacts:
+        if world.dimension == 3:
+            comps.append(_spatial(world, c))
+        elif c.type == "edge":
+            comps.append(_planar_line(world, c, world.moving.radius))
+        elif c.type == "vertex":
+            comp = _planar_corner(world, c, world.moving.radius, curved_pieces)
+            geo = manifold.geometry
+            if curved_pieces > 0 and geo.get("type") == "arc":
+                comp["linear_pieces"] = _linear_pieces(geo["center"], geo["radius"],
+                                                       geo["start_angle"], geo["end_angle"],
+                                                       curved_pieces)
+            comps.append(comp)
+        else:
+            comps.append(_polygon_contact(world, c, _r(manifold.theta_intervals or [])))
+    out = {"kind": "constraint", "type": "contact", "dof": dof,
+           "constraints": len(manifold.contacts), "components": comps}
+    # the nominal constraint frame P_N (eq. 8.69) for line and plane contacts
+    normals = [np.asarray(cp["normal"], float) for cp in comps if cp["type"] in
+               ("line", "plane")]
+    if normals and len(normals) == len(comps) and not world.rotating:
+        N = np.array(normals)
+        u, sv, vt = np.linalg.svd(N)
+        rank = int(np.sum(sv > 1e-9))
+        basis = vt[:rank]
+        tangent = vt[rank:]
+        out["frame"] = {"P_N": _r(_canonical_basis(basis).T.tolist()),
+                        "tangent": _r(_canonical_basis(tangent).T.tolist())
+                        if len(tangent) else []}
+    return out
+
+
+def _canonical_basis(B):
+    """Sign-fix rows of an orthonormal basis so equal spans print equally."""
+    B = np.array(B, float)
+    for i in range(len(B)):
+        k = int(np.argmax(np.abs(B[i]) > 1e-9))
+        if B[i, k] < 0:
+            B[i] = -B[i]
+    return B
+
+
+def velocity_model(world, kind) -> dict:
+    """Fixed or moving (§9.1.1).  A fixed node's velocity is zero up to the
+    position noise differenced at the sensor rate."""
+    rate = float(world.sensor["rate_hz"])
+    ps = world.sensor["position_sigma"]
+    ps = [float(ps)] * world.dof if not isinstance(ps, list) else [float(v) for v in ps]
+    if kind == "fixed":
+        return {"kind": "velocity", "type": "fixed",
+                "velocity_sigma": _r([math.sqrt(2.0) * s * rate for s in ps])}
+    return {"kind": "velocity", "type": "moving"}
+
+
+def hf_models(world) -> dict:
+    """The four default high-frequency models (§7.3) from the ``sensor`` block.
+
+    The log-energy signal ``y_h = log |y_d|`` of differenced white force noise of
+    standard deviation s has mean ``log(sqrt 2 s) + E log|z|``; after averaging
+    blocks of 8 its variance is :func:`block_log_energy_var` (neighbouring
+    differences share a sample, so it is larger than ``Var log|z| / 8``).  Motion multiplies the
+    vibration energy: by 2 in free space and 4 in contact (+log 2, +log 4 in the
+    log domain); an impact's trailing edge starts 3 above the stationary level and
+    decays linearly back over 20 ms at the 250 Hz rate of §7.1.
+    """
+    fs = world.sensor["force_sigma"]
+    fs = float(np.mean(fs)) if isinstance(fs, list) else float(fs)
+    mu0 = math.log(math.sqrt(2.0) * max(fs, 1e-300)) + LOG_ABS_NORMAL_MEAN
+    var = block_log_energy_var()
+    base = {"kind": "hf", "signal": "log-energy", "rate_hz": 250.0, "ar_order": 1,
+            "source": "sensor-defaults"}
+    decay_samples = 0.020 * 250.0
+    return {
+        "stationary": {**base, "type": "stationary", "mean": _r(mu0), "ar": [0.0],
+                       "noise_var": _r(var)},
+        "moving-free": {**base, "type": "moving-free", "mean": _r(mu0 + math.log(2.0)),
+                        "ar": [0.0], "noise_var": _r(var)},
+        "moving-contact": {**base, "type": "moving-contact",
+                           "mean": _r(mu0 + math.log(4.0)), "ar": [0.0],
+                           "noise_var": _r(var)},
+        "impact": {**base, "type": "impact", "model": "linear-decay",
+                   "mean": _r(mu0 + 3.0), "slope": _r(-3.0 / decay_samples),
+                   "duration_s": 0.020, "noise_var": _r(var)},
+    }
+
+
+@lru_cache(maxsize=None)
+def block_log_energy_var(block=HF_BLOCK, samples=1 << 21, seed=20261212) -> float:
+    """Variance of the block mean of ``log |f_t - f_(t-1)|`` for white normal f.
+
+    It does not depend on the noise level (a scale only shifts the log).
+    Neighbouring differences are correlated (-1/2), which makes the variance
+    larger than ``Var log|z| / block``; it is computed once, from a seeded
+    simulation of ``samples`` values (relative error about 0.3 %).
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    f = rng.standard_normal(samples + 1)
+    y = np.log(np.abs(np.diff(f)))
+    n = len(y) // block * block
+    return float(y[:n].reshape(-1, block).mean(axis=1).var())
+
+
+class ModelTable:
+    """Identical models are stored once; ids are ``C0, C1 ...`` (constraint),
+    ``V0 ...`` (velocity), ``H0 ...`` (high frequency) in order of first use."""
+
+    _prefix = {"constraint": "C", "velocity": "V", "hf": "H"}
+
+    def __init__(self):
+        self._by_key = {}
+        self.models = []
+        self._count = {"constraint": 0, "velocity": 0, "hf": 0}
+
+    def add(self, model: dict) -> str:
+        key = json.dumps(model, sort_keys=True)
+        if key not in self._by_key:
+            kind = model["kind"]
+            mid = f"{self._prefix[kind]}{self._count[kind]}"
+            self._count[kind] += 1
+            self._by_key[key] = mid
+            self.models.append({"id": mid, **model})
+        return self._by_key[key]
