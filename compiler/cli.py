@@ -191,14 +191,17 @@ def cmd_export(args):
 
 
 def cmd_plot(args):
-    from featuregraph.compiler.plots import plot_cspace
-    if args.what != "cspace":
-        raise InputError([Problem(args.what, "(argument)", "unknown picture; try 'cspace'")])
-    if not args.output:
-        raise InputError([Problem("-o", "(argument)", "plot needs -o FILE.png")])
+    from featuregraph.compiler.plots import plot_cspace, plot_graph
     _check_output(args.output)
-    world = resolve_world(args.world)
-    plot_cspace(world, args.output, theta=args.theta)
+    if args.what == "cspace":
+        world = resolve_world(args.source)
+        plot_cspace(world, args.output, theta=args.theta)
+    else:
+        graph = _load_graph_arg(args.source)
+        if args.action is not None and args.action not in graph.actions:
+            raise InputError([Problem(args.source, "actions", f"no action named "
+                                      f"{args.action!r}")])
+        plot_graph(graph, args.output, action=args.action)
     return 0
 
 
@@ -240,8 +243,11 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("-o", "--output", metavar="FILE")
     ex.set_defaults(func=cmd_export)
     pl = sub.add_parser("plot", help="pictures (PNG/SVG/PDF by the file's extension)")
-    pl.add_argument("what", choices=["cspace"], help="cspace: the C-space slice of a world")
-    pl.add_argument("world", metavar="WORLD")
+    pl.add_argument("what", choices=["cspace", "graph"],
+                    help="cspace WORLD: the C-space (slice) of a world; graph GRAPH: the "
+                         "feature graph in layers from the start")
+    pl.add_argument("source", metavar="WORLD|GRAPH")
+    pl.add_argument("--action", metavar="NAME", help="graph: draw this action's edges")
     pl.add_argument("-o", "--output", metavar="FILE", required=True)
     pl.add_argument("--theta", type=float, default=None,
                     help="orientation of the slice for a rotating polygon (radians)")

@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_cspace"]
+__all__ = ["plot_cspace", "plot_graph"]
 
 _COLOURS = {"edge": "#1f77b4", "vertex": "#d62728", "B": "#1f77b4", "A": "#2ca02c",
             "flush": "#9467bd"}
@@ -128,3 +128,79 @@ def _plot_cspace_3d(world, path):
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+_HF_LETTER = {"stationary": "S", "moving-free": "MF", "moving-contact": "MC", "impact": "I"}
+
+
+def plot_graph(graph, path, action=None):
+    """Draw a feature graph in layers from its start nodes (like thesis Fig 9.8).
+
+    Nodes are labelled with their model letters (constraint model id, f/m, and
+    the high-frequency model: S, MF, MC, I) and coloured by kind; path edges are
+    grey, action edges (of ``action``, or all) black.
+
+    Parameters
+    ----------
+    graph : FeatureGraph
+    path : str
+    action : str, optional
+    """
+    import networkx as nx
+    g = nx.DiGraph()
+    for n in graph.nodes.values():
+        g.add_node(n.id)
+    for e in graph.edges:
+        if e.kind == "path" or action is None or e.action == action:
+            g.add_edge(e.source, e.target, kind=e.kind)
+    start = [nid for nid, p in graph.initial_distribution().items() if p > 0] or \
+        [next(iter(graph.nodes))]
+    layer = {s: 0 for s in start}
+    frontier = list(start)
+    while frontier:
+        nxt = []
+        for u in frontier:
+            for v in sorted(g.successors(u)):
+                if v not in layer:
+                    layer[v] = layer[u] + 1
+                    nxt.append(v)
+        frontier = nxt
+    depth = max(layer.values()) + 1
+    for nid in graph.nodes:          # unreachable nodes in a last column
+        layer.setdefault(nid, depth)
+    cols = {}
+    for nid in graph.nodes:
+        cols.setdefault(layer[nid], []).append(nid)
+    pos = {}
+    for x, ids in cols.items():
+        for k, nid in enumerate(ids):
+            pos[nid] = (x, -(k - (len(ids) - 1) / 2))
+    hf = {mid: m for mid, m in graph.models.items() if m["kind"] == "hf"}
+    labels = {n.id: f"{n.models['constraint']}{n.velocity[0]}\n"
+                    f"{_HF_LETTER.get(hf.get(n.models['hf'], {}).get('type'), '?')}"
+              for n in graph.nodes.values()}
+    colour = {"free": "#9ecae1", "contact": "#a1d99b", "impact": "#fc9272"}
+    width = max(6.0, 1.1 * len(cols))
+    height = max(4.0, 0.45 * max(len(v) for v in cols.values()))
+    fig, ax = plt.subplots(figsize=(min(width, 40), min(height, 40)), dpi=100)
+    path_edges = [(a, b) for a, b, d in g.edges(data=True) if d["kind"] == "path"]
+    act_edges = [(a, b) for a, b, d in g.edges(data=True) if d["kind"] == "action"]
+    nx.draw_networkx_edges(g, pos, edgelist=path_edges, ax=ax, edge_color="#bbbbbb",
+                           arrows=True, arrowsize=6, width=0.5)
+    nx.draw_networkx_edges(g, pos, edgelist=act_edges, ax=ax, edge_color="black",
+                           arrows=True, arrowsize=8, width=1.0)
+    nx.draw_networkx_nodes(g, pos, ax=ax, node_size=420,
+                           node_color=[colour.get(graph.nodes[n].kind, "white")
+                                       for n in g.nodes])
+    nx.draw_networkx_labels(g, pos, labels=labels, ax=ax, font_size=6)
+    for kind, c in colour.items():
+        ax.scatter([], [], color=c, label=kind, s=60)
+    ax.legend(loc="upper left", fontsize=7)
+    name = graph.document["world"]["name"]
+    ax.set_title(f"{name}: feature graph in layers from the start"
+                 + (f", action {action}" if action else ""), fontsize=9)
+    ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+

@@ -230,3 +230,12 @@ def test_bad_graph_files(tmp_path, capsys):
                  str(tmp_path / "n.json")]) == 2
     assert not (tmp_path / "n.json").exists()
     assert "no action named 'fly'" in capsys.readouterr().err
+
+
+def test_plot_graph(tmp_path):
+    out = tmp_path / "g.json"
+    assert main(["compile", "point-hole", "-o", str(out), "--quiet"]) == 0
+    png = tmp_path / "g.png"
+    assert main(["plot", "graph", str(out), "-o", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", "graph", str(out), "--action", "nope", "-o", str(png)]) == 2
