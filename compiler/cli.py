@@ -133,7 +133,8 @@ def cmd_compile(args):
     with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
     doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
-                               actions=args.action, curved_pieces=args.curved_pieces)
+                               actions=args.action, curved_pieces=args.curved_pieces,
+                               loss_impacts=args.loss_impacts, coarse=args.coarse)
     validate_document(doc, "graph", "(graph output)")
     _emit(dumps_document(doc), args.output)
     if not args.quiet:
@@ -230,6 +231,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="only these actions (repeatable; default all)")
     co.add_argument("--curved-pieces", type=int, default=0, metavar="K",
                     help="also approximate each curved contact by K linear models (§9.2)")
+    co.add_argument("--loss-impacts", action="store_true",
+                    help="also impact nodes on leaving a constraint (stored elastic energy)")
+    co.add_argument("--coarse", action="store_true",
+                    help="merge nodes that share all their models (Fig 5.1's coarse graph)")
     co.add_argument("--quiet", action="store_true")
     co.set_defaults(func=cmd_compile)
     ins = sub.add_parser("inspect", help="node, edge and model counts, branching factors")

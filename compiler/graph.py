@@ -28,7 +28,8 @@ import numpy as np
 
 from .models import ModelTable, constraint_model, hf_models, velocity_model
 
-__all__ = ["build_graph_document", "GRAPH_FORMAT", "GRAPH_VERSION", "compiler_version"]
+__all__ = ["build_graph_document", "model_ids", "GRAPH_FORMAT", "GRAPH_VERSION",
+           "compiler_version"]
 
 GRAPH_FORMAT = "featuregraph.graph"
 GRAPH_VERSION = 1
@@ -71,7 +72,45 @@ def _initial_distribution(world, cs, seed, samples=2000):
     return {free[0].id: 1.0}
 
 
-def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pieces=0):
+def _model_table(world, cs, curved_pieces=0):
+    table = ModelTable()
+    hf = {k: table.add(v) for k, v in hf_models(world).items()}
+    vel = {k: table.add(velocity_model(world, k)) for k in ("fixed", "moving")}
+    cmodel = {m.id: table.add(constraint_model(world, m, curved_pieces))
+              for m in cs.manifolds}
+    return table, hf, vel, cmodel
+
+
+def model_ids(world, cs, curved_pieces=0) -> dict:
+    """Manifold id -> the constraint model id the compiled graph gives it."""
+    return _model_table(world, cs, curved_pieces)[3]
+
+
+def _coarsen(nodes, edges):
+    """Merge nodes sharing all three models (Fig 5.1's coarse graph)."""
+    rep, merged, index = {}, [], {}
+    for n in nodes:
+        key = (n["models"]["constraint"], n["models"]["velocity"], n["models"]["hf"])
+        if key not in rep:
+            node = dict(n, id=n["id"], members=[n["id"]])
+            rep[key] = node
+            index[node["id"]] = len(merged)
+            merged.append(node)
+        else:
+            node = rep[key]
+            node["members"].append(n["id"])
+            node["initial_probability"] = node["initial_probability"] + \
+                n["initial_probability"]
+    name = {}
+    for node in merged:
+        for member in node["members"]:
+            name[member] = node["id"]
+    out = {(name[a], name[b]) for a, b in edges if name[a] != name[b]}
+    return merged, sorted(out), index
+
+
+def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pieces=0,
+                         loss_impacts=False, coarse=False):
     """The contract's graph document: models, nodes and path edges.
 
     Parameters
@@ -86,18 +125,22 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         Actions to include (default: all of the world's, in file order).
     curved_pieces : int
         Tangent-line pieces per curved contact (0: exact curved models only).
+    loss_impacts : bool
+        Also insert an impact node on every move out of a constraint (into an
+        adjacent manifold of higher dimension): the release of stored elastic
+        energy (§4.3.2).
+    coarse : bool
+        Merge the nodes that share all three models into one node each (the
+        coarse graph of Fig 5.1); off by default, since the finer graph of
+        path-connected pieces is what context needs.
 
     Returns
     -------
     dict
     """
     names = list(world.actions) if actions is None else list(actions)
-    table = ModelTable()
-    hf = {k: table.add(v) for k, v in hf_models(world).items()}
-    vel = {k: table.add(velocity_model(world, k)) for k in ("fixed", "moving")}
+    table, hf, vel, cmodel = _model_table(world, cs, curved_pieces)
     by_id = cs.by_id()
-    cmodel = {m.id: table.add(constraint_model(world, m, curved_pieces))
-              for m in cs.manifolds}
     initial = _initial_distribution(world, cs, seed)
     nodes, index = [], {}
 
@@ -150,6 +193,21 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
                 edge(f"{src}|m", imp)
                 edge(imp, f"{dst}|f")
                 edge(imp, f"{dst}|m")
+            elif loss_impacts and md.dimension > ms.dimension and ms.contacts:
+                # leaving a constraint releases the stored elastic energy
+                imp = f"{src}<{dst}|i"
+                add_node({"id": imp, "kind": "impact", "manifold": dst,
+                          "dimension": md.dimension,
+                          "contacts": [c.to_json() for c in md.contacts],
+                          "velocity": "moving", "from": src, "loss": True,
+                          "models": {"constraint": cmodel[dst], "velocity": vel["moving"],
+                                     "hf": hf["impact"]},
+                          "initial_probability": 0.0})
+                for origin in (f"{src}|f", f"{src}|m"):
+                    edge(origin, imp)
+                edge(imp, f"{dst}|m")
+    if coarse:
+        nodes, edges, index = _coarsen(nodes, edges)
     edges = sorted(set(edges), key=lambda e: (index[e[0]], index[e[1]]))
     outdeg = {}
     for a, _ in edges:
@@ -162,13 +220,14 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         key = (n["models"]["constraint"], n["models"]["velocity"], n["models"]["hf"])
         groups.setdefault(key, []).append(n["id"])
     ambiguity = [ids for ids in groups.values() if len(ids) > 1]
-    for g in ambiguity:
+    for gi, g in enumerate(ambiguity):
         for nid in g:
-            nodes[index[nid]]["ambiguity_group"] = ambiguity.index(g)
+            nodes[index[nid]]["ambiguity_group"] = gi
     return {
         "format": GRAPH_FORMAT, "version": GRAPH_VERSION, "world": world.document,
         "compiler": {"version": compiler_version(), "seed": int(seed),
                      "rollouts": int(rollouts), "curved_pieces": int(curved_pieces),
+                     "loss_impacts": bool(loss_impacts), "coarse": bool(coarse),
                      "action_edges": "not computed (forward projection: issue 4)"},
         "actions": [{"name": a, "force": [float(v) for v in world.actions[a]]} for a in names],
         "manifolds": [m.to_json() for m in cs.manifolds],

@@ -44,6 +44,13 @@ def plot_cspace(world, path, theta=None):
     for face in arr.faces[1:]:
         xs, ys = face.polygon.exterior.xy
         ax.fill(xs, ys, color="#fff3c4", alpha=0.9, zorder=1.5, lw=0)
+    if not world.rotating:
+        _draw_models(world, ax)
+        corners = np.array([j.point for j in arr.corners()]).reshape(-1, 2)
+        if len(corners):
+            ax.plot(corners[:, 0], corners[:, 1], "k.", ms=7, zorder=5,
+                    label="two-contact corner")
+        return _finish_planar(world, ax, fig, path, theta)
     seen = set()
     for p in arr.pieces:
         types = {c.type for c in p.contacts}
@@ -61,6 +68,39 @@ def plot_cspace(world, path, theta=None):
     corners = np.array([j.point for j in arr.corners()]).reshape(-1, 2)
     if len(corners):
         ax.plot(corners[:, 0], corners[:, 1], "k.", ms=7, zorder=5, label="two-contact corner")
+    return _finish_planar(world, ax, fig, path, theta)
+
+
+def _draw_models(world, ax):
+    """Colour each manifold by its constraint model and label it with the model id
+    the compiler gives it (like thesis Figs 9.6/9.7)."""
+    from featuregraph.compiler.graph import model_ids
+    from featuregraph.geometry.cspace import compute_cspace
+    cs = compute_cspace(world)
+    ids = model_ids(world, cs)
+    order = sorted(set(ids.values()), key=lambda m: int(m[1:]))
+    cmap = plt.get_cmap("tab20")
+    colour = {m: cmap(k % 20) for k, m in enumerate(order)}
+    for m in cs.manifolds:
+        geo = m.geometry
+        mid = ids[m.id]
+        if geo["type"] == "segment":
+            P = np.array([geo["start"], geo["end"]])
+        elif geo["type"] == "arc":
+            a = np.linspace(geo["start_angle"], geo["end_angle"], 48)
+            P = np.asarray(geo["center"]) + geo["radius"] * np.stack([np.cos(a), np.sin(a)], 1)
+        else:
+            continue
+        ax.plot(P[:, 0], P[:, 1], color=colour[mid], lw=2.0, zorder=3,
+                ls="--" if geo["type"] == "arc" else "-")
+        c = P[len(P) // 2] if len(P) > 2 else P.mean(axis=0)
+        ax.annotate(mid, c, fontsize=5, color="#333333", zorder=7, ha="center", va="center")
+    ax.plot([], [], color="#555555", lw=2, label=f"{len(order) - 1} constraint models "
+            "(colour, label)")
+    ax.plot([], [], color="#555555", lw=2, ls="--", label="curved contact (arc)")
+
+
+def _finish_planar(world, ax, fig, path, theta):
     sp = world.start_pose
     ax.plot([sp[0]], [sp[1]], "*", color="#ff7f0e", ms=11, zorder=6, label="start")
     ax.set_aspect("equal")

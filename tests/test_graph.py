@@ -239,3 +239,21 @@ def test_plot_graph(tmp_path):
     assert main(["plot", "graph", str(out), "-o", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["plot", "graph", str(out), "--action", "nope", "-o", str(png)]) == 2
+
+
+def test_coarse_graph_and_loss_impacts():
+    """Coarse: one node per distinct (constraint, velocity, hf) triple: the 56 nodes of
+    the point in a box minus the 24 in its ten ambiguity groups plus one per group = 42.
+    Loss impacts: one per move out of a constraint (8 walls -> free, 8 inner corner ->
+    wall, 4 outer corner -> free, 8 outer corner -> wall) = 28."""
+    world = point_in_box()
+    cs = compute_cspace(world)
+    coarse = build_graph_document(world, cs, coarse=True)
+    validate_document(json.loads(dumps_document(coarse)), "graph")
+    assert len(coarse["nodes"]) == 42 and coarse["ambiguity_groups"] == []
+    assert sum(len(n["members"]) for n in coarse["nodes"]) == 56
+    assert sum(n["initial_probability"] for n in coarse["nodes"]) == pytest.approx(1.0)
+    ids = {n["id"] for n in coarse["nodes"]}
+    assert all(e["source"] in ids and e["target"] in ids for e in coarse["edges"])
+    loss = build_graph_document(world, cs, loss_impacts=True)
+    assert sum(1 for n in loss["nodes"] if n.get("loss")) == 28
