@@ -257,3 +257,24 @@ def test_coarse_graph_and_loss_impacts():
     assert all(e["source"] in ids and e["target"] in ids for e in coarse["edges"])
     loss = build_graph_document(world, cs, loss_impacts=True)
     assert sum(1 for n in loss["nodes"] if n.get("loss")) == 28
+
+
+def test_branching_factor_as_the_contract_defines_it():
+    """Distinct action-edge targets other than the node itself, per action; path
+    edges do not count; several edges to one target count once."""
+    world = point_in_box()
+    cs = compute_cspace(world)
+    doc = json.loads(dumps_document(build_graph_document(world, cs)))
+    a = doc["actions"][0]["name"]
+    extra = [("free#1|m", "E0.1.0|m"), ("free#1|m", "E0.1.1|m"), ("free#1|m", "E0.1.1|m"),
+             ("free#1|m", "free#1|m"), ("E0.1.0|m", "E0.1.0+E0.1.1|f")]
+    for s_, t in extra:
+        doc["edges"].append({"source": s_, "target": t, "kind": "action", "action": a,
+                             "count": 3, "probability": 0.5})
+    st = graph_statistics(graph_from_document(doc))
+    n = st["nodes"]
+    assert st["branching"]["max"] == 2
+    assert st["branching"]["mean"] == pytest.approx(3 / n)
+    assert st["branching"]["per_action"][a] == {"mean": pytest.approx(3 / n), "max": 2,
+                                                "histogram": {"0": n - 2, "1": 1, "2": 1}}
+    assert st["most_branching"][0] == {"node": "free#1|m", "targets": 2}
