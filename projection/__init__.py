@@ -1,8 +1,8 @@
-"""Monte-Carlo forward projection and back-projection (issue 4; not built yet).
+"""Monte-Carlo forward projection (thesis §4.3, §5.3.2-5.3.5, Def. 5.2-5.4).
 
-This subpackage will hold the pymunk simulation of generalized-damper control
-with friction and pose uncertainty (thesis §4.3, §5.3.2, Def. 5.2-5.4).  It is
-empty in this release; importing it is harmless.
+So far: :mod:`featuregraph.projection.damper`, planar generalized-damper
+rollouts in pymunk with friction, pose uncertainty and the command cone.  The
+action edges they will give ``featuregraph compile`` are issue 4's next step.
 """
 
 __all__: list = []

@@ -1,0 +1,217 @@
+"""Planar generalized-damper rollouts in pymunk 7 (thesis §4.3.1, eq. 4.36; §5.3.5).
+
+The commanded velocity of a generalized damper is ``v = B^-1 (F + f_contact)``.
+In pymunk this is exact, with no Python callback, when the space keeps no
+velocity between steps (``space.damping = 0``) and gravity is the commanded
+velocity per step (``space.gravity = v_d / dt``): each step starts from
+``v = v_d`` and the contact solver adds ``J / m``, i.e. ``B = m / dt``.  So the
+body's mass is ``m = b dt`` for the world's translational damping ``b`` (and
+its moment ``I = b_theta dt`` with a per-step torque ``I omega_d / dt`` for a
+rotating polygon; a disk or translating polygon has an infinite moment, since
+a damper body does not roll).  Coulomb friction is pymunk's (the product of the
+two shapes' coefficients: the body's is 1, the obstacles' the world's).
+
+One rollout is one sampled world (the nonparametric sampling of §5.3.5): the
+start pose drawn from ``start.sigma``, every obstacle's pose perturbed by
+``obstacle_sigma`` about its centroid, and the command's direction drawn
+uniformly in the controller's cone.  Obstacles are their boundary segments
+(``pymunk.Segment``), so concave obstacles and holes need no convex
+decomposition and no seam can give a false contact.  A fresh space per rollout
+keeps rollouts bitwise deterministic.
+
+Pitfalls handled here: ``collision_slop`` is scaled to the world (pymunk's
+default 0.1 is huge for millimetre worlds); the step is chosen so that the body
+moves at most a tenth of its radius (or of the world's scale for a point) per
+step, since pymunk has no continuous collision detection.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from featuregraph.geometry.errors import GeometryError
+
+__all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction"]
+
+
+@dataclass(frozen=True)
+class RolloutSample:
+    """The random draws of one rollout.
+
+    Attributes
+    ----------
+    start : numpy.ndarray
+        Start pose.
+    obstacle_offsets : numpy.ndarray
+        ``(n_obstacles, 3)``: (dx, dy, dtheta) of each obstacle about its centroid.
+    force : numpy.ndarray
+        The commanded generalized force with its direction drawn in the cone.
+    """
+
+    start: np.ndarray
+    obstacle_offsets: np.ndarray
+    force: np.ndarray
+
+
+def cone_direction(force, half_angle_deg, u):
+    """Rotate the translational part of ``force`` by an angle uniform in the cone.
+
+    Parameters
+    ----------
+    force : array_like
+        Commanded generalized force (2 or 3 components; a torque is kept).
+    half_angle_deg : float
+        The controller's cone half-angle.
+    u : float
+        A uniform draw in [0, 1).
+    """
+    f = np.asarray(force, float).copy()
+    a = math.radians(half_angle_deg) * (2.0 * u - 1.0)
+    c, s = math.cos(a), math.sin(a)
+    f[0], f[1] = c * f[0] - s * f[1], s * f[0] + c * f[1]
+    return f
+
+
+def sample_rollout(world, action, seed) -> RolloutSample:
+    """Draw one rollout's start pose, obstacle perturbations and command.
+
+    Parameters
+    ----------
+    world : World
+    action : str
+    seed : int or numpy.random.SeedSequence
+        The rollout's own seed (spawned by the caller from the compile seed).
+    """
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    rng = np.random.default_rng(ss)
+    start = world.start_pose + rng.standard_normal(len(world.start_pose)) * world.start_sigma
+    osig = np.zeros(3) if world.obstacle_sigma is None else np.asarray(world.obstacle_sigma)
+    offsets = rng.standard_normal((len(world.obstacles), 3)) * osig
+    force = cone_direction(world.actions[action], world.cone_half_angle_deg, rng.random())
+    return RolloutSample(start, offsets, force)
+
+
+class DamperSimulation:
+    """A planar generalized-damper body among the world's obstacles (one rollout).
+
+    Parameters
+    ----------
+    world : World
+        A planar world (points, disks, polygons).
+    sample : RolloutSample
+    dt : float, optional
+        Step (seconds); default: a tenth of the radius (or 1e-3 of the world's
+        scale for a point) at the commanded speed, at most 1 ms.
+    """
+
+    def __init__(self, world, sample: RolloutSample, dt=None):
+        import pymunk
+        if world.dimension != 2:
+            raise GeometryError("DamperSimulation is planar; 3-D worlds use the "
+                                "quasi-static integrator")
+        b = np.asarray(world.damping, float)
+        if not math.isclose(b[0], b[1], rel_tol=1e-12):
+            raise GeometryError(f"{world.source}: controller.damping: a planar damper "
+                                "body needs equal x and y damping (pymunk has one mass)")
+        self.world = world
+        self.sample = sample
+        vd = sample.force / b
+        speed = float(np.linalg.norm(vd[:2])) or 1e-300
+        size = world.moving.radius if world.moving.radius > 0 else 1e-3 * world.scale
+        if world.moving.shape == "polygon":
+            size = 0.1 * float(np.min(np.linalg.norm(np.asarray(world.moving.vertices) -
+                                                     np.mean(world.moving.vertices, 0),
+                                                     axis=1)))
+        self.dt = float(dt) if dt is not None else min(1e-3, 0.1 * size / speed)
+        self.v_d = vd
+        space = pymunk.Space()
+        space.damping = 0.0
+        space.iterations = 30
+        space.collision_slop = 1e-6 * world.scale
+        space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
+        mass = b[0] * self.dt
+        rotating = world.rotating
+        moment = b[2] * self.dt if rotating else float("inf")
+        body = pymunk.Body(mass, moment)
+        body.position = (float(sample.start[0]), float(sample.start[1]))
+        if rotating:
+            body.angle = float(sample.start[2])
+        if world.moving.shape == "polygon":
+            shape = pymunk.Poly(body, [tuple(v) for v in np.asarray(world.moving.vertices)])
+        else:
+            r = world.moving.radius if world.moving.radius > 0 else 1e-6 * world.scale
+            shape = pymunk.Circle(body, r)
+        shape.friction = 1.0
+        space.add(body, shape)
+        self.obstacle_rings = []
+        for i, ob in enumerate(world.obstacles):
+            c = np.asarray(ob.polygon.centroid.coords[0])
+            dx, dy, dth = sample.obstacle_offsets[i]
+            R = np.array([[math.cos(dth), -math.sin(dth)], [math.sin(dth), math.cos(dth)]])
+            rings = []
+            for ring in ob.rings:
+                pts = (np.asarray(ring, float) - c) @ R.T + c + [dx, dy]
+                rings.append(pts)
+                for j in range(len(pts)):
+                    seg = pymunk.Segment(space.static_body, tuple(pts[j]),
+                                         tuple(pts[(j + 1) % len(pts)]), 0.0)
+                    seg.friction = float(world.friction)
+                    space.add(seg)
+            self.obstacle_rings.append(rings)
+        self.space, self.body, self.shape = space, body, shape
+        self.torque = (moment * vd[2] / self.dt) if rotating else 0.0
+
+    def pose(self) -> np.ndarray:
+        """The body's pose: (x, y) or (x, y, theta)."""
+        p = self.body.position
+        if self.world.rotating:
+            return np.array([p.x, p.y, self.body.angle])
+        return np.array([p.x, p.y])
+
+    def velocity(self) -> np.ndarray:
+        v = self.body.velocity
+        if self.world.rotating:
+            return np.array([v.x, v.y, self.body.angular_velocity])
+        return np.array([v.x, v.y])
+
+    def contact_force(self) -> np.ndarray:
+        """Generalized contact force of the last step: ``B v - F`` (eq. 4.36)."""
+        b = np.asarray(self.world.damping, float)
+        return b * self.velocity() - self.sample.force
+
+    def step(self, n=1):
+        """Advance ``n`` steps."""
+        for _ in range(n):
+            if self.torque:
+                self.body.torque = self.torque
+            self.space.step(self.dt)
+
+    def run(self, duration, rest_time=0.05):
+        """Step for ``duration`` seconds or until at rest for ``rest_time``.
+
+        Returns
+        -------
+        dict
+            ``poses`` (steps+1, dof), ``forces`` (steps, dof), ``stuck`` (bool):
+            the body stopped before the duration ended.
+        """
+        steps = int(math.ceil(duration / self.dt))
+        rest_steps = max(1, int(math.ceil(rest_time / self.dt)))
+        speed_tol = 1e-6 * float(np.linalg.norm(self.v_d[:2]) or 1.0)
+        poses, forces = [self.pose()], []
+        still = 0
+        for _ in range(steps):
+            self.step()
+            poses.append(self.pose())
+            forces.append(self.contact_force())
+            if np.linalg.norm(self.velocity()[:2]) < speed_tol:
+                still += 1
+                if still >= rest_steps:
+                    return {"poses": np.array(poses), "forces": np.array(forces),
+                            "stuck": True}
+            else:
+                still = 0
+        return {"poses": np.array(poses), "forces": np.array(forces), "stuck": False}
