@@ -132,15 +132,28 @@ def cmd_compile(args):
         raise InputError(problems)
     with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
+    def _project(action, node_ids):
+        from featuregraph.projection.forward import project_action
+        with _progress_bar(args.quiet, f"rollouts {action}") as prog:
+            cb = None if prog is None else (lambda d, n, e, w: prog(d, n))
+            return project_action(world, cs, node_ids, action, seed=args.seed,
+                                  rollouts=args.rollouts, workers=args.workers, progress=cb)
+
+    planar = world.dimension == 2
+    projection = _project if args.rollouts > 0 and planar else None
+    if args.rollouts > 0 and not planar and not args.quiet:
+        sys.stderr.write("featuregraph: note: 3-D forward projection is not in this release: "
+                         "the graph has path edges only\n")
     doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
                                actions=args.action, curved_pieces=args.curved_pieces,
-                               loss_impacts=args.loss_impacts, coarse=args.coarse)
+                               loss_impacts=args.loss_impacts, coarse=args.coarse,
+                               projection=projection)
     validate_document(doc, "graph", "(graph output)")
     _emit(dumps_document(doc), args.output)
     if not args.quiet:
-        if args.scheduler or args.workers != 1:
-            sys.stderr.write("featuregraph: note: --workers/--scheduler have no effect yet: "
-                             "this release computes no Monte-Carlo action edges\n")
+        if args.scheduler:
+            sys.stderr.write("featuregraph: note: --scheduler (Dask) is not in this release; "
+                             "rollouts ran in a local process pool\n")
         sys.stderr.write(f"{world.name}: {len(doc['nodes'])} nodes, {len(doc['edges'])} edges, "
                          f"{len(doc['models'])} models, {len(doc['ambiguity_groups'])} "
                          f"ambiguity groups\n")
@@ -221,9 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     co = sub.add_parser("compile", help="the feature graph of a world, as graph JSON")
     co.add_argument("world", metavar="WORLD")
     co.add_argument("-o", "--output", metavar="FILE")
-    co.add_argument("--rollouts", type=int, default=200,
-                    help="Monte-Carlo rollouts per start region and action (recorded; the "
-                         "action edges arrive with forward projection)")
+    co.add_argument("--rollouts", type=int, default=100,
+                    help="cap on Monte-Carlo rollouts per action (0: path edges only); "
+                         "batches of 50 stop earlier once no new edge appears")
     co.add_argument("--seed", type=int, default=0)
     co.add_argument("--workers", type=int, default=1)
     co.add_argument("--scheduler", metavar="ADDRESS", default=None)

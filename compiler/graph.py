@@ -110,7 +110,7 @@ def _coarsen(nodes, edges):
 
 
 def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pieces=0,
-                         loss_impacts=False, coarse=False):
+                         loss_impacts=False, coarse=False, projection=None):
     """The contract's graph document: models, nodes and path edges.
 
     Parameters
@@ -133,6 +133,11 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         Merge the nodes that share all three models into one node each (the
         coarse graph of Fig 5.1); off by default, since the finer graph of
         path-connected pieces is what context needs.
+    projection : callable, optional
+        ``projection(action, node_ids) -> dict`` (see
+        :func:`featuregraph.projection.forward.project_action`): the forward
+        projection that gives the action edges.  Without it the graph has path
+        edges only.
 
     Returns
     -------
@@ -214,6 +219,25 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         outdeg[a] = outdeg.get(a, 0) + 1
     edge_docs = [{"source": a, "target": b, "kind": "path", "action": None, "count": 0,
                   "probability": 1.0 / outdeg[a]} for a, b in edges]
+    stuck, start_per_action, stopping = {}, {}, {}
+    if projection is not None and not coarse:
+        from featuregraph.projection.forward import wilson_interval
+        ids = set(index)
+        for a in names:
+            res = projection(a, ids)
+            for (src, dst), c in sorted(res["edges"].items(),
+                                        key=lambda kv: (index[kv[0][0]], index[kv[0][1]])):
+                lo, hi = wilson_interval(c, res["departures"][src])
+                edge_docs.append({"source": src, "target": dst, "kind": "action",
+                                  "action": a, "count": int(c),
+                                  "probability": c / res["departures"][src],
+                                  "interval": [lo, hi]})
+            stuck[a] = {n: res["stuck"][n] / res["visits"][n]
+                        for n in sorted(res["stuck"], key=index.get)}
+            total = sum(res["start"].values())
+            start_per_action[a] = {n: c / total for n, c in
+                                   sorted(res["start"].items(), key=lambda kv: index[kv[0]])}
+            stopping[a] = {"rollouts": res["rollouts"], "rule": res["rule"]}
     # ambiguity groups: nodes sharing all three models (only context tells them apart)
     groups = {}
     for n in nodes:
@@ -228,7 +252,9 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         "compiler": {"version": compiler_version(), "seed": int(seed),
                      "rollouts": int(rollouts), "curved_pieces": int(curved_pieces),
                      "loss_impacts": bool(loss_impacts), "coarse": bool(coarse),
-                     "action_edges": "not computed (forward projection: issue 4)"},
+                     "action_edges": "forward projection" if stopping else
+                     "not computed for this world" if projection is None else "none",
+                     "stopping": stopping},
         "actions": [{"name": a, "force": [float(v) for v in world.actions[a]]} for a in names],
         "manifolds": [m.to_json() for m in cs.manifolds],
         "adjacency": [list(p) for p in cs.adjacency],
@@ -237,4 +263,6 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         "edges": edge_docs,
         "ambiguity_groups": ambiguity,
         "initial": {k: v for k, v in sorted(initial.items())},
+        "stuck": stuck,
+        "start_per_action": start_per_action,
     }

@@ -21,8 +21,9 @@ keeps rollouts bitwise deterministic.
 
 Pitfalls handled here: ``collision_slop`` is scaled to the world (pymunk's
 default 0.1 is huge for millimetre worlds); the step is chosen so that the body
-moves at most a tenth of its radius (or of the world's scale for a point) per
-step, since pymunk has no continuous collision detection.
+moves at most a tenth of its size per step, since pymunk has no continuous
+collision detection (a point robot is simulated as a small disk among obstacles
+shrunk by its radius for the same reason).
 """
 
 from __future__ import annotations
@@ -34,7 +35,12 @@ import numpy as np
 
 from featuregraph.geometry.errors import GeometryError
 
-__all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction"]
+__all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
+           "POINT_RADIUS"]
+
+#: A point robot is simulated as a disk of this radius (fraction of the world's
+#: scale) among obstacles shrunk by it.
+POINT_RADIUS = 0.005
 
 
 @dataclass(frozen=True)
@@ -103,8 +109,8 @@ class DamperSimulation:
         A planar world (points, disks, polygons).
     sample : RolloutSample
     dt : float, optional
-        Step (seconds); default: a tenth of the radius (or 1e-3 of the world's
-        scale for a point) at the commanded speed, at most 1 ms.
+        Step (seconds); default: the time to move a tenth of the body's size (the
+        radius; for a point, its simulation radius) at the commanded speed.
     """
 
     def __init__(self, world, sample: RolloutSample, dt=None):
@@ -120,12 +126,17 @@ class DamperSimulation:
         self.sample = sample
         vd = sample.force / b
         speed = float(np.linalg.norm(vd[:2])) or 1e-300
-        size = world.moving.radius if world.moving.radius > 0 else 1e-3 * world.scale
+        # a point is simulated as a disk of radius rho among obstacles shrunk by rho
+        # (the same C-space up to rounded convex corners), so that it cannot tunnel
+        self.rho = POINT_RADIUS * world.scale if world.moving.shape == "point" else 0.0
+        size = world.moving.radius if world.moving.radius > 0 else self.rho
         if world.moving.shape == "polygon":
             size = 0.1 * float(np.min(np.linalg.norm(np.asarray(world.moving.vertices) -
                                                      np.mean(world.moving.vertices, 0),
                                                      axis=1)))
-        self.dt = float(dt) if dt is not None else min(1e-3, 0.1 * size / speed)
+        # the damper is exact per step, so the step is set by collision detection
+        # alone: at most a tenth of the body's size per step
+        self.dt = float(dt) if dt is not None else 0.1 * size / speed
         self.v_d = vd
         space = pymunk.Space()
         space.damping = 0.0
@@ -142,8 +153,7 @@ class DamperSimulation:
         if world.moving.shape == "polygon":
             shape = pymunk.Poly(body, [tuple(v) for v in np.asarray(world.moving.vertices)])
         else:
-            r = world.moving.radius if world.moving.radius > 0 else 1e-6 * world.scale
-            shape = pymunk.Circle(body, r)
+            shape = pymunk.Circle(body, world.moving.radius or self.rho)
         shape.friction = 1.0
         space.add(body, shape)
         self.obstacle_rings = []
@@ -151,16 +161,26 @@ class DamperSimulation:
             c = np.asarray(ob.polygon.centroid.coords[0])
             dx, dy, dth = sample.obstacle_offsets[i]
             R = np.array([[math.cos(dth), -math.sin(dth)], [math.sin(dth), math.cos(dth)]])
-            rings = []
-            for ring in ob.rings:
-                pts = (np.asarray(ring, float) - c) @ R.T + c + [dx, dy]
-                rings.append(pts)
+            rings = [(np.asarray(ring, float) - c) @ R.T + c + [dx, dy] for ring in ob.rings]
+            self.obstacle_rings.append(rings)
+            phys = rings
+            if self.rho > 0:
+                import shapely
+                shrunk = shapely.Polygon(rings[0], rings[1:]).buffer(-self.rho,
+                                                                     join_style="mitre")
+                phys = [np.asarray(r.coords)[:-1] for part in shapely.get_parts(shrunk)
+                        for r in (part.exterior, *part.interiors)]
+            for pts in phys:
                 for j in range(len(pts)):
                     seg = pymunk.Segment(space.static_body, tuple(pts[j]),
                                          tuple(pts[(j + 1) % len(pts)]), 0.0)
                     seg.friction = float(world.friction)
                     space.add(seg)
-            self.obstacle_rings.append(rings)
+        allpts = np.vstack([r for rings in self.obstacle_rings for r in rings])
+        margin = 2.0 * (world.moving.radius + self.rho) + 1e-3 * world.scale
+        if world.moving.shape == "polygon":
+            margin += float(np.max(np.linalg.norm(np.asarray(world.moving.vertices), axis=1)))
+        self.bounds = (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
         self.space, self.body, self.shape = space, body, shape
         self.torque = (moment * vd[2] / self.dt) if rotating else 0.0
 
@@ -170,6 +190,22 @@ class DamperSimulation:
         if self.world.rotating:
             return np.array([p.x, p.y, self.body.angle])
         return np.array([p.x, p.y])
+
+    def in_contact(self) -> bool:
+        """Whether pymunk reports any contact on the body after the last step."""
+        found = []
+        self.body.each_arbiter(lambda arb: found.append(1))
+        return bool(found)
+
+    def escaped(self) -> bool:
+        """Outside every obstacle's reach and moving away: free flight forever."""
+        p = self.pose()[:2]
+        lo, hi = self.bounds
+        if np.all(p >= lo) and np.all(p <= hi):
+            return False
+        v = self.v_d[:2]
+        centre = 0.5 * (lo + hi)
+        return float(np.dot(p - centre, v)) > 0
 
     def velocity(self) -> np.ndarray:
         v = self.body.velocity

@@ -82,7 +82,7 @@ def test_point_hole_hand_counts_and_cli(tmp_path, capsys):
     """point-hole (Fig 5.3): 8 walls, 6 convex corner points, 2 hole-bottom corners,
     one free component: nodes 2 + 16 + 6 + 2 = 26 stationary, 8 + 6 + 16 = 30 impacts."""
     out = tmp_path / "g.json"
-    assert main(["compile", "point-hole", "-o", str(out), "--quiet"]) == 0
+    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "0"]) == 0
     graph = load_graph(out)
     kinds = Counter(n.kind for n in graph.nodes.values())
     assert kinds == {"free": 2, "contact": 24, "impact": 30}
@@ -100,7 +100,7 @@ def test_point_hole_hand_counts_and_cli(tmp_path, capsys):
 @pytest.mark.parametrize("name", sorted(bundled_world_paths()))
 def test_compile_every_bundled_world(tmp_path, name):
     out = tmp_path / f"{name}.json"
-    assert main(["compile", name, "-o", str(out), "--quiet"]) == 0
+    assert main(["compile", name, "-o", str(out), "--quiet", "--rollouts", "8"]) == 0
     text = out.read_text()
     graph = load_graph(out)
     validate_document(json.loads(text), "graph")
@@ -114,14 +114,16 @@ def test_compile_every_bundled_world(tmp_path, name):
 
 def test_compile_is_deterministic_whatever_the_workers(tmp_path):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
-    assert main(["compile", "gearshift-maze", "-o", str(a), "--quiet", "--workers", "1"]) == 0
-    assert main(["compile", "gearshift-maze", "-o", str(b), "--quiet", "--workers", "2"]) == 0
+    for out, w in ((a, "1"), (b, "2")):
+        assert main(["compile", "gearshift-maze", "-o", str(out), "--quiet", "--workers", w,
+                     "--rollouts", "12", "--seed", "5"]) == 0
     assert a.read_bytes() == b.read_bytes()
+    assert any(e["kind"] == "action" for e in json.loads(a.read_text())["edges"])
 
 
 def test_gearshift_initial_distribution_and_reachability(tmp_path):
     out = tmp_path / "g.json"
-    assert main(["compile", "gearshift-maze", "-o", str(out), "--quiet"]) == 0
+    assert main(["compile", "gearshift-maze", "-o", str(out), "--quiet", "--rollouts", "10"]) == 0
     graph = load_graph(out)
     pi = graph.initial_distribution()
     assert list(pi) == ["free#1|f"] and pi["free#1|f"] == 1.0
@@ -192,7 +194,7 @@ def test_curved_pieces_option_and_hf_defaults():
 
 def test_exports(tmp_path):
     out = tmp_path / "g.json"
-    assert main(["compile", "point-hole", "-o", str(out), "--quiet"]) == 0
+    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "10"]) == 0
     graph = load_graph(out)
     gml = export_graph(graph, "graphml")
     (tmp_path / "g.graphml").write_text(gml)
@@ -211,7 +213,7 @@ def test_exports(tmp_path):
 
 def test_bad_graph_files(tmp_path, capsys):
     out = tmp_path / "g.json"
-    assert main(["compile", "point-hole", "-o", str(out), "--quiet"]) == 0
+    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "0"]) == 0
     doc = json.loads(out.read_text())
     v2 = dict(doc, version=2)
     (tmp_path / "v2.json").write_text(json.dumps(v2))
@@ -234,7 +236,7 @@ def test_bad_graph_files(tmp_path, capsys):
 
 def test_plot_graph(tmp_path):
     out = tmp_path / "g.json"
-    assert main(["compile", "point-hole", "-o", str(out), "--quiet"]) == 0
+    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "10"]) == 0
     png = tmp_path / "g.png"
     assert main(["plot", "graph", str(out), "-o", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
