@@ -66,58 +66,83 @@ class Labeller:
                                  float(osig[2]) * world.scale) + 1e-3 * world.scale
         self.contact = [m for m in manifolds if m.contacts]
 
+    def _tables(self, rings):
+        """Per-rollout arrays of the obstacles' edges and convex corners."""
+        key = id(rings)
+        if getattr(self, "_cache_key", None) == key:
+            return self._cache
+        A, D, N, ekeys, V, D0, D1, vkeys = [], [], [], [], [], [], [], []
+        for i, orings in enumerate(rings):
+            for k, ring in enumerate(orings):
+                ring = np.asarray(ring, float)
+                left = shapely.LinearRing(ring).is_ccw == (k == 0)
+                sgn = 1.0 if left else -1.0
+                d = np.roll(ring, -1, axis=0) - ring
+                L = np.linalg.norm(d, axis=1)
+                nrm = sgn * np.stack([d[:, 1], -d[:, 0]], 1) / L[:, None]
+                dprev = np.roll(d, 1, axis=0)
+                turn = sgn * (dprev[:, 0] * d[:, 1] - dprev[:, 1] * d[:, 0])
+                A.append(ring)
+                D.append(d)
+                N.append(nrm)
+                ekeys += [f"E{i}.{k}.{j}" for j in range(len(ring))]
+                conv = turn > 0
+                V.append(ring[conv])
+                D0.append(dprev[conv])
+                D1.append(d[conv])
+                vkeys += [f"V{i}.{k}.{j}" for j in np.nonzero(conv)[0]]
+                # the obstacle corners for type A contacts (all vertices)
+        tab = {"A": np.vstack(A), "D": np.vstack(D), "N": np.vstack(N), "ekeys": ekeys,
+               "V": np.vstack(V) if V else np.zeros((0, 2)),
+               "D0": np.vstack(D0) if D0 else np.zeros((0, 2)),
+               "D1": np.vstack(D1) if D1 else np.zeros((0, 2)), "vkeys": vkeys,
+               "rings": [(i, k, np.asarray(r, float)) for i, o in enumerate(rings)
+                         for k, r in enumerate(o)]}
+        self._cache_key, self._cache = key, tab
+        return tab
+
     def touching(self, rings, pose):
-        """Contact keys at ``pose`` against the rollout's obstacle rings."""
+        """Contact keys at ``pose`` against the rollout's obstacle rings (vectorised)."""
         w = self.world
         tol = self.tol
+        tab = self._tables(rings)
         keys = set()
         if w.moving.shape in ("point", "disk"):
-            x = np.asarray(pose[:2])
+            x = np.asarray(pose[:2], float)
             r = w.moving.radius
-            for i, orings in enumerate(rings):
-                for k, ring in enumerate(orings):
-                    left = shapely.LinearRing(ring).is_ccw == (k == 0)
-                    n = len(ring)
-                    for j in range(n):
-                        a, b = ring[j], ring[(j + 1) % n]
-                        d = b - a
-                        L = math.hypot(*d)
-                        nrm = np.array([d[1], -d[0]]) / L * (1 if left else -1)
-                        t = float(np.dot(x - a, d)) / (L * L)
-                        if abs(float(np.dot(x - a, nrm)) - r) < tol and 0 < t < 1:
-                            keys.add(f"E{i}.{k}.{j}")
-                        prev = ring[j - 1]
-                        d0 = a - prev
-                        turn = (d0[0] * d[1] - d0[1] * d[0]) * (1 if left else -1)
-                        u = x - a
-                        if turn > 0 and abs(math.hypot(*u) - r) < tol and \
-                                np.dot(u, d0) > 0 and np.dot(u, d) < 0:
-                            keys.add(f"V{i}.{k}.{j}")
+            rel = x - tab["A"]
+            t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
+            dist = np.einsum("ij,ij->i", rel, tab["N"])
+            hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+            keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
+            if len(tab["V"]):
+                u = x - tab["V"]
+                du = np.linalg.norm(u, axis=1)
+                hit = (np.abs(du - r) < tol) & (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
+                    (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
+                keys.update(tab["vkeys"][j] for j in np.nonzero(hit)[0])
             return keys
         # polygons: type B (moving vertex on an obstacle edge), type A (obstacle
         # corner on a moving edge), interiors of the features only
         th = pose[2] if w.rotating else 0.0
         c, s = math.cos(th), math.sin(th)
         body = np.asarray(w.moving.vertices) @ np.array([[c, s], [-s, c]]) + pose[:2]
-        nb = len(body)
-        for i, orings in enumerate(rings):
-            for k, ring in enumerate(orings):
-                n = len(ring)
-                for j in range(n):
-                    a, b = ring[j], ring[(j + 1) % n]
-                    d = b - a
-                    for p in range(nb):
-                        t = float(np.dot(body[p] - a, d)) / float(d @ d)
-                        foot = a + t * d
-                        if 0 < t < 1 and math.hypot(*(body[p] - foot)) < tol:
-                            keys.add(f"B{i}.{k}.{j}/v{p}")
-                    q = ring[j]
-                    for e in range(nb):
-                        e0, e1 = body[e], body[(e + 1) % nb]
-                        de = e1 - e0
-                        t = float(np.dot(q - e0, de)) / float(de @ de)
-                        if 0 < t < 1 and math.hypot(*(q - (e0 + t * de))) < tol:
-                            keys.add(f"A{i}.{k}.{j}/e{e}")
+        A, D = tab["A"], tab["D"]
+        rel = body[None, :, :] - A[:, None, :]                       # (E, nb, 2)
+        dd = np.einsum("ij,ij->i", D, D)[:, None]
+        t = np.einsum("ijk,ik->ij", rel, D) / dd
+        foot = A[:, None, :] + t[..., None] * D[:, None, :]
+        gap = np.linalg.norm(body[None, :, :] - foot, axis=2)
+        for e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < tol))):
+            keys.add("B" + tab["ekeys"][e][1:] + f"/v{p}")
+        E0 = body
+        DE = np.roll(body, -1, axis=0) - body
+        relq = A[:, None, :] - E0[None, :, :]                        # (V, nb, 2)
+        tq = np.einsum("ijk,jk->ij", relq, DE) / np.einsum("jk,jk->j", DE, DE)[None, :]
+        footq = E0[None, :, :] + tq[..., None] * DE[None, :, :]
+        gapq = np.linalg.norm(A[:, None, :] - footq, axis=2)
+        for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < tol))):
+            keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
         return keys
 
     def label(self, rings, pose):
@@ -181,7 +206,7 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol):
         pose = sim.pose()
         speed = float(np.linalg.norm(sim.velocity()[:2])) if k else 0.0
         if k and free_label is not None and not sim.in_contact():
-            mid = free_label if lab.free_bounded == [] else lab.label(sim.obstacle_rings, pose)
+            mid = free_label     # free space cannot change component without a contact
         else:
             mid = lab.label(sim.obstacle_rings, pose)
         free_label = mid if mid.startswith("free") else None
