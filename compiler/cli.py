@@ -132,28 +132,45 @@ def cmd_compile(args):
         raise InputError(problems)
     with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
+    executor, client, workers = None, None, args.workers
+    planar = world.dimension == 2
+    if args.scheduler and args.rollouts > 0 and planar:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise InputError([Problem("--scheduler", "(argument)", "needs the 'distributed' "
+                                      "package: pip install 'featuregraph[dask]'")]) from None
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise InputError([Problem("--scheduler", "(argument)",
+                                      f"cannot reach {args.scheduler}: {exc}")]) from None
+        executor = client.get_executor()
+        workers = max(1, sum(client.nthreads().values()))
+
     def _project(action, node_ids):
         from featuregraph.projection.forward import project_action
         with _progress_bar(args.quiet, f"rollouts {action}") as prog:
             cb = None if prog is None else (lambda d, n, e, w: prog(d, n))
             return project_action(world, cs, node_ids, action, seed=args.seed,
-                                  rollouts=args.rollouts, workers=args.workers, progress=cb)
+                                  rollouts=args.rollouts, workers=workers,
+                                  executor=executor, progress=cb)
 
-    planar = world.dimension == 2
     projection = _project if args.rollouts > 0 and planar else None
     if args.rollouts > 0 and not planar and not args.quiet:
         sys.stderr.write("featuregraph: note: 3-D forward projection is not in this release: "
                          "the graph has path edges only\n")
-    doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
-                               actions=args.action, curved_pieces=args.curved_pieces,
-                               loss_impacts=args.loss_impacts, coarse=args.coarse,
-                               projection=projection)
+    try:
+        doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
+                                   actions=args.action, curved_pieces=args.curved_pieces,
+                                   loss_impacts=args.loss_impacts, coarse=args.coarse,
+                                   projection=projection)
+    finally:
+        if client is not None:
+            client.close()
     validate_document(doc, "graph", "(graph output)")
     _emit(dumps_document(doc), args.output)
     if not args.quiet:
-        if args.scheduler:
-            sys.stderr.write("featuregraph: note: --scheduler (Dask) is not in this release; "
-                             "rollouts ran in a local process pool\n")
         sys.stderr.write(f"{world.name}: {len(doc['nodes'])} nodes, {len(doc['edges'])} edges, "
                          f"{len(doc['models'])} models, {len(doc['ambiguity_groups'])} "
                          f"ambiguity groups\n")
@@ -239,7 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "batches of 50 stop earlier once no new edge appears")
     co.add_argument("--seed", type=int, default=0)
     co.add_argument("--workers", type=int, default=1)
-    co.add_argument("--scheduler", metavar="ADDRESS", default=None)
+    co.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                    help="run the rollouts on a Dask distributed cluster (tcp://host:port)")
     co.add_argument("--action", action="append", metavar="NAME",
                     help="only these actions (repeatable; default all)")
     co.add_argument("--curved-pieces", type=int, default=0, metavar="K",

@@ -103,3 +103,20 @@ def test_labeller_maps_poses_to_manifolds():
     assert lab.label(rings, np.array([r, 0.06])).startswith("E0.1.")
     corner = lab.label(rings, np.array([r, r]))
     assert set(corner.split("+")) == {"E0.1.7", "E0.1.8"}
+
+
+def test_dask_cluster_gives_the_same_graph(tmp_path):
+    """Rollouts on a real Dask LocalCluster (loopback) give the local graph byte for byte."""
+    distributed = pytest.importorskip("distributed")
+    from featuregraph.compiler.cli import main
+    local, remote = tmp_path / "local.json", tmp_path / "dask.json"
+    assert main(["compile", "point-hole", "-o", str(local), "--quiet", "--rollouts", "12",
+                 "--seed", "4"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        assert main(["compile", "point-hole", "-o", str(remote), "--quiet", "--rollouts",
+                     "12", "--seed", "4", "--scheduler", cluster.scheduler_address]) == 0
+    assert local.read_bytes() == remote.read_bytes()
+    assert main(["compile", "point-hole", "-o", str(tmp_path / "x.json"), "--quiet",
+                 "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert not (tmp_path / "x.json").exists()
