@@ -73,10 +73,12 @@ class _progress_bar:
         if self.quiet:
             return None
 
-        def progress(done, total):
+        def progress(done, total, **postfix):
             if self.bar is None:
                 from tqdm import tqdm
                 self.bar = tqdm(total=total, desc=self.desc, file=sys.stderr, leave=False)
+            if postfix:
+                self.bar.set_postfix(postfix, refresh=False)
             self.bar.update(done - self.bar.n)
         return progress
 
@@ -151,7 +153,8 @@ def cmd_compile(args):
     def _project(action, node_ids):
         from featuregraph.projection.forward import project_action
         with _progress_bar(args.quiet, f"rollouts {action}") as prog:
-            cb = None if prog is None else (lambda d, n, e, w: prog(d, n))
+            cb = None if prog is None else \
+                (lambda d, n, e, w: prog(d, n, edges=e, widest=f"{w:.3f}"))
             return project_action(world, cs, node_ids, action, seed=args.seed,
                                   rollouts=args.rollouts, workers=workers,
                                   executor=executor, progress=cb)
