@@ -18,7 +18,7 @@ from shapely.ops import unary_union
 __all__ = ["world_doc", "sample_geometry", "geometry_distance", "disk_touching", "union_sd",
            "placed_body", "polygon_touching", "minkowski_boundary", "check_cspace",
            "check_complete", "polygon_contact_holds", "random_convex", "random_star",
-           "random_obstacles"]
+           "random_obstacles", "check_graph"]
 
 
 def world_doc(moving, obstacles, start):
@@ -315,3 +315,17 @@ def random_obstacles(rng, count):
     return obs
 
 
+
+
+def check_graph(cs, boundary_dim=2):
+    """The graph of Def. 5.1: connected; manifolds of ``boundary_dim`` bound free
+    space; k-contact manifolds meet (k-1)-contact ones whose contacts they contain."""
+    g = cs.graph()
+    assert nx.is_connected(g)
+    by = cs.by_id()
+    for m in cs.manifolds:
+        nbrs = [by[n] for n in g.neighbors(m.id)]
+        if m.dimension == boundary_dim and m.contacts:
+            assert any(n.is_free for n in nbrs), m.id
+        if len(m.contacts) >= 2:
+            assert any(set(n.contact_keys) < set(m.contact_keys) for n in nbrs), m.id

@@ -18,8 +18,8 @@ from featuregraph.geometry.rotating import critical_thetas
 from featuregraph.geometry.world import load_world, world_from_dict
 from featuregraph.worlds import bundled_world_paths
 
-from geometry_checks import (minkowski_boundary, placed_body, polygon_contact_holds,
-                             polygon_touching, random_star, world_doc)
+from geometry_checks import (check_graph, minkowski_boundary, placed_body,
+                             polygon_contact_holds, polygon_touching, random_star, world_doc)
 
 
 @lru_cache(maxsize=None)
@@ -119,18 +119,7 @@ def test_bundled_rotating_manifolds(name):
     assert all(a in ids and b in ids for a, b in doc["adjacency"])
     free = [m for m in cs.manifolds if m.is_free]
     assert len(free) == 1  # everything is reachable from outside
-    # the graph of Def. 5.1: connected, surfaces bound free space, k-contact
-    # manifolds meet (k-1)-contact ones whose contacts they contain
-    import networkx as nx
-    g = cs.graph()
-    assert nx.is_connected(g)
-    by = cs.by_id()
-    for m in cs.manifolds:
-        nbrs = [by[n] for n in g.neighbors(m.id)]
-        if m.dimension == 2:
-            assert any(n.is_free for n in nbrs), m.id
-        if len(m.contacts) >= 2:
-            assert any(set(n.contact_keys) < set(m.contact_keys) for n in nbrs), m.id
+    check_graph(cs)
 
 
 def test_peg_in_hole_thin_insertion_slice():

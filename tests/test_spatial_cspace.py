@@ -14,6 +14,8 @@ import shapely
 import trimesh
 from shapely.geometry import Point, Polygon, box
 
+from geometry_checks import check_graph
+
 from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.formats import validate_document
 from featuregraph.geometry.world import load_world, world_from_dict
@@ -152,19 +154,6 @@ def check_spatial(world, cs):
                 for c in m.contacts:
                     d = _feature_distance_indep(world, c, X)
                     assert abs(d - r) < tol, (m.id, c.key, d - r)
-
-
-def check_graph(cs):
-    import networkx as nx
-    g = cs.graph()
-    assert nx.is_connected(g)
-    by = cs.by_id()
-    for m in cs.manifolds:
-        nbrs = [by[n] for n in g.neighbors(m.id)]
-        if m.dimension == 2:
-            assert any(n.is_free for n in nbrs), m.id
-        if len(m.contacts) >= 2:
-            assert any(set(n.contact_keys) < set(m.contact_keys) for n in nbrs), m.id
 
 
 @pytest.mark.parametrize("name", ["guarded-corner", "wedge-ramp"])
