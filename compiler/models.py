@@ -83,7 +83,7 @@ def _planar_line(world, c, radius):
             "parameters": ["phi", "d"], "prior_cov": _cov(J, _pose_cov(world))}
 
 
-def _planar_corner(world, c, radius, pieces):
+def _planar_corner(world, c, radius):
     v = np.asarray(c.point, float)
     cen = obstacle_centroid(world, c.obstacle)
     J = np.array([[1.0, 0.0, -(v - cen)[1]], [0.0, 1.0, (v - cen)[0]]])
@@ -166,7 +166,7 @@ def constraint_model(world, manifold, curved_pieces=0) -> dict:
         elif c.type == "edge":
             comps.append(_planar_line(world, c, world.moving.radius))
         elif c.type == "vertex":
-            comp = _planar_corner(world, c, world.moving.radius, curved_pieces)
+            comp = _planar_corner(world, c, world.moving.radius)
             geo = manifold.geometry
             if curved_pieces > 0 and geo.get("type") == "arc":
                 comp["linear_pieces"] = _linear_pieces(geo["center"], geo["radius"],

@@ -33,7 +33,6 @@ def plot_cspace(world, path, theta=None):
     from featuregraph.geometry.planar import slice_arrangement
     if theta is None:
         theta = float(world.start_pose[2]) if world.rotating else 0.0
-    arr = slice_arrangement(world, theta=theta)
     fig, ax = plt.subplots(figsize=(7, 6), dpi=120)
     for ob in world.obstacles:
         for k, ring in enumerate(ob.rings):
@@ -41,16 +40,13 @@ def plot_cspace(world, path, theta=None):
             ax.fill(r[:, 0], r[:, 1], color="#bbbbbb" if k == 0 else "white", zorder=1,
                     lw=0)
             ax.plot(r[:, 0], r[:, 1], color="#777777", lw=0.8, zorder=2)
+    if not world.rotating:
+        _draw_models(world, ax)
+        return _finish_planar(world, ax, fig, path, theta)
+    arr = slice_arrangement(world, theta=theta)
     for face in arr.faces[1:]:
         xs, ys = face.polygon.exterior.xy
         ax.fill(xs, ys, color="#fff3c4", alpha=0.9, zorder=1.5, lw=0)
-    if not world.rotating:
-        _draw_models(world, ax)
-        corners = np.array([j.point for j in arr.corners()]).reshape(-1, 2)
-        if len(corners):
-            ax.plot(corners[:, 0], corners[:, 1], "k.", ms=7, zorder=5,
-                    label="two-contact corner")
-        return _finish_planar(world, ax, fig, path, theta)
     seen = set()
     for p in arr.pieces:
         types = {c.type for c in p.contacts}
@@ -81,6 +77,15 @@ def _draw_models(world, ax):
     order = sorted(set(ids.values()), key=lambda m: int(m[1:]))
     cmap = plt.get_cmap("tab20")
     colour = {m: cmap(k % 20) for k, m in enumerate(order)}
+    for m in cs.manifolds:
+        geo = m.geometry
+        if m.is_free and geo.get("bounded"):
+            ring = np.asarray(geo["polygon"][0])
+            ax.fill(ring[:, 0], ring[:, 1], color="#fff3c4", alpha=0.9, zorder=1.5, lw=0)
+    corners = np.array([m.geometry["point"] for m in cs.manifolds
+                        if m.dimension == 0 and len(m.contacts) >= 2]).reshape(-1, 2)
+    if len(corners):
+        ax.plot(corners[:, 0], corners[:, 1], "k.", ms=7, zorder=5, label="two-contact corner")
     for m in cs.manifolds:
         geo = m.geometry
         mid = ids[m.id]

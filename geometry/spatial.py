@@ -111,6 +111,8 @@ class SpatialFeatures:
     corner_of: dict = field(default_factory=dict)   # (obstacle, v) -> global corner index
     vertex_edge: dict = field(default_factory=dict)  # (obstacle, v) -> global edge index
     meshes: list = field(default_factory=list)
+    edge_by_key: dict = field(default_factory=dict)   # contact key -> FeatureEdge
+    facet_by_key: dict = field(default_factory=dict)  # contact key -> global facet index
 
 
 def _plane_basis(n):
@@ -262,6 +264,8 @@ def spatial_features(world) -> SpatialFeatures:
         tf.append(base + facet_local)
         to.append(np.full(len(F), oi))
         tv.append(F.copy())
+    feats.edge_by_key = {e.contact.key: e for e in feats.edges}
+    feats.facet_by_key = {f.contact.key: i for i, f in enumerate(feats.facets)}
     feats.tri_A, feats.tri_B, feats.tri_C = np.vstack(A), np.vstack(B), np.vstack(C)
     feats.tri_facet = np.concatenate(tf)
     feats.tri_obstacle = np.concatenate(to)
@@ -381,7 +385,7 @@ def _face_patch(fct, r, feats):
     def normal3d(uv):
         return np.broadcast_to(n, (len(np.atleast_2d(uv)), 3))
 
-    me = feats.facets.index(fct)
+    me = feats.facet_by_key[fct.contact.key]
     excl = set()
     for fe in feats.edges:
         if fe.convex and me in fe.facets:
@@ -916,12 +920,12 @@ def _smooth_neighbours(pa, pb, feats, tol):
     keys = {c1.type: c1, c2.type: c2}
     if "edge" not in keys:
         return False
-    edge = feats.edges[[e.contact.key for e in feats.edges].index(keys["edge"].key)]
+    edge = feats.edge_by_key[keys["edge"].key]
     other = keys.get("face") or keys.get("vertex")
     if other is None:
         return False
     if other.type == "face":
-        fidx = [f.contact.key for f in feats.facets].index(other.key)
+        fidx = feats.facet_by_key[other.key]
         if fidx not in edge.facets:
             return False
     else:
@@ -1004,7 +1008,7 @@ def _feature_distance(feats, contact, X):
         d = pb - pa
         t = np.clip((X - pa) @ d / (d @ d), 0.0, 1.0)
         return float(np.linalg.norm(pa + t * d - X))
-    fct = next(f for f in feats.facets if f.contact.key == contact.key)
+    fct = feats.facets[feats.facet_by_key[contact.key]]
     rel = X - fct.origin
     h = float(rel @ fct.normal)
     uv = Point(rel @ fct.e1, rel @ fct.e2)

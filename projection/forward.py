@@ -68,8 +68,8 @@ class Labeller:
 
     def _tables(self, rings):
         """Per-rollout arrays of the obstacles' edges and convex corners."""
-        key = id(rings)
-        if getattr(self, "_cache_key", None) == key:
+        # identity, holding the rings so their id cannot be reused by a later rollout
+        if getattr(self, "_cache_rings", None) is rings:
             return self._cache
         A, D, N, ekeys, V, D0, D1, vkeys = [], [], [], [], [], [], [], []
         for i, orings in enumerate(rings):
@@ -98,7 +98,7 @@ class Labeller:
                "D1": np.vstack(D1) if D1 else np.zeros((0, 2)), "vkeys": vkeys,
                "rings": [(i, k, np.asarray(r, float)) for i, o in enumerate(rings)
                          for k, r in enumerate(o)]}
-        self._cache_key, self._cache = key, tab
+        self._cache_rings, self._cache = rings, tab
         return tab
 
     def touching(self, rings, pose):
@@ -184,15 +184,16 @@ def _distance(geo, x):
     return math.inf
 
 
-def run_rollout(world, manifolds, action, seed, duration, persist, tol):
+def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller=None):
     """One rollout: the sequence of persistent (manifold, velocity) states and
-    whether it ended at rest."""
+    whether it ended at rest.  ``labeller`` may be shared between rollouts."""
     sample = sample_rollout(world, action, seed)
     sim = DamperSimulation(world, sample)
     # a damper body pressed into a contact sits about half a step of commanded
     # motion deep (each step starts at the commanded velocity): label within a step
     step = float(np.linalg.norm(sim.v_d[:2])) * sim.dt
-    lab = Labeller(world, manifolds, max(tol, step))
+    lab = labeller if labeller is not None else Labeller(world, manifolds, tol)
+    lab.tol = max(tol, step)
     steps = int(math.ceil(duration / sim.dt))
     vref = 1e-3 * float(np.linalg.norm(sim.v_d[:2]) or 1.0)
     states = []
@@ -230,7 +231,9 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol):
 
 def _batch(args):
     world, manifolds, action, seeds, duration, persist, tol = args
-    return [run_rollout(world, manifolds, action, s, duration, persist, tol) for s in seeds]
+    lab = Labeller(world, manifolds, tol)
+    return [run_rollout(world, manifolds, action, s, duration, persist, tol, lab)
+            for s in seeds]
 
 
 def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=50,
