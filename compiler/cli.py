@@ -125,7 +125,8 @@ def cmd_compile(args):
             problems.append(Problem(args.world, "actions", f"no action named {name!r} (the "
                                     f"world has {', '.join(world.actions)})"))
     for flag, value in (("--rollouts", args.rollouts), ("--seed", args.seed),
-                        ("--workers", args.workers), ("--curved-pieces", args.curved_pieces)):
+                        ("--workers", args.workers), ("--curved-pieces", args.curved_pieces),
+                        ("--chain", args.chain)):
         if value is not None and value < (1 if flag == "--workers" else 0):
             problems.append(Problem(flag, "(argument)", f"must be "
                                     f"{'positive' if flag == '--workers' else 'non-negative'}, "
@@ -135,8 +136,7 @@ def cmd_compile(args):
     with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
     executor, client, workers = None, None, args.workers
-    planar = world.dimension == 2
-    if args.scheduler and args.rollouts > 0 and planar:
+    if args.scheduler and args.rollouts > 0:
         try:
             from distributed import Client
         except ImportError:
@@ -150,19 +150,21 @@ def cmd_compile(args):
         executor = client.get_executor()
         workers = max(1, sum(client.nthreads().values()))
 
-    def _project(action, node_ids):
-        from featuregraph.projection.forward import project_action
-        with _progress_bar(args.quiet, f"rollouts {action}") as prog:
-            cb = None if prog is None else \
-                (lambda d, n, e, w: prog(d, n, edges=e, widest=f"{w:.3f}"))
-            return project_action(world, cs, node_ids, action, seed=args.seed,
-                                  rollouts=args.rollouts, workers=workers,
-                                  executor=executor, progress=cb)
+    import contextlib
 
-    projection = _project if args.rollouts > 0 and planar else None
-    if args.rollouts > 0 and not planar and not args.quiet:
-        sys.stderr.write("featuregraph: note: 3-D forward projection is not in this release: "
-                         "the graph has path edges only\n")
+    @contextlib.contextmanager
+    def progress_factory(label):
+        with _progress_bar(args.quiet, label) as prog:
+            yield None if prog is None else \
+                (lambda d, n, e, w: prog(d, n, edges=e, widest=f"{w:.3f}"))
+
+    projection = None
+    if args.rollouts > 0:
+        from featuregraph.projection.forward import ForwardProjection
+        projection = ForwardProjection(world, cs, seed=args.seed, rollouts=args.rollouts,
+                                       chain=args.chain, workers=workers, executor=executor,
+                                       progress_factory=progress_factory,
+                                       actions=args.action)
     try:
         doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
                                    actions=args.action, curved_pieces=args.curved_pieces,
@@ -257,6 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--rollouts", type=int, default=100,
                     help="cap on Monte-Carlo rollouts per action (0: path edges only); "
                          "batches of 50 stop earlier once no new edge appears")
+    co.add_argument("--chain", type=int, default=20,
+                    help="rollouts of each action chained from where up to this many "
+                         "rollouts of every other action came to rest (0: none)")
     co.add_argument("--seed", type=int, default=0)
     co.add_argument("--workers", type=int, default=1)
     co.add_argument("--scheduler", metavar="ADDRESS", default=None,

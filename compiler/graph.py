@@ -237,7 +237,8 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
             total = sum(res["start"].values())
             start_per_action[a] = {n: c / total for n, c in
                                    sorted(res["start"].items(), key=lambda kv: index[kv[0]])}
-            stopping[a] = {"rollouts": res["rollouts"], "rule": res["rule"]}
+            stopping[a] = {"rollouts": res["rollouts"], "rule": res["rule"],
+                           "chained": {k: int(v) for k, v in res.get("chained", {}).items()}}
     # ambiguity groups: nodes sharing all three models (only context tells them apart)
     groups = {}
     for n in nodes:

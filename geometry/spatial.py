@@ -43,7 +43,7 @@ from .contacts import Contact
 from .mesh3d import closest_on_triangles, winding_numbers
 
 __all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CELLS",
-           "MAX_CELLS"]
+           "MAX_CELLS", "feature_contact"]
 
 #: Grid cells across the longest side of a patch domain (at least).
 DEFAULT_CELLS = 64
@@ -332,26 +332,47 @@ class _Field:
         return out
 
     def feature_of(self, t, region):
-        feats = self.feats
-        oi = int(feats.tri_obstacle[t])
-        verts = feats.tri_verts[t]
-        if region == 6:
-            return feats.facets[feats.tri_facet[t]].contact
-        if region >= 3:
-            i, j = {3: (0, 1), 4: (0, 2), 5: (1, 2)}[region]
-            a, b = sorted((int(verts[i]), int(verts[j])))
-            gi = feats.edge_of.get((oi, a, b))
-            if gi is not None:
-                return feats.edges[gi].contact
-            return feats.facets[feats.tri_facet[t]].contact
-        v = int(verts[region])
-        ci = feats.corner_of.get((oi, v))
-        if ci is not None:
-            return feats.corners[ci].contact
-        gi = feats.vertex_edge.get((oi, v))
+        return feature_contact(self.feats, t, region)
+
+
+def feature_contact(feats, t, region):
+    """The contact feature that holds the closest point of triangle ``t``.
+
+    Parameters
+    ----------
+    feats : SpatialFeatures
+    t : int
+        Global triangle index.
+    region : int
+        Where on the triangle the closest point lies (an index into
+        :data:`featuregraph.geometry.mesh3d.REGION_NAMES`).
+
+    Returns
+    -------
+    Contact
+        The facet, feature edge or corner (a triangle edge or vertex inside a
+        flat facet or along a straight feature edge belongs to that facet or
+        edge).
+    """
+    oi = int(feats.tri_obstacle[t])
+    verts = feats.tri_verts[t]
+    if region == 6:
+        return feats.facets[feats.tri_facet[t]].contact
+    if region >= 3:
+        i, j = {3: (0, 1), 4: (0, 2), 5: (1, 2)}[region]
+        a, b = sorted((int(verts[i]), int(verts[j])))
+        gi = feats.edge_of.get((oi, a, b))
         if gi is not None:
             return feats.edges[gi].contact
         return feats.facets[feats.tri_facet[t]].contact
+    v = int(verts[region])
+    ci = feats.corner_of.get((oi, v))
+    if ci is not None:
+        return feats.corners[ci].contact
+    gi = feats.vertex_edge.get((oi, v))
+    if gi is not None:
+        return feats.edges[gi].contact
+    return feats.facets[feats.tri_facet[t]].contact
 
 
 # ----------------------------------------------------------------------------- patches

@@ -36,6 +36,7 @@ import numpy as np
 from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
+           "cone_direction_3d", "trajectory", "run_simulation",
            "POINT_RADIUS"]
 
 #: A point robot is simulated as a disk of this radius (fraction of the world's
@@ -96,8 +97,42 @@ def sample_rollout(world, action, seed) -> RolloutSample:
     start = world.start_pose + rng.standard_normal(len(world.start_pose)) * world.start_sigma
     osig = np.zeros(3) if world.obstacle_sigma is None else np.asarray(world.obstacle_sigma)
     offsets = rng.standard_normal((len(world.obstacles), 3)) * osig
-    force = cone_direction(world.actions[action], world.cone_half_angle_deg, rng.random())
+    if world.dimension == 3:
+        force = cone_direction_3d(world.actions[action], world.cone_half_angle_deg,
+                                  rng.random(), rng.random())
+    else:
+        force = cone_direction(world.actions[action], world.cone_half_angle_deg, rng.random())
     return RolloutSample(start, offsets, force)
+
+
+def cone_direction_3d(force, half_angle_deg, u1, u2):
+    """A spatial force of the same magnitude, its direction uniform over the
+    spherical cap of the cone about ``force``.
+
+    Parameters
+    ----------
+    force : array_like
+        Commanded force (3 components).
+    half_angle_deg : float
+        The controller's cone half-angle.
+    u1, u2 : float
+        Uniform draws in [0, 1): ``cos`` of the polar angle is uniform on
+        ``[cos a, 1]`` (equal areas of the cap), the azimuth uniform.
+    """
+    f = np.asarray(force, float).copy()
+    mag = float(np.linalg.norm(f[:3]))
+    if mag == 0.0:
+        return f
+    axis = f[:3] / mag
+    cos_t = 1.0 - u1 * (1.0 - math.cos(math.radians(half_angle_deg)))
+    sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
+    phi = 2.0 * math.pi * u2
+    a = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(axis, a)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    f[:3] = mag * (cos_t * axis + sin_t * (math.cos(phi) * e1 + math.sin(phi) * e2))
+    return f
 
 
 class DamperSimulation:
@@ -218,36 +253,86 @@ class DamperSimulation:
         b = np.asarray(self.world.damping, float)
         return b * self.velocity() - self.sample.force
 
+    @property
+    def label_obstacles(self):
+        """What the labeller needs of this rollout's obstacles: their rings."""
+        return self.obstacle_rings
+
     def step(self, n=1):
-        """Advance ``n`` steps."""
+        """Advance ``n`` steps; returns the time taken (seconds)."""
         for _ in range(n):
             if self.torque:
                 self.body.torque = self.torque
             self.space.step(self.dt)
+        return n * self.dt
 
     def run(self, duration, rest_time=0.05):
-        """Step for ``duration`` seconds or until at rest for ``rest_time``.
+        """Step for ``duration`` seconds or until at rest for ``rest_time``
+        (see :func:`run_simulation`)."""
+        return run_simulation(self, duration, rest_time)
 
-        Returns
-        -------
-        dict
-            ``poses`` (steps+1, dof), ``forces`` (steps, dof), ``stuck`` (bool):
-            the body stopped before the duration ended.
-        """
-        steps = int(math.ceil(duration / self.dt))
-        rest_steps = max(1, int(math.ceil(rest_time / self.dt)))
-        speed_tol = 1e-6 * float(np.linalg.norm(self.v_d[:2]) or 1.0)
-        poses, forces = [self.pose()], []
-        still = 0
-        for _ in range(steps):
-            self.step()
-            poses.append(self.pose())
-            forces.append(self.contact_force())
-            if np.linalg.norm(self.velocity()[:2]) < speed_tol:
-                still += 1
-                if still >= rest_steps:
-                    return {"poses": np.array(poses), "forces": np.array(forces),
-                            "stuck": True}
-            else:
-                still = 0
-        return {"poses": np.array(poses), "forces": np.array(forces), "stuck": False}
+
+def trajectory(sim, duration, rest_time=0.05, speed_tol=1e-6, min_rest_steps=1):
+    """Step a simulation, yielding its state after every step (and the start).
+
+    Parameters
+    ----------
+    sim : DamperSimulation or QuasiStaticSimulation
+        Anything with ``step() -> seconds``, ``pose()``, ``velocity()`` and ``v_d``.
+    duration : float
+        Seconds to simulate at most.
+    rest_time : float
+        The body is *at rest* once slower than ``speed_tol`` times the commanded
+        speed for this long (and at least ``min_rest_steps`` steps).
+    speed_tol : float
+    min_rest_steps : int
+
+    Yields
+    ------
+    tuple
+        ``(k, t, pose, speed, at_rest)``: step number (0 at the start), time,
+        pose, translational speed (0 at the start) and whether the body has
+        now been at rest for ``rest_time``; the last item yielded has
+        ``at_rest`` true when the run ended at rest.
+    """
+    vref = speed_tol * float(np.linalg.norm(sim.v_d[:3 if sim.world.dimension == 3 else 2])
+                             or 1.0)
+    yield 0, 0.0, sim.pose(), 0.0, False
+    t, k, still_since, still_steps = 0.0, 0, None, 0
+    while t < duration:
+        t_prev = t
+        t += sim.step()
+        k += 1
+        v = sim.velocity()
+        speed = float(np.linalg.norm(v[:3] if sim.world.dimension == 3 else v[:2]))
+        if speed < vref:
+            still_steps += 1
+            still_since = t_prev if still_since is None else still_since
+        else:
+            still_steps, still_since = 0, None
+        # rest counts from the start of the first slow step
+        at_rest = still_since is not None and still_steps >= min_rest_steps and \
+            t - still_since >= rest_time - 1e-12 * max(1.0, rest_time)
+        yield k, t, sim.pose(), speed, at_rest
+        if at_rest:
+            return
+
+
+def run_simulation(sim, duration, rest_time=0.05):
+    """Run a simulation for ``duration`` seconds or until it rests for ``rest_time``.
+
+    Returns
+    -------
+    dict
+        ``poses`` (steps+1, dof), ``forces`` (steps, dof), ``times`` (steps+1),
+        ``stuck`` (bool): the body came to rest before the duration ended.
+    """
+    poses, forces, times, stuck = [], [], [], False
+    for k, t, pose, _, at_rest in trajectory(sim, duration, rest_time):
+        poses.append(pose)
+        times.append(t)
+        if k:
+            forces.append(sim.contact_force())
+        stuck = at_rest
+    return {"poses": np.array(poses), "forces": np.array(forces),
+            "times": np.array(times), "stuck": stuck}

@@ -31,9 +31,11 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import shapely
 
-from .damper import DamperSimulation, sample_rollout
+from .damper import DamperSimulation, RolloutSample, sample_rollout, trajectory
 
-__all__ = ["project_action", "wilson_interval", "Labeller", "run_rollout"]
+__all__ = ["project_action", "wilson_interval", "Labeller", "SpatialLabeller", "run_rollout",
+           "make_labeller", "make_simulation", "project_chained", "Tally",
+           "ForwardProjection"]
 
 
 def wilson_interval(k, n, z=1.959963984540054):
@@ -184,61 +186,261 @@ def _distance(geo, x):
     return math.inf
 
 
-def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller=None):
-    """One rollout: the sequence of persistent (manifold, velocity) states and
-    whether it ended at rest.  ``labeller`` may be shared between rollouts."""
-    sample = sample_rollout(world, action, seed)
-    sim = DamperSimulation(world, sample)
-    # a damper body pressed into a contact sits about half a step of commanded
-    # motion deep (each step starts at the commanded velocity): label within a step
-    step = float(np.linalg.norm(sim.v_d[:2])) * sim.dt
-    lab = labeller if labeller is not None else Labeller(world, manifolds, tol)
-    lab.tol = max(tol, step)
-    steps = int(math.ceil(duration / sim.dt))
-    vref = 1e-3 * float(np.linalg.norm(sim.v_d[:2]) or 1.0)
-    states = []
-    current, candidate, run = None, None, 0
-    rest = 0
-    rest_steps = max(persist, int(math.ceil(0.05 / sim.dt)))
+class SpatialLabeller:
+    """Map a position of a spatial rollout to a manifold id of the nominal C-space.
+
+    The contacts are the obstacle features within ``tol`` of the sphere (the
+    feature that holds each near triangle's closest point, from the rollout's
+    translated obstacles); an edge is dropped when one of its own facets is
+    touched, a corner when one of its facets or edges is (the sphere is on the
+    face, merely near its border).  The manifold is the nominal one with exactly
+    that contact set (the nearest of its pieces), else the nearest manifold that
+    shares most contacts.
+    """
+
+    def __init__(self, world, manifolds, tol, features=None):
+        from featuregraph.geometry.spatial import spatial_features
+        self.world, self.tol = world, tol
+        self.feats = features if features is not None else spatial_features(world)
+        self.by_set = {}
+        for m in manifolds:
+            self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
+        self.free_default = next(m.id for m in manifolds if m.is_free)
+        self.contact = [m for m in manifolds if m.contacts]
+        self.r = float(world.moving.radius)
+        f = self.feats
+        self.owners = {}
+        for fe in f.edges:
+            self.owners[fe.contact.key] = {f.facets[k].contact.key for k in fe.facets}
+        for cn in f.corners:
+            self.owners[cn.contact.key] = ({f.facets[k].contact.key for k in cn.facets} |
+                                           {f.edges[g].contact.key for g in cn.edges})
+
+    def _tables(self, offsets):
+        if getattr(self, "_cache_offsets", None) is offsets:
+            return self._cache
+        f = self.feats
+        off = np.asarray(offsets, float)[f.tri_obstacle]
+        self._cache_offsets = offsets
+        self._cache = (f.tri_A + off, f.tri_B + off, f.tri_C + off)
+        return self._cache
+
+    def touching(self, offsets, pose):
+        """Contact keys at ``pose`` against the rollout's translated obstacles."""
+        from featuregraph.geometry.mesh3d import closest_on_triangles
+        from featuregraph.geometry.spatial import feature_contact
+        A, B, C = self._tables(offsets)
+        d, region = closest_on_triangles(np.asarray(pose, float)[None, :3], A, B, C)
+        keys = {feature_contact(self.feats, int(t), int(region[0, t])).key
+                for t in np.nonzero(d[0] - self.r < self.tol)[0]}
+        return {k for k in keys if not (self.owners.get(k, set()) & keys)}
+
+    def label(self, offsets, pose):
+        keys = frozenset(self.touching(offsets, pose))
+        if not keys:
+            return self.free_default
+        x = np.asarray(pose, float)[:3]
+        cands = self.by_set.get(keys)
+        if not cands:
+            best = max(len(keys & frozenset(m.contact_keys)) for m in self.contact)
+            cands = [m for m in self.contact if len(keys & frozenset(m.contact_keys)) == best]
+        return min(cands, key=lambda m: (_distance3(m.geometry, x), m.id)).id
+
+
+def _distance3(geo, x):
+    pts = [geo["point"]] if "point" in geo else []
+    for k in ("points", "samples", "boundary"):
+        pts += list(geo.get(k, []))
+    if not pts:
+        return math.inf
+    return float(np.min(np.linalg.norm(np.asarray(pts, float)[:, :3] - x, axis=1)))
+
+
+def make_labeller(world, manifolds, tol):
+    """The labeller for a world's kind: :class:`Labeller` (planar) or
+    :class:`SpatialLabeller`."""
+    if world.dimension == 3:
+        return SpatialLabeller(world, manifolds, tol)
+    return Labeller(world, manifolds, tol)
+
+
+def make_simulation(world, sample, labeller=None):
+    """The simulation for a world's kind: pymunk's damper (planar) or the
+    quasi-static integrator (spatial, sharing the labeller's features)."""
+    if world.dimension == 3:
+        from .quasistatic import QuasiStaticSimulation
+        return QuasiStaticSimulation(world, sample,
+                                     features=getattr(labeller, "feats", None))
+    return DamperSimulation(world, sample)
+
+
+def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller=None,
+                sample=None):
+    """One rollout: the persistent (manifold, velocity) states it went through.
+
+    Parameters
+    ----------
+    world : World
+    manifolds : list of Manifold
+    action : str
+    seed : int or numpy.random.SeedSequence
+        The rollout's own seed (ignored when ``sample`` is given).
+    duration : float
+        Seconds at most.
+    persist : int
+        Steps a new state must last to count (contact chatter).
+    tol : float
+        Contact tolerance of the labels (at least the simulation's own).
+    labeller : Labeller or SpatialLabeller, optional
+        Shared between rollouts.
+    sample : RolloutSample, optional
+        The draws to use instead of sampling them from ``seed``.
+
+    Returns
+    -------
+    states : list of (str, str)
+        (manifold id, "f" or "m") in order.
+    stuck : bool
+        Whether the rollout came to rest.
+    entries : list of numpy.ndarray
+        The pose at which each state began.
+    final : numpy.ndarray
+        The last pose.
+    """
+    sample = sample if sample is not None else sample_rollout(world, action, seed)
+    lab = labeller if labeller is not None else make_labeller(world, manifolds, tol)
+    sim = make_simulation(world, sample, lab)
+    if world.dimension == 3:
+        lab.tol = tol
+    else:
+        # a damper body pressed into a contact sits about half a step of commanded
+        # motion deep (each step starts at the commanded velocity): label within a step
+        lab.tol = max(tol, float(np.linalg.norm(sim.v_d[:2])) * sim.dt)
+    vref = 1e-3 * float(np.linalg.norm(sim.v_d[:3 if world.dimension == 3 else 2]) or 1.0)
+    states, entries = [], []
+    current, candidate, run, cand_pose = None, None, 0, None
     free_label = None
-    for k in range(steps + 1):
-        if k:
-            sim.step()
-        pose = sim.pose()
-        speed = float(np.linalg.norm(sim.velocity()[:2])) if k else 0.0
+    stuck = False
+    for k, _, pose, speed, at_rest in trajectory(
+            sim, duration, rest_time=0.05, speed_tol=1e-3,
+            min_rest_steps=max(persist, int(math.ceil(0.05 / sim.dt)))):
         if k and free_label is not None and not sim.in_contact():
             mid = free_label     # free space cannot change component without a contact
         else:
-            mid = lab.label(sim.obstacle_rings, pose)
+            mid = lab.label(sim.label_obstacles, pose)
         free_label = mid if mid.startswith("free") else None
         state = (mid, "f" if speed < vref else "m")
         if state == candidate:
             run += 1
         else:
-            candidate, run = state, 1
+            candidate, run, cand_pose = state, 1, pose
         if (run >= persist or k == 0) and state != current:
             states.append(state)
+            entries.append(cand_pose)
             current = state
-        rest = rest + 1 if speed < vref and k else 0
-        if rest >= rest_steps and k > rest_steps:
-            return states, True
+        if at_rest:
+            stuck = True
+            break
         if k and free_label is not None and sim.escaped():
             break
     if candidate is not None and candidate != current:
         states.append(candidate)     # the last state counts however short
-    return states, False
+        entries.append(cand_pose)
+    return states, stuck, entries, pose
 
 
 def _batch(args):
-    world, manifolds, action, seeds, duration, persist, tol = args
-    lab = Labeller(world, manifolds, tol)
-    return [run_rollout(world, manifolds, action, s, duration, persist, tol, lab)
-            for s in seeds]
+    world, manifolds, action, items, duration, persist, tol = args
+    lab = make_labeller(world, manifolds, tol)
+    out = []
+    for item in items:
+        if isinstance(item, tuple):
+            # a chained rollout: the start and obstacles of an earlier rollout's rest
+            seed, start, offsets = item
+            s = sample_rollout(world, action, seed)
+            sample = RolloutSample(np.asarray(start, float), np.asarray(offsets, float),
+                                   s.force)
+            out.append(run_rollout(world, manifolds, action, seed, duration, persist, tol,
+                                   lab, sample=sample))
+        else:
+            out.append(run_rollout(world, manifolds, action, item, duration, persist, tol,
+                                   lab))
+    return out
+
+
+def _run_jobs(world, manifolds, action, items, duration, persist, tol, workers, executor):
+    """Run rollouts (seeds or chained tuples) on the executor, in their given order."""
+    nw = max(1, workers)
+    chunks = [items[i::nw] for i in range(nw)]
+    jobs = [(world, manifolds, action, ch, duration, persist, tol) for ch in chunks if len(ch)]
+    if executor is None:
+        parts = [_batch(j) for j in jobs]
+    else:
+        parts = list(executor.map(_batch, jobs))
+    results = [None] * len(items)
+    for ci, part in enumerate(parts):       # restore the order whatever the chunking
+        for k, res in enumerate(part):
+            results[ci + k * nw] = res
+    return results
+
+
+class Tally:
+    """Counts of the transitions of labelled rollouts.
+
+    Parameters
+    ----------
+    dims : dict
+        Manifold id -> dimension.
+    graph_nodes : set of str
+        Node ids of the graph (impact nodes are used when they exist).
+    node_of : callable, optional
+        ``node_of(manifold, velocity, entry_pose) -> node id``; default: the
+        manifold's fixed or moving twin.
+    """
+
+    def __init__(self, dims, graph_nodes, node_of=None):
+        self.dims, self.graph_nodes = dims, graph_nodes
+        self.node_of = node_of or (lambda m, v, pose: _node(m, v, graph_nodes))
+        self.edges, self.departures, self.stuck, self.visits, self.start = {}, {}, {}, {}, {}
+
+    def add(self, result, count_start=True):
+        states, was_stuck, entries, _final = result
+        nodes = [self.node_of(m, v, p) for (m, v), p in zip(states, entries)]
+        if count_start:
+            self.start[nodes[0]] = self.start.get(nodes[0], 0) + 1
+        for a, b, (ma, _), (mb, _) in zip(nodes, nodes[1:], states, states[1:]):
+            path = [a, b]
+            imp = f"{ma}>{mb}|i"
+            if ma != mb and self.dims[mb] < self.dims[ma] and imp in self.graph_nodes:
+                path = [a, imp, b]
+            for s_, t in zip(path, path[1:]):
+                self.edges[(s_, t)] = self.edges.get((s_, t), 0) + 1
+                self.departures[s_] = self.departures.get(s_, 0) + 1
+        for n in nodes:
+            self.visits[n] = self.visits.get(n, 0) + 1
+        if was_stuck:
+            self.stuck[nodes[-1]] = self.stuck.get(nodes[-1], 0) + 1
+
+    def widest(self):
+        return max((np.subtract(*wilson_interval(c, self.departures[s_])[::-1])
+                    for (s_, _), c in self.edges.items()), default=0.0)
+
+    def result(self):
+        return {"edges": self.edges, "departures": self.departures, "stuck": self.stuck,
+                "visits": self.visits, "start": self.start}
+
+
+def _duration(world, action):
+    speed = float(np.linalg.norm((world.actions[action] / world.damping)
+                                 [:3 if world.dimension == 3 else 2])) or 1e-300
+    return 3.0 * world.scale / speed
 
 
 def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=50,
-                   interval_tol=0.2, persist=3, workers=1, executor=None, progress=None):
-    """Forward-project one action: rollouts, transitions and stopping rule.
+                   interval_tol=0.2, persist=3, workers=1, executor=None, progress=None,
+                   node_of=None):
+    """Forward-project one action from the world's start: rollouts, transitions
+    and stopping rule.
 
     Parameters
     ----------
@@ -248,7 +450,8 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
         Node ids of the graph (impact nodes are used when they exist).
     action : str
     seed : int
-        Root seed; the action's rollouts use ``SeedSequence(seed).spawn`` children.
+        Root seed; the action's rollouts use ``SeedSequence([seed, action]).spawn``
+        children.
     rollouts : int
         The cap on rollouts.
     batch : int
@@ -262,70 +465,100 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
     executor : concurrent.futures.Executor, optional
     progress : callable, optional
         ``progress(done, cap, edges, widest)``.
+    node_of : callable, optional
+        See :class:`Tally`.
 
     Returns
     -------
     dict
         ``edges`` {(source, target): count}, ``departures`` {source: n},
         ``stuck`` {node: n}, ``visits`` {node: n}, ``start`` {node: n},
-        ``rollouts`` used and the stopping ``rule`` outcome.
+        ``rollouts`` used, the stopping ``rule`` outcome, and ``rests``: the
+        (seed, final pose) of every rollout that came to rest, in seed order.
     """
     manifolds = cs.manifolds
-    dims = {m.id: m.dimension for m in manifolds}
-    speed = float(np.linalg.norm((world.actions[action] / world.damping)[:2])) or 1e-300
-    duration = 3.0 * world.scale / speed
+    tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
+    duration = _duration(world, action)
     tol = 1e-4 * world.scale
     root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
     children = root.spawn(int(rollouts))
-    edges, departures, stuck, visits, start = {}, {}, {}, {}, {}
-    done, rule = 0, "cap"
+    done, rule, rests = 0, "cap", []
     own_pool = None
     if executor is None and workers > 1:
         own_pool = executor = ProcessPoolExecutor(max_workers=workers)
     try:
         while done < rollouts:
             seeds = children[done:done + batch]
-            chunks = [seeds[i::max(1, workers)] for i in range(max(1, workers))]
-            jobs = [(world, manifolds, action, ch, duration, persist, tol) for ch in chunks
-                    if len(ch)]
-            if executor is None:
-                parts = [_batch(j) for j in jobs]
-            else:
-                parts = list(executor.map(_batch, jobs))
-            # restore the seed order whatever the chunking
-            results = [None] * len(seeds)
-            for ci, part in enumerate(parts):
-                for k, res in enumerate(part):
-                    results[ci + k * max(1, workers)] = res
-            before = set(edges)
-            for states, was_stuck in results:
-                nodes = [_node(m, v, graph_nodes) for m, v in states]
-                start[nodes[0]] = start.get(nodes[0], 0) + 1
-                for a, b, (ma, _), (mb, _) in zip(nodes, nodes[1:], states, states[1:]):
-                    path = [a, b]
-                    imp = f"{ma}>{mb}|i"
-                    if ma != mb and dims[mb] < dims[ma] and imp in graph_nodes:
-                        path = [a, imp, b]
-                    for s_, t in zip(path, path[1:]):
-                        edges[(s_, t)] = edges.get((s_, t), 0) + 1
-                        departures[s_] = departures.get(s_, 0) + 1
-                for n in nodes:
-                    visits[n] = visits.get(n, 0) + 1
-                if was_stuck:
-                    stuck[nodes[-1]] = stuck.get(nodes[-1], 0) + 1
+            results = _run_jobs(world, manifolds, action, seeds, duration, persist, tol,
+                                workers, executor)
+            before = set(tally.edges)
+            for sd, res in zip(seeds, results):
+                tally.add(res)
+                if res[1]:
+                    rests.append((sd, res[3]))
             done += len(seeds)
-            widest = max((np.subtract(*wilson_interval(c, departures[s_])[::-1])
-                          for (s_, _), c in edges.items()), default=0.0)
+            widest = tally.widest()
             if progress is not None:
-                progress(done, rollouts, len(edges), widest)
-            if set(edges) == before and widest < interval_tol and done >= batch:
+                progress(done, rollouts, len(tally.edges), widest)
+            if set(tally.edges) == before and widest < interval_tol and done >= batch:
                 rule = "converged"
                 break
     finally:
         if own_pool is not None:
             own_pool.shutdown()
-    return {"edges": edges, "departures": departures, "stuck": stuck, "visits": visits,
-            "start": start, "rollouts": done, "rule": rule}
+    out = tally.result()
+    out.update(rollouts=done, rule=rule, rests=rests)
+    return out
+
+
+def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, workers=1,
+                    executor=None, node_of=None):
+    """Forward-project ``action`` from where other actions' rollouts came to rest.
+
+    A sequence of guarded moves (Fig 9.5) commands an action where the previous
+    one stopped: each chained rollout keeps the earlier rollout's sampled world
+    (its obstacle poses) and starts at its final pose, with a fresh command
+    direction from ``SeedSequence([seed, action, 1 + previous action])``.
+
+    Parameters
+    ----------
+    rests : dict
+        Previous action name -> list of (seed, final pose) (see :func:`project_action`).
+
+    Returns
+    -------
+    dict
+        The :class:`Tally` counts (no ``start``), and ``chained`` {previous: n}.
+    """
+    manifolds = cs.manifolds
+    tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
+    duration = _duration(world, action)
+    tol = 1e-4 * world.scale
+    names = sorted(world.actions)
+    items, chained = [], {}
+    for prev in sorted(rests, key=list(world.actions).index):
+        if prev == action or not rests[prev]:
+            continue
+        kids = np.random.SeedSequence([int(seed), names.index(action),
+                                       1 + names.index(prev)]).spawn(len(rests[prev]))
+        for kid, (psd, pose) in zip(kids, rests[prev]):
+            offsets = sample_rollout(world, prev, psd).obstacle_offsets
+            items.append((kid, np.asarray(pose, float), offsets))
+        chained[prev] = len(rests[prev])
+    own_pool = None
+    if executor is None and workers > 1 and items:
+        own_pool = executor = ProcessPoolExecutor(max_workers=workers)
+    try:
+        results = _run_jobs(world, manifolds, action, items, duration, persist, tol,
+                            workers, executor) if items else []
+    finally:
+        if own_pool is not None:
+            own_pool.shutdown()
+    for res in results:
+        tally.add(res, count_start=False)
+    out = tally.result()
+    out["chained"] = chained
+    return out
 
 
 def _node(manifold, velocity, graph_nodes):
@@ -333,3 +566,97 @@ def _node(manifold, velocity, graph_nodes):
     if nid not in graph_nodes:      # a corner has no moving twin
         nid = f"{manifold}|f"
     return nid
+
+
+class ForwardProjection:
+    """The forward projection of every action of a world, for the compiler.
+
+    Every action is projected from the world's start (:func:`project_action`,
+    with its stopping rule), then, unless ``chain`` is 0, from where up to
+    ``chain`` rollouts of each other action came to rest
+    (:func:`project_chained`): the transitions a sequence of commands makes.
+
+    Parameters
+    ----------
+    world : World
+    cs : CSpace
+    seed : int
+    rollouts : int
+        Cap on the rollouts from the start, per action.
+    chain : int
+        Chained rollouts per (action, previous action) at most.
+    workers : int
+    executor : concurrent.futures.Executor, optional
+    progress_factory : callable, optional
+        ``progress_factory(label)`` returns a context manager yielding
+        ``progress(done, total, edges, widest)`` or None.
+    actions : list of str, optional
+        The actions to project (default: all the world's); chains run among them.
+    **options
+        Passed to :func:`project_action` (``batch``, ``interval_tol``, ``persist``).
+
+    Notes
+    -----
+    Call it as ``projection(action, node_ids)``; the first call projects every
+    action (chaining needs them all) and later calls return the stored results.
+    """
+
+    def __init__(self, world, cs, seed=0, rollouts=100, chain=20, workers=1, executor=None,
+                 progress_factory=None, actions=None, **options):
+        self.world, self.cs, self.seed, self.rollouts = world, cs, int(seed), int(rollouts)
+        self.actions = list(world.actions) if actions is None else list(actions)
+        self.chain, self.workers, self.executor = int(chain), workers, executor
+        self.progress_factory = progress_factory
+        self.options = options
+        self.results = None
+
+    def _progress(self, label):
+        if self.progress_factory is None:
+            import contextlib
+            return contextlib.nullcontext(None)
+        return self.progress_factory(label)
+
+    def run(self, node_ids):
+        """Project the actions and chain them; returns {action: result}."""
+        names = self.actions
+        own_pool = None
+        executor = self.executor
+        if executor is None and self.workers > 1:
+            own_pool = executor = ProcessPoolExecutor(max_workers=self.workers)
+        try:
+            out = {}
+            for a in names:
+                with self._progress(f"rollouts {a}") as prog:
+                    out[a] = project_action(self.world, self.cs, node_ids, a, seed=self.seed,
+                                            rollouts=self.rollouts, workers=self.workers,
+                                            executor=executor, progress=prog,
+                                            **self.options)
+            if self.chain > 0 and len(names) > 1:
+                rests = {a: out[a]["rests"][:self.chain] for a in names}
+                for a in names:
+                    with self._progress(f"chained {a}") as prog:
+                        ch = project_chained(self.world, self.cs, node_ids, a, rests,
+                                             seed=self.seed,
+                                             persist=self.options.get("persist", 3),
+                                             workers=self.workers, executor=executor)
+                        if prog is not None:
+                            n = sum(ch["chained"].values())
+                            prog(n, n, len(ch["edges"]), 0.0)
+                    _merge(out[a], ch)
+        finally:
+            if own_pool is not None:
+                own_pool.shutdown()
+        self.results = out
+        return out
+
+    def __call__(self, action, node_ids):
+        if self.results is None or action not in self.results:
+            self.run(node_ids)
+        return self.results[action]
+
+
+def _merge(into, extra):
+    for key in ("edges", "departures", "stuck", "visits"):
+        for k, v in extra[key].items():
+            into[key][k] = into[key].get(k, 0) + v
+    into["chained"] = extra["chained"]

@@ -1,0 +1,262 @@
+"""Spatial quasi-static generalized-damper rollouts (thesis §4.3.1, eq. 4.33-4.36, 4.46).
+
+A point or sphere among fixed polyhedra moves as a generalized damper,
+
+    v = B^-1 (F + f_contact)                                   (eq. 4.36)
+
+with a contact force ``f_contact = sum_i (n_i lambda_i + T_i t_i)`` that keeps
+every active contact from penetrating (``n_i . v >= 0`` on contact,
+``lambda_i >= 0``, complementary) and obeys Coulomb friction
+(``|t_i| <= mu lambda_i``, opposing the sliding velocity, eq. 4.46 for a
+stable manifold: a sliding body stays on it while the force points into it).
+This is the thesis's own model of motion: quasi-static, no inertia.
+
+Each step is a small complementarity problem over the *active set* of contacts
+(every obstacle feature within reach of the step, found from the exact
+point-to-triangle distances of :mod:`featuregraph.geometry.mesh3d`), solved by
+projected Gauss-Seidel on the contact forces with the previous step's forces as
+a warm start (the same model pymunk solves in the plane).  The constraints are
+*speculative*: a feature ``gap`` away may be approached by at most
+``(gap - rest_gap) / dt`` per second, so nothing tunnels whatever the step and
+a body pressed onto a face rests ``rest_gap`` above it (which keeps the contact
+normal of a point robot defined).  Far from every obstacle the body flies
+straight (the damper's free motion is exact) in one long step.
+
+Why not python-fcl for the distances: its sphere-convex distance was off by
+4.5e-5 m in aligned configurations and its signed distance aborted the process
+once on these worlds; the exact vectorised distances here are also faster for
+the few dozen triangles of a bundled world (python-fcl stays the tests'
+independent check).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from featuregraph.geometry.errors import GeometryError
+from featuregraph.geometry.mesh3d import closest_on_triangles
+from featuregraph.geometry.spatial import feature_contact, spatial_features
+
+from .damper import POINT_RADIUS
+
+__all__ = ["QuasiStaticSimulation", "REST_GAP", "PGS_ITERATIONS", "STEP_FRACTION"]
+
+#: Gap (fraction of the world's scale) at which a body pressed onto a contact rests.
+REST_GAP = 1e-6
+
+#: Step length in contact, as a fraction of the radius (the speculative contacts
+#: keep it from tunnelling; the fraction bounds the error of linearising a
+#: curved contact and the resolution of the labels).
+STEP_FRACTION = 0.25
+
+#: Cap on projected Gauss-Seidel sweeps per step.
+PGS_ITERATIONS = 200
+
+
+def _tangent_basis(n):
+    """Two unit tangents orthogonal to the unit normal ``n``, as columns (3, 2)."""
+    nx, ny, nz = float(n[0]), float(n[1]), float(n[2])
+    if abs(nx) < 0.9:          # t1 = n x (1, 0, 0)
+        t1 = (0.0, nz, -ny)
+    else:                      # t1 = n x (0, 1, 0)
+        t1 = (-nz, 0.0, nx)
+    s = math.sqrt(t1[0] ** 2 + t1[1] ** 2 + t1[2] ** 2)
+    a, b, c = t1[0] / s, t1[1] / s, t1[2] / s
+    return np.array([[a, ny * c - nz * b], [b, nz * a - nx * c], [c, nx * b - ny * a]])
+
+
+class QuasiStaticSimulation:
+    """A spatial generalized-damper point or sphere among the world's obstacles.
+
+    Parameters
+    ----------
+    world : World
+        A 3-D world.
+    sample : RolloutSample
+        Start, per-obstacle translations (``obstacle_sigma`` is x, y, z in 3-D)
+        and the commanded force.
+    dt : float, optional
+        Contact step (seconds); default: the time to move ``STEP_FRACTION`` of
+        the radius (for a point robot, of ``POINT_RADIUS`` times the scale) at the
+        commanded speed.
+    features : SpatialFeatures, optional
+        The world's nominal features (computed when not given; share them
+        between rollouts).
+    """
+
+    def __init__(self, world, sample, dt=None, features=None):
+        if world.dimension != 3:
+            raise GeometryError("QuasiStaticSimulation is spatial; planar worlds use "
+                                "DamperSimulation")
+        self.world, self.sample = world, sample
+        feats = features if features is not None else spatial_features(world)
+        self.feats = feats
+        self.r = float(world.moving.radius)
+        self.b = np.asarray(world.damping, float)[:3]
+        self.w = 1.0 / self.b
+        self.force = np.asarray(sample.force, float)[:3]
+        self.v_d = self.force * self.w
+        self.speed = float(np.linalg.norm(self.v_d))
+        size = self.r if self.r > 0 else POINT_RADIUS * world.scale
+        self.step_length = STEP_FRACTION * size
+        self.dt = float(dt) if dt is not None else \
+            (self.step_length / self.speed if self.speed > 0 else 1.0)
+        self.rest_gap = REST_GAP * world.scale
+        self.mu = float(world.friction)
+        self.label_obstacles = np.asarray(sample.obstacle_offsets, float)
+        off = self.label_obstacles[feats.tri_obstacle]
+        self.A, self.B, self.C = feats.tri_A + off, feats.tri_B + off, feats.tri_C + off
+        nrm = np.cross(self.B - self.A, self.C - self.A)
+        self.tri_normal = nrm / np.linalg.norm(nrm, axis=1)[:, None]
+        self.lo = np.minimum(np.minimum(self.A, self.B), self.C)
+        self.hi = np.maximum(np.maximum(self.A, self.B), self.C)
+        margin = self.r + 2 * self.step_length
+        self.bounds = (self.lo.min(0) - margin, self.hi.max(0) + margin)
+        self.x = np.asarray(sample.start, float)[:3].copy()
+        self.v = np.zeros(3)
+        self.lam = {}                       # warm start: feature key -> (normal, tangent)
+        self.last_contacts = []
+
+    # ------------------------------------------------------------------ state
+    def pose(self) -> np.ndarray:
+        """The centre's position (x, y, z)."""
+        return self.x.copy()
+
+    def velocity(self) -> np.ndarray:
+        return self.v.copy()
+
+    def contact_force(self) -> np.ndarray:
+        """Contact force of the last step: ``B v - F`` (eq. 4.36)."""
+        return self.b * self.v - self.force
+
+    def in_contact(self) -> bool:
+        """Whether a contact of the last step carries force or is within 10 rest gaps."""
+        return any(g < 10 * self.rest_gap or self.lam.get(k, (0.0,))[0] > 0
+                   for k, _, g in self.last_contacts)
+
+    def escaped(self) -> bool:
+        """Beyond every obstacle on some axis and moving further out on it."""
+        lo, hi = self.bounds
+        out = ((self.x > hi) & (self.v_d >= 0)) | ((self.x < lo) & (self.v_d <= 0))
+        return bool(np.any(out))
+
+    # ------------------------------------------------------------------ geometry
+    def contacts(self, band):
+        """Features within ``band`` of the body: ``[(key, normal, gap)]`` and the
+        smallest gap to any triangle."""
+        x = self.x
+        reach = self.r + band
+        sel = np.nonzero(np.all((self.lo <= x + reach) & (self.hi >= x - reach), axis=1))[0]
+        if len(sel) == 0:
+            return [], math.inf
+        d, region = closest_on_triangles(x[None], self.A[sel], self.B[sel], self.C[sel])
+        d, region = d[0], region[0]
+        gaps = d - self.r
+        out = {}
+        for j in np.nonzero(gaps < band)[0]:
+            t = int(sel[j])
+            key = feature_contact(self.feats, t, int(region[j])).key
+            g = float(gaps[j])
+            if key in out and out[key][2] <= g:
+                continue
+            if d[j] > 1e-9 * self.world.scale:
+                # the closest point, recomputed from the region's own geometry
+                n = self._normal(t, int(region[j]))
+            else:
+                n = self.tri_normal[t]
+            out[key] = (key, n, g)
+        return [out[k] for k in sorted(out)], float(gaps.min())
+
+    def _normal(self, t, region):
+        x = self.x
+        a, b, c = self.A[t], self.B[t], self.C[t]
+        if region == 6:
+            n = self.tri_normal[t]
+            return n if (x - a) @ n >= 0 else -n
+        if region < 3:
+            p = (a, b, c)[region]
+        else:
+            p0, p1 = {3: (a, b), 4: (a, c), 5: (b, c)}[region]
+            e = p1 - p0
+            p = p0 + np.clip((x - p0) @ e / (e @ e), 0.0, 1.0) * e
+        n = x - p
+        return n / np.linalg.norm(n)
+
+    # ------------------------------------------------------------------ motion
+    def solve(self, contacts, dt):
+        """Velocity of one step: projected Gauss-Seidel on the contact forces.
+
+        Parameters
+        ----------
+        contacts : list of (key, normal, gap)
+        dt : float
+
+        Returns
+        -------
+        numpy.ndarray
+            The velocity; the contact forces are kept for the next step's warm start.
+        """
+        w = self.w
+        v = self.v_d.copy()
+        rows = []
+        lam = {}
+        for key, n, g in contacts:
+            T = _tangent_basis(n)
+            ln, lt = self.lam.get(key, (0.0, np.zeros(3)))
+            ltv = T.T @ lt                       # warm start in this step's basis
+            c = (g - self.rest_gap) / dt         # allowed approach speed
+            wn = float(n @ (w * n))
+            M = T.T @ (w[:, None] * T)
+            rows.append([key, n, T, c, wn, np.linalg.inv(M), ln, ltv])
+            v += w * (n * ln + T @ ltv)
+        scale = float(np.linalg.norm(self.force)) + 1e-300
+        for _ in range(PGS_ITERATIONS):
+            change = 0.0
+            for row in rows:
+                key, n, T, c, wn, Minv, ln, ltv = row
+                new = max(0.0, ln - (float(n @ v) + c) / wn)
+                if new != ln:
+                    v += w * n * (new - ln)
+                    change = max(change, abs(new - ln))
+                    row[6] = ln = new
+                if self.mu > 0:
+                    lt_new = ltv - Minv @ (T.T @ v)
+                    lim = self.mu * ln
+                    mag = float(np.linalg.norm(lt_new))
+                    if mag > lim:
+                        lt_new *= lim / mag if mag > 0 else 0.0
+                    dl = lt_new - ltv
+                    if dl.any():
+                        v += w * (T @ dl)
+                        change = max(change, float(np.abs(dl).max()))
+                        row[7] = lt_new
+            if change <= 1e-12 * scale:
+                break
+        for key, n, T, c, wn, Minv, ln, ltv in rows:
+            lam[key] = (ln, T @ ltv)
+        self.lam = lam
+        return v
+
+    def step(self):
+        """Advance one step; returns the time it took (seconds).
+
+        Within reach of an obstacle the step is ``dt``; in open space the body
+        flies straight to within reach of the nearest triangle in one step.
+        """
+        band = 2.0 * self.step_length + 10 * self.rest_gap
+        contacts, _ = self.contacts(band)
+        dt = self.dt
+        if not contacts and self.speed > 0:
+            # the nearest of all triangles (those outside the box may be nearer
+            # than the boxed ones)
+            gmin = float(np.min(closest_on_triangles(self.x[None], self.A, self.B,
+                                                     self.C)[0])) - self.r
+            free = gmin - band
+            if free > self.step_length:
+                dt = free / self.speed
+        self.last_contacts = contacts
+        self.v = self.solve(contacts, dt) if contacts else self.v_d.copy()
+        self.x = self.x + self.v * dt
+        return dt
