@@ -7,8 +7,13 @@ Keys:
                              loop of the same world and number of steps (goal <= 1.5)
   worker_scaling_2v1         rollout throughput with 2 worker processes / 1 (goal >= 1.8
                              on a 2-core machine)
-  compile                    per world: rollouts used, action edges, wall time
+  compile                    per world (the full compile: back-projection partitions,
+                             rollouts from the start with the stopping rule, chained
+                             rollouts): rollouts used and the rule's outcome per action,
+                             action edges, free-space partitions, wall time
   cspace                     per world: manifolds and wall time
+  quasistatic_steps_per_s    steps per second of the spatial quasi-static damper
+                             (guarded-corner, the combined command)
 Ratios are measured within one run; compare them, not seconds.
 """
 
@@ -24,7 +29,7 @@ from featuregraph.compiler.graph import build_graph_document
 from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.world import load_world
 from featuregraph.projection.damper import DamperSimulation, sample_rollout
-from featuregraph.projection.forward import project_action, run_rollout
+from featuregraph.projection.forward import ForwardProjection, project_action, run_rollout
 from featuregraph.worlds import bundled_world_paths
 
 __all__ = ["main"]
@@ -57,10 +62,21 @@ def _overhead(world, cs, action, n):
     return labelled / bare
 
 
-def _projector(world, cs, n):
-    def proj(action, node_ids):
-        return project_action(world, cs, node_ids, action, seed=0, rollouts=n)
-    return proj
+def _projector(world, cs, n, chain, cells):
+    return ForwardProjection(world, cs, seed=0, rollouts=n, chain=chain,
+                             backprojection_cells=cells)
+
+
+def _quasistatic_rate(n):
+    from featuregraph.projection.quasistatic import QuasiStaticSimulation
+    world = load_world(bundled_world_paths()["guarded-corner"])
+    steps, t0 = 0, time.perf_counter()
+    for s in np.random.SeedSequence(3).spawn(n):
+        sim = QuasiStaticSimulation(world, sample_rollout(world, "combined", s))
+        for _ in range(200):
+            sim.step()
+            steps += 1
+    return steps / (time.perf_counter() - t0)
 
 
 def main(argv=None):
@@ -80,21 +96,27 @@ def main(argv=None):
         project_action(maze, cs, ids, "a7", seed=2, rollouts=2 * n, batch=2 * n, workers=w)
         times[w] = time.perf_counter() - t0
     out["worker_scaling_2v1"] = times[1] / times[2]
+    out["quasistatic_steps_per_s"] = _quasistatic_rate(5 if args.quick else 20)
     out["compile"] = {}
     out["cspace"] = {}
-    for name in (["gearshift-maze"] if args.quick else ["gearshift-maze", "guarded-corner",
-                                                           "point-hole"]):
+    chain, cells = (5, 32) if args.quick else (20, 64)
+    for name in (["gearshift-maze", "guarded-corner"] if args.quick else
+                 ["gearshift-maze", "guarded-corner", "point-hole", "planar-assembly"]):
         world = load_world(paths[name])
         t0 = time.perf_counter()
         c = compute_cspace(world)
         t1 = time.perf_counter()
-        proj = _projector(world, c, n) if world.dimension == 2 else None
-        doc = build_graph_document(world, c, rollouts=n, projection=proj)
+        doc = build_graph_document(world, c, rollouts=n,
+                                   projection=_projector(world, c, n, chain, cells))
         t2 = time.perf_counter()
         out["cspace"][name] = {"manifolds": len(c.manifolds), "seconds": t1 - t0}
         out["compile"][name] = {
             "rollouts": {a: v["rollouts"] for a, v in doc["compiler"]["stopping"].items()},
+            "rule": {a: v["rule"] for a, v in doc["compiler"]["stopping"].items()},
+            "chained": sum(sum(v["chained"].values())
+                           for v in doc["compiler"]["stopping"].values()),
             "action_edges": sum(e["kind"] == "action" for e in doc["edges"]),
+            "free_partitions": sum(1 for nd in doc["nodes"] if nd.get("action")) // 2,
             "seconds": t2 - t0}
     print(json.dumps(out, indent=1))
 

@@ -126,7 +126,8 @@ def cmd_compile(args):
                                     f"world has {', '.join(world.actions)})"))
     for flag, value in (("--rollouts", args.rollouts), ("--seed", args.seed),
                         ("--workers", args.workers), ("--curved-pieces", args.curved_pieces),
-                        ("--chain", args.chain)):
+                        ("--chain", args.chain),
+                        ("--backprojection-cells", args.backprojection_cells)):
         if value is not None and value < (1 if flag == "--workers" else 0):
             problems.append(Problem(flag, "(argument)", f"must be "
                                     f"{'positive' if flag == '--workers' else 'non-negative'}, "
@@ -164,7 +165,8 @@ def cmd_compile(args):
         projection = ForwardProjection(world, cs, seed=args.seed, rollouts=args.rollouts,
                                        chain=args.chain, workers=workers, executor=executor,
                                        progress_factory=progress_factory,
-                                       actions=args.action)
+                                       actions=args.action,
+                                       backprojection_cells=args.backprojection_cells)
     try:
         doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
                                    actions=args.action, curved_pieces=args.curved_pieces,
@@ -227,17 +229,28 @@ def cmd_export(args):
 
 
 def cmd_plot(args):
-    from featuregraph.compiler.plots import plot_cspace, plot_graph
+    from featuregraph.compiler.plots import plot_backprojection, plot_cspace, plot_graph
     _check_output(args.output)
     if args.what == "cspace":
         world = resolve_world(args.source)
         plot_cspace(world, args.output, theta=args.theta)
-    else:
-        graph = _load_graph_arg(args.source)
-        if args.action is not None and args.action not in graph.actions:
-            raise InputError([Problem(args.source, "actions", f"no action named "
-                                      f"{args.action!r}")])
+        return 0
+    graph = _load_graph_arg(args.source)
+    if args.action is not None and args.action not in graph.actions:
+        raise InputError([Problem(args.source, "actions", f"no action named "
+                                  f"{args.action!r}")])
+    if args.what == "graph":
         plot_graph(graph, args.output, action=args.action)
+        return 0
+    if args.action is None:
+        raise InputError([Problem("--action", "(argument)", "plot backprojection needs "
+                                  "--action NAME")])
+    if not any(n.get("action") == args.action for n in graph.document["nodes"]):
+        raise InputError([Problem(args.source, "nodes", f"the graph has no back-projection "
+                                  f"partitions for action {args.action!r} (compiled with "
+                                  "--backprojection-cells 0, or not a planar translating "
+                                  "world)")])
+    plot_backprojection(graph, args.output, args.action)
     return 0
 
 
@@ -259,6 +272,9 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--rollouts", type=int, default=100,
                     help="cap on Monte-Carlo rollouts per action (0: path edges only); "
                          "batches of 50 stop earlier once no new edge appears")
+    co.add_argument("--backprojection-cells", type=int, default=64,
+                    help="grid cells across the box of the back-projection partitions of "
+                         "free space (Def. 5.4; planar translating worlds; 0: one free node)")
     co.add_argument("--chain", type=int, default=20,
                     help="rollouts of each action chained from where up to this many "
                          "rollouts of every other action came to rest (0: none)")
@@ -287,11 +303,13 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("-o", "--output", metavar="FILE")
     ex.set_defaults(func=cmd_export)
     pl = sub.add_parser("plot", help="pictures (PNG/SVG/PDF by the file's extension)")
-    pl.add_argument("what", choices=["cspace", "graph"],
+    pl.add_argument("what", choices=["cspace", "graph", "backprojection"],
                     help="cspace WORLD: the C-space (slice) of a world; graph GRAPH: the "
-                         "feature graph in layers from the start")
+                         "feature graph in layers from the start; backprojection GRAPH "
+                         "--action NAME: the partitions of free space (Fig 5.4)")
     pl.add_argument("source", metavar="WORLD|GRAPH")
-    pl.add_argument("--action", metavar="NAME", help="graph: draw this action's edges")
+    pl.add_argument("--action", metavar="NAME",
+                    help="graph: draw this action's edges; backprojection: its partitions")
     pl.add_argument("-o", "--output", metavar="FILE", required=True)
     pl.add_argument("--theta", type=float, default=None,
                     help="orientation of the slice for a rotating polygon (radians)")

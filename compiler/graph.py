@@ -225,6 +225,21 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         ids = set(index)
         for a in names:
             res = projection(a, ids)
+            for fn in res.get("free_nodes", []):
+                # a back-projection partition F_I of free space under this action
+                base = index[f"{fn['manifold']}|f"]
+                for v in ("fixed", "moving"):
+                    twin = nodes[index[f"{fn['manifold']}|{v[0]}"]]
+                    add_node({"id": f"{fn['id']}|{v[0]}", "kind": "free",
+                              "manifold": fn["manifold"], "dimension": nodes[base]["dimension"],
+                              "contacts": [], "velocity": v, "models": dict(twin["models"]),
+                              "initial_probability": 0.0, "action": a,
+                              "partition": {"reach": fn["reach"], "cells": fn["cells"],
+                                            "area": fn["area"], "region": fn["region"]}})
+                for x, y in (("f", "m"), ("m", "f")):
+                    edge_docs.append({"source": f"{fn['id']}|{x}", "target": f"{fn['id']}|{y}",
+                                      "kind": "path", "action": None, "count": 0,
+                                      "probability": 1.0})
             for (src, dst), c in sorted(res["edges"].items(),
                                         key=lambda kv: (index[kv[0][0]], index[kv[0][1]])):
                 lo, hi = wilson_interval(c, res["departures"][src])

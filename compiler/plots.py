@@ -1,4 +1,5 @@
-"""Pictures (matplotlib, Agg backend): C-space slices of planar worlds."""
+"""Pictures (matplotlib, Agg backend): C-space slices, feature graphs and the
+back-projection partitions of free space."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_cspace", "plot_graph"]
+__all__ = ["plot_cspace", "plot_graph", "plot_backprojection"]
 
 _COLOURS = {"edge": "#1f77b4", "vertex": "#d62728", "B": "#1f77b4", "A": "#2ca02c",
             "flush": "#9467bd"}
@@ -249,3 +250,77 @@ def plot_graph(graph, path, action=None):
     fig.savefig(path)
     plt.close(fig)
 
+
+
+def plot_backprojection(graph, path, action):
+    """Draw the back-projection partitions of free space under ``action`` (Fig 5.4).
+
+    Every partition F_I is filled in its own colour and numbered; the legend
+    lists its index set I (the contact manifolds reachable from it).  The
+    obstacles are grey and the cone of commands is drawn in a corner.
+
+    Parameters
+    ----------
+    graph : FeatureGraph
+    path : str
+    action : str
+    """
+    import math
+
+    from matplotlib.patches import Polygon as MplPolygon
+
+    from featuregraph.geometry.world import world_from_dict
+    world = world_from_dict(graph.document["world"])
+    parts = [n for n in graph.document["nodes"] if n.get("action") == action
+             and n["velocity"] == "moving" and "partition" in n]
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=120)
+    cmap = plt.get_cmap("tab20")
+    for k, n in enumerate(parts):
+        colour = cmap(k % 20)
+        for poly in n["partition"]["region"]:
+            ax.add_patch(MplPolygon(np.asarray(poly[0]), closed=True, facecolor=colour,
+                                    edgecolor="none", alpha=0.75, zorder=1))
+            for hole in poly[1:]:
+                ax.add_patch(MplPolygon(np.asarray(hole), closed=True, facecolor="white",
+                                        edgecolor="none", zorder=1))
+        reach = n["partition"]["reach"]
+        label = n["id"].split("/")[-1].split("|")[0]
+        ax.scatter([], [], color=colour, marker="s", s=40,
+                   label=f"F{label}: {', '.join(reach) if reach else '(none: escapes)'}")
+        # number the largest piece at a point inside it
+        import shapely
+        shp = shapely.union_all([shapely.Polygon(p[0], p[1:]) for p in
+                                 n["partition"]["region"]])
+        if not shp.is_empty:
+            big = max(shapely.get_parts(shp), key=lambda g: g.area)
+            q = big.representative_point()
+            ax.text(q.x, q.y, f"F{label}", fontsize=6, ha="center", va="center", zorder=4)
+    for ob in world.obstacles:
+        for j, ring in enumerate(ob.rings):
+            r = np.vstack([ring, ring[:1]])
+            ax.fill(r[:, 0], r[:, 1], color="#888888" if j == 0 else "white", zorder=2)
+            ax.plot(r[:, 0], r[:, 1], color="black", lw=0.6, zorder=3)
+    # the cone of commands
+    F = np.asarray(world.actions[action][:2], float) / np.asarray(world.damping[:2])
+    if np.linalg.norm(F) > 0:
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        L = 0.08 * max(x1 - x0, y1 - y0)
+        o = np.array([x1 - 1.5 * L, y1 - 1.5 * L])
+        u = F / np.linalg.norm(F)
+        a = math.radians(world.cone_half_angle_deg)
+        for s in (-a, 0.0, a):
+            c, sn = math.cos(s), math.sin(s)
+            d = np.array([c * u[0] - sn * u[1], sn * u[0] + c * u[1]])
+            ax.annotate("", xy=o + L * d, xytext=o,
+                        arrowprops={"arrowstyle": "->", "lw": 1.2 if s == 0 else 0.6})
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_title(f"{world.name}: back-projection partitions of free space, action "
+                 f"{action} (Def. 5.4)", fontsize=9)
+    if parts:
+        ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=5.5,
+                  frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)

@@ -206,9 +206,13 @@ class DamperSimulation:
                 phys = [np.asarray(r.coords)[:-1] for part in shapely.get_parts(shrunk)
                         for r in (part.exterior, *part.interiors)]
             for pts in phys:
-                for j in range(len(pts)):
+                n = len(pts)
+                for j in range(n):
                     seg = pymunk.Segment(space.static_body, tuple(pts[j]),
-                                         tuple(pts[(j + 1) % len(pts)]), 0.0)
+                                         tuple(pts[(j + 1) % n]), 0.0)
+                    # the chain's neighbours keep a body from catching on the
+                    # joint of two segments (a ghost contact at a convex corner)
+                    seg.set_neighbors(tuple(pts[(j - 1) % n]), tuple(pts[(j + 2) % n]))
                     seg.friction = float(world.friction)
                     space.add(seg)
         allpts = np.vstack([r for rings in self.obstacle_rings for r in rings])

@@ -55,6 +55,7 @@ class Labeller:
     def __init__(self, world, manifolds, tol):
         self.world = world
         self.tol = tol
+        self.vertex_tol = None
         self.by_set = {}
         for m in manifolds:
             self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
@@ -73,7 +74,7 @@ class Labeller:
         # identity, holding the rings so their id cannot be reused by a later rollout
         if getattr(self, "_cache_rings", None) is rings:
             return self._cache
-        A, D, N, ekeys, V, D0, D1, vkeys = [], [], [], [], [], [], [], []
+        A, D, N, ekeys, V, D0, D1, vkeys, vedges = [], [], [], [], [], [], [], [], []
         for i, orings in enumerate(rings):
             for k, ring in enumerate(orings):
                 ring = np.asarray(ring, float)
@@ -93,11 +94,15 @@ class Labeller:
                 D0.append(dprev[conv])
                 D1.append(d[conv])
                 vkeys += [f"V{i}.{k}.{j}" for j in np.nonzero(conv)[0]]
+                n = len(ring)
+                vedges += [(f"E{i}.{k}.{(j - 1) % n}", f"E{i}.{k}.{j}")
+                           for j in np.nonzero(conv)[0]]
                 # the obstacle corners for type A contacts (all vertices)
         tab = {"A": np.vstack(A), "D": np.vstack(D), "N": np.vstack(N), "ekeys": ekeys,
                "V": np.vstack(V) if V else np.zeros((0, 2)),
                "D0": np.vstack(D0) if D0 else np.zeros((0, 2)),
                "D1": np.vstack(D1) if D1 else np.zeros((0, 2)), "vkeys": vkeys,
+               "vedges": vedges,
                "rings": [(i, k, np.asarray(r, float)) for i, o in enumerate(rings)
                          for k, r in enumerate(o)]}
         self._cache_rings, self._cache = rings, tab
@@ -115,14 +120,30 @@ class Labeller:
             rel = x - tab["A"]
             t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
             dist = np.einsum("ij,ij->i", rel, tab["N"])
-            hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+            if r > 0:
+                hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+            else:
+                # a point robot sits exactly on the ends of the edges at a corner:
+                # the edges are closed (within the tolerance)
+                slack = tol / np.sqrt(np.einsum("ij,ij->i", tab["D"], tab["D"]))
+                hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
             keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
             if len(tab["V"]):
                 u = x - tab["V"]
                 du = np.linalg.norm(u, axis=1)
-                hit = (np.abs(du - r) < tol) & (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
-                    (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
-                keys.update(tab["vkeys"][j] for j in np.nonzero(hit)[0])
+                if r > 0:
+                    hit = (np.abs(du - r) < tol) & \
+                        (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
+                        (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
+                else:
+                    # a point on a convex corner is in the corner's manifold alone
+                    # (within ``vertex_tol``: a simulated point is a small disk that
+                    # rolls round the corner)
+                    hit = du < max(tol, self.vertex_tol or 0.0)
+                for j in np.nonzero(hit)[0]:
+                    keys.add(tab["vkeys"][j])
+                    if r == 0:
+                        keys -= set(tab["vedges"][j])
             return keys
         # polygons: type B (moving vertex on an obstacle edge), type A (obstacle
         # corner on a moving edge), interiors of the features only
@@ -147,8 +168,10 @@ class Labeller:
             keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
         return keys
 
-    def label(self, rings, pose):
-        keys = frozenset(self.touching(rings, pose))
+    def label(self, rings, pose, touching=True):
+        """The manifold id at ``pose``; with ``touching`` false, the free
+        component only (the simulation reports no contact)."""
+        keys = frozenset(self.touching(rings, pose)) if touching else frozenset()
         x = np.asarray(pose[:2])
         if not keys:
             # the rollout's obstacles are perturbed: take the nearest bounded free
@@ -161,6 +184,8 @@ class Labeller:
                     best, bestd = mid, d
             return best
         cands = self.by_set.get(keys)
+        if cands and len(cands) == 1:
+            return cands[0].id
         pool = cands if cands else self.contact
         return min(pool, key=lambda m: (_distance(m.geometry, x), m.id)).id
 
@@ -235,8 +260,9 @@ class SpatialLabeller:
                 for t in np.nonzero(d[0] - self.r < self.tol)[0]}
         return {k for k in keys if not (self.owners.get(k, set()) & keys)}
 
-    def label(self, offsets, pose):
-        keys = frozenset(self.touching(offsets, pose))
+    def label(self, offsets, pose, touching=True):
+        """The manifold id at ``pose`` (see :meth:`Labeller.label`)."""
+        keys = frozenset(self.touching(offsets, pose)) if touching else frozenset()
         if not keys:
             return self.free_default
         x = np.asarray(pose, float)[:3]
@@ -316,6 +342,7 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
         # a damper body pressed into a contact sits about half a step of commanded
         # motion deep (each step starts at the commanded velocity): label within a step
         lab.tol = max(tol, float(np.linalg.norm(sim.v_d[:2])) * sim.dt)
+        lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
     vref = 1e-3 * float(np.linalg.norm(sim.v_d[:3 if world.dimension == 3 else 2]) or 1.0)
     states, entries = [], []
     current, candidate, run, cand_pose = None, None, 0, None
@@ -324,8 +351,11 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
     for k, _, pose, speed, at_rest in trajectory(
             sim, duration, rest_time=0.05, speed_tol=1e-3,
             min_rest_steps=max(persist, int(math.ceil(0.05 / sim.dt)))):
-        if k and free_label is not None and not sim.in_contact():
-            mid = free_label     # free space cannot change component without a contact
+        if k and not sim.in_contact():
+            # no contact force: free space, whatever the label tolerance says (a
+            # body leaving a corner at a grazing angle stays within it a while);
+            # and free space cannot change component without a contact
+            mid = free_label or lab.label(sim.label_obstacles, pose, touching=False)
         else:
             mid = lab.label(sim.label_obstacles, pose)
         free_label = mid if mid.startswith("free") else None
@@ -405,7 +435,11 @@ class Tally:
 
     def add(self, result, count_start=True):
         states, was_stuck, entries, _final = result
-        nodes = [self.node_of(m, v, p) for (m, v), p in zip(states, entries)]
+        raw = [self.node_of(m, v, p) for (m, v), p in zip(states, entries)]
+        # states that map to one node (a corner has no moving twin) are one visit
+        keep = [i for i in range(len(raw)) if i == 0 or raw[i] != raw[i - 1]]
+        nodes = [raw[i] for i in keep]
+        states = [states[i] for i in keep]
         if count_start:
             self.start[nodes[0]] = self.start.get(nodes[0], 0) + 1
         for a, b, (ma, _), (mb, _) in zip(nodes, nodes[1:], states, states[1:]):
@@ -592,6 +626,9 @@ class ForwardProjection:
         ``progress(done, total, edges, widest)`` or None.
     actions : list of str, optional
         The actions to project (default: all the world's); chains run among them.
+    backprojection_cells : int, keyword
+        Grid cells of the back-projection partitions of free space
+        (:mod:`.backproject`; planar translating worlds; 0: one free node).
     **options
         Passed to :func:`project_action` (``batch``, ``interval_tol``, ``persist``).
 
@@ -607,7 +644,9 @@ class ForwardProjection:
         self.actions = list(world.actions) if actions is None else list(actions)
         self.chain, self.workers, self.executor = int(chain), workers, executor
         self.progress_factory = progress_factory
+        self.backprojection_cells = int(options.pop("backprojection_cells", 64))
         self.options = options
+        self.partitions = {}
         self.results = None
 
     def _progress(self, label):
@@ -624,13 +663,28 @@ class ForwardProjection:
         if executor is None and self.workers > 1:
             own_pool = executor = ProcessPoolExecutor(max_workers=self.workers)
         try:
+            from .backproject import supports_backprojection
+            parts = {a: {} for a in names}
+            if self.backprojection_cells > 0 and supports_backprojection(self.world):
+                jobs = [(self.world, self.cs, a, self.backprojection_cells) for a in names]
+                with self._progress("back-projection") as prog:
+                    results = executor.map(_backproject_job, jobs) if executor is not None \
+                        else map(_backproject_job, jobs)
+                    for i, (a, res) in enumerate(zip(names, results)):
+                        parts[a] = res
+                        if prog is not None:
+                            prog(i + 1, len(names), sum(len(fp.sets) for fp in res.values()),
+                                 0.0)
+            self.partitions = parts
             out = {}
+            node_of = {a: self._node_of(a, parts[a], node_ids) for a in names}
             for a in names:
                 with self._progress(f"rollouts {a}") as prog:
                     out[a] = project_action(self.world, self.cs, node_ids, a, seed=self.seed,
                                             rollouts=self.rollouts, workers=self.workers,
                                             executor=executor, progress=prog,
-                                            **self.options)
+                                            node_of=node_of[a], **self.options)
+                out[a]["free_nodes"] = _free_nodes(a, parts[a])
             if self.chain > 0 and len(names) > 1:
                 rests = {a: out[a]["rests"][:self.chain] for a in names}
                 for a in names:
@@ -638,7 +692,8 @@ class ForwardProjection:
                         ch = project_chained(self.world, self.cs, node_ids, a, rests,
                                              seed=self.seed,
                                              persist=self.options.get("persist", 3),
-                                             workers=self.workers, executor=executor)
+                                             workers=self.workers, executor=executor,
+                                             node_of=node_of[a])
                         if prog is not None:
                             n = sum(ch["chained"].values())
                             prog(n, n, len(ch["edges"]), 0.0)
@@ -648,6 +703,19 @@ class ForwardProjection:
                 own_pool.shutdown()
         self.results = out
         return out
+
+    @staticmethod
+    def _node_of(action, parts, node_ids):
+        """Free states become the back-projection partition F_I holding the
+        pose where they began (Def. 5.4); other states their manifold's twin."""
+        def node_of(manifold, velocity, pose):
+            fp = parts.get(manifold)
+            if fp is not None:
+                k = fp.locate(pose)
+                if k is not None:
+                    return f"{manifold}/{action}/{k}|{velocity}"
+            return _node(manifold, velocity, node_ids)
+        return node_of
 
     def __call__(self, action, node_ids):
         if self.results is None or action not in self.results:
@@ -660,3 +728,29 @@ def _merge(into, extra):
         for k, v in extra[key].items():
             into[key][k] = into[key].get(k, 0) + v
     into["chained"] = extra["chained"]
+
+
+def _backproject_job(args):
+    from .backproject import backproject_action
+    world, cs, action, cells = args
+    return backproject_action(world, cs, action, cells=cells)
+
+
+def _free_nodes(action, parts):
+    """Graph nodes of the back-projection partitions of one action."""
+    out = []
+    for mid in sorted(parts):
+        fp = parts[mid]
+        for k, members in enumerate(fp.sets):
+            region = fp.region(k)
+            cell = min(c for _, c, _ in fp.tiles)
+            region = region.simplify(0.25 * cell)
+            polys = []
+            for poly in shapely.get_parts(region):
+                polys.append([[[round(float(x), 9), round(float(y), 9)]
+                               for x, y in ring.coords[:-1]]
+                              for ring in (poly.exterior, *poly.interiors)])
+            out.append({"id": f"{mid}/{action}/{k}", "manifold": mid, "action": action,
+                        "reach": sorted(members), "cells": fp.cells(k),
+                        "area": float(fp.area(k)), "region": polys})
+    return out

@@ -183,7 +183,8 @@ def graph_statistics(graph: FeatureGraph, action: str | None = None) -> dict:
         At least ``{"nodes", "edges", "models", "branching": {"mean", "max",
         "per_action": {name: {"mean", "max"}}}}`` (the contract's keys), plus
         counts by kind, ambiguity groups, the ten most branching nodes, and the
-        size of the set reachable from pi(0) along all edges.
+        size of the set reachable along all edges from pi(0) and from the nodes
+        where each action's rollouts began.
     """
     by_kind = {}
     for n in graph.nodes.values():
@@ -200,6 +201,10 @@ def graph_statistics(graph: FeatureGraph, action: str | None = None) -> dict:
     top = sorted(overall.items(), key=lambda kv: (-kv[1], kv[0]))[:10]
     g = graph.to_networkx()
     start = [nid for nid, p in graph.initial_distribution().items() if p > 0]
+    # and where each action's rollouts began (back-projection partitions of free space)
+    for per in graph.document.get("start_per_action", {}).values():
+        start += [nid for nid, p in per.items() if p > 0 and nid in graph.nodes]
+    start = sorted(set(start))
     reach = set(start)
     for s in start:
         reach |= nx.descendants(g, s)

@@ -100,7 +100,8 @@ def test_point_hole_hand_counts_and_cli(tmp_path, capsys):
 @pytest.mark.parametrize("name", sorted(bundled_world_paths()))
 def test_compile_every_bundled_world(tmp_path, name):
     out = tmp_path / f"{name}.json"
-    assert main(["compile", name, "-o", str(out), "--quiet", "--rollouts", "8"]) == 0
+    assert main(["compile", name, "-o", str(out), "--quiet", "--rollouts", "8", "--chain", "3",
+                 "--backprojection-cells", "24"]) == 0
     text = out.read_text()
     graph = load_graph(out)
     validate_document(json.loads(text), "graph")
@@ -116,14 +117,16 @@ def test_compile_is_deterministic_whatever_the_workers(tmp_path):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     for out, w in ((a, "1"), (b, "2")):
         assert main(["compile", "gearshift-maze", "-o", str(out), "--quiet", "--workers", w,
-                     "--rollouts", "12", "--seed", "5"]) == 0
+                     "--rollouts", "12", "--seed", "5", "--chain", "4",
+                     "--backprojection-cells", "24"]) == 0
     assert a.read_bytes() == b.read_bytes()
     assert any(e["kind"] == "action" for e in json.loads(a.read_text())["edges"])
 
 
 def test_gearshift_initial_distribution_and_reachability(tmp_path):
     out = tmp_path / "g.json"
-    assert main(["compile", "gearshift-maze", "-o", str(out), "--quiet", "--rollouts", "10"]) == 0
+    assert main(["compile", "gearshift-maze", "-o", str(out), "--quiet", "--rollouts", "10",
+                 "--chain", "2", "--backprojection-cells", "32"]) == 0
     graph = load_graph(out)
     pi = graph.initial_distribution()
     assert list(pi) == ["free#1|f"] and pi["free#1|f"] == 1.0
@@ -132,7 +135,18 @@ def test_gearshift_initial_distribution_and_reachability(tmp_path):
     outside = {n.id for n in graph.nodes.values() if n.manifold and
                (n.manifold.startswith("E0.0.") or n.manifold.startswith("V0.0.") or
                 n.manifold == "free#0")}
-    assert st["reachable_from_start"] == len(graph.nodes) - len(outside)
+    g = graph.to_networkx()
+    import networkx as nx
+    start = set(pi) | {n for per in graph.document["start_per_action"].values() for n in per}
+    reach = set(start).union(*(nx.descendants(g, s) for s in start))
+    assert st["reachable_from_start"] == len(reach)
+    assert not reach & outside
+    # every node of the channel is reachable, except back-projection partitions that no
+    # rollout started in or entered
+    inside = {n.id for n in graph.nodes.values() if n.id not in outside}
+    missed = inside - reach
+    assert missed and all(graph.document["nodes"][i].get("action") for i, n in
+                          enumerate(graph.document["nodes"]) if n["id"] in missed)
 
 
 def test_constraint_models_and_prior_covariance():
@@ -194,7 +208,8 @@ def test_curved_pieces_option_and_hf_defaults():
 
 def test_exports(tmp_path):
     out = tmp_path / "g.json"
-    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "10"]) == 0
+    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "10",
+                 "--chain", "2", "--backprojection-cells", "16"]) == 0
     graph = load_graph(out)
     gml = export_graph(graph, "graphml")
     (tmp_path / "g.graphml").write_text(gml)
@@ -236,10 +251,17 @@ def test_bad_graph_files(tmp_path, capsys):
 
 def test_plot_graph(tmp_path):
     out = tmp_path / "g.json"
-    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "10"]) == 0
+    assert main(["compile", "point-hole", "-o", str(out), "--quiet", "--rollouts", "10",
+                 "--chain", "2", "--backprojection-cells", "16"]) == 0
     png = tmp_path / "g.png"
     assert main(["plot", "graph", str(out), "-o", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    bp = tmp_path / "bp.png"
+    assert main(["plot", "backprojection", str(out), "--action", "down-right", "-o",
+                 str(bp)]) == 0
+    assert bp.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", "backprojection", str(out), "-o", str(tmp_path / "x.png")]) == 2
+    assert not (tmp_path / "x.png").exists()
     assert main(["plot", "graph", str(out), "--action", "nope", "-o", str(png)]) == 2
 
 

@@ -110,12 +110,14 @@ def test_dask_cluster_gives_the_same_graph(tmp_path):
     distributed = pytest.importorskip("distributed")
     from featuregraph.compiler.cli import main
     local, remote = tmp_path / "local.json", tmp_path / "dask.json"
+    opts = ["--chain", "3", "--backprojection-cells", "20"]
     assert main(["compile", "point-hole", "-o", str(local), "--quiet", "--rollouts", "12",
-                 "--seed", "4"]) == 0
+                 "--seed", "4", *opts]) == 0
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         assert main(["compile", "point-hole", "-o", str(remote), "--quiet", "--rollouts",
-                     "12", "--seed", "4", "--scheduler", cluster.scheduler_address]) == 0
+                     "12", "--seed", "4", "--scheduler", cluster.scheduler_address,
+                     *opts]) == 0
     assert local.read_bytes() == remote.read_bytes()
     assert main(["compile", "point-hole", "-o", str(tmp_path / "x.json"), "--quiet",
                  "--scheduler", "tcp://127.0.0.1:1"]) == 2

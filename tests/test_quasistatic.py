@@ -1,0 +1,273 @@
+"""The spatial quasi-static generalized damper (thesis eq. 4.33-4.36, 4.46) against
+analytic Coulomb sliding and sticking on a plane and along an edge, python-fcl
+distances, the sticking probability of a cone of commands, and the guarded
+moves of the corner task (Figs 9.4, 9.5)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from featuregraph.compiler.graph import build_graph_document
+from featuregraph.geometry.cspace import compute_cspace
+from featuregraph.geometry.formats import validate_document
+from featuregraph.geometry.world import load_world, world_from_dict
+from featuregraph.projection.damper import RolloutSample, run_simulation, sample_rollout
+from featuregraph.projection.forward import ForwardProjection, SpatialLabeller
+from featuregraph.projection.quasistatic import REST_GAP, QuasiStaticSimulation
+from featuregraph.worlds import bundled_world_paths
+
+B = 20.0
+R = 0.005
+
+
+def table_world(mu, force, cone=0.0, wall=False, start_z=R + 0.002):
+    """A sphere above a 2 m table (top z = 0); optionally a wall whose face is y = -0.1."""
+    obstacles = [{"name": "table", "box": {"center": [0, 0, -0.05], "size": [2, 2, 0.1]}}]
+    if wall:
+        obstacles.append({"name": "wall", "box": {"center": [0, -0.15, 0.05],
+                                                   "size": [2, 0.1, 0.1]}})
+    doc = {"format": "featuregraph.world", "version": 1, "name": "t", "dimension": 3,
+           "moving": {"shape": "sphere", "radius": R}, "obstacles": obstacles,
+           "start": {"pose": [0.0, -0.1 + R + 1e-3 if wall else 0.0, start_z],
+                     "sigma": [0.0, 0.0, 0.0]},
+           "friction": mu,
+           "controller": {"type": "generalized-damper", "damping": [B, B, B],
+                          "cone_half_angle_deg": cone},
+           "actions": [{"name": "push", "force": list(map(float, force))}],
+           "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}}
+    return world_from_dict(doc)
+
+
+def nominal(world, action="push"):
+    return RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
+                         np.asarray(world.actions[action], float))
+
+
+@pytest.mark.parametrize("mu,angle", [(0.5, 20), (0.2, 45), (0.3, 10), (0.8, 30)])
+def test_sliding_on_a_plane_matches_coulomb_damper(mu, angle):
+    a = math.radians(angle)
+    F = 0.2
+    world = table_world(mu, [F * math.cos(a), 0.0, -F * math.sin(a)])
+    sim = QuasiStaticSimulation(world, nominal(world))
+    out = run_simulation(sim, 3.0)
+    ft, fn = F * math.cos(a), F * math.sin(a)
+    assert sim.velocity()[0] == pytest.approx(max(0.0, ft - mu * fn) / B, rel=1e-9)
+    assert abs(sim.velocity()[1]) < 1e-15 and abs(sim.velocity()[2]) < 1e-12
+    # it stays on the C-space plane z = r, resting one rest gap above it
+    late = out["poses"][-5:]
+    assert np.all(np.abs(late[:, 2] - R - REST_GAP * world.scale) < 1e-12)
+    f = sim.contact_force()
+    assert f[2] == pytest.approx(fn, rel=1e-9)
+    assert f[0] == pytest.approx(-mu * fn, rel=1e-9)
+    assert not out["stuck"]
+
+
+def test_sticks_inside_the_friction_cone():
+    a = math.radians(70)                    # tan 70 > 1 / 0.5
+    world = table_world(0.5, [0.2 * math.cos(a), 0.0, -0.2 * math.sin(a)])
+    sim = QuasiStaticSimulation(world, nominal(world))
+    out = run_simulation(sim, 5.0)
+    assert out["stuck"]
+    assert np.linalg.norm(sim.velocity()) < 1e-15
+    # at rest the contact force balances the command exactly
+    np.testing.assert_allclose(sim.contact_force(), -np.asarray(world.actions["push"]),
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("f", [(0.1, -0.05, -0.2), (0.2, -0.1, -0.1), (0.03, -0.1, -0.2)])
+def test_sliding_along_an_edge_of_two_contacts(f):
+    mu = 0.2
+    world = table_world(mu, f, wall=True)
+    sim = QuasiStaticSimulation(world, nominal(world))
+    run_simulation(sim, 4.0)
+    expect = max(0.0, f[0] - mu * (abs(f[1]) + abs(f[2]))) / B
+    v = sim.velocity()
+    assert v[0] == pytest.approx(expect, rel=1e-9, abs=1e-15)
+    assert abs(v[1]) < 1e-12 and abs(v[2]) < 1e-12
+    gap = REST_GAP * world.scale
+    x = sim.pose()
+    assert x[2] == pytest.approx(R + gap, abs=1e-12)
+    assert x[1] == pytest.approx(-0.1 + R + gap, abs=1e-12)
+
+
+def test_rest_in_the_corner_against_fcl_distances():
+    fcl = pytest.importorskip("fcl")
+    world = load_world(bundled_world_paths()["guarded-corner"])
+    sim = QuasiStaticSimulation(world, nominal(world, "combined"))
+    out = run_simulation(sim, 60.0)
+    assert out["stuck"]
+    x = sim.pose()
+    sphere = fcl.CollisionObject(fcl.Sphere(world.moving.radius),
+                                 fcl.Transform(np.eye(3), x))
+    gap = REST_GAP * world.scale
+    dists = []
+    for ob in world.obstacles:
+        c = (ob.vertices.max(0) + ob.vertices.min(0)) / 2
+        box = fcl.CollisionObject(fcl.Box(*(ob.vertices.max(0) - ob.vertices.min(0))),
+                                  fcl.Transform(np.eye(3), c))
+        res = fcl.CollisionResult()
+        assert fcl.collide(sphere, box, fcl.CollisionRequest(), res) == 0
+        dists.append(fcl.distance(sphere, box, fcl.DistanceRequest(), fcl.DistanceResult()))
+    # all three surfaces touch, each one rest gap away
+    np.testing.assert_allclose(dists, gap, atol=1e-9)
+
+
+def _stick_fraction(beta, alpha, mu, n=2000):
+    """Fraction of a cone of commands (uniform on the cap, half-angle alpha, axis
+    beta from the inward normal) inside the friction cone, by quadrature."""
+    # points of the cap: polar angle t from the axis (cos t uniform), azimuth p
+    c = np.linspace(math.cos(alpha), 1.0, n + 1)
+    c = 0.5 * (c[1:] + c[:-1])
+    p = (np.arange(n) + 0.5) * 2 * math.pi / n
+    C, P = np.meshgrid(c, p, indexing="ij")
+    S = np.sqrt(1 - C * C)
+    # axis tilted by beta about y from -z: the angle of each direction from -z
+    d = np.stack([S * np.cos(P), S * np.sin(P), C], -1)          # about the axis
+    cb, sb = math.cos(beta), math.sin(beta)
+    along = d[..., 2] * cb - d[..., 0] * sb                        # component along -z
+    return float(np.mean(np.arccos(np.clip(along, -1, 1)) < math.atan(mu)))
+
+
+def test_cone_of_commands_sticks_at_the_predicted_rate():
+    mu, beta, alpha = 0.3, math.radians(15), math.radians(10)
+    F = 0.2
+    world = table_world(mu, [F * math.sin(beta), 0.0, -F * math.cos(beta)],
+                        cone=math.degrees(alpha), start_z=R + REST_GAP * 2.0)
+    n = 400
+    root = np.random.SeedSequence(7).spawn(n)
+    stuck = 0
+    for s in root:
+        sim = QuasiStaticSimulation(world, sample_rollout(world, "push", s))
+        for _ in range(3):
+            sim.step()
+        stuck += np.linalg.norm(sim.velocity()) < 1e-12
+    p = _stick_fraction(beta, alpha, mu)
+    assert 0.2 < p < 0.8                    # the test means something
+    assert abs(stuck / n - p) < 4 * math.sqrt(p * (1 - p) / n)
+
+
+def test_cone_direction_3d_is_uniform_on_the_cap():
+    from featuregraph.projection.damper import cone_direction_3d
+    rng = np.random.default_rng(3)
+    axis = np.array([0.3, -0.2, -1.0])
+    half = 12.0
+    ang = []
+    for _ in range(4000):
+        f = cone_direction_3d(axis, half, rng.random(), rng.random())
+        assert np.linalg.norm(f) == pytest.approx(np.linalg.norm(axis), rel=1e-12)
+        ang.append(math.acos(np.clip(f @ axis / (axis @ axis), -1, 1)))
+    ang = np.array(ang)
+    assert ang.max() <= math.radians(half) + 1e-12
+    # cos of the polar angle is uniform on [cos a, 1]: its mean is the midpoint
+    mid = (1 + math.cos(math.radians(half))) / 2
+    sd = (1 - math.cos(math.radians(half))) / math.sqrt(12) / math.sqrt(len(ang))
+    assert abs(np.cos(ang).mean() - mid) < 4 * sd
+
+
+@pytest.fixture(scope="module")
+def corner():
+    world = load_world(bundled_world_paths()["guarded-corner"])
+    cs = compute_cspace(world)
+    proj = ForwardProjection(world, cs, seed=1, rollouts=20, chain=10)
+    doc = build_graph_document(world, cs, seed=1, rollouts=20, projection=proj)
+    return world, cs, doc
+
+
+def _manifold(cs, normals):
+    """The manifold whose contacts are the faces with these outward normals."""
+    want = sorted(tuple(n) for n in normals)
+    for m in cs.manifolds:
+        got = sorted(tuple(round(float(v), 9) for v in c.normal) for c in m.contacts
+                     if c.type == "face")
+        if len(got) == len(m.contacts) == len(want) and got == want:
+            return m.id
+    raise AssertionError(f"no manifold with faces {want}")
+
+
+def _reach(doc, action, source):
+    """Nodes reachable from ``source`` along the action's edges, and where it rests."""
+    out = {}
+    for e in doc["edges"]:
+        if e["kind"] == "action" and e["action"] == action:
+            out.setdefault(e["source"], set()).add(e["target"])
+    seen, stack = {source}, [source]
+    while stack:
+        for t in out.get(stack.pop(), ()):
+            if t not in seen:
+                seen.add(t)
+                stack.append(t)
+    return seen
+
+
+def test_three_guarded_moves_reach_the_corner(corner):
+    world, cs, doc = corner
+    validate_document(doc, "graph", "(test)")
+    table = _manifold(cs, [(0, 0, 1)])
+    yz = [m.id for m in cs.manifolds if sorted(c.key for c in m.contacts) ==
+          sorted(["F0.10", "F1.6"])]
+    corner_id = _manifold(cs, [(0, 0, 1), (0, 1, 0), (-1, 0, 0)])
+    stuck = doc["stuck"]
+    # 1: down from the start comes to rest on the table, always
+    assert doc["start_per_action"]["down"] == {"free#0|f": 1.0}
+    assert f"{table}|f" in _reach(doc, "down", "free#0|f")
+    assert stuck["down"] == pytest.approx({f"{table}|f": 1.0, **{
+        k: v for k, v in stuck["down"].items() if k != f"{table}|f"}})
+    # 2: to the wall from the table (chained from down's rests) rests at the wall
+    reach2 = _reach(doc, "to-wall", f"{table}|f")
+    at_wall = [f"{m}|f" for m in yz if f"{m}|f" in reach2]
+    assert at_wall and all(stuck["to-wall"].get(n) == 1.0 for n in at_wall)
+    # 3: to the corner from the wall reaches the three-contact corner and stays
+    reach3 = set().union(*(_reach(doc, "to-corner", n) for n in at_wall))
+    assert f"{corner_id}|f" in reach3
+    assert stuck["to-corner"][f"{corner_id}|f"] == 1.0
+    # the same command straight from the start stops at the other wall instead
+    direct = _reach(doc, "to-corner", "free#0|f")
+    assert f"{corner_id}|f" not in direct
+
+
+def test_three_guarded_moves_in_one_simulated_world():
+    world = load_world(bundled_world_paths()["guarded-corner"])
+    cs = compute_cspace(world)
+    lab = SpatialLabeller(world, cs.manifolds, 1e-4 * world.scale)
+    sample = nominal(world, "down")
+    labels = []
+    for action in ("down", "to-wall", "to-corner"):
+        sample = RolloutSample(sample.start, sample.obstacle_offsets,
+                               np.asarray(world.actions[action], float))
+        sim = QuasiStaticSimulation(world, sample, features=lab.feats)
+        assert run_simulation(sim, 60.0)["stuck"]
+        labels.append(lab.label(sim.label_obstacles, sim.pose()))
+        sample = RolloutSample(sim.pose(), sample.obstacle_offsets, sample.force)
+    assert labels == ["F0.10", _manifold(cs, [(0, 0, 1), (0, 1, 0)]),
+                      _manifold(cs, [(0, 0, 1), (0, 1, 0), (-1, 0, 0)])]
+
+
+def test_spatial_labeller_finds_each_manifold_at_its_own_points():
+    world = load_world(bundled_world_paths()["guarded-corner"])
+    cs = compute_cspace(world)
+    lab = SpatialLabeller(world, cs.manifolds, 1e-6 * world.scale)
+    zero = np.zeros((len(world.obstacles), 3))
+    checked = 0
+    for m in cs.manifolds:
+        if not m.contacts:
+            continue
+        g = m.geometry
+        pts = [g["point"]] if "point" in g else \
+            (g.get("points") or [g["representative_point"]])
+        p = np.asarray(pts[len(pts) // 2], float)
+        assert lab.label(zero, p) == m.id, m.id
+        checked += 1
+    assert checked == sum(1 for m in cs.manifolds if m.contacts)
+
+
+def test_spatial_compile_is_deterministic_whatever_the_workers(tmp_path):
+    from featuregraph.compiler.cli import main
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    for out, w in ((a, "1"), (b, "2")):
+        assert main(["compile", "wedge-ramp", "-o", str(out), "--quiet", "--workers", w,
+                     "--rollouts", "6", "--seed", "3", "--chain", "2"]) == 0
+    assert a.read_bytes() == b.read_bytes()
+    assert any(e["kind"] == "action" for e in __import__("json").loads(a.read_text())["edges"])
