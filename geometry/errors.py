@@ -22,6 +22,7 @@ __all__ = [
     "FormatError",
     "GeometryError",
     "ParameterTypeError",
+    "ParameterValueError",
     "format_path",
 ]
 
@@ -110,3 +111,7 @@ class GeometryError(FeatureGraphError, ValueError):
 
 class ParameterTypeError(FeatureGraphError, TypeError):
     """An API function was called with an argument of the wrong type."""
+
+
+class ParameterValueError(FeatureGraphError, ValueError):
+    """An API function was called with an argument of the right type but a bad value."""

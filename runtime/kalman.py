@@ -1,0 +1,168 @@
+"""Square-root Kalman filters for the temporal models (thesis Appendix A.2.2-A.2.3).
+
+A linear predictive measurement model ``y(n) = psi(n) theta + nu(n)`` (eq. A.4)
+with a Gaussian prior on the parameters is filtered in square-root form
+(eq. A.32-A.39): the pre-array
+
+    A = [[psi S,  V^1/2],
+         [S,      0    ]]
+
+is reduced by an orthogonal (Householder) transform to ``[[F, 0], [K, D]]``
+(here by a QR factorisation of its transpose), which gives the innovation's
+standard deviation ``F``, the gain ``K`` and the new square root ``D`` of the
+parameter covariance; the normalised innovation is ``alpha = nu / F`` and the
+estimate moves by ``K alpha``.  The covariance never loses symmetry or
+definiteness, unlike the textbook update.
+
+:class:`ARFilter` is the AR(p)-with-mean model of §7.1 on the high-frequency
+signal, ``y(n) = mu + sum_i a_i y(n-i) + nu(n)``.  :class:`TrendFilter` is the
+impact trailing-edge
+model ``y(n) = mu + a n + nu(n)`` on the log-energy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from featuregraph.geometry.errors import ParameterValueError
+
+__all__ = ["SqrtKalman", "ARFilter", "TrendFilter", "LOG_2PI"]
+
+LOG_2PI = math.log(2.0 * math.pi)
+
+
+class SqrtKalman:
+    """Square-root Kalman filter for static parameters seen through a scalar
+    linear measurement (eq. A.18-A.39).
+
+    Parameters
+    ----------
+    theta : array_like
+        Prior mean of the parameters.
+    sqrt_cov : array_like
+        A square root ``S`` of the prior covariance (``S S^T``), e.g. its
+        Cholesky factor.
+    noise_var : float
+        Variance of the measurement noise ``nu``.
+    adapt_noise : bool
+        Re-estimate the noise variance from the innovations (eq. A.38) instead of
+        keeping the prior's.
+    """
+
+    __slots__ = ("theta", "S", "noise_var", "adapt_noise", "n", "_v_sum")
+
+    def __init__(self, theta, sqrt_cov, noise_var, adapt_noise=False):
+        self.theta = np.array(theta, dtype=float)
+        self.S = np.array(sqrt_cov, dtype=float).reshape(len(self.theta), len(self.theta))
+        noise_var = float(noise_var)
+        if not noise_var > 0:
+            raise ParameterValueError("SqrtKalman: noise_var must be positive")
+        self.noise_var = noise_var
+        self.adapt_noise = bool(adapt_noise)
+        self.n = 0
+        self._v_sum = 0.0
+
+    @property
+    def cov(self) -> np.ndarray:
+        """The parameter covariance ``S S^T``."""
+        return self.S @ self.S.T
+
+    def update(self, psi, y):
+        """One measurement: returns (innovation, innovation variance, log-likelihood).
+
+        Parameters
+        ----------
+        psi : array_like
+            The regressor row ``psi(n)``.
+        y : float
+        """
+        psi = np.asarray(psi, dtype=float)
+        d = len(self.theta)
+        A = np.zeros((d + 1, d + 1))
+        A[0, :d] = psi @ self.S
+        A[0, d] = math.sqrt(self.noise_var)
+        A[1:, :d] = self.S
+        # A T = L (lower triangular): the QR factorisation of A^T, A^T = Q R
+        R = np.linalg.qr(A.T, mode="r")
+        L = R.T
+        sgn = np.where(np.diag(L) < 0, -1.0, 1.0)
+        L = L * sgn[None, :]
+        F = L[0, 0]
+        K = L[1:, 0]
+        nu = float(y - psi @ self.theta)
+        alpha = nu / F
+        self.theta = self.theta + K * alpha
+        self.S = L[1:, 1:]
+        var = F * F
+        ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
+        self.n += 1
+        if self.adapt_noise:
+            self._v_sum += nu * nu
+            self.noise_var = max(self._v_sum / self.n, 1e-300)
+        return nu, var, ll
+
+
+class ARFilter:
+    """AR(p) with mean on a scalar signal, filtered with a parameter prior.
+
+    Parameters
+    ----------
+    order : int
+        ``p``.
+    theta : array_like
+        Prior mean of ``(mu, a_1, ..., a_p)``.
+    sqrt_cov : array_like
+        Square root of the prior covariance.
+    noise_var : float
+        Driving-noise variance.
+    adapt_noise : bool
+        See :class:`SqrtKalman`.
+
+    Notes
+    -----
+    The first ``p`` samples only fill the regressor (:meth:`update` returns None
+    for them).  The thesis's orthogonal-regressor variant (eq. A.40-A.42) is not
+    implemented: its priors came from training data this project does not have.
+    """
+
+    __slots__ = ("order", "kf", "past")
+
+    def __init__(self, order, theta, sqrt_cov, noise_var, adapt_noise=False):
+        if int(order) < 0:
+            raise ParameterValueError("ARFilter: order must be >= 0")
+        self.order = int(order)
+        if len(np.atleast_1d(theta)) != self.order + 1:
+            raise ParameterValueError(f"ARFilter: theta needs {self.order + 1} values "
+                                      "(mean and AR coefficients)")
+        self.kf = SqrtKalman(theta, sqrt_cov, noise_var, adapt_noise)
+        self.past = []
+
+    def update(self, y):
+        """One sample; (innovation, variance, log-likelihood) or None while filling."""
+        y = float(y)
+        if len(self.past) < self.order:
+            self.past.append(y)
+            return None
+        psi = np.array([1.0] + [self.past[-i] for i in range(1, self.order + 1)])
+        out = self.kf.update(psi, y)
+        if self.order:
+            self.past.append(y)
+            self.past.pop(0)
+        return out
+
+
+class TrendFilter:
+    """The impact trailing edge ``y(n) = mu + a n + nu(n)`` on the log-energy (§7.1)."""
+
+    __slots__ = ("kf", "n")
+
+    def __init__(self, theta, sqrt_cov, noise_var):
+        self.kf = SqrtKalman(theta, sqrt_cov, noise_var)
+        self.n = 0
+
+    def update(self, y):
+        out = self.kf.update(np.array([1.0, float(self.n)]), y)
+        self.n += 1
+        return out
