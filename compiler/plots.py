@@ -273,6 +273,8 @@ def plot_backprojection(graph, path, action):
     world = world_from_dict(graph.document["world"])
     parts = [n for n in graph.document["nodes"] if n.get("action") == action
              and n["velocity"] == "moving" and "partition" in n]
+    import shapely
+    several = len({n["manifold"] for n in parts}) > 1
     fig, ax = plt.subplots(figsize=(8, 6), dpi=120)
     cmap = plt.get_cmap("tab20")
     for k, n in enumerate(parts):
@@ -285,21 +287,24 @@ def plot_backprojection(graph, path, action):
                                         edgecolor="none", zorder=1))
         reach = n["partition"]["reach"]
         label = n["id"].split("/")[-1].split("|")[0]
+        label = f"{n['manifold']}/F{label}" if several else f"F{label}"
         ax.scatter([], [], color=colour, marker="s", s=40,
-                   label=f"F{label}: {', '.join(reach) if reach else '(none: escapes)'}")
+                   label=f"{label}: {', '.join(reach) if reach else '(none: escapes)'}")
         # number the largest piece at a point inside it
-        import shapely
         shp = shapely.union_all([shapely.Polygon(p[0], p[1:]) for p in
                                  n["partition"]["region"]])
         if not shp.is_empty:
             big = max(shapely.get_parts(shp), key=lambda g: g.area)
             q = big.representative_point()
-            ax.text(q.x, q.y, f"F{label}", fontsize=6, ha="center", va="center", zorder=4)
+            ax.text(q.x, q.y, label, fontsize=6, ha="center", va="center", zorder=4)
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
     for ob in world.obstacles:
-        for j, ring in enumerate(ob.rings):
-            r = np.vstack([ring, ring[:1]])
-            ax.fill(r[:, 0], r[:, 1], color="#888888" if j == 0 else "white", zorder=2)
-            ax.plot(r[:, 0], r[:, 1], color="black", lw=0.6, zorder=3)
+        poly = shapely.orient_polygons(ob.polygon)       # holes clockwise: left open
+        rings = [np.asarray(r.coords) for r in (poly.exterior, *poly.interiors)]
+        outline = Path.make_compound_path(*[Path(r, closed=True) for r in rings])
+        ax.add_patch(PathPatch(outline, facecolor="#888888", edgecolor="black", lw=0.6,
+                               zorder=2))
     # the cone of commands
     F = np.asarray(world.actions[action][:2], float) / np.asarray(world.damping[:2])
     if np.linalg.norm(F) > 0:
