@@ -220,6 +220,26 @@ def cmd_inspect(args):
     return 0
 
 
+def cmd_observe(args):
+    from featuregraph.runtime.traces import format_output, observe_trace, read_trace
+    _check_output(args.output)
+    graph = _load_graph_arg(args.graph)
+    if args.action is not None and args.action not in graph.actions:
+        raise InputError([Problem("--action", "(argument)", f"no action named "
+                                  f"{args.action!r} (the graph has "
+                                  f"{', '.join(graph.actions)})")])
+    if not Path(args.trace).is_file():
+        raise InputError([Problem(args.trace, "(file)", "no such file")])
+    trace = read_trace(args.trace, graph.document["world"], graph.actions,
+                       display_name=args.trace)
+    with _progress_bar(args.quiet, "observe") as prog:
+        cb = None if prog is None else (lambda d, n: prog(d, n))
+        results = observe_trace(graph, trace, action=args.action, progress=cb,
+                                transition_prior=args.transition_prior)
+    _emit(format_output(results), args.output)
+    return 0
+
+
 def cmd_export(args):
     from featuregraph.runtime.exports import export_graph
     _check_output(args.output)
@@ -297,6 +317,19 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--action", metavar="NAME")
     ins.add_argument("--json", action="store_true", help="print one JSON object")
     ins.set_defaults(func=cmd_inspect)
+    ob = sub.add_parser("observe", help="run the observer over a sensor trace: per-sample "
+                                         "node probabilities (CSV)")
+    ob.add_argument("graph", metavar="GRAPH")
+    ob.add_argument("trace", metavar="TRACE")
+    ob.add_argument("--action", metavar="NAME",
+                    help="the action in force where the trace has no action column "
+                         "(default: the graph's first)")
+    ob.add_argument("--transition-prior", action="store_true",
+                    help="add the compiled transition probabilities as a log prior on "
+                         "branching (not in the thesis)")
+    ob.add_argument("-o", "--output", metavar="FILE")
+    ob.add_argument("--quiet", action="store_true")
+    ob.set_defaults(func=cmd_observe)
     ex = sub.add_parser("export", help="the graph in other tools' formats")
     ex.add_argument("graph", metavar="GRAPH")
     ex.add_argument("--format", required=True, choices=["graphml", "dot", "node-link"])

@@ -1,8 +1,16 @@
-"""The runtime observer (issue 5; not built yet).
+"""The runtime: graph files and the observer (thesis chapter 6, §7.1, §8.1.1, §9.1).
 
-This subpackage will hold the per-node estimators, Page-Hinkley change
-detection and the beam Viterbi search of thesis chapter 6.  It must never
-import ``featuregraph.compiler`` or ``featuregraph.projection``.
+* :mod:`.graphio` reads graph files, :mod:`.exports` writes them for other tools;
+* :mod:`.signals` conditions raw force and position samples (§7.1);
+* :mod:`.kalman` square-root Kalman filters for the temporal models (App. A.2);
+* :mod:`.estimators` the per-node constraint, velocity and high-frequency
+  estimators;
+* :mod:`.changedetect` Page-Hinkley change detection (§6.3.1);
+* :mod:`.observer` the beam Viterbi path search (§6.4);
+* :mod:`.traces` trace files and the observer's CSV output.
+
+It never imports ``featuregraph.compiler`` or ``featuregraph.projection``, so an
+observer ships without pymunk.
 """
 
 __all__: list = []

@@ -7,3 +7,22 @@ from pathlib import Path
 __all__: list = []
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def corner_graph():
+    """The guarded-corner world, its C-space and a compiled graph (20 rollouts per
+    action, 10 chained per action pair), shared by the projection and observer tests."""
+    from featuregraph.compiler.graph import build_graph_document
+    from featuregraph.geometry.cspace import compute_cspace
+    from featuregraph.geometry.world import load_world
+    from featuregraph.projection.forward import ForwardProjection
+    from featuregraph.worlds import bundled_world_paths
+    world = load_world(bundled_world_paths()["guarded-corner"])
+    cs = compute_cspace(world)
+    proj = ForwardProjection(world, cs, seed=1, rollouts=20, chain=10)
+    doc = build_graph_document(world, cs, seed=1, rollouts=20, projection=proj)
+    return world, cs, doc

@@ -168,12 +168,8 @@ def test_cone_direction_3d_is_uniform_on_the_cap():
 
 
 @pytest.fixture(scope="module")
-def corner():
-    world = load_world(bundled_world_paths()["guarded-corner"])
-    cs = compute_cspace(world)
-    proj = ForwardProjection(world, cs, seed=1, rollouts=20, chain=10)
-    doc = build_graph_document(world, cs, seed=1, rollouts=20, projection=proj)
-    return world, cs, doc
+def corner(corner_graph):
+    return corner_graph
 
 
 def _manifold(cs, normals):

@@ -1,0 +1,277 @@
+"""Per-node estimators: each turns conditioned samples into innovations, their
+variances and log-likelihood increments under one node's models (thesis §6.3,
+eq. 6.6-6.10; a node's log-likelihood is the sum over its three models).
+
+* **Constraint** (§8.1.1, Cartesian contacts).  Every contact component is a
+  constraint ``c(x; g) = 0`` on the low-passed position with the node's nominal
+  geometry ``g`` and its prior covariance (the compiler's ``prior_cov``, the
+  nominal-frame prior of eq. 8.69-8.70): lines ``n(phi).x - d``, planes
+  ``n.x - d``, circles, corner points and spheres ``|x - c| - r``, cylinders
+  ``|(x - p) x u| - r``.  The parameters are estimated recursively by a
+  linearised square-root Kalman filter (:class:`~featuregraph.runtime.kalman.SqrtKalman`),
+  so a contacted object's pose comes out of the estimate (§9.1.3).  The
+  contact force must lie in the span of the contact normals: its tangential
+  part, after the friction compensation of eq. 8.29 (the component along the
+  velocity removed while moving), is a zero-mean residual; in free space the
+  whole force is.
+* **Velocity** (§9.1.1): *fixed* is ``N(0, sigma_v^2 I)`` with ``sigma_v`` from the
+  sensor and the conditioning filter; *moving* is uniform on ``|v_i| <= v_max``.
+* **High frequency** (§7.1): per force channel, an AR(p)-with-mean filter of the
+  log-energy with the model's mean and coefficients as the prior; an impact
+  node's trailing edge is the trend model ``mu + a n``.
+
+Rotating-polygon constraints (type A/B, §8.1.2-8.1.3) are not estimated here
+yet: such nodes score their force and velocity only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kalman import LOG_2PI, ARFilter, SqrtKalman, TrendFilter
+
+__all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "HF_PRIOR_STD"]
+
+#: Prior standard deviation of the high-frequency models' mean and AR
+#: coefficients (the graph's defaults carry no covariance).
+HF_PRIOR_STD = (0.5, 0.3)
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Noise of the conditioned signals and the limits of the velocity models.
+
+    Attributes
+    ----------
+    position, force, velocity : float
+        Standard deviations after conditioning (see
+        :meth:`featuregraph.runtime.signals.Conditioner.noise`).
+    v_max : float
+        Half-width of the moving velocity model's uniform box.
+    friction_speed : float
+        Speed above which the force is friction-compensated (eq. 8.29).
+    """
+
+    position: float
+    force: float
+    velocity: float
+    v_max: float
+    friction_speed: float
+
+
+class _Component:
+    """One contact constraint with a linearised Kalman estimate of its geometry."""
+
+    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0")
+
+    def __init__(self, comp, pos_var):
+        t = comp["type"]
+        self.kind = t
+        self.radius = 0.0
+        self.axis = None
+        self.n0 = None
+        if t == "line":
+            n = np.asarray(comp["normal"], float)
+            self.n0 = n
+            g = np.array([0.0, float(comp["offset"])])          # (phi, d)
+        elif t == "plane":
+            self.n0 = np.asarray(comp["normal"], float)
+            g = np.array([float(comp["offset"])])                # (d,)
+        elif t in ("circle", "point", "sphere"):
+            g = np.asarray(comp["center"], float).copy()
+            self.radius = float(comp.get("radius", 0.0))
+        elif t == "cylinder":
+            g = np.asarray(comp["axis_point"], float).copy()
+            u = np.asarray(comp["axis_direction"], float)
+            self.axis = u / np.linalg.norm(u)
+            self.radius = float(comp["radius"])
+        else:
+            raise KeyError(t)
+        cov = np.asarray(comp.get("prior_cov", np.eye(len(g)) * 1e-8), float)
+        w, V = np.linalg.eigh(0.5 * (cov + cov.T))
+        S = V * np.sqrt(np.maximum(w, 0.0))[None, :]
+        self.g = g
+        self.kf = SqrtKalman(g, S, pos_var)
+
+    def residual(self, x):
+        """c(x; g) and its gradients with respect to g and to x."""
+        g = self.kf.theta
+        t = self.kind
+        if t == "line":
+            phi, d = g
+            c, s = math.cos(phi), math.sin(phi)
+            n = np.array([c * self.n0[0] - s * self.n0[1], s * self.n0[0] + c * self.n0[1]])
+            dn = np.array([-n[1], n[0]])
+            return float(n @ x - d), np.array([float(dn @ x), -1.0]), n
+        if t == "plane":
+            return float(self.n0 @ x - g[0]), np.array([-1.0]), self.n0
+        if t in ("circle", "point", "sphere"):
+            r = x - g
+            L = float(np.linalg.norm(r)) or 1e-300
+            u = r / L
+            return L - self.radius, -u, u
+        r = x - g
+        radial = r - (r @ self.axis) * self.axis
+        L = float(np.linalg.norm(radial)) or 1e-300
+        u = radial / L
+        return L - self.radius, -u, u
+
+    def update(self, x):
+        """Update with one position; (innovation, variance, log-lik, normal)."""
+        c, J, n = self.residual(x)
+        # linearised: 0 = c + J (g - g_hat) + noise  ->  y = J g_hat - c, psi = J
+        nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
+        return nu, var, ll, n
+
+
+def constraint_components(model):
+    """The estimable components of a constraint model (empty for null and for
+    rotating-polygon contacts)."""
+    return [c for c in model.get("components", [])
+            if c["type"] in ("line", "plane", "circle", "point", "sphere", "cylinder")]
+
+
+class NodeEstimator:
+    """The estimators of one node instance (a node and its start time).
+
+    Parameters
+    ----------
+    node : dict
+        The graph's node.
+    models : dict
+        Model id -> model.
+    noise : SensorNoise
+    dims : int
+        Position components.
+    """
+
+    __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
+                 "hf_kind", "ncons", "_fvar", "_vvar")
+
+    def __init__(self, node, models, noise: SensorNoise, dims):
+        self.node_id = node["id"]
+        self.dims = dims
+        self.noise = noise
+        cm = models[node["models"]["constraint"]]
+        self.null = cm.get("type") == "null"
+        self.ncons = int(cm.get("constraints", 0))
+        pos_var = noise.position ** 2
+        self.components = [_Component(c, pos_var) for c in constraint_components(cm)]
+        self.fixed = models[node["models"]["velocity"]].get("type") == "fixed"
+        hm = models[node["models"]["hf"]]
+        self.hf_kind = hm.get("type")
+        self.hf = []
+        for _ in range(dims):
+            if hm.get("model") == "linear-decay":
+                S = np.diag([HF_PRIOR_STD[0], 0.1 * abs(hm.get("slope", 0.1)) + 1e-3])
+                self.hf.append(TrendFilter([hm["mean"], hm.get("slope", 0.0)], S,
+                                           hm["noise_var"]))
+            else:
+                p = int(hm.get("ar_order", 0))
+                theta = [hm["mean"] * (1.0 - sum(hm.get("ar", [0.0] * p)))] + \
+                    list(hm.get("ar", [0.0] * p))
+                S = np.diag([HF_PRIOR_STD[0]] + [HF_PRIOR_STD[1]] * p)
+                self.hf.append(ARFilter(p, theta, S, hm["noise_var"]))
+        self._fvar = noise.force ** 2
+        self._vvar = noise.velocity ** 2
+
+    def update(self, x, f, v, hf):
+        """One conditioned sample.
+
+        Returns
+        -------
+        ll : float
+            Log-likelihood increment (sum over the models).
+        z : float
+            Sum of squared normalised innovations (for change detection).
+        m : int
+            Their number (degrees of freedom of ``z``).
+        """
+        ll, z, m = 0.0, 0.0, 0
+        has_v = bool(np.all(np.isfinite(v)))
+        normals = []
+        for comp in self.components:
+            nu, var, l_, n = comp.update(x)
+            ll += l_
+            z += nu * nu / var
+            m += 1
+            normals.append(n)
+        # force: zero in free space, only along the normals in contact
+        d = self.dims
+        if self.null:
+            basis = np.eye(d)
+        elif self.ncons >= d:
+            basis = np.zeros((d, 0))
+        else:
+            N = np.array(normals).T if normals else np.zeros((d, 0))
+            basis = _complement(N, d)
+            speed = float(np.linalg.norm(v)) if has_v else 0.0
+            if basis.shape[1] and speed > self.noise.friction_speed:
+                # eq. 8.29: friction acts along the velocity; drop that direction
+                u = v / speed
+                basis = _complement(np.column_stack([N, u]) if N.size else u[:, None], d)
+        if basis.shape[1]:
+            r = basis.T @ f
+            q = float(r @ r) / self._fvar
+            ll += -0.5 * (basis.shape[1] * (LOG_2PI + math.log(self._fvar)) + q)
+            z += q
+            m += basis.shape[1]
+        # velocity
+        if not has_v:
+            pass
+        elif self.fixed:
+            q = float(v @ v) / self._vvar
+            ll += -0.5 * (d * (LOG_2PI + math.log(self._vvar)) + q)
+            z += q
+            m += d
+        else:
+            vmax = self.noise.v_max
+            if np.all(np.abs(v) <= vmax):
+                ll += -d * math.log(2.0 * vmax)
+            else:
+                ll += -d * math.log(2.0 * vmax) - 0.5 * float(
+                    np.sum((np.abs(v) - vmax).clip(0) ** 2)) / self._vvar
+        # high frequency, one filter per force channel
+        for k, filt in enumerate(self.hf):
+            y = hf[k]
+            if not math.isfinite(y):
+                continue
+            out = filt.update(y)
+            if out is None:
+                continue
+            nu, var, l_ = out
+            ll += l_
+            z += nu * nu / var
+            m += 1
+        return ll, z, m
+
+    def parameters(self):
+        """The current estimates of the contact geometry (per component)."""
+        out = []
+        for comp in self.components:
+            g = comp.kf.theta
+            if comp.kind == "line":
+                c, s = math.cos(g[0]), math.sin(g[0])
+                n = [c * comp.n0[0] - s * comp.n0[1], s * comp.n0[0] + c * comp.n0[1]]
+                out.append({"type": "line", "normal": n, "offset": float(g[1]),
+                            "cov": comp.kf.cov.tolist()})
+            elif comp.kind == "plane":
+                out.append({"type": "plane", "normal": comp.n0.tolist(),
+                            "offset": float(g[0]), "cov": comp.kf.cov.tolist()})
+            else:
+                key = "axis_point" if comp.kind == "cylinder" else "center"
+                out.append({"type": comp.kind, key: g.tolist(), "radius": comp.radius,
+                            "cov": comp.kf.cov.tolist()})
+        return out
+
+
+def _complement(N, d):
+    """Orthonormal basis of the orthogonal complement of the columns of N."""
+    if N.size == 0:
+        return np.eye(d)
+    Q, R = np.linalg.qr(N, mode="complete")
+    rank = int(np.sum(np.abs(np.diag(R[:min(R.shape)]) if R.ndim == 2 else R) > 1e-9))
+    return Q[:, rank:]

@@ -1,0 +1,350 @@
+"""The feature observer: change-detected beam Viterbi search over a compiled graph
+(thesis §6.4, exactly as listed there; §9.1, §9.3).
+
+A *path* is a sequence of feature instances (a node and its start time, §6.1);
+its log-likelihood is the sum of its estimators' log-likelihood increments
+(eq. 6.1-6.10).  The observer
+
+1. starts paths on the nodes of the start distribution (the graph's
+   per-action start, else pi(0)), most probable first, until their mass
+   reaches ``p_prune``, each with log-likelihood ``log pi``;
+2. updates every path's estimators with each conditioned sample and runs a
+   Page-Hinkley test (covariance change ``q``, threshold ``T^2``) on its
+   normalised innovations;
+3. when a path's test alarms, spawns a path for every successor the current
+   action's edges allow (and a self-restart with new parameters), starting at
+   the estimated change time with the spawning path's log-likelihood there,
+   keeps the best path per (node, start time) and replays the buffered
+   samples from the change time; resets the spawning test;
+4. prunes to probability mass ``p_prune``, drops paths more than ``gap``
+   (the thesis: 20) below the best, caps their number at ``max_paths``, and
+   shortens the buffers to the earliest time a change could still be placed;
+5. reports node probabilities as the sum of path probabilities per node.
+
+Also: a *global reset* (§9.3) re-seeds every node when all paths have been
+mismatching the data for ``reset_samples`` samples; the trace's ``action``
+column switches the edges mid-stream; ``transition_prior`` adds the compiled
+transition probabilities as a log prior on branching (not in the thesis, off
+by default).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from featuregraph.geometry.errors import ParameterValueError
+
+from .changedetect import VarianceChangeDetector
+from .estimators import NodeEstimator, SensorNoise
+from .signals import Conditioner
+
+__all__ = ["Observer", "Path", "position_columns", "force_columns"]
+
+
+def position_columns(world_doc):
+    """Trace position columns for a world document."""
+    if world_doc["dimension"] == 3:
+        return ["x", "y", "z"]
+    moving = world_doc["moving"]
+    if moving.get("shape") == "polygon" and moving.get("rotation"):
+        return ["x", "y", "theta"]
+    return ["x", "y"]
+
+
+def force_columns(world_doc):
+    """Trace force columns for a world document."""
+    if world_doc["dimension"] == 3:
+        return ["fx", "fy", "fz"]
+    pos = position_columns(world_doc)
+    return ["fx", "fy", "tau"] if len(pos) == 3 else ["fx", "fy"]
+
+
+@dataclass
+class Path:
+    """One tracked path: its last feature instance and its log-likelihood.
+
+    Attributes
+    ----------
+    node : str
+    start : int
+        Sample index at which the instance began.
+    ll : float
+        Path log-likelihood up to the last sample.
+    history : collections.deque
+        ``(sample index, ll after it)`` since the earliest possible change time.
+    """
+
+    node: str
+    start: int
+    ll: float
+    estimator: NodeEstimator
+    detector: VarianceChangeDetector
+    det_base: int
+    ll_start: float
+    history: deque = field(default_factory=deque)
+    mismatch: int = 0
+
+    def ll_before(self, k):
+        """The path's log-likelihood before sample ``k`` (k >= start)."""
+        if k <= self.start:
+            return self.ll_start
+        for idx, val in reversed(self.history):
+            if idx == k - 1:
+                return val
+            if idx < k - 1:
+                break
+        return self.ll_start
+
+
+class Observer:
+    """Track which node of a compiled graph the robot is in.
+
+    Parameters
+    ----------
+    graph : FeatureGraph
+    action : str, optional
+        The action in force (default: the graph's first).
+    p_prune : float
+        Probability mass of the paths kept.
+    gap : float
+        Paths this far below the best log-likelihood are dropped.
+    threshold : float
+        Page-Hinkley threshold ``T^2``.
+    q : float
+        Page-Hinkley covariance-change size.
+    max_paths : int
+    transition_prior : bool
+        Add log transition probabilities of the compiled action edges on branching.
+    reset_samples : int
+        Consecutive samples with every path mismatching (normalised innovation
+        energy above ``reset_level`` per degree of freedom) before a global reset.
+    reset_level : float
+    """
+
+    def __init__(self, graph, action=None, p_prune=0.999, gap=20.0, threshold=8.0, q=2.0,
+                 max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0):
+        doc = graph.document
+        self.graph = graph
+        self.world = doc["world"]
+        if action is None:
+            action = graph.actions[0] if graph.actions else None
+        if action is not None and action not in graph.actions:
+            raise ParameterValueError(f"Observer: unknown action {action!r}")
+        self.p_prune, self.gap = float(p_prune), float(gap)
+        self.threshold, self.q = float(threshold), float(q)
+        self.max_paths = int(max_paths)
+        self.transition_prior = bool(transition_prior)
+        self.reset_samples, self.reset_level = int(reset_samples), float(reset_level)
+        sensor = self.world["sensor"]
+        self.pos_cols = position_columns(self.world)
+        self.dims = len(self.pos_cols)
+        self.conditioner = Conditioner(sensor["rate_hz"], self.dims, sensor["force_sigma"])
+        nz = self.conditioner.noise(sensor["position_sigma"], sensor["force_sigma"])
+        damping = np.asarray(self.world["controller"]["damping"], float)
+        speeds = [np.abs(np.asarray(a["force"], float) / damping) for a in self.world["actions"]]
+        vmax = 2.0 * float(max((s.max() for s in speeds), default=0.0)) + 5 * nz["velocity"]
+        self.noise = SensorNoise(nz["position"], nz["force"], nz["velocity"], vmax,
+                                 friction_speed=5 * nz["velocity"])
+        self.nodes = {n["id"]: n for n in doc["nodes"]}
+        self.models = graph.models
+        self._succ = {}
+        for e in graph.edges:
+            key = e.action if e.kind == "action" else None
+            self._succ.setdefault(key, {}).setdefault(e.source, {})[e.target] = e.probability
+        self._stuck = doc.get("stuck", {})
+        self.k = 0                                  # decimated samples seen
+        self.buffer = deque()                       # (k, x, f, v, hf)
+        self.paths = []
+        self.ever = {}                              # node -> first index with probability
+        self.action = action
+        self._init_paths(self._start_distribution(action), 0, 0.0)
+
+    # ----------------------------------------------------------- structure
+    def _start_distribution(self, action):
+        per = self.graph.document.get("start_per_action", {})
+        dist = per.get(action) if action is not None else None
+        return dict(dist) if dist else dict(self.graph.initial_distribution())
+
+    def successors(self, node, action=None):
+        """Nodes a change may lead to from ``node`` under the action: its action
+        edges (none where the action's rollouts came to rest for good), the path
+        edges where they never went, and through a missed impact its successors."""
+        action = self.action if action is None else action
+        out = self._succ.get(action, {}).get(node)
+        if not out:
+            # a node the action's rollouts came to rest in stays; one they never
+            # visited falls back on the path edges
+            visited = node in self._stuck.get(action, {})
+            out = {} if visited else self._succ.get(None, {}).get(node, {})
+        out = dict(out)
+        # an impact can be missed: its own successors are one change away too
+        for t, p in list(out.items()):
+            if self.nodes[t]["kind"] == "impact":
+                nxt = self._succ.get(action, {}).get(t) or self._succ.get(None, {}).get(t, {})
+                for u, q in nxt.items():
+                    out.setdefault(u, p * q)
+        return {t: p for t, p in out.items() if self._allowed(t, action) and t != node}
+
+    def _allowed(self, node, action):
+        a = self.nodes[node].get("action")
+        return a is None or a == action
+
+    def _new_path(self, node, start, ll):
+        est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims)
+        det = VarianceChangeDetector(self.threshold, self.q)
+        return Path(node, start, ll, est, det, start, ll)
+
+    def _init_paths(self, dist, start, base_ll):
+        items = sorted(dist.items(), key=lambda kv: (-kv[1], kv[0]))
+        mass, chosen = 0.0, []
+        for nid, p in items:
+            if p <= 0 or nid not in self.nodes:
+                continue
+            chosen.append((nid, p))
+            mass += p
+            if mass >= self.p_prune or len(chosen) >= self.max_paths:
+                break
+        self.paths = [self._new_path(n, start, base_ll + math.log(p)) for n, p in chosen]
+
+    # ----------------------------------------------------------- streaming
+    def set_action(self, action):
+        """Switch the action in force (its edges govern the next branchings)."""
+        if action not in self.graph.actions:
+            raise ParameterValueError(f"Observer: unknown action {action!r}")
+        self.action = action
+
+    def update(self, t, position, force):
+        """Feed raw samples (one or many rows); returns the node probabilities
+        after the last conditioned sample they complete (None if none did)."""
+        cs = self.conditioner.process(t, position, force)
+        probs = None
+        for i in range(len(cs)):
+            probs = self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
+        return probs
+
+    def step(self, x, f, v, hf):
+        """One conditioned sample: update, branch on changes, prune."""
+        k = self.k
+        self.buffer.append((k, x, f, v, hf))
+        spawned = []
+        all_mismatch = bool(self.paths)
+        for p in self.paths:
+            ll, z, m = p.estimator.update(x, f, v, hf)
+            p.ll += ll
+            p.history.append((k, p.ll))
+            p.mismatch = p.mismatch + 1 if m and z / m > self.reset_level else 0
+            all_mismatch &= p.mismatch >= self.reset_samples
+            if p.detector.update(z, m) and m:
+                r = p.det_base + p.detector.change_index
+                r = max(r, p.start + 1)
+                spawned.append((p, min(r, k)))
+        if spawned:
+            self._branch(spawned, k)
+        if all_mismatch:
+            self._global_reset(k)
+        self.k += 1
+        self._prune()
+        self._trim()
+        probs = self.node_probabilities()
+        for n in probs:
+            self.ever.setdefault(n, k)
+        return probs
+
+    def _branch(self, spawned, k):
+        index = {(p.node, p.start): p for p in self.paths}
+        for p, r in spawned:
+            base = p.ll_before(r)
+            succ = dict(self.successors(p.node))
+            succ.setdefault(p.node, 1.0)                  # self-restart: new parameters
+            for nid, prob in sorted(succ.items()):
+                init = base + (math.log(max(prob, 1e-12)) if self.transition_prior
+                               and nid != p.node else 0.0)
+                key = (nid, r)
+                old = index.get(key)
+                if old is not None:
+                    if old.ll_start >= init:
+                        continue
+                    # a better way into the same instance: replace it
+                    self.paths.remove(old)
+                new = self._new_path(nid, r, init)
+                for kk, x, f, v, hf in self.buffer:
+                    if kk < r:
+                        continue
+                    ll, z, m = new.estimator.update(x, f, v, hf)
+                    new.ll += ll
+                    new.history.append((kk, new.ll))
+                    if new.detector.update(z, m):
+                        new.detector.reset_statistic()    # no branching inside a replay
+                self.paths.append(new)
+                index[key] = new
+            p.detector.reset_statistic()
+
+    def _global_reset(self, k):
+        """Every path mismatches: start again from every node of the action (§9.3)."""
+        best = max(p.ll for p in self.paths)
+        cands = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
+                 and self._allowed(n, self.action)]
+        u = 1.0 / len(cands)
+        self.paths = [self._new_path(n, k + 1, best + math.log(u)) for n in cands]
+
+    def _prune(self):
+        if not self.paths:
+            return
+        self.paths.sort(key=lambda p: (-p.ll, p.node, p.start))
+        best = self.paths[0].ll
+        w = np.exp(np.array([p.ll - best for p in self.paths]))
+        w /= w.sum()
+        keep, mass = [], 0.0
+        for p, wi in zip(self.paths, w):
+            if p.ll < best - self.gap or len(keep) >= self.max_paths:
+                break
+            keep.append(p)
+            mass += wi
+            if mass >= self.p_prune:
+                break
+        self.paths = keep
+
+    def _trim(self):
+        """Drop samples no change could still be placed before."""
+        if not self.paths:
+            self.buffer.clear()
+            return
+        earliest = min(max(p.start, p.det_base + p.detector.earliest_change())
+                       for p in self.paths)
+        while self.buffer and self.buffer[0][0] < earliest:
+            self.buffer.popleft()
+        for p in self.paths:
+            lo = max(p.start, p.det_base + p.detector.earliest_change()) - 1
+            while len(p.history) > 1 and p.history[0][0] < lo:
+                p.history.popleft()
+
+    # ----------------------------------------------------------- results
+    def path_probabilities(self):
+        if not self.paths:
+            return []
+        best = max(p.ll for p in self.paths)
+        w = np.exp(np.array([p.ll - best for p in self.paths]))
+        w /= w.sum()
+        return list(zip(self.paths, w.tolist()))
+
+    def node_probabilities(self):
+        """Node id -> probability (sum over its paths), most probable first."""
+        out = {}
+        for p, w in self.path_probabilities():
+            out[p.node] = out.get(p.node, 0.0) + w
+        return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
+
+    def best(self):
+        """The most probable node, or None."""
+        probs = self.node_probabilities()
+        return next(iter(probs), None)
+
+    def estimates(self):
+        """Contact-geometry estimates of the best path (the contacted object's pose)."""
+        if not self.paths:
+            return []
+        return self.paths[0].estimator.parameters()

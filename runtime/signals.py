@@ -1,0 +1,173 @@
+"""Signal conditioning of raw force and position samples (thesis §7.1).
+
+From raw samples at the sensor rate ``fs`` (the graph's ``sensor.rate_hz``):
+
+* the constraint and velocity models see force and position low-passed by a
+  second-order Butterworth filter at ``fs / 8`` (125 Hz at 1 kHz) and decimated
+  4:1 (250 Hz), which keeps the measurement noise white;
+* velocity is the difference of decimated low-passed positions ``VELOCITY_SPAN``
+  samples apart (32 ms at 250 Hz) over their time difference: consecutive ones
+  would leave a 10 mm/s motion within three noise sigmas of rest with the
+  bundled sensors, and friction compensation (eq. 8.29) needs the direction;
+* the high-frequency signal is ``y_h = log |y_d|`` of the raw force difference
+  ``y_d(n) = f(n) - f(n-1)`` per channel, averaged over blocks of 8 and taken
+  at the same 250 Hz (every 4th raw sample, the block ending there).
+
+:class:`Conditioner` processes a stream in chunks of any size (a single sample
+included) and gives the same output whatever the chunking.  The noise levels of
+the conditioned signals follow exactly from the filter
+(:meth:`Conditioner.noise`): the observer's likelihoods use them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from featuregraph.geometry.errors import ParameterValueError
+
+__all__ = ["Conditioner", "ConditionedSamples", "DECIMATION", "CORNER_FRACTION",
+           "HF_BLOCK", "LOG_FLOOR", "VELOCITY_SPAN"]
+
+#: Decimation of the constraint/velocity signals (4:1, §7.1).
+DECIMATION = 4
+#: Low-pass corner as a fraction of the raw rate (125 Hz at 1 kHz).
+CORNER_FRACTION = 1.0 / 8.0
+#: Decimated samples spanned by one velocity estimate.
+VELOCITY_SPAN = 8
+#: Raw samples averaged per high-frequency value.
+HF_BLOCK = 8
+#: ``|y_d|`` below this many force sigmas is clipped before the log (an exactly
+#: repeated sample would give minus infinity).
+LOG_FLOOR = 1e-3
+
+
+@dataclass
+class ConditionedSamples:
+    """Conditioned samples at the decimated rate.
+
+    Attributes
+    ----------
+    t : (n,) array
+        Time of each (the raw sample that completed it).
+    position, force, velocity : (n, d) arrays
+        Low-passed position and force, and velocity (NaN until a full span of
+        samples has been seen).
+    hf : (n, d) array
+        The block-averaged log-energy per force channel.
+    index : (n,) int array
+        Raw sample index.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    force: np.ndarray
+    velocity: np.ndarray
+    hf: np.ndarray
+    index: np.ndarray
+
+    def __len__(self):
+        return len(self.t)
+
+
+class Conditioner:
+    """Streaming conditioner of raw ``(t, position, force)`` samples.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Raw sensor rate.
+    dims : int
+        Position (= force) components.
+    force_sigma : float
+        The sensor's force noise (for the log floor).
+    """
+
+    def __init__(self, rate_hz, dims, force_sigma):
+        rate_hz = float(rate_hz)
+        if not rate_hz > 0:
+            raise ParameterValueError("Conditioner: rate_hz must be positive")
+        self.rate_hz = rate_hz
+        self.dims = int(dims)
+        self.force_sigma = float(force_sigma)
+        self.sos = signal.butter(2, CORNER_FRACTION * rate_hz, fs=rate_hz, output="sos")
+        self._zi_x = self._zi_f = None
+        self._count = 0                         # raw samples seen
+        self._last_f = None                     # previous raw force (for y_d)
+        self._logs = np.zeros((0, self.dims))   # the last HF_BLOCK - 1 log values
+        from collections import deque
+        self._recent = deque(maxlen=VELOCITY_SPAN)  # last decimated (t, position)
+
+    @property
+    def output_rate_hz(self) -> float:
+        return self.rate_hz / DECIMATION
+
+    def process(self, t, position, force) -> ConditionedSamples:
+        """Feed raw samples (arrays of n rows, or one row); returns the decimated
+        samples they complete (possibly none)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        X = np.atleast_2d(np.asarray(position, float))
+        Fr = np.atleast_2d(np.asarray(force, float))
+        n = len(t)
+        if self._zi_x is None:
+            zi = signal.sosfilt_zi(self.sos)                     # steady state at the start
+            self._zi_x = zi[:, :, None] * X[0][None, None, :]
+            self._zi_f = zi[:, :, None] * Fr[0][None, None, :]
+            self._last_f = Fr[0].copy()
+        Xl, self._zi_x = signal.sosfilt(self.sos, X, axis=0, zi=self._zi_x)
+        Fl, self._zi_f = signal.sosfilt(self.sos, Fr, axis=0, zi=self._zi_f)
+        # high frequency: log |f(n) - f(n-1)|, the first sample's difference is 0
+        prev = np.vstack([self._last_f[None, :], Fr[:-1]])
+        yd = np.abs(Fr - prev)
+        if self._count == 0:
+            yd[0] = np.nan                      # no difference for the very first sample
+        floor = LOG_FLOOR * self.force_sigma
+        with np.errstate(invalid="ignore"):
+            logs = np.log(np.maximum(yd, floor))
+        self._last_f = Fr[-1].copy()
+        all_logs = np.vstack([self._logs, logs])
+        idx = self._count + np.arange(n)
+        # decimated outputs at raw indices 3, 7, 11, ... (the last of each group)
+        sel = np.nonzero((idx + 1) % DECIMATION == 0)[0]
+        base = len(self._logs)
+        hf = np.empty((len(sel), self.dims))
+        for k, j in enumerate(sel):
+            lo = max(0, base + j - HF_BLOCK + 1)
+            block = all_logs[lo:base + j + 1]
+            hf[k] = np.nanmean(block, axis=0) if np.isfinite(block).any() else np.nan
+        keep = HF_BLOCK - 1
+        self._logs = all_logs[-keep:] if keep else all_logs[:0]
+        self._count += n
+        pos = Xl[sel]
+        ts = t[sel]
+        vel = np.empty_like(pos)
+        for k in range(len(sel)):
+            if len(self._recent) < VELOCITY_SPAN:
+                vel[k] = np.nan          # not yet a full span: no velocity
+            else:
+                t0, x0 = self._recent[0]
+                dt = ts[k] - t0
+                vel[k] = (pos[k] - x0) / dt if dt > 0 else 0.0
+            self._recent.append((ts[k], pos[k]))
+        return ConditionedSamples(ts, pos, Fl[sel], vel, hf, idx[sel])
+
+    def noise(self, position_sigma, force_sigma):
+        """Standard deviations of the conditioned signals for white raw noise.
+
+        Returns
+        -------
+        dict
+            ``position`` and ``force`` (low-passed) and ``velocity`` (the
+            difference of low-passed positions ``VELOCITY_SPAN`` decimated samples
+            apart over their time), from the filter's impulse response.
+        """
+        h = signal.sosfilt(self.sos, np.r_[1.0, np.zeros(4095)])
+        g = math.sqrt(float(np.sum(h * h)))
+        lag = DECIMATION * VELOCITY_SPAN
+        hd = h - np.r_[np.zeros(lag), h[:-lag]]
+        gv = math.sqrt(float(np.sum(hd * hd))) * self.output_rate_hz / VELOCITY_SPAN
+        return {"position": position_sigma * g, "force": force_sigma * g,
+                "velocity": position_sigma * gv}
