@@ -120,16 +120,22 @@ class ARFilter:
     adapt_noise : bool
         See :class:`SqrtKalman`.
 
+    initial : float, optional
+        The lagged values assumed before the first sample (default: the prior's
+        process mean ``mu / (1 - sum a)``), so that every sample is scored - a
+        restarted filter must not get free samples while its regressor fills.
+        With ``initial=None`` explicitly given as ``"fill"`` the first ``p``
+        samples only fill the regressor (:meth:`update` returns None for them).
+
     Notes
     -----
-    The first ``p`` samples only fill the regressor (:meth:`update` returns None
-    for them).  The thesis's orthogonal-regressor variant (eq. A.40-A.42) is not
+    The thesis's orthogonal-regressor variant (eq. A.40-A.42) is not
     implemented: its priors came from training data this project does not have.
     """
 
     __slots__ = ("order", "kf", "past")
 
-    def __init__(self, order, theta, sqrt_cov, noise_var, adapt_noise=False):
+    def __init__(self, order, theta, sqrt_cov, noise_var, adapt_noise=False, initial=None):
         if int(order) < 0:
             raise ParameterValueError("ARFilter: order must be >= 0")
         self.order = int(order)
@@ -137,7 +143,14 @@ class ARFilter:
             raise ParameterValueError(f"ARFilter: theta needs {self.order + 1} values "
                                       "(mean and AR coefficients)")
         self.kf = SqrtKalman(theta, sqrt_cov, noise_var, adapt_noise)
-        self.past = []
+        if isinstance(initial, str) and initial == "fill":
+            self.past = []
+        else:
+            th = np.atleast_1d(np.asarray(theta, float))
+            denom = 1.0 - float(np.sum(th[1:]))
+            mean = float(th[0]) / denom if abs(denom) > 1e-9 else float(th[0])
+            init = mean if initial is None else float(initial)
+            self.past = [init] * self.order
 
     def update(self, y):
         """One sample; (innovation, variance, log-likelihood) or None while filling."""

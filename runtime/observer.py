@@ -123,10 +123,19 @@ class Observer:
         Consecutive samples with every path mismatching (normalised innovation
         energy above ``reset_level`` per degree of freedom) before a global reset.
     reset_level : float
+    exhaustive : bool
+        Branch every path at every sample instead of on detected changes, and
+        never prune: the exact Viterbi search over the lattice of feature
+        instances (§6.1, Fig 6.2) that change detection approximates (for checks
+        on small cases; the number of paths grows with nodes x samples).
     """
 
     def __init__(self, graph, action=None, p_prune=0.999, gap=20.0, threshold=8.0, q=2.0,
-                 max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0):
+                 max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0,
+                 exhaustive=False):
+        self.exhaustive = bool(exhaustive)
+        if self.exhaustive:
+            p_prune, gap, max_paths = 1.0, math.inf, 10 ** 9
         doc = graph.document
         self.graph = graph
         self.world = doc["world"]
@@ -230,6 +239,8 @@ class Observer:
         """One conditioned sample: update, branch on changes, prune."""
         k = self.k
         self.buffer.append((k, x, f, v, hf))
+        if self.exhaustive and k > 0:
+            self._branch_all(k)
         spawned = []
         all_mismatch = bool(self.paths)
         for p in self.paths:
@@ -238,13 +249,13 @@ class Observer:
             p.history.append((k, p.ll))
             p.mismatch = p.mismatch + 1 if m and z / m > self.reset_level else 0
             all_mismatch &= p.mismatch >= self.reset_samples
-            if p.detector.update(z, m) and m:
+            if p.detector.update(z, m) and m and not self.exhaustive:
                 r = p.det_base + p.detector.change_index
                 r = max(r, p.start + 1)
                 spawned.append((p, min(r, k)))
         if spawned:
             self._branch(spawned, k)
-        if all_mismatch:
+        if all_mismatch and not self.exhaustive:
             self._global_reset(k)
         self.k += 1
         self._prune()
@@ -283,6 +294,20 @@ class Observer:
                 index[key] = new
             p.detector.reset_statistic()
 
+    def _branch_all(self, k):
+        """Exhaustive branching: every path may change node, or restart, at ``k``."""
+        best = {}
+        for p in self.paths:
+            succ = dict(self.successors(p.node))
+            succ.setdefault(p.node, 1.0)
+            for nid, prob in succ.items():
+                init = p.ll + (math.log(max(prob, 1e-12)) if self.transition_prior
+                               and nid != p.node else 0.0)
+                if (nid, k) not in best or best[(nid, k)] < init:
+                    best[(nid, k)] = init
+        for (nid, start), init in sorted(best.items()):
+            self.paths.append(self._new_path(nid, start, init))
+
     def _global_reset(self, k):
         """Every path mismatches: start again from every node of the action (§9.3)."""
         best = max(p.ll for p in self.paths)
@@ -295,6 +320,8 @@ class Observer:
         if not self.paths:
             return
         self.paths.sort(key=lambda p: (-p.ll, p.node, p.start))
+        if self.exhaustive:
+            return
         best = self.paths[0].ll
         w = np.exp(np.array([p.ll - best for p in self.paths]))
         w /= w.sum()

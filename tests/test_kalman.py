@@ -27,7 +27,7 @@ def test_equals_filterpy_on_an_ar_system(order):
     y = _ar_signal(rng, 600, 0.3, a, 0.7)
     theta0 = np.zeros(order + 1)
     P0 = np.diag(np.linspace(1.0, 0.2, order + 1))
-    ar = ARFilter(order, theta0, np.linalg.cholesky(P0), 0.49)
+    ar = ARFilter(order, theta0, np.linalg.cholesky(P0), 0.49, initial="fill")
     kf = filterpy.KalmanFilter(dim_x=order + 1, dim_z=1)
     kf.x = theta0.reshape(-1, 1).copy()
     kf.P = P0.copy()
@@ -86,6 +86,15 @@ def test_log_likelihoods_sum_to_the_exact_marginal():
     sign, logdet = np.linalg.slogdet(C)
     exact = -0.5 * (n * math.log(2 * math.pi) + logdet + y @ np.linalg.solve(C, y))
     assert total == pytest.approx(exact, rel=1e-10)
+
+
+def test_every_sample_is_scored_from_the_process_mean():
+    """A (re)started AR filter scores its first samples against lags at the prior's
+    process mean: no free samples while the regressor fills."""
+    f = ARFilter(2, [1.0, 0.5, 0.25], np.eye(3) * 1e-6, 0.1)
+    nu, var, ll = f.update(4.0)          # the process mean is 1 / (1 - 0.75) = 4
+    assert nu == pytest.approx(0.0, abs=1e-9)
+    assert var == pytest.approx(0.1, rel=1e-3)
 
 
 def test_bad_parameters():
