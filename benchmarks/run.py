@@ -14,6 +14,15 @@ Keys:
   cspace                     per world: manifolds and wall time
   quasistatic_steps_per_s    steps per second of the spatial quasi-static damper
                              (guarded-corner, the combined command)
+  observer_realtime_factor   trace duration / wall time of the observer on the compiled
+                             gear-shift maze graph, 1 kHz raw, one core (goal >= 20); the
+                             trace is a pymunk damper rollout of action a8 with the
+                             world's sensor noise added
+  observer_rss_growth_mb     peak RSS growth while streaming a long trace (1e6 raw
+                             samples; 2e5 with --quick) through the observer, from
+                             10 % of the way to the end (flat: near 0)
+  ph_vs_river_throughput     samples/s of featuregraph's Page-Hinkley / river's
+                             drift.PageHinkley on the same stream (river optional)
 Ratios are measured within one run; compare them, not seconds.
 """
 
@@ -79,6 +88,102 @@ def _quasistatic_rate(n):
     return steps / (time.perf_counter() - t0)
 
 
+def _maze_trace(world, seconds=None, seed=0):
+    """A 1 kHz trace of the maze's action a8 from a pymunk damper rollout, with the
+    sensor's noise; optionally extended at rest to ``seconds``."""
+    from featuregraph.projection.damper import RolloutSample
+    b = np.asarray(world.damping, float)
+    sample = RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
+                           np.asarray(world.actions["a8"], float))
+    sim = DamperSimulation(world, sample, dt=1e-3)
+    P, F = [sim.pose()], [np.zeros(2)]
+    still = 0
+    while len(P) < 60000 and still < 300:
+        sim.step()
+        P.append(sim.pose())
+        F.append(b[:2] * sim.velocity()[:2] - sample.force[:2])
+        still = still + 1 if np.linalg.norm(sim.velocity()[:2]) < 1e-6 else 0
+    P, F = np.array(P), np.array(F)
+    if seconds is not None and len(P) < seconds * 1000:
+        extra = int(seconds * 1000) - len(P)
+        P = np.vstack([P, np.repeat(P[-1:], extra, axis=0)])
+        F = np.vstack([F, np.repeat(F[-1:], extra, axis=0)])
+    rng = np.random.default_rng(seed)
+    sen = world.sensor
+    P = P + sen["position_sigma"] * rng.standard_normal(P.shape)
+    F = F + sen["force_sigma"] * rng.standard_normal(F.shape)
+    return np.arange(len(P)) / 1000.0, P, F
+
+
+def _observer_benchmarks(quick):
+    import resource
+
+    from featuregraph.geometry.formats import dumps_document
+    from featuregraph.runtime.graphio import graph_from_document
+    from featuregraph.runtime.observer import Observer
+    from featuregraph.runtime.traces import Trace, observe_trace
+    world = load_world(bundled_world_paths()["gearshift-maze"])
+    cs = compute_cspace(world)
+    proj = ForwardProjection(world, cs, seed=0, rollouts=20, chain=5, backprojection_cells=32,
+                             actions=["a8"])
+    doc = build_graph_document(world, cs, rollouts=20, actions=["a8"], projection=proj)
+    import json
+    graph = graph_from_document(json.loads(dumps_document(doc)))
+    t, P, F = _maze_trace(world)
+    trace = Trace(t, P, F, None, None)
+    t0 = time.perf_counter()
+    res = observe_trace(graph, trace, action="a8")
+    wall = time.perf_counter() - t0
+    out = {"observer_realtime_factor": float(t[-1] / wall),
+           "observer_trace_seconds": float(t[-1]),
+           "observer_final_node": next(iter(res[-1][1]))}
+    # memory: stream a long trace, keep nothing
+    n = 200_000 if quick else 1_000_000
+    t, P, F = _maze_trace(world, seconds=n / 1000.0, seed=1)
+    obs = Observer(graph, action="a8")
+
+    def rss_mb():
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+    chunk = 4096
+    marks = {}
+    for i in range(0, n, chunk):
+        obs.update(t[i:i + chunk], P[i:i + chunk], F[i:i + chunk])
+        if i >= n // 10 and "start" not in marks:
+            marks["start"] = rss_mb()
+    marks["end"] = rss_mb()
+    out["observer_rss_growth_mb"] = marks["end"] - marks["start"]
+    out["observer_long_trace_samples"] = n
+    return out
+
+
+def _ph_vs_river(n=200_000):
+    from featuregraph.runtime.changedetect import PageHinkley
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(n).tolist()
+    ph = PageHinkley(15.0)
+    t0 = time.perf_counter()
+    for v in x:
+        if ph.update(v - 0.5):
+            ph.restart()
+    ours = n / (time.perf_counter() - t0)
+    try:
+        from river import drift
+    except ImportError:
+        return {"ph_samples_per_s": ours, "ph_vs_river_throughput": None}
+    rv = drift.PageHinkley(threshold=15.0)
+    t0 = time.perf_counter()
+    for v in x:
+        rv.update(v)
+    theirs = n / (time.perf_counter() - t0)
+    return {"ph_samples_per_s": ours, "river_samples_per_s": theirs,
+            "ph_vs_river_throughput": ours / theirs}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -97,6 +202,8 @@ def main(argv=None):
         times[w] = time.perf_counter() - t0
     out["worker_scaling_2v1"] = times[1] / times[2]
     out["quasistatic_steps_per_s"] = _quasistatic_rate(5 if args.quick else 20)
+    out.update(_observer_benchmarks(args.quick))
+    out.update(_ph_vs_river())
     out["compile"] = {}
     out["cspace"] = {}
     chain, cells = (5, 32) if args.quick else (20, 64)

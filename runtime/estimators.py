@@ -272,6 +272,14 @@ def _complement(N, d):
     """Orthonormal basis of the orthogonal complement of the columns of N."""
     if N.size == 0:
         return np.eye(d)
+    if d == 3 and N.shape[1] == 2:
+        c = np.cross(N[:, 0], N[:, 1])
+        L = float(np.linalg.norm(c))
+        if L > 1e-9:
+            return (c / L)[:, None]
+    if d == 2 and N.shape[1] == 1:
+        n = N[:, 0] / float(np.linalg.norm(N[:, 0]))
+        return np.array([[-n[1]], [n[0]]])
     Q, R = np.linalg.qr(N, mode="complete")
     rank = int(np.sum(np.abs(np.diag(R[:min(R.shape)]) if R.ndim == 2 else R) > 1e-9))
     return Q[:, rank:]

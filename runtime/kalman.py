@@ -7,11 +7,12 @@ with a Gaussian prior on the parameters is filtered in square-root form
     A = [[psi S,  V^1/2],
          [S,      0    ]]
 
-is reduced by an orthogonal (Householder) transform to ``[[F, 0], [K, D]]``
-(here by a QR factorisation of its transpose), which gives the innovation's
-standard deviation ``F``, the gain ``K`` and the new square root ``D`` of the
-parameter covariance; the normalised innovation is ``alpha = nu / F`` and the
-estimate moves by ``K alpha``.  The covariance never loses symmetry or
+is reduced by an orthogonal (Householder) transform to ``[[F, 0], [K, D]]``,
+which gives the innovation's standard deviation ``F``, the gain ``K`` and the
+new square root ``D`` of the parameter covariance; the normalised innovation is
+``alpha = nu / F`` and the estimate moves by ``K alpha``.  For the scalar
+measurements used here the reduction has a closed form (Potter's square-root
+update), computed directly.  The covariance never loses symmetry or
 definiteness, unlike the textbook update.
 
 :class:`ARFilter` is the AR(p)-with-mean model of §7.1 on the high-frequency
@@ -79,23 +80,21 @@ class SqrtKalman:
         y : float
         """
         psi = np.asarray(psi, dtype=float)
-        d = len(self.theta)
-        A = np.zeros((d + 1, d + 1))
-        A[0, :d] = psi @ self.S
-        A[0, d] = math.sqrt(self.noise_var)
-        A[1:, :d] = self.S
-        # A T = L (lower triangular): the QR factorisation of A^T, A^T = Q R
-        R = np.linalg.qr(A.T, mode="r")
-        L = R.T
-        sgn = np.where(np.diag(L) < 0, -1.0, 1.0)
-        L = L * sgn[None, :]
-        F = L[0, 0]
-        K = L[1:, 0]
+        S = self.S
+        # the array algorithm of eq. A.32-A.33 for one scalar measurement, in
+        # Potter's closed form: with phi = S^T psi^T, the reduced array gives
+        # F^2 = phi.phi + V (the innovation variance), K = S phi / F and
+        # D = S - g (S phi) phi^T with g = 1 / (F^2 + F sqrt(V)), so that
+        # D D^T = P - P psi^T psi P / F^2 exactly
+        phi = S.T @ psi
+        var = float(phi @ phi) + self.noise_var
+        F = math.sqrt(var)
+        Sphi = S @ phi
         nu = float(y - psi @ self.theta)
         alpha = nu / F
-        self.theta = self.theta + K * alpha
-        self.S = L[1:, 1:]
-        var = F * F
+        self.theta = self.theta + Sphi * (alpha / F)
+        g = 1.0 / (var + F * math.sqrt(self.noise_var))
+        self.S = S - g * np.outer(Sphi, phi)
         ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
         self.n += 1
         if self.adapt_noise:

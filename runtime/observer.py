@@ -151,8 +151,12 @@ class Observer:
         sensor = self.world["sensor"]
         self.pos_cols = position_columns(self.world)
         self.dims = len(self.pos_cols)
-        self.conditioner = Conditioner(sensor["rate_hz"], self.dims, sensor["force_sigma"])
-        nz = self.conditioner.noise(sensor["position_sigma"], sensor["force_sigma"])
+        # per-coordinate sigmas enter as their root mean square (one noise level
+        # per signal kind in this release)
+        fsig = float(np.sqrt(np.mean(np.square(sensor["force_sigma"]))))
+        psig = float(np.sqrt(np.mean(np.square(sensor["position_sigma"]))))
+        self.conditioner = Conditioner(sensor["rate_hz"], self.dims, fsig)
+        nz = self.conditioner.noise(psig, fsig)
         damping = np.asarray(self.world["controller"]["damping"], float)
         speeds = [np.abs(np.asarray(a["force"], float) / damping) for a in self.world["actions"]]
         vmax = 2.0 * float(max((s.max() for s in speeds), default=0.0)) + 5 * nz["velocity"]

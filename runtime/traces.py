@@ -136,21 +136,21 @@ def observe_trace(graph, trace: Trace, action=None, progress=None, **options):
     obs = Observer(graph, action=first, **options)
     out = []
     n = len(trace.t)
-    chunk = 4                          # one conditioned sample per four raw ones
     current = first
+    chunk = 1 << 14          # conditioning is the same whatever the chunking
     for i in range(0, n, chunk):
         j = min(n, i + chunk)
-        if trace.action:
-            a = trace.action[i]
-            if a != current:
-                obs.set_action(a)
-                current = a
         cs = obs.conditioner.process(trace.t[i:j], trace.position[i:j], trace.force[i:j])
         for k in range(len(cs)):
+            if trace.action:
+                a = trace.action[int(cs.index[k])]
+                if a != current:
+                    obs.set_action(a)
+                    current = a
             probs = obs.step(cs.position[k], cs.force[k], cs.velocity[k], cs.hf[k])
             out.append((float(cs.t[k]), probs))
-        if progress is not None and (i // chunk) % 250 == 0:
-            progress(j, n)
+            if progress is not None and k % 1000 == 999:
+                progress(int(cs.index[k]) + 1, n)
     if progress is not None:
         progress(n, n)
     return out
