@@ -7,7 +7,8 @@ eq. 6.6-6.10; a node's log-likelihood is the sum over its three models).
   geometry ``g`` and its prior covariance (the compiler's ``prior_cov``, the
   nominal-frame prior of eq. 8.69-8.70): lines ``n(phi).x - d``, planes
   ``n.x - d``, circles, corner points and spheres ``|x - c| - r``, cylinders
-  ``|(x - p) x u| - r``.  The parameters are estimated recursively by a
+  ``|(x - p) x u| - r``; rotating polygons' type A and B (below).  The parameters
+  are estimated recursively by a
   linearised square-root Kalman filter (:class:`~featuregraph.runtime.kalman.SqrtKalman`),
   so a contacted object's pose comes out of the estimate (§9.1.3).  The
   contact force must lie in the span of the contact normals: its tangential
@@ -20,8 +21,11 @@ eq. 6.6-6.10; a node's log-likelihood is the sum over its three models).
   log-energy with the model's mean and coefficients as the prior; an impact
   node's trailing edge is the trend model ``mu + a n``.
 
-Rotating-polygon constraints (type A/B, §8.1.2-8.1.3) are not estimated here
-yet: such nodes score their force and velocity only.
+Rotating polygons' type B and type A contacts (eq. 8.33, 8.35 in the
+parameters of eq. 8.39: ``(phi, d, a1, a2)`` and the obstacle vertex) are
+estimated the same way, on the pose ``(x, y, theta)``; their "normal" for the
+force test is the constraint's gradient (eq. 8.36, 8.43).  The batch
+eigenvalue solution of §8.1.3.3 is not used.
 """
 
 from __future__ import annotations
@@ -88,6 +92,17 @@ class _Component:
             u = np.asarray(comp["axis_direction"], float)
             self.axis = u / np.linalg.norm(u)
             self.radius = float(comp["radius"])
+        elif t == "B":
+            # moving vertex on an obstacle edge (eq. 8.33 in the form of eq. 8.39):
+            # C = n(phi).r + a1 sin(theta) + a2 cos(theta) - d
+            self.n0 = np.asarray(comp["n"], float)
+            g = np.array([0.0, float(comp["d"]), *map(float, comp["a"])])
+        elif t == "A":
+            # obstacle vertex q on a moving edge (m, d_m) (eq. 8.35):
+            # C = m . R(theta)^T (q - r) - d_m, estimated: q
+            self.n0 = np.asarray(comp["n"], float)
+            self.radius = float(comp["d"])
+            g = np.asarray(comp["obstacle_vertex"], float).copy()
         else:
             raise KeyError(t)
         cov = np.asarray(comp.get("prior_cov", np.eye(len(g)) * 1e-8), float)
@@ -105,9 +120,31 @@ class _Component:
             c, s = math.cos(phi), math.sin(phi)
             n = np.array([c * self.n0[0] - s * self.n0[1], s * self.n0[0] + c * self.n0[1]])
             dn = np.array([-n[1], n[0]])
-            return float(n @ x - d), np.array([float(dn @ x), -1.0]), n
+            x2 = x[:2]
+            full = np.zeros(len(x))
+            full[:2] = n
+            return float(n @ x2 - d), np.array([float(dn @ x2), -1.0]), full
         if t == "plane":
             return float(self.n0 @ x - g[0]), np.array([-1.0]), self.n0
+        if t == "B":
+            phi, d, a1, a2 = g
+            c, s = math.cos(phi), math.sin(phi)
+            n = np.array([c * self.n0[0] - s * self.n0[1], s * self.n0[0] + c * self.n0[1]])
+            dn = np.array([-n[1], n[0]])
+            th = float(x[2])
+            st, ct = math.sin(th), math.cos(th)
+            val = float(n @ x[:2]) + a1 * st + a2 * ct - d
+            grad_x = np.array([n[0], n[1], a1 * ct - a2 * st])
+            return val, np.array([float(dn @ x[:2]), -1.0, st, ct]), _unit(grad_x)
+        if t == "A":
+            th = float(x[2])
+            ct, st = math.cos(th), math.sin(th)
+            Rm = np.array([ct * self.n0[0] - st * self.n0[1], st * self.n0[0] + ct * self.n0[1]])
+            rel = g - x[:2]
+            val = float(Rm @ rel) - self.radius
+            # d/dtheta of (R m).rel: (X R m).rel
+            dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
+            return val, Rm.copy(), _unit(np.array([-Rm[0], -Rm[1], dth]))
         if t in ("circle", "point", "sphere"):
             r = x - g
             L = float(np.linalg.norm(r)) or 1e-300
@@ -128,10 +165,15 @@ class _Component:
 
 
 def constraint_components(model):
-    """The estimable components of a constraint model (empty for null and for
-    rotating-polygon contacts)."""
+    """The estimable components of a constraint model (empty for null)."""
     return [c for c in model.get("components", [])
-            if c["type"] in ("line", "plane", "circle", "point", "sphere", "cylinder")]
+            if c["type"] in ("line", "plane", "circle", "point", "sphere", "cylinder",
+                             "A", "B")]
+
+
+def _unit(v):
+    L = float(np.linalg.norm(v))
+    return v / L if L > 0 else v
 
 
 class NodeEstimator:

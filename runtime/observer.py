@@ -173,6 +173,7 @@ class Observer:
         self.buffer = deque()                       # (k, x, f, v, hf)
         self.paths = []
         self.ever = {}                              # node -> first index with probability
+        self.resets = 0                             # global resets so far
         self.action = action
         self._init_paths(self._start_distribution(action), 0, 0.0)
 
@@ -239,6 +240,23 @@ class Observer:
             probs = self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
         return probs
 
+    def run(self, t, position, force, actions=None):
+        """Feed a whole trace; returns ``[(t, node probabilities)]`` per conditioned
+        sample.  ``actions`` (one name per raw sample) switches the edges."""
+        t = np.asarray(t, float)
+        position = np.asarray(position, float)
+        force = np.asarray(force, float)
+        cs = self.conditioner.process(t, position, force)
+        out = []
+        for k in range(len(cs)):
+            if actions is not None:
+                a = actions[int(cs.index[k])]
+                if a != self.action:
+                    self.set_action(a)
+            out.append((float(cs.t[k]), self.step(cs.position[k], cs.force[k],
+                                                  cs.velocity[k], cs.hf[k])))
+        return out
+
     def step(self, x, f, v, hf):
         """One conditioned sample: update, branch on changes, prune."""
         k = self.k
@@ -286,12 +304,15 @@ class Observer:
                     # a better way into the same instance: replace it
                     self.paths.remove(old)
                 new = self._new_path(nid, r, init)
+                # a restart that fits no better keeps counting towards a global reset
+                new.mismatch = max(0, p.mismatch - (k - r + 1))
                 for kk, x, f, v, hf in self.buffer:
                     if kk < r:
                         continue
                     ll, z, m = new.estimator.update(x, f, v, hf)
                     new.ll += ll
                     new.history.append((kk, new.ll))
+                    new.mismatch = new.mismatch + 1 if m and z / m > self.reset_level else 0
                     if new.detector.update(z, m):
                         new.detector.reset_statistic()    # no branching inside a replay
                 self.paths.append(new)
@@ -314,6 +335,7 @@ class Observer:
 
     def _global_reset(self, k):
         """Every path mismatches: start again from every node of the action (§9.3)."""
+        self.resets += 1
         best = max(p.ll for p in self.paths)
         cands = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
                  and self._allowed(n, self.action)]

@@ -151,3 +151,66 @@ def test_action_switch_changes_the_edges(graph):
     assert "F0.10|m" in obs.successors("F0.10|f", action="to-wall")
     with pytest.raises(ValueError):
         obs.set_action("fly")
+
+
+def test_polygon_constraints_match_the_geometry():
+    """The runtime's type A / type B residuals (eq. 8.33, 8.35) equal the compiler's
+    constraint functions at random poses, up to the sign and scale convention."""
+    from featuregraph.geometry.constraints import constraint_for
+    from featuregraph.geometry.cspace import compute_cspace
+    from featuregraph.geometry.world import load_world
+    from featuregraph.compiler.graph import build_graph_document
+    from featuregraph.runtime.estimators import _Component
+    from featuregraph.worlds import bundled_world_paths
+    world = load_world(bundled_world_paths()["triangle-block"])
+    cs = compute_cspace(world)
+    doc = build_graph_document(world, cs)
+    models = {m["id"]: m for m in doc["models"]}
+    by_id = cs.by_id()
+    rng = np.random.default_rng(0)
+    checked = 0
+    for n in doc["nodes"]:
+        if n["kind"] != "contact" or len(by_id[n["manifold"]].contacts) != 1:
+            continue
+        comp = models[n["models"]["constraint"]]["components"][0]
+        ref = constraint_for(world, by_id[n["manifold"]].contacts[0])
+        c = _Component(comp, 1e-10)
+        for _ in range(5):
+            x = np.array([rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05),
+                          rng.uniform(-3, 3)])
+            val, _, grad = c.residual(x)
+            assert val == pytest.approx(ref.value(x), abs=1e-12)
+            g = np.asarray(ref.cotangent(x), float).ravel()
+            np.testing.assert_allclose(grad, g / np.linalg.norm(g), atol=1e-9)
+        checked += 1
+    assert checked >= 20
+
+
+def test_run_helper_equals_the_streaming_updates(graph):
+    g, _ = graph
+    tr = guarded_corner_trace(6)
+    n = 3000
+    a = Observer(g, action="down").run(tr["t"][:n], tr["position"][:n], tr["force"][:n],
+                                       actions=tr["action"][:n])
+    b = Observer(g, action="down")
+    got = []
+    for i in range(0, n, 7):                      # any chunking gives the same answer
+        got.append(b.update(tr["t"][i:i + 7], tr["position"][i:i + 7], tr["force"][i:i + 7]))
+    assert a[-1][1] == got[-1]
+    assert len(a) == n // 4
+
+
+def test_global_reset_recovers_from_a_wrong_start(graph):
+    """§9.3: started in the corner (a dead end under to-corner) while the fingertip
+    actually slides along the table, every path mismatches; the observer resets and
+    finds the table."""
+    g, _ = graph
+    tr = guarded_corner_trace(7)
+    sel = [i for i, lab in enumerate(tr["label"]) if lab == "F0.10|m"]
+    i0, i1 = sel[0] + 100, sel[-1]
+    obs = Observer(g, action="to-corner")
+    obs.paths = [obs._new_path("F0.10+F1.6+F2.0|f", 0, 0.0)]
+    res = obs.run(tr["t"][i0:i1], tr["position"][i0:i1], tr["force"][i0:i1])
+    assert obs.resets >= 1
+    tail = [next(iter(p)) for _, p in res[-100:]]
+    assert tail.count("F0.10|m") > 90
