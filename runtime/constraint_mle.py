@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 from featuregraph.geometry.errors import ParameterValueError
 
 __all__ = ["friction_compensate", "scatter_matrix", "frame_log_likelihood",
-           "block_log_likelihood", "estimate_frame",
+           "block_log_likelihood", "estimate_frame", "frame_prior_rate", "alignment_deviation",
            "degree_of_constraint", "frame_angle_error"]
 
 
@@ -136,7 +136,34 @@ def frame_log_likelihood(I, R, k):
     return -0.5 * (logdet + d)
 
 
-def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True):
+def frame_prior_rate(prior_angle_deg):
+    """``a`` of eq. 8.70 from the prior standard deviation of the frame's alignment
+    error: ``a = 2/3 / (1 - cos(dtheta))``."""
+    return (2.0 / 3.0) / (1.0 - math.cos(math.radians(prior_angle_deg)))
+
+
+def alignment_deviation(R, k, N_nominal):
+    """Eq. 8.69: ``d - sum svd(P^T P_N)``, the misalignment of the frame ``R``
+    (``k`` normals) from the nominal normals (0 when aligned, up to ``d``)."""
+    d = R.shape[0]
+    Nn = np.asarray(N_nominal, float).reshape(d, k)
+    Tn = _complement_cols(Nn, d)
+    P = np.zeros((2 * d, d))
+    P[:d, :k], P[d:, k:] = R[:, :k], R[:, k:]
+    PN = np.zeros((2 * d, d))
+    PN[:d, :k], PN[d:, k:] = Nn, Tn
+    return float(d - np.sum(np.linalg.svd(P.T @ PN, compute_uv=False)))
+
+
+def _complement_cols(N, d):
+    if N.shape[1] == 0:
+        return np.eye(d)
+    Q, _ = np.linalg.qr(N, mode="complete")
+    return Q[:, N.shape[1]:]
+
+
+def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
+                   nominal=None, prior_angle_deg=15.0):
     """The maximum-likelihood frame of a block with ``k`` constraints.
 
     Parameters
@@ -151,6 +178,11 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True):
         For friction compensation (eq. 8.29); default: central differences of ``X``.
     friction : bool
         Apply the compensation.
+    nominal : (d, k) array, optional
+        The nominal normals: adds the frame prior of eq. 8.70, ``log a - a alpha``
+        with the alignment deviation ``alpha`` of eq. 8.69.
+    prior_angle_deg : float
+        The prior's standard deviation of the alignment error (the thesis: 15).
 
     Returns
     -------
@@ -168,12 +200,23 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True):
     Ws = np.asarray(W, float) / sigma_w
     Vs = np.asarray(velocity, float) if friction else None
 
+    a = frame_prior_rate(prior_angle_deg) if nominal is not None else None
+
     def score(R):
-        return block_log_likelihood(Xs, Ws, Vs, R, k, friction)
+        val = block_log_likelihood(Xs, Ws, Vs, R, k, friction)
+        if a is not None:
+            val += (math.log(a) - a * alignment_deviation(R, k, nominal)) / n
+        return val
 
     if k in (0, d):
         R = np.eye(d)
         return R[:, :k], n * score(R)
+    if nominal is not None:
+        # start from the nominal frame (and the data's own guess below)
+        Nn = np.asarray(nominal, float).reshape(d, k)
+        R0n = np.column_stack([Nn, _complement_cols(Nn, d)])
+        if np.linalg.det(R0n) < 0:
+            R0n[:, -1] *= -1
     # initial guess: normals = least-spread position directions (eq. 8.28's R_initial)
     w, E = np.linalg.eigh(Xs.T @ Xs)
     R0 = E                       # ascending: the first k columns are the normals
@@ -192,11 +235,15 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True):
         R = R0 @ np.array([[c, -s], [s, c]])
         return R[:, :k], -n * res.fun
 
-    def cost3(r):
-        return -score(R0 @ Rotation.from_rotvec(r).as_matrix())
-    best = optimize.minimize(cost3, np.zeros(3), method="Powell",
-                             options={"xtol": 1e-8, "ftol": 1e-12, "maxiter": 4000})
-    R = R0 @ Rotation.from_rotvec(best.x).as_matrix()
+    best, bestR0 = None, None
+    for base in ([R0] if nominal is None else [R0, R0n]):
+        def cost3(r, base=base):
+            return -score(base @ Rotation.from_rotvec(r).as_matrix())
+        res = optimize.minimize(cost3, np.zeros(3), method="Powell",
+                                options={"xtol": 1e-8, "ftol": 1e-12, "maxiter": 4000})
+        if best is None or res.fun < best.fun:
+            best, bestR0 = res, base
+    R = bestR0 @ Rotation.from_rotvec(best.x).as_matrix()
     return R[:, :k], -n * best.fun
 
 

@@ -114,3 +114,30 @@ def test_planar_frames():
 def test_bad_k():
     with pytest.raises(ValueError):
         estimate_frame(np.zeros((5, 3)), np.zeros((5, 3)), 4, SX, SW)
+
+
+def test_alignment_deviation_and_prior_rate():
+    from featuregraph.runtime.constraint_mle import alignment_deviation, frame_prior_rate
+    R = np.eye(3)
+    assert alignment_deviation(R, 1, np.array([[1.0], [0.0], [0.0]])) == pytest.approx(0, abs=1e-12)
+    c = math.cos(math.radians(20))
+    Rx = Rotation.from_euler("y", 20, degrees=True).as_matrix()
+    # one normal 20 degrees off: 1 - cos for the normal and the tangent it shares
+    dev = alignment_deviation(Rx, 1, np.array([[1.0], [0.0], [0.0]]))
+    assert dev == pytest.approx(2 * (1 - c), abs=1e-9)
+    assert frame_prior_rate(15.0) == pytest.approx((2 / 3) / (1 - math.cos(math.radians(15))))
+
+
+def test_frame_discrimination_with_the_nominal_prior():
+    """§8.3, Fig 8.6: a block scored against the true nominal frame and one rotated by
+    20 degrees about x (prior sd 15 degrees, 25 samples): the true one wins in at
+    least 95 % of the blocks (the thesis: over 98 %)."""
+    rng = np.random.default_rng(8)
+    wins, trials = 0, 40
+    for _ in range(trials):
+        X, W, N, V = block(rng, 1)
+        alt = Rotation.from_euler("x", 20, degrees=True).as_matrix() @ N
+        _, l_true = estimate_frame(X, W, 1, SX, SW, velocity=V, nominal=N)
+        _, l_alt = estimate_frame(X, W, 1, SX, SW, velocity=V, nominal=alt)
+        wins += l_true > l_alt
+    assert wins / trials >= 0.95
