@@ -220,6 +220,55 @@ def cmd_inspect(args):
     return 0
 
 
+def cmd_simulate(args):
+    import csv
+    import io
+    from featuregraph.geometry.cspace import compute_cspace
+    from featuregraph.projection.sensing import simulate_trace, trace_columns
+    _check_output(args.output)
+    world = resolve_world(args.world)
+    problems = []
+    names = args.action
+    for name in names:
+        if name not in world.actions:
+            problems.append(Problem(args.world, "actions", f"no action named {name!r} (the "
+                                    f"world has {', '.join(world.actions)})"))
+    at = list(args.at or [])
+    if len(at) != len(names) - 1:
+        problems.append(Problem("--at", "(argument)", f"{len(names)} actions need "
+                                f"{len(names) - 1} start times (--at), got {len(at)}"))
+    elif any(b <= a for a, b in zip([0.0] + at, at)):
+        problems.append(Problem("--at", "(argument)", "start times must be positive and "
+                                "increasing"))
+    if args.duration is not None and not args.duration > 0:
+        problems.append(Problem("--duration", "(argument)", "must be positive"))
+    if args.seed < 0:
+        problems.append(Problem("--seed", "(argument)", "must be non-negative"))
+    graph_doc = None
+    if args.graph is not None:
+        graph = _load_graph_arg(args.graph)
+        if graph.document["world"] != world.document:
+            problems.append(Problem(args.graph, "world", "the graph was compiled from "
+                                    "another world (its world block differs)"))
+        graph_doc = graph.document
+    if problems:
+        raise InputError(problems)
+    with _progress_bar(args.quiet, "C-space") as progress:
+        cs = compute_cspace(world, progress=progress)
+    tr = simulate_trace(world, cs, list(zip(names, [0.0] + at)), seed=args.seed,
+                        duration=args.duration, graph_doc=graph_doc)
+    pos, frc = trace_columns(world)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["t", *pos, *frc, "action", "label"])
+    for i in range(len(tr["t"])):
+        w.writerow([repr(float(tr["t"][i])), *(repr(float(v)) for v in tr["position"][i]),
+                    *(repr(float(v)) for v in tr["force"][i]), tr["action"][i],
+                    tr["label"][i]])
+    _emit(buf.getvalue(), args.output)
+    return 0
+
+
 def cmd_observe(args):
     from featuregraph.runtime.traces import format_output, observe_trace, read_trace
     _check_output(args.output)
@@ -317,6 +366,20 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--action", metavar="NAME")
     ins.add_argument("--json", action="store_true", help="print one JSON object")
     ins.set_defaults(func=cmd_inspect)
+    si = sub.add_parser("simulate", help="a simulated, labelled sensor trace (CSV)")
+    si.add_argument("world", metavar="WORLD")
+    si.add_argument("--action", action="append", required=True, metavar="NAME",
+                    help="the action (repeat for a sequence; the later ones start --at)")
+    si.add_argument("--at", type=float, action="append", metavar="SECONDS",
+                    help="start time of the second, third ... action")
+    si.add_argument("--seed", type=int, default=0)
+    si.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                    help="default: until the body rests 0.3 s after the last action began")
+    si.add_argument("--graph", metavar="GRAPH",
+                    help="label samples with this compiled graph's node ids")
+    si.add_argument("-o", "--output", metavar="FILE")
+    si.add_argument("--quiet", action="store_true")
+    si.set_defaults(func=cmd_simulate)
     ob = sub.add_parser("observe", help="run the observer over a sensor trace: per-sample "
                                          "node probabilities (CSV)")
     ob.add_argument("graph", metavar="GRAPH")

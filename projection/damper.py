@@ -221,7 +221,18 @@ class DamperSimulation:
             margin += float(np.max(np.linalg.norm(np.asarray(world.moving.vertices), axis=1)))
         self.bounds = (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
         self.space, self.body, self.shape = space, body, shape
+        self.moment = moment
+        self.force = np.asarray(sample.force, float).copy()
         self.torque = (moment * vd[2] / self.dt) if rotating else 0.0
+
+    def set_force(self, force):
+        """Command another generalized force from now on (a new action)."""
+        b = np.asarray(self.world.damping, float)
+        self.force = np.asarray(force, float).copy()
+        vd = self.force / b
+        self.v_d = vd
+        self.space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
+        self.torque = (self.moment * vd[2] / self.dt) if self.world.rotating else 0.0
 
     def pose(self) -> np.ndarray:
         """The body's pose: (x, y) or (x, y, theta)."""
@@ -255,7 +266,7 @@ class DamperSimulation:
     def contact_force(self) -> np.ndarray:
         """Generalized contact force of the last step: ``B v - F`` (eq. 4.36)."""
         b = np.asarray(self.world.damping, float)
-        return b * self.velocity() - self.sample.force
+        return b * self.velocity() - self.force
 
     @property
     def label_obstacles(self):

@@ -84,9 +84,12 @@ class QuasiStaticSimulation:
     features : SpatialFeatures, optional
         The world's nominal features (computed when not given; share them
         between rollouts).
+    fixed_step : bool
+        Always step ``dt`` (a simulated sensor samples at its rate), never the
+        long free-flight step.
     """
 
-    def __init__(self, world, sample, dt=None, features=None):
+    def __init__(self, world, sample, dt=None, features=None, fixed_step=False):
         if world.dimension != 3:
             raise GeometryError("QuasiStaticSimulation is spatial; planar worlds use "
                                 "DamperSimulation")
@@ -117,7 +120,14 @@ class QuasiStaticSimulation:
         self.x = np.asarray(sample.start, float)[:3].copy()
         self.v = np.zeros(3)
         self.lam = {}                       # warm start: feature key -> (normal, tangent)
+        self.fixed_step = bool(fixed_step)
         self.last_contacts = []
+
+    def set_force(self, force):
+        """Command another force from now on (a new action)."""
+        self.force = np.asarray(force, float)[:3].copy()
+        self.v_d = self.force * self.w
+        self.speed = float(np.linalg.norm(self.v_d))
 
     # ------------------------------------------------------------------ state
     def pose(self) -> np.ndarray:
@@ -248,7 +258,7 @@ class QuasiStaticSimulation:
         band = 2.0 * self.step_length + 10 * self.rest_gap
         contacts, _ = self.contacts(band)
         dt = self.dt
-        if not contacts and self.speed > 0:
+        if not contacts and self.speed > 0 and not self.fixed_step:
             # the nearest of all triangles (those outside the box may be nearer
             # than the boxed ones)
             gmin = float(np.min(closest_on_triangles(self.x[None], self.A, self.B,

@@ -11,10 +11,11 @@ eq. 6.6-6.10; a node's log-likelihood is the sum over its three models).
   are estimated recursively by a
   linearised square-root Kalman filter (:class:`~featuregraph.runtime.kalman.SqrtKalman`),
   so a contacted object's pose comes out of the estimate (§9.1.3).  The
-  contact force must lie in the span of the contact normals: its tangential
-  part, after the friction compensation of eq. 8.29 (the component along the
-  velocity removed while moving), is a zero-mean residual; in free space the
-  whole force is.
+  contact force must lie in the span of the contact normals: for a moving
+  node its tangential part after the friction compensation of eq. 8.29 (the
+  component along the velocity removed) is a zero-mean residual; for a fixed
+  node static friction may take any value in its cone and the tangential force
+  is not scored; in free space the whole force is.
 * **Velocity** (§9.1.1): *fixed* is ``N(0, sigma_v^2 I)`` with ``sigma_v`` from the
   sensor and the conditioning filter; *moving* is uniform on ``|v_i| <= v_max``.
 * **High frequency** (§7.1): per force channel, an AR(p)-with-mean filter of the
@@ -251,8 +252,15 @@ class NodeEstimator:
             N = np.array(normals).T if normals else np.zeros((d, 0))
             basis = _complement(N, d)
             speed = float(np.linalg.norm(v)) if has_v else 0.0
-            if basis.shape[1] and speed > self.noise.friction_speed:
-                # eq. 8.29: friction acts along the velocity; drop that direction
+            if basis.shape[1] and self.fixed:
+                # at rest static friction may take any value in its cone: the
+                # tangential force tells nothing
+                basis = np.zeros((d, 0))
+            elif basis.shape[1] and speed > self.noise.friction_speed:
+                # eq. 8.29: sliding friction acts along the velocity; drop that
+                # direction.  Slower than that the direction is noise, and a node
+                # that claims to slide while the body rests under a tangential
+                # load keeps the whole tangential force as its residual
                 u = v / speed
                 basis = _complement(np.column_stack([N, u]) if N.size else u[:, None], d)
         if basis.shape[1]:

@@ -161,7 +161,7 @@ class Observer:
         speeds = [np.abs(np.asarray(a["force"], float) / damping) for a in self.world["actions"]]
         vmax = 2.0 * float(max((s.max() for s in speeds), default=0.0)) + 5 * nz["velocity"]
         self.noise = SensorNoise(nz["position"], nz["force"], nz["velocity"], vmax,
-                                 friction_speed=5 * nz["velocity"])
+                                 friction_speed=3 * nz["velocity"])
         self.nodes = {n["id"]: n for n in doc["nodes"]}
         self.models = graph.models
         self._succ = {}

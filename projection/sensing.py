@@ -1,0 +1,239 @@
+"""Simulated sensing: a virtual fingertip producing labelled sensor traces.
+
+The body moves as in forward projection - pymunk's generalized damper in the
+plane, the quasi-static integrator in space - stepped at the sensor rate, in one
+sampled world (start, obstacle poses, command directions in the cone) drawn from
+the seed.  The force/torque sensor is a stiff spring-damper between robot and
+fingertip (§4.3.1, eq. 4.6): the measured force is the contact force through the
+second-order response ``f'' + 2 zeta w f' + w^2 f = w^2 f_contact``, so a
+contact gained rings and decays (an impact, §4.3.2, Fig 7.3) and a contact lost
+releases the stored energy.  Sliding adds texture and stick-slip vibration whose
+variance grows with the square of the speed (eq. 4.40); moving in free space
+adds a smaller vibration; the sensor block's white noise is added last.
+
+Labels: with a compiled graph, the true node id per sample - the manifold's
+fixed or moving node, the impact node while an impact rings, the back-projection
+partition in free space; without one, the contact set (``free`` or the contact
+keys joined by ``+``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from featuregraph.geometry.errors import ParameterValueError
+
+from .damper import DamperSimulation, sample_rollout
+from .forward import make_labeller
+
+__all__ = ["SensorModel", "simulate_trace", "trace_columns"]
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """The virtual fingertip's sensor.
+
+    Attributes
+    ----------
+    natural_hz : float
+        Natural frequency of the sensor's spring-damper (with the fingertip mass).
+    damping_ratio : float
+        ``zeta``; the ringing decays with time constant ``1 / (zeta w)`` (20 ms by
+        default, the impact model's duration).
+    contact_vibration : float
+        Vibration while sliding at the commanded speed, in force sigmas: the
+        default 4 matches the compiler's moving-contact model (+log 4).
+    free_vibration : float
+        The same in free motion (the default 2 matches +log 2).
+    """
+
+    natural_hz: float = 80.0
+    damping_ratio: float = 0.0995
+    contact_vibration: float = 4.0
+    free_vibration: float = 2.0
+
+
+def trace_columns(world):
+    """Position and force column names of a world's traces (the contract)."""
+    if world.dimension == 3:
+        return ["x", "y", "z"], ["fx", "fy", "fz"]
+    if world.rotating:
+        return ["x", "y", "theta"], ["fx", "fy", "tau"]
+    return ["x", "y"], ["fx", "fy"]
+
+
+def _second_order(natural_hz, zeta, dt):
+    """Exact zero-order-hold discretisation of ``f'' + 2 z w f' + w^2 f = w^2 u``."""
+    from scipy.linalg import expm
+    w = 2 * math.pi * natural_hz
+    A = np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]])
+    B = np.array([[0.0], [w * w]])
+    M = np.zeros((3, 3))
+    M[:2, :2] = A * dt
+    M[:2, 2:] = B * dt
+    E = expm(M)
+    return E[:2, :2], E[:2, 2]
+
+
+class _GraphLabels:
+    """Node ids of a compiled graph for simulated states."""
+
+    def __init__(self, graph_doc, action_names):
+        self.nodes = {n["id"]: n for n in graph_doc["nodes"]}
+        self.parts = {}
+        for n in graph_doc["nodes"]:
+            part = n.get("partition")
+            if part and n["id"].endswith("|m"):
+                polys = [shapely.Polygon(p[0], p[1:]) for p in part["region"]]
+                self.parts.setdefault(n["action"], []).append(
+                    (n["id"][:-2], n["manifold"], shapely.union_all(polys)))
+        self.impact_s = 0.02
+        for m in graph_doc["models"]:
+            if m.get("kind") == "hf" and m.get("type") == "impact":
+                self.impact_s = float(m.get("duration_s", 0.02))
+
+    def node(self, manifold, moving, action, entry_pose):
+        if manifold.startswith("free") and action in self.parts and entry_pose is not None:
+            pt = shapely.Point(*entry_pose[:2])
+            best, bestd = None, math.inf
+            for base, mid, region in self.parts[action]:
+                if mid != manifold:
+                    continue
+                d = region.distance(pt)
+                if d < bestd:
+                    best, bestd = base, d
+            if best is not None:
+                return f"{best}|{'m' if moving else 'f'}"
+        nid = f"{manifold}|{'m' if moving else 'f'}"
+        return nid if nid in self.nodes else f"{manifold}|f"
+
+
+def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
+                   sensor: SensorModel = SensorModel(), rest_time=0.3):
+    """Simulate a labelled sensor trace.
+
+    Parameters
+    ----------
+    world : World
+    cs : CSpace
+        The world's C-space (labels).
+    actions : list of (str, float)
+        Action names and the times (s) they start; the first starts at 0.
+    seed : int
+    duration : float, optional
+        Seconds; default: until the body has rested ``rest_time`` after the last
+        action began (at most 3 scale lengths at the commanded speed).
+    graph_doc : dict, optional
+        A compiled graph of the world: labels are its node ids.
+    sensor : SensorModel
+
+    Returns
+    -------
+    dict
+        ``t``, ``position`` (n, d), ``force`` (n, d), ``action`` and ``label``
+        lists, ``true_force`` (the contact force before the sensor).
+    """
+    if not actions or actions[0][1] != 0.0:
+        raise ParameterValueError("simulate_trace: the first action starts at 0")
+    for name, _ in actions:
+        if name not in world.actions:
+            raise ParameterValueError(f"simulate_trace: unknown action {name!r}")
+    ss = np.random.SeedSequence(int(seed))
+    kid_world, kid_noise, *kid_actions = ss.spawn(2 + len(actions))
+    first = sample_rollout(world, actions[0][0], kid_world)
+    forces = [sample_rollout(world, a, k).force for (a, _), k in zip(actions, kid_actions)]
+    forces[0] = first.force
+    rate = float(world.sensor["rate_hz"])
+    dt = 1.0 / rate
+    tol = 1e-4 * world.scale
+    lab = make_labeller(world, cs.manifolds, tol)
+    if world.dimension == 3:
+        from .quasistatic import QuasiStaticSimulation
+        sim = QuasiStaticSimulation(world, first, dt=dt, features=lab.feats, fixed_step=True)
+        lab.tol = tol
+    else:
+        sim = DamperSimulation(world, first, dt=dt)
+        lab.tol = max(tol, 2 * float(np.linalg.norm(sim.v_d[:2])) * dt)
+        lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
+    dims = len(world.start_pose)
+    speeds = [float(np.linalg.norm((f / world.damping)[:3 if world.dimension == 3 else 2]))
+              for f in forces]
+    vmax_ref = max(max(speeds), 1e-300)
+    if duration is None:
+        duration = actions[-1][1] + 3.0 * world.scale / vmax_ref
+        auto = True
+    else:
+        auto = False
+    n = int(math.ceil(duration * rate))
+    Ad, Bd = _second_order(sensor.natural_hz, sensor.damping_ratio, dt)
+    rng = np.random.default_rng(kid_noise)
+    fsig = float(np.sqrt(np.mean(np.square(world.sensor["force_sigma"]))))
+    psig = float(np.sqrt(np.mean(np.square(world.sensor["position_sigma"]))))
+    labels_g = _GraphLabels(graph_doc, [a for a, _ in actions]) if graph_doc else None
+    mdim = {m.id: m.dimension for m in cs.manifolds}
+    state = np.zeros((2, dims))                 # sensor spring state per channel
+    ts, P, F, Ftrue, acts, labels = [], [], [], [], [], []
+    ai = 0
+    prev_manifold, impact_until, entry_pose = None, -1.0, None
+    rest = 0
+    for k in range(n):
+        t = k * dt
+        while ai + 1 < len(actions) and t >= actions[ai + 1][1]:
+            ai += 1
+            sim.set_force(forces[ai])
+        if k:
+            sim.step()
+        pose = sim.pose()
+        v = sim.velocity() if k else np.zeros(dims)
+        fc = sim.contact_force() if k else np.zeros(dims)
+        # the sensor's spring-damper response to the contact force (eq. 4.6)
+        state = Ad @ state + Bd[:, None] * fc[None, :]
+        fm = state[0].copy()
+        in_contact = bool(k) and sim.in_contact()
+        mid = lab.label(sim.label_obstacles, pose, touching=in_contact or k == 0)
+        speed = float(np.linalg.norm(v[:3 if world.dimension == 3 else 2]))
+        ref = speeds[ai] if speeds[ai] > 0 else vmax_ref
+        moving = speed > 1e-3 * ref
+        # vibration: variance grows with the speed squared (eq. 4.40)
+        if moving:
+            g = sensor.contact_vibration if not mid.startswith("free") else sensor.free_vibration
+            amp = math.sqrt(max(g * g - 1.0, 0.0)) * min(speed / ref, 3.0)
+            fm = fm + fsig * amp * rng.standard_normal(dims)
+        # labels
+        if mid != prev_manifold:
+            if prev_manifold is not None and mid.startswith("free"):
+                entry_pose = pose
+            elif not mid.startswith("free"):
+                entry_pose = None
+            if prev_manifold is not None and mdim.get(mid, 99) < mdim.get(prev_manifold, 99):
+                impact_until = t + (labels_g.impact_s if labels_g else 0.02)
+                impact_from = prev_manifold
+            prev_manifold = mid
+        if k == 0:
+            entry_pose = pose
+        if labels_g is not None:
+            label = labels_g.node(mid, moving, actions[ai][0], entry_pose)
+            if t < impact_until:
+                imp = f"{impact_from}>{mid}|i"
+                if imp in labels_g.nodes:
+                    label = imp
+        else:
+            keys = sorted(lab.touching(sim.label_obstacles, pose)) if in_contact else []
+            label = "+".join(keys) if keys else "free"
+        ts.append(t)
+        P.append(pose + psig * rng.standard_normal(dims))
+        F.append(fm + fsig * rng.standard_normal(dims))
+        Ftrue.append(fc)
+        acts.append(actions[ai][0])
+        labels.append(label)
+        if auto and ai == len(actions) - 1:
+            rest = rest + 1 if (k and not moving) else 0
+            if rest * dt >= rest_time:
+                break
+    return {"t": np.array(ts), "position": np.array(P), "force": np.array(F),
+            "true_force": np.array(Ftrue), "action": acts, "label": labels}
+
