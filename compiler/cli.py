@@ -269,6 +269,56 @@ def cmd_simulate(args):
     return 0
 
 
+def _graph_world(graph, graph_path):
+    """The world a graph was compiled from (mesh paths resolved next to the bundled
+    world of the same name and document, else next to the graph file)."""
+    from featuregraph.geometry.world import load_world, world_from_dict
+    from featuregraph.worlds import bundled_world_paths
+    doc = graph.document["world"]
+    bundled = bundled_world_paths().get(doc.get("name"))
+    if bundled is not None:
+        w = load_world(bundled)
+        if w.document == doc:
+            return w
+    return world_from_dict(doc, file=graph_path, folder=Path(graph_path).resolve().parent)
+
+
+def cmd_evaluate(args):
+    import json
+    from featuregraph.compiler.evaluate import evaluate_graph, plot_trial
+    from featuregraph.geometry.cspace import compute_cspace
+    _check_output(args.output)
+    graph = _load_graph_arg(args.graph)
+    problems = []
+    if args.trials < 1:
+        problems.append(Problem("--trials", "(argument)", "must be positive"))
+    if args.seed < 0:
+        problems.append(Problem("--seed", "(argument)", "must be non-negative"))
+    for name in args.action or []:
+        if name not in graph.actions:
+            problems.append(Problem(args.graph, "actions", f"no action named {name!r} (the "
+                                    f"graph has {', '.join(graph.actions)})"))
+    if args.duration is not None and not args.duration > 0:
+        problems.append(Problem("--duration", "(argument)", "must be positive"))
+    if problems:
+        raise InputError(problems)
+    world = _graph_world(graph, args.graph)
+    with _progress_bar(args.quiet, "C-space") as progress:
+        cs = compute_cspace(world, progress=progress)
+    with _progress_bar(args.quiet, "trials") as prog:
+        report, typical = evaluate_graph(graph, world, cs, args.trials, seed=args.seed,
+                                         actions=args.action, context_free=args.context_free,
+                                         duration=args.duration, progress=prog)
+    text = json.dumps(report, indent=1) + "\n"
+    if args.output:
+        picture = str(Path(args.output).with_suffix(".png"))
+        plot_trial(typical, picture)
+        report["picture"] = picture
+        text = json.dumps(report, indent=1) + "\n"
+    _emit(text, args.output)
+    return 0
+
+
 def cmd_observe(args):
     from featuregraph.runtime.traces import format_output, observe_trace, read_trace
     _check_output(args.output)
@@ -380,6 +430,24 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("-o", "--output", metavar="FILE")
     si.add_argument("--quiet", action="store_true")
     si.set_defaults(func=cmd_simulate)
+    ev = sub.add_parser("evaluate", help="simulated trials through the observer: a JSON "
+                                          "report (accuracy, confusion, delays) and a "
+                                          "picture of one trial")
+    ev.add_argument("graph", metavar="GRAPH")
+    ev.add_argument("--trials", type=int, required=True, metavar="N",
+                    help="trials per action")
+    ev.add_argument("--action", action="append", metavar="NAME",
+                    help="only these actions (default all)")
+    ev.add_argument("--context-free", action="store_true",
+                    help="also score the context-free baseline (every node may follow "
+                         "every node, uniform start)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                    help="seconds per trial (default: until the body rests)")
+    ev.add_argument("-o", "--output", metavar="REPORT.json",
+                    help="the report; the picture goes beside it as REPORT.png")
+    ev.add_argument("--quiet", action="store_true")
+    ev.set_defaults(func=cmd_evaluate)
     ob = sub.add_parser("observe", help="run the observer over a sensor trace: per-sample "
                                          "node probabilities (CSV)")
     ob.add_argument("graph", metavar="GRAPH")

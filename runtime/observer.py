@@ -123,6 +123,9 @@ class Observer:
         Consecutive samples with every path mismatching (normalised innovation
         energy above ``reset_level`` per degree of freedom) before a global reset.
     reset_level : float
+    context_free : bool
+        The context-free baseline of §7.3.2: every node may follow every node and
+        the start is uniform over all of them (the graph's edges unused).
     exhaustive : bool
         Branch every path at every sample instead of on detected changes, and
         never prune: the exact Viterbi search over the lattice of feature
@@ -132,8 +135,9 @@ class Observer:
 
     def __init__(self, graph, action=None, p_prune=0.999, gap=20.0, threshold=8.0, q=2.0,
                  max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0,
-                 exhaustive=False):
+                 exhaustive=False, context_free=False):
         self.exhaustive = bool(exhaustive)
+        self.context_free = bool(context_free)
         if self.exhaustive:
             p_prune, gap, max_paths = 1.0, math.inf, 10 ** 9
         doc = graph.document
@@ -179,6 +183,10 @@ class Observer:
 
     # ----------------------------------------------------------- structure
     def _start_distribution(self, action):
+        if self.context_free:
+            cands = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
+                     and self._allowed(n, action)]
+            return {n: 1.0 / len(cands) for n in cands}
         per = self.graph.document.get("start_per_action", {})
         dist = per.get(action) if action is not None else None
         return dict(dist) if dist else dict(self.graph.initial_distribution())
@@ -188,6 +196,8 @@ class Observer:
         edges (none where the action's rollouts came to rest for good), the path
         edges where they never went, and through a missed impact its successors."""
         action = self.action if action is None else action
+        if self.context_free:
+            return {n: 1.0 for n in self.nodes if n != node and self._allowed(n, action)}
         out = self._succ.get(action, {}).get(node)
         if not out:
             # a node the action's rollouts came to rest in stays; one they never
@@ -220,7 +230,8 @@ class Observer:
                 continue
             chosen.append((nid, p))
             mass += p
-            if mass >= self.p_prune or len(chosen) >= self.max_paths:
+            if not self.context_free and (mass >= self.p_prune or
+                                          len(chosen) >= self.max_paths):
                 break
         self.paths = [self._new_path(n, start, base_ll + math.log(p)) for n, p in chosen]
 

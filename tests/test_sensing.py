@@ -133,3 +133,31 @@ def test_simulate_cli(tmp_path, corner_graph, capsys):
                  str(bad), "--quiet"]) == 2
     assert "another world" in capsys.readouterr().err
     assert not bad.exists()
+
+
+def test_evaluate_cli_report_and_picture(tmp_path, capsys):
+    g = tmp_path / "ph.json"
+    assert main(["compile", "point-hole", "-o", str(g), "--quiet", "--rollouts", "10",
+                 "--chain", "2", "--backprojection-cells", "24", "--action", "down",
+                 "--action", "right"]) == 0
+    rep = tmp_path / "report.json"
+    assert main(["evaluate", str(g), "--trials", "2", "--context-free", "-o", str(rep),
+                 "--quiet"]) == 0
+    import json
+    d = json.loads(rep.read_text())
+    assert d["trials"] == 4 and 0.0 <= d["accuracy"] <= 1.0
+    assert d["accuracy"] > 0.8
+    assert set(d["per_action"]) == {"down", "right"}
+    assert set(d["confusion_by_kind"]) == {"free", "contact", "impact"}
+    assert "context_free" in d and 0.0 <= d["context_free"]["accuracy"] <= 1.0
+    png = tmp_path / "report.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the same seed gives the same report
+    rep2 = tmp_path / "report2.json"
+    assert main(["evaluate", str(g), "--trials", "2", "--context-free", "-o", str(rep2),
+                 "--quiet"]) == 0
+    d2 = json.loads(rep2.read_text())
+    d.pop("picture"), d2.pop("picture")
+    assert d == d2
+    assert main(["evaluate", str(g), "--trials", "0", "--quiet"]) == 2
+    assert main(["evaluate", str(g), "--trials", "1", "--action", "fly", "--quiet"]) == 2

@@ -1,0 +1,156 @@
+"""End-to-end evaluation: simulated trials through the observer (thesis §7.3, ch. 9).
+
+For every action of a graph, ``trials`` seeded simulations of the world
+(:func:`featuregraph.projection.sensing.simulate_trace`, labelled with the
+graph's node ids) are run through the observer, and its most probable node at
+each conditioned sample is compared with the truth.  The report has the
+fraction of samples labelled correctly, a confusion matrix by node kind
+(free / contact / impact), the detection delay of every true transition, the
+final-node correctness, and optionally the same for a *context-free* observer
+(every node may follow every node, uniform start: §7.3.2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from featuregraph.runtime.observer import Observer
+
+__all__ = ["evaluate_graph", "plot_trial"]
+
+KINDS = ("free", "contact", "impact")
+
+
+def _score(graph_doc, tr, res):
+    kinds = {n["id"]: n["kind"] for n in graph_doc["nodes"]}
+    times = np.array([t for t, _ in res])
+    idx = np.round(times / (tr["t"][1] - tr["t"][0])).astype(int)
+    idx = np.clip(idx, 0, len(tr["label"]) - 1)
+    truth = [tr["label"][i] for i in idx]
+    maps = [next(iter(p), "") for _, p in res]
+    correct = [m == t for m, t in zip(maps, truth)]
+    conf = {a: {b: 0 for b in KINDS} for a in KINDS}
+    for m, t in zip(maps, truth):
+        if t in kinds and m in kinds:
+            conf[kinds[t]][kinds[m]] += 1
+    # detection delays of the true changes (at the conditioned rate)
+    delays, missed = [], 0
+    changes = [i for i in range(1, len(truth)) if truth[i] != truth[i - 1]]
+    for j, c in enumerate(changes):
+        end = changes[j + 1] if j + 1 < len(changes) else len(truth)
+        hit = next((i for i in range(c, end) if maps[i] == truth[c]), None)
+        if hit is None:
+            missed += 1
+        else:
+            delays.append(float(times[hit] - times[c]))
+    return {"samples": len(maps), "correct": int(sum(correct)), "confusion": conf,
+            "delays": delays, "missed": missed, "final": bool(maps and maps[-1] == truth[-1])}
+
+
+def _summarise(parts):
+    n = sum(p["samples"] for p in parts)
+    ok = sum(p["correct"] for p in parts)
+    conf = {a: {b: sum(p["confusion"][a][b] for p in parts) for b in KINDS} for a in KINDS}
+    frac = {a: {b: (conf[a][b] / max(1, sum(conf[a].values()))) for b in KINDS}
+            for a in KINDS}
+    delays = [d for p in parts for d in p["delays"]]
+    return {"trials": len(parts), "samples": n, "accuracy": ok / n if n else 0.0,
+            "confusion_by_kind": frac, "confusion_counts": conf,
+            "detection_delay_s": {"mean": float(np.mean(delays)) if delays else None,
+                                  "median": float(np.median(delays)) if delays else None,
+                                  "detected": len(delays),
+                                  "missed": sum(p["missed"] for p in parts)},
+            "final_node_correct": sum(p["final"] for p in parts) / max(1, len(parts))}
+
+
+def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=False,
+                   duration=None, progress=None, observer_options=None):
+    """Run the trials; returns (report dict, the first trial's data for a picture)."""
+    from featuregraph.projection.sensing import simulate_trace
+    doc = graph.document
+    names = list(actions) if actions else list(graph.actions)
+    opts = dict(observer_options or {})
+    parts, parts_cf, per_action = [], [], {}
+    typical = None
+    total = len(names) * trials
+    done = 0
+    for ai, a in enumerate(names):
+        kids = np.random.SeedSequence([int(seed), sorted(world.actions).index(a)]).spawn(trials)
+        mine, mine_cf = [], []
+        for kid in kids:
+            tr = simulate_trace(world, cs, [(a, 0.0)], seed=int(kid.generate_state(1)[0]),
+                                duration=duration, graph_doc=doc, rest_time=0.5)
+            res = Observer(graph, action=a, **opts).run(tr["t"], tr["position"], tr["force"],
+                                                         actions=tr["action"])
+            sc = _score(doc, tr, res)
+            mine.append(sc)
+            if typical is None:
+                typical = (a, tr, res)
+            if context_free:
+                res_cf = Observer(graph, action=a, context_free=True, **opts).run(
+                    tr["t"], tr["position"], tr["force"], actions=tr["action"])
+                mine_cf.append(_score(doc, tr, res_cf))
+            done += 1
+            if progress is not None:
+                progress(done, total)
+        per_action[a] = _summarise(mine)
+        if context_free:
+            per_action[a]["context_free_accuracy"] = _summarise(mine_cf)["accuracy"]
+        parts += mine
+        parts_cf += mine_cf
+    report = _summarise(parts)
+    report["per_action"] = per_action
+    report["seed"] = int(seed)
+    if context_free:
+        report["context_free"] = _summarise(parts_cf)
+    return report, typical
+
+
+def plot_trial(typical, path):
+    """A trial in the layout of thesis Fig 9.1: position, force, log-energy and node
+    probabilities against time, the true node's changes marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from featuregraph.runtime.signals import Conditioner
+    action, tr, res = typical
+    t = tr["t"]
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), dpi=110, sharex=True)
+    for j in range(tr["position"].shape[1]):
+        axes[0].plot(t, tr["position"][:, j] - tr["position"][0, j], lw=0.8, label=f"q{j}")
+    axes[0].set_ylabel("position - start")
+    axes[0].legend(fontsize=7, loc="upper right")
+    for j in range(tr["force"].shape[1]):
+        axes[1].plot(t, tr["force"][:, j], lw=0.5, label=f"f{j}")
+    axes[1].set_ylabel("force")
+    axes[1].legend(fontsize=7, loc="upper right")
+    dt = t[1] - t[0]
+    cond = Conditioner(1.0 / dt, tr["force"].shape[1], 1e-3)
+    cs = cond.process(t, tr["position"], tr["force"])
+    axes[2].plot(cs.t, np.nanmean(cs.hf, axis=1), lw=0.7, color="k")
+    axes[2].set_ylabel("log-energy")
+    times = np.array([x for x, _ in res])
+    top = {}
+    for _, p in res:
+        for nid, v in p.items():
+            top[nid] = max(top.get(nid, 0.0), v)
+    shown = [n for n, v in sorted(top.items(), key=lambda kv: -kv[1]) if v > 0.2][:10]
+    for nid in shown:
+        axes[3].plot(times, [p.get(nid, 0.0) for _, p in res], lw=1.0, label=nid)
+    axes[3].set_ylabel("P(node)")
+    axes[3].set_xlabel("t (s)")
+    axes[3].legend(fontsize=6, loc="center right")
+    prev = None
+    for k, lab in enumerate(tr["label"]):
+        if lab != prev:
+            for ax in axes:
+                ax.axvline(t[k], color="#bbbbbb", lw=0.5, zorder=0)
+            prev = lab
+    fig.suptitle(f"one trial of action {action}: signals and node probabilities "
+                 "(grey: true changes)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
