@@ -91,10 +91,9 @@ def _quasistatic_rate(n):
 def _maze_trace(world, seconds=None, seed=0):
     """A 1 kHz trace of the maze's action a8 from a pymunk damper rollout, with the
     sensor's noise; optionally extended at rest to ``seconds``."""
-    from featuregraph.projection.damper import RolloutSample
+    from featuregraph.projection.damper import nominal_sample
     b = np.asarray(world.damping, float)
-    sample = RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
-                           np.asarray(world.actions["a8"], float))
+    sample = nominal_sample(world, "a8")
     sim = DamperSimulation(world, sample, dt=1e-3)
     P, F = [sim.pose()], [np.zeros(2)]
     still = 0

@@ -224,7 +224,8 @@ def cmd_simulate(args):
     import csv
     import io
     from featuregraph.geometry.cspace import compute_cspace
-    from featuregraph.projection.sensing import simulate_trace, trace_columns
+    from featuregraph.geometry.world import trace_columns
+    from featuregraph.projection.sensing import simulate_trace
     _check_output(args.output)
     world = resolve_world(args.world)
     problems = []
@@ -257,7 +258,7 @@ def cmd_simulate(args):
         cs = compute_cspace(world, progress=progress)
     tr = simulate_trace(world, cs, list(zip(names, [0.0] + at)), seed=args.seed,
                         duration=args.duration, graph_doc=graph_doc)
-    pos, frc = trace_columns(world)
+    pos, frc = trace_columns(world.document)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["t", *pos, *frc, "action", "label"])

@@ -35,6 +35,7 @@ from .tolerances import Tolerances
 
 __all__ = [
     "BOX_FACES",
+    "trace_columns",
     "MovingBody",
     "Obstacle2D",
     "Obstacle3D",
@@ -586,3 +587,21 @@ def _coords(dim, dof):
 
 def _forces(dim, dof):
     return {2: "(fx, fy)", 3: "(fx, fy, tau)" if dim == 2 else "(fx, fy, fz)"}[dof]
+
+
+def trace_columns(doc) -> tuple:
+    """The position and force column names of a world's sensor traces (the contract):
+    ``x,y`` / ``fx,fy``, ``x,y,theta`` / ``fx,fy,tau`` for a rotating polygon, and
+    ``x,y,z`` / ``fx,fy,fz`` in 3-D.
+
+    Parameters
+    ----------
+    doc : dict
+        A world document (``World.document``).
+    """
+    if doc["dimension"] == 3:
+        return ["x", "y", "z"], ["fx", "fy", "fz"]
+    moving = doc["moving"]
+    if moving.get("shape") == "polygon" and moving.get("rotation"):
+        return ["x", "y", "theta"], ["fx", "fy", "tau"]
+    return ["x", "y"], ["fx", "fy"]

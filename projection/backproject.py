@@ -195,7 +195,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     dict
         Free manifold id -> :class:`FreePartition` (components with grid cells).
     """
-    from .forward import Labeller
+    from .forward import Labeller, _duration
     free = [m for m in cs.manifolds if m.is_free]
     cob = c_obstacles(world)
     pts = [np.asarray(ob.rings[0]) for ob in world.obstacles]
@@ -246,8 +246,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     step0 = 0.1 * size                             # the damper's step (see DamperSimulation)
     memo = [dict() for _ in dirs]
     busy = [set() for _ in dirs]
-    speed = float(np.linalg.norm(forces[0][:2] / np.asarray(world.damping)[:2])) or 1e-300
-    duration = 3.0 * world.scale / speed
+    duration = _duration(world, action)      # the cone's rays share the command's speed
 
     def bucket(p):
         return (int(math.floor(p[0] / hb)), int(math.floor(p[1] / hb)))

@@ -36,7 +36,7 @@ import numpy as np
 from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
-           "cone_direction_3d", "trajectory", "run_simulation",
+           "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
            "POINT_RADIUS"]
 
 #: A point robot is simulated as a disk of this radius (fraction of the world's
@@ -103,6 +103,12 @@ def sample_rollout(world, action, seed) -> RolloutSample:
     else:
         force = cone_direction(world.actions[action], world.cone_half_angle_deg, rng.random())
     return RolloutSample(start, offsets, force)
+
+
+def nominal_sample(world, action):
+    """The rollout with no draws: the nominal start and obstacles, the command itself."""
+    return RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
+                         np.asarray(world.actions[action], float))
 
 
 def cone_direction_3d(force, half_angle_deg, u1, u2):

@@ -171,7 +171,12 @@ class Labeller:
     def label(self, rings, pose, touching=True):
         """The manifold id at ``pose``; with ``touching`` false, the free
         component only (the simulation reports no contact)."""
-        keys = frozenset(self.touching(rings, pose)) if touching else frozenset()
+        keys = self.touching(rings, pose) if touching else ()
+        return self.manifold_of(keys, pose)
+
+    def manifold_of(self, keys, pose):
+        """The manifold id of a contact set found at ``pose`` (see :meth:`touching`)."""
+        keys = frozenset(keys)
         x = np.asarray(pose[:2])
         if not keys:
             # the rollout's obstacles are perturbed: take the nearest bounded free
@@ -262,7 +267,12 @@ class SpatialLabeller:
 
     def label(self, offsets, pose, touching=True):
         """The manifold id at ``pose`` (see :meth:`Labeller.label`)."""
-        keys = frozenset(self.touching(offsets, pose)) if touching else frozenset()
+        keys = self.touching(offsets, pose) if touching else ()
+        return self.manifold_of(keys, pose)
+
+    def manifold_of(self, keys, pose):
+        """The manifold id of a contact set found at ``pose``."""
+        keys = frozenset(keys)
         if not keys:
             return self.free_default
         x = np.asarray(pose, float)[:3]

@@ -30,7 +30,7 @@ from featuregraph.geometry.errors import ParameterValueError
 from .damper import DamperSimulation, sample_rollout
 from .forward import make_labeller
 
-__all__ = ["SensorModel", "simulate_trace", "trace_columns"]
+__all__ = ["SensorModel", "simulate_trace"]
 
 
 @dataclass(frozen=True)
@@ -57,15 +57,6 @@ class SensorModel:
     free_vibration: float = 2.0
 
 
-def trace_columns(world):
-    """Position and force column names of a world's traces (the contract)."""
-    if world.dimension == 3:
-        return ["x", "y", "z"], ["fx", "fy", "fz"]
-    if world.rotating:
-        return ["x", "y", "theta"], ["fx", "fy", "tau"]
-    return ["x", "y"], ["fx", "fy"]
-
-
 def _second_order(natural_hz, zeta, dt):
     """Exact zero-order-hold discretisation of ``f'' + 2 z w f' + w^2 f = w^2 u``."""
     from scipy.linalg import expm
@@ -82,7 +73,7 @@ def _second_order(natural_hz, zeta, dt):
 class _GraphLabels:
     """Node ids of a compiled graph for simulated states."""
 
-    def __init__(self, graph_doc, action_names):
+    def __init__(self, graph_doc):
         self.nodes = {n["id"]: n for n in graph_doc["nodes"]}
         self.parts = {}
         for n in graph_doc["nodes"]:
@@ -173,7 +164,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     rng = np.random.default_rng(kid_noise)
     fsig = float(np.sqrt(np.mean(np.square(world.sensor["force_sigma"]))))
     psig = float(np.sqrt(np.mean(np.square(world.sensor["position_sigma"]))))
-    labels_g = _GraphLabels(graph_doc, [a for a, _ in actions]) if graph_doc else None
+    labels_g = _GraphLabels(graph_doc) if graph_doc else None
     mdim = {m.id: m.dimension for m in cs.manifolds}
     state = np.zeros((2, dims))                 # sensor spring state per channel
     ts, P, F, Ftrue, acts, labels = [], [], [], [], [], []
@@ -194,7 +185,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         state = Ad @ state + Bd[:, None] * fc[None, :]
         fm = state[0].copy()
         in_contact = bool(k) and sim.in_contact()
-        mid = lab.label(sim.label_obstacles, pose, touching=in_contact or k == 0)
+        keys = lab.touching(sim.label_obstacles, pose) if (in_contact or k == 0) else set()
+        mid = lab.manifold_of(keys, pose)
         speed = float(np.linalg.norm(v[:3 if world.dimension == 3 else 2]))
         ref = speeds[ai] if speeds[ai] > 0 else vmax_ref
         moving = speed > 1e-3 * ref
@@ -222,8 +214,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
                 if imp in labels_g.nodes:
                     label = imp
         else:
-            keys = sorted(lab.touching(sim.label_obstacles, pose)) if in_contact else []
-            label = "+".join(keys) if keys else "free"
+            label = "+".join(sorted(keys)) if (in_contact and keys) else "free"
         ts.append(t)
         P.append(pose + psig * rng.standard_normal(dims))
         F.append(fm + fsig * rng.standard_normal(dims))

@@ -33,6 +33,8 @@ from scipy.spatial.transform import Rotation
 
 from featuregraph.geometry.errors import ParameterValueError
 
+from .estimators import _complement
+
 __all__ = ["friction_compensate", "scatter_matrix", "frame_log_likelihood",
            "block_log_likelihood", "estimate_frame", "frame_prior_rate", "alignment_deviation",
            "degree_of_constraint", "frame_angle_error"]
@@ -147,19 +149,12 @@ def alignment_deviation(R, k, N_nominal):
     (``k`` normals) from the nominal normals (0 when aligned, up to ``d``)."""
     d = R.shape[0]
     Nn = np.asarray(N_nominal, float).reshape(d, k)
-    Tn = _complement_cols(Nn, d)
+    Tn = _complement(Nn, d)
     P = np.zeros((2 * d, d))
     P[:d, :k], P[d:, k:] = R[:, :k], R[:, k:]
     PN = np.zeros((2 * d, d))
     PN[:d, :k], PN[d:, k:] = Nn, Tn
     return float(d - np.sum(np.linalg.svd(P.T @ PN, compute_uv=False)))
-
-
-def _complement_cols(N, d):
-    if N.shape[1] == 0:
-        return np.eye(d)
-    Q, _ = np.linalg.qr(N, mode="complete")
-    return Q[:, N.shape[1]:]
 
 
 def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
@@ -214,7 +209,7 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
     if nominal is not None:
         # start from the nominal frame (and the data's own guess below)
         Nn = np.asarray(nominal, float).reshape(d, k)
-        R0n = np.column_stack([Nn, _complement_cols(Nn, d)])
+        R0n = np.column_stack([Nn, _complement(Nn, d)])
         if np.linalg.det(R0n) < 0:
             R0n[:, -1] *= -1
     # initial guess: normals = least-spread position directions (eq. 8.28's R_initial)

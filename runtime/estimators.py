@@ -269,15 +269,13 @@ class NodeEstimator:
             ll += -0.5 * (basis.shape[1] * (LOG_2PI + math.log(self._fvar)) + q)
             z += q
             m += basis.shape[1]
-        # velocity
-        if not has_v:
-            pass
-        elif self.fixed:
+        # velocity (none until the conditioner has a full span of samples)
+        if has_v and self.fixed:
             q = float(v @ v) / self._vvar
             ll += -0.5 * (d * (LOG_2PI + math.log(self._vvar)) + q)
             z += q
             m += d
-        else:
+        elif has_v:
             vmax = self.noise.v_max
             if np.all(np.abs(v) <= vmax):
                 ll += -d * math.log(2.0 * vmax)

@@ -37,30 +37,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from featuregraph.geometry.errors import ParameterValueError
+from featuregraph.geometry.world import trace_columns
 
 from .changedetect import VarianceChangeDetector
 from .estimators import NodeEstimator, SensorNoise
 from .signals import Conditioner
 
-__all__ = ["Observer", "Path", "position_columns", "force_columns"]
-
-
-def position_columns(world_doc):
-    """Trace position columns for a world document."""
-    if world_doc["dimension"] == 3:
-        return ["x", "y", "z"]
-    moving = world_doc["moving"]
-    if moving.get("shape") == "polygon" and moving.get("rotation"):
-        return ["x", "y", "theta"]
-    return ["x", "y"]
-
-
-def force_columns(world_doc):
-    """Trace force columns for a world document."""
-    if world_doc["dimension"] == 3:
-        return ["fx", "fy", "fz"]
-    pos = position_columns(world_doc)
-    return ["fx", "fy", "tau"] if len(pos) == 3 else ["fx", "fy"]
+__all__ = ["Observer", "Path"]
 
 
 @dataclass
@@ -153,7 +136,7 @@ class Observer:
         self.transition_prior = bool(transition_prior)
         self.reset_samples, self.reset_level = int(reset_samples), float(reset_level)
         sensor = self.world["sensor"]
-        self.pos_cols = position_columns(self.world)
+        self.pos_cols = trace_columns(self.world)[0]
         self.dims = len(self.pos_cols)
         # per-coordinate sigmas enter as their root mean square (one noise level
         # per signal kind in this release)
@@ -251,21 +234,38 @@ class Observer:
             probs = self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
         return probs
 
-    def run(self, t, position, force, actions=None):
+    def run(self, t, position, force, actions=None, progress=None, chunk=1 << 14):
         """Feed a whole trace; returns ``[(t, node probabilities)]`` per conditioned
-        sample.  ``actions`` (one name per raw sample) switches the edges."""
+        sample.
+
+        Parameters
+        ----------
+        actions : sequence of str, optional
+            The action in force at each raw sample (switches the edges).
+        progress : callable, optional
+            ``progress(done, total)`` in raw samples.
+        chunk : int
+            Raw samples conditioned at a time (the result does not depend on it).
+        """
         t = np.asarray(t, float)
         position = np.asarray(position, float)
         force = np.asarray(force, float)
-        cs = self.conditioner.process(t, position, force)
+        n = len(t)
         out = []
-        for k in range(len(cs)):
-            if actions is not None:
-                a = actions[int(cs.index[k])]
-                if a != self.action:
-                    self.set_action(a)
-            out.append((float(cs.t[k]), self.step(cs.position[k], cs.force[k],
-                                                  cs.velocity[k], cs.hf[k])))
+        for i in range(0, n, chunk):
+            j = min(n, i + chunk)
+            cs = self.conditioner.process(t[i:j], position[i:j], force[i:j])
+            for k in range(len(cs)):
+                if actions is not None:
+                    a = actions[int(cs.index[k])]
+                    if a != self.action:
+                        self.set_action(a)
+                out.append((float(cs.t[k]), self.step(cs.position[k], cs.force[k],
+                                                      cs.velocity[k], cs.hf[k])))
+                if progress is not None and k % 1000 == 999:
+                    progress(int(cs.index[k]) + 1, n)
+        if progress is not None:
+            progress(n, n)
         return out
 
     def step(self, x, f, v, hf):

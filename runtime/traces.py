@@ -21,7 +21,9 @@ import numpy as np
 
 from featuregraph.geometry.errors import FormatError, Problem
 
-from .observer import Observer, force_columns, position_columns
+from featuregraph.geometry.world import trace_columns
+
+from .observer import Observer
 
 __all__ = ["Trace", "read_trace", "observe_trace", "format_output"]
 
@@ -56,7 +58,7 @@ def read_trace(path, world_doc, actions, display_name=None) -> Trace:
     if not rows:
         raise FormatError([Problem(file, "line 1", "empty file: a header row is needed")])
     header = [h.strip() for h in rows[0]]
-    pos, frc = position_columns(world_doc), force_columns(world_doc)
+    pos, frc = trace_columns(world_doc)
     need = ["t", *pos, *frc]
     problems = [Problem(file, "line 1", f"missing column {c!r} (this graph's world needs "
                         f"{', '.join(need)})") for c in need if c not in header]
@@ -134,26 +136,8 @@ def observe_trace(graph, trace: Trace, action=None, progress=None, **options):
     """
     first = trace.action[0] if trace.action else action
     obs = Observer(graph, action=first, **options)
-    out = []
-    n = len(trace.t)
-    current = first
-    chunk = 1 << 14          # conditioning is the same whatever the chunking
-    for i in range(0, n, chunk):
-        j = min(n, i + chunk)
-        cs = obs.conditioner.process(trace.t[i:j], trace.position[i:j], trace.force[i:j])
-        for k in range(len(cs)):
-            if trace.action:
-                a = trace.action[int(cs.index[k])]
-                if a != current:
-                    obs.set_action(a)
-                    current = a
-            probs = obs.step(cs.position[k], cs.force[k], cs.velocity[k], cs.hf[k])
-            out.append((float(cs.t[k]), probs))
-            if progress is not None and k % 1000 == 999:
-                progress(int(cs.index[k]) + 1, n)
-    if progress is not None:
-        progress(n, n)
-    return out
+    return obs.run(trace.t, trace.position, trace.force, actions=trace.action,
+                   progress=progress)
 
 
 def format_output(results) -> str:

@@ -24,9 +24,9 @@ def test_statistic_is_the_maximum_over_change_times():
     for n, x in enumerate(xi):
         ph.update(x)
         assert ph.statistic == pytest.approx(S[n + 1] - S[:n + 2].min(), abs=1e-9)
-        # the change estimate is where that minimum is reached
-        assert ph.change_index == int(np.argmin(S[:n + 2][::-1]) * -1 + n + 1) or \
-            S[ph.change_index] == pytest.approx(S[:n + 2].min(), abs=1e-9)
+        # the change estimate is where that minimum is reached (its last time)
+        assert S[ph.change_index] == pytest.approx(S[:n + 2].min(), abs=1e-9)
+        assert np.all(S[ph.change_index + 1:n + 2] > S[:n + 2].min() - 1e-12)
 
 
 def test_thesis_example_fig_6_4_statistically():

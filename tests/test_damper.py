@@ -12,7 +12,7 @@ import pytest
 from geometry_checks import world_doc
 
 from featuregraph.geometry.world import world_from_dict
-from featuregraph.projection.damper import DamperSimulation, RolloutSample, sample_rollout
+from featuregraph.projection.damper import DamperSimulation, nominal_sample, sample_rollout
 
 B = 20.0
 R = 0.005
@@ -31,15 +31,10 @@ def wall_world(mu, angle_deg, cone=0.0, force=0.2):
     return world_from_dict(doc)
 
 
-def nominal(world, action="push"):
-    return RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
-                         np.asarray(world.actions[action], float))
-
-
 @pytest.mark.parametrize("mu,angle", [(0.5, 20), (0.5, 45), (0.3, 10), (0.8, 30)])
 def test_sliding_speed_matches_coulomb_damper(mu, angle):
     world = wall_world(mu, angle)
-    sim = DamperSimulation(world, nominal(world), dt=1e-3)
+    sim = DamperSimulation(world, nominal_sample(world, "push"), dt=1e-3)
     out = sim.run(0.3)
     P = out["poses"]
     v = (P[-1, 0] - P[-101, 0]) / (100 * sim.dt)
@@ -57,7 +52,7 @@ def test_sliding_speed_matches_coulomb_damper(mu, angle):
 
 def test_sticks_inside_the_friction_cone():
     world = wall_world(0.5, 70)          # tan 70 > 1 / 0.5: inside the friction cone
-    out = DamperSimulation(world, nominal(world), dt=1e-3).run(0.5)
+    out = DamperSimulation(world, nominal_sample(world, "push"), dt=1e-3).run(0.5)
     assert out["stuck"]
     # (pymunk moves positions with the previous step's velocity, so the contact is
     # found one step late: at most one step of free motion, then nothing)
@@ -70,7 +65,7 @@ def test_sticks_inside_the_friction_cone():
 
 def test_free_motion_is_the_commanded_velocity():
     world = wall_world(0.5, -30)         # pushed up and away from the block
-    sim = DamperSimulation(world, nominal(world), dt=1e-3)
+    sim = DamperSimulation(world, nominal_sample(world, "push"), dt=1e-3)
     sim.step(100)
     assert sim.velocity() == pytest.approx(np.asarray(world.actions["push"]) / B, rel=1e-12)
 

@@ -96,11 +96,15 @@ def test_observe_cli_writes_node_probabilities(graph, tmp_path):
     assert body[-1][1] == "F0.10+F1.6+F2.0|f"
     for r in body[::50]:
         assert abs(sum(float(x) for x in r[2:]) - 1.0) < 1e-4
-    # without the action column the trace's first action would hold all along:
-    # --action gives it; the edges of "down" cannot follow the later moves
+    # without the action column --action gives the one in force: under the single
+    # "combined" command the observer still ends in the corner, through its own edges
     write_trace(trace, tr, with_action=False)
     assert main(["observe", str(gpath), str(trace), "-o", str(out), "--quiet",
                  "--action", "combined"]) == 0
+    rows = list(csv.reader(out.open()))
+    nodes = set(load_graph(gpath).nodes)
+    assert {r[1] for r in rows[1:]} <= nodes
+    assert rows[-1][1] == "F0.10+F1.6+F2.0|f"
 
 
 def _bad(tmp_path, gpath, text, capsys):

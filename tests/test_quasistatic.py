@@ -14,7 +14,8 @@ from featuregraph.compiler.graph import build_graph_document
 from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.formats import validate_document
 from featuregraph.geometry.world import load_world, world_from_dict
-from featuregraph.projection.damper import RolloutSample, run_simulation, sample_rollout
+from featuregraph.projection.damper import (RolloutSample, nominal_sample, run_simulation,
+                                            sample_rollout)
 from featuregraph.projection.forward import ForwardProjection, SpatialLabeller
 from featuregraph.projection.quasistatic import REST_GAP, QuasiStaticSimulation
 from featuregraph.worlds import bundled_world_paths
@@ -41,17 +42,12 @@ def table_world(mu, force, cone=0.0, wall=False, start_z=R + 0.002):
     return world_from_dict(doc)
 
 
-def nominal(world, action="push"):
-    return RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
-                         np.asarray(world.actions[action], float))
-
-
 @pytest.mark.parametrize("mu,angle", [(0.5, 20), (0.2, 45), (0.3, 10), (0.8, 30)])
 def test_sliding_on_a_plane_matches_coulomb_damper(mu, angle):
     a = math.radians(angle)
     F = 0.2
     world = table_world(mu, [F * math.cos(a), 0.0, -F * math.sin(a)])
-    sim = QuasiStaticSimulation(world, nominal(world))
+    sim = QuasiStaticSimulation(world, nominal_sample(world, "push"))
     out = run_simulation(sim, 3.0)
     ft, fn = F * math.cos(a), F * math.sin(a)
     assert sim.velocity()[0] == pytest.approx(max(0.0, ft - mu * fn) / B, rel=1e-9)
@@ -68,7 +64,7 @@ def test_sliding_on_a_plane_matches_coulomb_damper(mu, angle):
 def test_sticks_inside_the_friction_cone():
     a = math.radians(70)                    # tan 70 > 1 / 0.5
     world = table_world(0.5, [0.2 * math.cos(a), 0.0, -0.2 * math.sin(a)])
-    sim = QuasiStaticSimulation(world, nominal(world))
+    sim = QuasiStaticSimulation(world, nominal_sample(world, "push"))
     out = run_simulation(sim, 5.0)
     assert out["stuck"]
     assert np.linalg.norm(sim.velocity()) < 1e-15
@@ -81,7 +77,7 @@ def test_sticks_inside_the_friction_cone():
 def test_sliding_along_an_edge_of_two_contacts(f):
     mu = 0.2
     world = table_world(mu, f, wall=True)
-    sim = QuasiStaticSimulation(world, nominal(world))
+    sim = QuasiStaticSimulation(world, nominal_sample(world, "push"))
     run_simulation(sim, 4.0)
     expect = max(0.0, f[0] - mu * (abs(f[1]) + abs(f[2]))) / B
     v = sim.velocity()
@@ -96,7 +92,7 @@ def test_sliding_along_an_edge_of_two_contacts(f):
 def test_rest_in_the_corner_against_fcl_distances():
     fcl = pytest.importorskip("fcl")
     world = load_world(bundled_world_paths()["guarded-corner"])
-    sim = QuasiStaticSimulation(world, nominal(world, "combined"))
+    sim = QuasiStaticSimulation(world, nominal_sample(world, "combined"))
     out = run_simulation(sim, 60.0)
     assert out["stuck"]
     x = sim.pose()
@@ -209,8 +205,7 @@ def test_three_guarded_moves_reach_the_corner(corner):
     # 1: down from the start comes to rest on the table, always
     assert doc["start_per_action"]["down"] == {"free#0|f": 1.0}
     assert f"{table}|f" in _reach(doc, "down", "free#0|f")
-    assert stuck["down"] == pytest.approx({f"{table}|f": 1.0, **{
-        k: v for k, v in stuck["down"].items() if k != f"{table}|f"}})
+    assert stuck["down"][f"{table}|f"] == 1.0
     # 2: to the wall from the table (chained from down's rests) rests at the wall
     reach2 = _reach(doc, "to-wall", f"{table}|f")
     at_wall = [f"{m}|f" for m in yz if f"{m}|f" in reach2]
@@ -228,7 +223,7 @@ def test_three_guarded_moves_in_one_simulated_world():
     world = load_world(bundled_world_paths()["guarded-corner"])
     cs = compute_cspace(world)
     lab = SpatialLabeller(world, cs.manifolds, 1e-4 * world.scale)
-    sample = nominal(world, "down")
+    sample = nominal_sample(world, "down")
     labels = []
     for action in ("down", "to-wall", "to-corner"):
         sample = RolloutSample(sample.start, sample.obstacle_offsets,
