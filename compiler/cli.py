@@ -8,6 +8,7 @@ Set ``FEATUREGRAPH_DEBUG=1`` to see the traceback of an internal error.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import traceback
@@ -245,6 +246,13 @@ def cmd_simulate(args):
         problems.append(Problem("--duration", "(argument)", "must be positive"))
     if args.seed < 0:
         problems.append(Problem("--seed", "(argument)", "must be non-negative"))
+    explore = None
+    if args.explore is not None:
+        if not (args.explore > 0 and math.isfinite(args.explore)):
+            problems.append(Problem("--explore", "(argument)", "must be a positive length"))
+        if not (args.explore_hz > 0 and math.isfinite(args.explore_hz)):
+            problems.append(Problem("--explore-hz", "(argument)", "must be positive"))
+        explore = (args.explore, args.explore_hz)
     graph_doc = None
     if args.graph is not None:
         graph = _load_graph_arg(args.graph)
@@ -257,7 +265,7 @@ def cmd_simulate(args):
     with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
     tr = simulate_trace(world, cs, list(zip(names, [0.0] + at)), seed=args.seed,
-                        duration=args.duration, graph_doc=graph_doc)
+                        duration=args.duration, graph_doc=graph_doc, explore=explore)
     pos, frc = trace_columns(world.document)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -426,6 +434,11 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--seed", type=int, default=0)
     si.add_argument("--duration", type=float, default=None, metavar="SECONDS",
                     help="default: until the body rests 0.3 s after the last action began")
+    si.add_argument("--explore", type=float, default=None, metavar="LENGTH",
+                    help="add a sinusoidal exploratory motion of this amplitude on every "
+                         "translational axis (thesis §9.1.1: 0.002)")
+    si.add_argument("--explore-hz", type=float, default=2.0, metavar="HZ",
+                    help="its base frequency (the axes run at 1, 1.31, 1.73 times it)")
     si.add_argument("--graph", metavar="GRAPH",
                     help="label samples with this compiled graph's node ids")
     si.add_argument("-o", "--output", metavar="FILE")

@@ -18,19 +18,52 @@ import numpy as np
 
 from featuregraph.runtime.observer import Observer
 
-__all__ = ["evaluate_graph", "plot_trial"]
+__all__ = ["evaluate_graph", "plot_trial", "score_trial", "segments"]
 
 KINDS = ("free", "contact", "impact")
+MODEL_KINDS = ("constraint", "velocity", "hf")
 
 
-def _score(graph_doc, tr, res):
+#: Segments shorter than this (s) are left out of the sequences compared.
+MIN_SEGMENT_S = 0.04
+
+
+def segments(labels, times, kinds, min_s=MIN_SEGMENT_S):
+    """The sequence of non-impact nodes a label stream stays in for at least
+    ``min_s`` seconds, repeats collapsed (the feature sequence of §9.1)."""
+    out, start = [], 0
+    for i in range(1, len(labels) + 1):
+        if i == len(labels) or labels[i] != labels[start]:
+            lab = labels[start]
+            end = times[i - 1]
+            if kinds.get(lab) != "impact" and end - times[start] >= min_s - 1e-12 and \
+                    (not out or out[-1] != lab):
+                out.append(lab)
+            start = i
+    return out
+
+
+def score_trial(graph_doc, tr, res):
+    """Compare an observer run with a simulated trace's labels.
+
+    Returns the samples, the correct ones (exact node, and up to nodes whose
+    three models are the same - indistinguishable by the sensors), a confusion
+    by node kind, the detection delay of each true change, whether the final
+    node is right, and the true and observed feature sequences
+    (:func:`segments`) with whether they agree.
+    """
     kinds = {n["id"]: n["kind"] for n in graph_doc["nodes"]}
+    sig = {n["id"]: tuple(sorted(n["models"].items())) for n in graph_doc["nodes"]}
     times = np.array([t for t, _ in res])
     idx = np.round(times / (tr["t"][1] - tr["t"][0])).astype(int)
     idx = np.clip(idx, 0, len(tr["label"]) - 1)
     truth = [tr["label"][i] for i in idx]
     maps = [next(iter(p), "") for _, p in res]
     correct = [m == t for m, t in zip(maps, truth)]
+    same_models = [m == t or (m in sig and sig.get(m) == sig.get(t)) for m, t in zip(maps, truth)]
+    mod = {n["id"]: n["models"] for n in graph_doc["nodes"]}
+    by_kind = {k: int(sum(m in mod and t in mod and mod[m][k] == mod[t][k]
+                          for m, t in zip(maps, truth))) for k in MODEL_KINDS}
     conf = {a: {b: 0 for b in KINDS} for a in KINDS}
     for m, t in zip(maps, truth):
         if t in kinds and m in kinds:
@@ -45,8 +78,14 @@ def _score(graph_doc, tr, res):
             missed += 1
         else:
             delays.append(float(times[hit] - times[c]))
-    return {"samples": len(maps), "correct": int(sum(correct)), "confusion": conf,
-            "delays": delays, "missed": missed, "final": bool(maps and maps[-1] == truth[-1])}
+    seq_true = segments(truth, times, kinds)
+    seq_map = segments(maps, times, kinds)
+    return {"samples": len(maps), "correct": int(sum(correct)),
+            "correct_models": int(sum(same_models)), "correct_by_model": by_kind,
+            "confusion": conf,
+            "delays": delays, "missed": missed, "final": bool(maps and maps[-1] == truth[-1]),
+            "true_sequence": seq_true, "observed_sequence": seq_map,
+            "sequence_correct": seq_true == seq_map}
 
 
 def _summarise(parts):
@@ -56,7 +95,12 @@ def _summarise(parts):
     frac = {a: {b: (conf[a][b] / max(1, sum(conf[a].values()))) for b in KINDS}
             for a in KINDS}
     delays = [d for p in parts for d in p["delays"]]
+    okm = sum(p["correct_models"] for p in parts)
     return {"trials": len(parts), "samples": n, "accuracy": ok / n if n else 0.0,
+            "accuracy_up_to_equal_models": okm / n if n else 0.0,
+            "accuracy_by_model": {k: (sum(p["correct_by_model"][k] for p in parts) / n
+                                      if n else 0.0) for k in MODEL_KINDS},
+            "sequences_correct": sum(p["sequence_correct"] for p in parts),
             "confusion_by_kind": frac, "confusion_counts": conf,
             "detection_delay_s": {"mean": float(np.mean(delays)) if delays else None,
                                   "median": float(np.median(delays)) if delays else None,
@@ -84,20 +128,23 @@ def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=
                                 duration=duration, graph_doc=doc, rest_time=0.5)
             res = Observer(graph, action=a, **opts).run(tr["t"], tr["position"], tr["force"],
                                                          actions=tr["action"])
-            sc = _score(doc, tr, res)
+            sc = score_trial(doc, tr, res)
             mine.append(sc)
             if typical is None:
                 typical = (a, tr, res)
             if context_free:
                 res_cf = Observer(graph, action=a, context_free=True, **opts).run(
                     tr["t"], tr["position"], tr["force"], actions=tr["action"])
-                mine_cf.append(_score(doc, tr, res_cf))
+                mine_cf.append(score_trial(doc, tr, res_cf))
             done += 1
             if progress is not None:
                 progress(done, total)
         per_action[a] = _summarise(mine)
         if context_free:
-            per_action[a]["context_free_accuracy"] = _summarise(mine_cf)["accuracy"]
+            cf = _summarise(mine_cf)
+            per_action[a]["context_free_accuracy"] = cf["accuracy"]
+            per_action[a]["context_free_accuracy_up_to_equal_models"] = \
+                cf["accuracy_up_to_equal_models"]
         parts += mine
         parts_cf += mine_cf
     report = _summarise(parts)

@@ -30,7 +30,8 @@ from featuregraph.geometry.errors import ParameterValueError
 from .damper import DamperSimulation, sample_rollout
 from .forward import make_labeller
 
-__all__ = ["SensorModel", "simulate_trace"]
+__all__ = ["SensorModel", "simulate_trace", "constraint_block", "random_frame",
+           "polygon_contact_block"]
 
 
 @dataclass(frozen=True)
@@ -103,8 +104,13 @@ class _GraphLabels:
         return nid if nid in self.nodes else f"{manifold}|f"
 
 
+#: Frequency ratios of the exploratory sinusoid per translational axis (distinct,
+#: so the motion explores every direction rather than a line).
+EXPLORE_RATIOS = (1.0, 1.31, 1.73)
+
+
 def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
-                   sensor: SensorModel = SensorModel(), rest_time=0.3):
+                   sensor: SensorModel = SensorModel(), rest_time=0.3, explore=None):
     """Simulate a labelled sensor trace.
 
     Parameters
@@ -117,10 +123,19 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     seed : int
     duration : float, optional
         Seconds; default: until the body has rested ``rest_time`` after the last
-        action began (at most 3 scale lengths at the commanded speed).
+        action began (at most 3 scale lengths at the commanded speed; when
+        exploring - the body never rests - as long as the same trace without
+        exploration).
     graph_doc : dict, optional
         A compiled graph of the world: labels are its node ids.
     sensor : SensorModel
+    explore : (float, float), optional
+        ``(amplitude, frequency_hz)`` of a small sinusoidal exploratory motion
+        added to every command (§9.1.1: 2 mm in all three directions): the
+        damper is commanded the extra force ``B A w_i cos(w_i t)`` on each
+        translational axis, ``w_i = 2 pi f r_i`` with the ratios
+        :data:`EXPLORE_RATIOS`, so in free space the body's displacement
+        oscillates with amplitude ``A`` per axis.
 
     Returns
     -------
@@ -130,6 +145,14 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     """
     if not actions or actions[0][1] != 0.0:
         raise ParameterValueError("simulate_trace: the first action starts at 0")
+    if explore is not None:
+        amp, hz = (float(v) for v in explore)
+        if not (amp > 0 and hz > 0 and math.isfinite(amp) and math.isfinite(hz)):
+            raise ParameterValueError("simulate_trace: explore needs a positive amplitude "
+                                      "and frequency")
+        if duration is None:
+            plain = simulate_trace(world, cs, actions, seed, None, graph_doc, sensor, rest_time)
+            duration = len(plain["t"]) / float(world.sensor["rate_hz"])
     for name, _ in actions:
         if name not in world.actions:
             raise ParameterValueError(f"simulate_trace: unknown action {name!r}")
@@ -171,11 +194,19 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     ai = 0
     prev_manifold, impact_until, entry_pose = None, -1.0, None
     rest = 0
+    ntr = 3 if world.dimension == 3 else 2
+    if explore is not None:
+        w_exp = 2.0 * math.pi * hz * np.asarray(EXPLORE_RATIOS[:ntr])
+        b_exp = np.asarray(world.damping, float)[:ntr] * amp * w_exp
     for k in range(n):
         t = k * dt
         while ai + 1 < len(actions) and t >= actions[ai + 1][1]:
             ai += 1
             sim.set_force(forces[ai])
+        if explore is not None:
+            f = np.array(forces[ai], float)
+            f[:ntr] += b_exp * np.cos(w_exp * t)
+            sim.set_force(f)
         if k:
             sim.step()
         pose = sim.pose()
@@ -228,3 +259,129 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     return {"t": np.array(ts), "position": np.array(P), "force": np.array(F),
             "true_force": np.array(Ftrue), "action": acts, "label": labels}
 
+
+
+def random_frame(rng, d=3):
+    """A uniformly random rotation of R^d (d = 2 or 3) from a numpy Generator."""
+    if d == 2:
+        a = rng.uniform(0.0, 2.0 * math.pi)
+        return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    from scipy.spatial.transform import Rotation
+    return Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix()
+
+
+def constraint_block(rng, k, n=25, d=3, position_sigma=1e-5, force_sigma=0.0026,
+                     friction=0.3, frame=None, drift_step=4e-5, tremor_step=1.5e-5,
+                     normal_force=(0.2, 0.03), tremor_correlation=0.0):
+    """A block of a point moved by hand against ``k`` rigid flat constraints: the
+    synthetic counterpart of the thesis's hand-guided PHANToM runs (§8.1.1.2).
+
+    The motion is a drift of ``drift_step`` per sample (10 mm/s at 250 Hz by
+    default) along a random tangent direction plus a random-walk tremor of
+    ``tremor_step`` in every free direction, so the block explores the whole
+    tangent space (``tremor_correlation``: the AR(1) coefficient of the tremor's
+    steps, 0 for white steps; a hand's tremor is smooth at 250 Hz, ~0.9, so that
+    friction's direction turns slowly); the normal forces are ``N(normal_force)`` per constraint,
+    Coulomb friction ``friction * sum(lambda)`` opposes the true velocity, and white
+    noise of ``position_sigma`` / ``force_sigma`` is added to every sample.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    k : int
+        Constraints, 0..d (``k = d``: a fixed contact, no motion).
+    frame : (d, d) array, optional
+        Rotation whose first ``k`` columns are the normals (default random).
+
+    Returns
+    -------
+    dict
+        ``position``, ``force`` (measured, (n, d)), ``velocity`` (the true motion
+        per sample), ``normals`` ((d, k)).
+    """
+    if not 0 <= k <= d:
+        raise ParameterValueError(f"constraint_block: k must be in 0..{d}")
+    R = random_frame(rng, d) if frame is None else np.asarray(frame, float)
+    N, T = R[:, :k], R[:, k:]
+    if k < d:
+        u = rng.standard_normal(d - k)
+        u /= np.linalg.norm(u)
+        e = tremor_step * rng.standard_normal((n, d - k))
+        rho = float(tremor_correlation)
+        if rho:
+            from scipy.signal import lfilter
+            e = lfilter([math.sqrt(1.0 - rho * rho)], [1.0, -rho], e, axis=0)
+        steps = drift_step * u[None, :] + e
+        X = np.cumsum(steps, axis=0) @ T.T
+    else:
+        X = np.zeros((n, d))
+    V = np.gradient(X, axis=0) if n > 1 else np.zeros_like(X)
+    lam = normal_force[0] + normal_force[1] * rng.standard_normal((n, k))
+    W = lam @ N.T
+    if 0 < k < d and friction:
+        speed = np.linalg.norm(V, axis=1, keepdims=True)
+        W = W - friction * lam.sum(1, keepdims=True) * V / np.maximum(speed, 1e-300)
+    return {"position": X + position_sigma * rng.standard_normal((n, d)),
+            "force": W + force_sigma * rng.standard_normal((n, d)),
+            "velocity": V, "normals": N}
+
+
+def polygon_contact_block(rng, contacts, n=100, rotation_limit=0.3, step=1.0,
+                          snr=None, push=(1.0, 0.3)):
+    """Twists and wrenches of a planar body held in type B contacts (§8.1.3.5).
+
+    A desired motion - a random walk of translational steps of length ``step``
+    and rotations kept within ``+-rotation_limit`` radians - is turned into the
+    motion that minimises the energy ``|t - t_d|^2`` subject to the contacts
+    (its projection on their tangent space), and the contact wrench is a positive
+    push ``N(push)`` along every cotangent (eq. 8.36).  With ``snr``, white noise is
+    added as in the thesis: to the translational twist along each contact's
+    normal and to the force along each contact's edge, with standard deviation
+    ``rms / snr`` of the translational velocity and force (none on the rotation
+    and torque).
+
+    Parameters
+    ----------
+    contacts : list of (phi, p)
+        One or two type B contacts: the fixed edge's normal angle and the moving
+        vertex in the body frame.
+
+    Returns
+    -------
+    dict
+        ``theta`` (n,), ``twist``, ``wrench`` ((n, 3), measured), ``sigma_twist``,
+        ``sigma_wrench`` (the noise levels, 0 without ``snr``).
+    """
+    from featuregraph.runtime.constraint_mle import type_b_cotangent
+    theta = 0.0
+    th, tw, wr, Ys = [], [], [], []
+    for _ in range(n):
+        Y = np.array([type_b_cotangent(f, p, theta) for f, p in contacts])     # (k, 3)
+        a = rng.uniform(0.0, 2.0 * math.pi)
+        td = np.array([step * math.cos(a), step * math.sin(a),
+                       rng.uniform(-rotation_limit, rotation_limit) * 0.2])
+        # energy-minimising motion on the contacts: remove the cotangent part
+        Q, _ = np.linalg.qr(Y.T)
+        t = td - Q @ (Q.T @ td)
+        lam = push[0] + push[1] * np.abs(rng.standard_normal(len(contacts)))
+        th.append(theta)
+        tw.append(t)
+        wr.append(lam @ Y)
+        Ys.append(Y)
+        h = 0.1
+        if abs(theta + h * t[2]) > rotation_limit:
+            h = -h
+        theta += h * t[2]
+    th, tw, wr = np.array(th), np.array(tw), np.array(wr)
+    s_t = s_w = 0.0
+    if snr is not None:
+        # as §8.1.3.5: translational noise only (no torque error at a point
+        # contact), along each contact's normal in the twist and along its edge
+        # in the wrench, scaled by the rms of the translational signals
+        s_t = float(np.sqrt(np.mean(np.sum(tw[:, :2] ** 2, 1)))) / snr
+        s_w = float(np.sqrt(np.mean(np.sum(wr[:, :2] ** 2, 1)))) / snr
+        for phi, _ in contacts:
+            nc = np.array([math.cos(phi), math.sin(phi)])
+            tw[:, :2] += s_t * rng.standard_normal((n, 1)) * nc[None, :]
+            wr[:, :2] += s_w * rng.standard_normal((n, 1)) * np.array([-nc[1], nc[0]])[None, :]
+    return {"theta": th, "twist": tw, "wrench": wr, "sigma_twist": s_t, "sigma_wrench": s_w}

@@ -37,7 +37,8 @@ from .estimators import _complement
 
 __all__ = ["friction_compensate", "scatter_matrix", "frame_log_likelihood",
            "block_log_likelihood", "estimate_frame", "frame_prior_rate", "alignment_deviation",
-           "degree_of_constraint", "frame_angle_error"]
+           "degree_of_constraint", "frame_angle_error", "type_b_cotangent",
+           "bb_tangent", "estimate_type_b", "estimate_bb_tableau"]
 
 
 def friction_compensate(force, velocity, min_speed=0.0):
@@ -85,7 +86,7 @@ def scatter_matrix(X, W, sigma_x, sigma_w, velocity=None, friction=True):
     return I
 
 
-def block_log_likelihood(Xs, Ws, Vs, R, k, friction=True):
+def block_log_likelihood(Xs, Ws, Vs, R, k, friction=True, min_speed=0.0):
     """``l / n`` of a scaled block for the frame ``R = [N, T]`` with ``k`` normals.
 
     With ``friction``, Coulomb friction is taken out in the frame being scored:
@@ -101,6 +102,11 @@ def block_log_likelihood(Xs, Ws, Vs, R, k, friction=True):
         Centred scaled positions and scaled forces.
     Vs : (n, d) array or None
         Velocities (any scale).
+    min_speed : float
+        Samples whose tangential speed is at most this (in the units of ``Vs``)
+        are not compensated: at rest static friction has no direction, and a
+        measured velocity's noise would pick one at random (the observer's
+        ``friction_speed`` gate).
     """
     n, d = Xs.shape
     N, T = R[:, :k], R[:, k:]
@@ -110,7 +116,7 @@ def block_log_likelihood(Xs, Ws, Vs, R, k, friction=True):
     if friction and d - k > 0 and Vs is not None:
         vt = Vs @ T
         s = np.linalg.norm(vt, axis=1)
-        ok = s > 0
+        ok = s > max(float(min_speed), 0.0)
         U = np.zeros_like(vt)
         U[ok] = vt[ok] / s[ok, None]
         wt = wt - np.einsum("ij,ij->i", wt, U)[:, None] * U
@@ -158,7 +164,7 @@ def alignment_deviation(R, k, N_nominal):
 
 
 def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
-                   nominal=None, prior_angle_deg=15.0):
+                   nominal=None, prior_angle_deg=15.0, centre=True, min_speed=0.0):
     """The maximum-likelihood frame of a block with ``k`` constraints.
 
     Parameters
@@ -178,6 +184,14 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
         with the alignment deviation ``alpha`` of eq. 8.69.
     prior_angle_deg : float
         The prior's standard deviation of the alignment error (the thesis: 15).
+    centre : bool
+        Subtract the block's mean motion (positions: the constraint's offset is
+        unknown).  For velocity-based estimation (Table 8.5: ``X`` holds
+        velocities, ``sigma_x`` their noise) pass ``False``: a calibrated velocity
+        has zero mean along the normals (§8.1.1).
+    min_speed : float
+        Friction compensation only above this tangential speed
+        (:func:`block_log_likelihood`).
 
     Returns
     -------
@@ -191,14 +205,14 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
         raise ParameterValueError(f"estimate_frame: k must be in 0..{d}")
     if velocity is None:
         velocity = np.gradient(X, axis=0) if n > 1 else np.zeros_like(X)
-    Xs = (X - X.mean(axis=0)) / sigma_x
+    Xs = ((X - X.mean(axis=0)) if centre else X) / sigma_x
     Ws = np.asarray(W, float) / sigma_w
     Vs = np.asarray(velocity, float) if friction else None
 
     a = frame_prior_rate(prior_angle_deg) if nominal is not None else None
 
     def score(R):
-        val = block_log_likelihood(Xs, Ws, Vs, R, k, friction)
+        val = block_log_likelihood(Xs, Ws, Vs, R, k, friction, min_speed)
         if a is not None:
             val += (math.log(a) - a * alignment_deviation(R, k, nominal)) / n
         return val
@@ -242,7 +256,8 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
     return R[:, :k], -n * best.fun
 
 
-def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True):
+def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True,
+                         min_speed=0.0):
     """§8.2: the number of constraints whose best frame explains the block best.
 
     Returns
@@ -252,7 +267,8 @@ def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True):
         ``l_k`` for k = 0..d.
     """
     d = np.asarray(X).shape[1]
-    scores = [estimate_frame(X, W, k, sigma_x, sigma_w, velocity, friction)[1]
+    scores = [estimate_frame(X, W, k, sigma_x, sigma_w, velocity, friction,
+                             min_speed=min_speed)[1]
               for k in range(d + 1)]
     return int(np.argmax(scores)), scores
 
@@ -266,3 +282,117 @@ def frame_angle_error(N_est, N_true):
         return 0.0
     s = np.linalg.svd(N_est.T @ N_true, compute_uv=False)
     return math.degrees(math.acos(min(1.0, float(s.min()))))
+
+
+# ------------------------------------------------------------ planar polygons (§8.1.2-8.1.3)
+_XM = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def _rot(theta):
+    c, s_ = math.cos(theta), math.sin(theta)
+    return np.array([[c, -s_], [s_, c]])
+
+
+def type_b_cotangent(phi, p, theta):
+    """Eq. 8.36: ``Y_B(x) = [n; n^T X R(theta) p]`` for a moving vertex ``p`` (body
+    frame) on a fixed edge with normal ``n = (cos phi, sin phi)``."""
+    n = np.array([math.cos(phi), math.sin(phi)])
+    return np.array([n[0], n[1], float(n @ _XM @ _rot(theta) @ np.asarray(p, float))])
+
+
+def bb_tangent(contacts, theta):
+    """Eq. 8.49-8.50: the tangent of two type B contacts ``[(phi, p), (phi2, q)]``,
+    ``J(x) = Y_n(x) x Y_m(x)`` (depends on theta only)."""
+    (f1, p1), (f2, p2) = contacts
+    return np.cross(type_b_cotangent(f1, p1, theta), type_b_cotangent(f2, p2, theta))
+
+
+def estimate_type_b(theta, twist, wrench, sigma_twist, sigma_wrench):
+    """One type B contact from poses, twists and wrenches: the trace criterion
+    (eq. 8.25, 8.60) ``sum (Y.t)^2 / s_t^2 + sum ((J1.w)^2 + (J2.w)^2) / s_w^2`` with
+    the tangents ``J1 = [Xn; 0]``, ``J2 = [R X^T p; 1]`` of eq. 8.40.
+
+    For a fixed normal angle the criterion is quadratic in the vertex ``p`` (the
+    linear step of §8.1.3.3); the angle is then found by a grid and a bounded
+    scalar search on the concentrated criterion.  The normal's sign is the one
+    the wrenches push along.
+
+    Parameters
+    ----------
+    theta : (n,) array
+        Orientations of the moving body.
+    twist, wrench : (n, 3) arrays
+        ``(vx, vy, omega)`` and ``(fx, fy, torque)`` in the fixed frame.
+    sigma_twist, sigma_wrench : float
+        Noise levels (weights of the two sums).
+
+    Returns
+    -------
+    phi : float
+    p : (2,) array
+        The contact vertex in the body frame.
+    """
+    th = np.asarray(theta, float)
+    T = np.asarray(twist, float)
+    W = np.asarray(wrench, float)
+    Rs = np.stack([np.cos(th), -np.sin(th), np.sin(th), np.cos(th)], 1).reshape(-1, 2, 2)
+    # (X R^T f): J2.w = p^T X R^T f + tau
+    g = np.einsum("ab,ncb,nc->na", _XM, Rs, W[:, :2])
+
+    def solve(phi):
+        n = np.array([math.cos(phi), math.sin(phi)])
+        # Y.t = n.v + omega (n^T X R) p
+        h = T[:, 2:3] * np.einsum("a,ab,nbc->nc", n, _XM, Rs)
+        A = np.vstack([h / sigma_twist, g / sigma_wrench])
+        b = -np.concatenate([T[:, :2] @ n / sigma_twist, W[:, 2] / sigma_wrench])
+        p, *_ = np.linalg.lstsq(A, b, rcond=None)
+        r = A @ p - b
+        j1 = W[:, :2] @ (_XM @ n) / sigma_wrench
+        return float(r @ r + j1 @ j1), p
+
+    grid = np.linspace(0.0, math.pi, 181, endpoint=False)
+    costs = [solve(a)[0] for a in grid]
+    i = int(np.argmin(costs))
+    step = grid[1] - grid[0]
+    res = optimize.minimize_scalar(lambda a: solve(a)[0], bounds=(grid[i] - step, grid[i] + step),
+                                   method="bounded", options={"xatol": 1e-12})
+    phi = float(res.x)
+    n = np.array([math.cos(phi), math.sin(phi)])
+    if float(np.sum(W[:, :2] @ n)) < 0:
+        phi += math.pi
+    phi = math.atan2(math.sin(phi), math.cos(phi))
+    return phi, solve(phi)[1]
+
+
+def estimate_bb_tableau(theta, twist, wrench, sigma_twist, sigma_wrench):
+    """Two type B contacts: the tangent-space tableau ``J_T`` of eq. 8.50-8.51
+    (``J(x) = J_T [cos theta, sin theta, 1]``, entries (1,1), (1,2), (2,1), (2,2),
+    (3,3)), unique where the contact parameters are not (§8.1.3.1).
+
+    The twist is parallel to ``J(x)`` (``t x J(x) = 0``) and the wrench reciprocal
+    to it (``w . J(x) = 0``): both are linear in the five entries, so the
+    trace criterion is a quadratic form in them; with the normalisation
+    ``J_T(3,3) = 1`` its minimum is one linear solve (the unit-norm
+    normalisation, the smallest eigenvector, weights the entries by their
+    scale and was biased at moderate noise).
+    """
+    th = np.asarray(theta, float)
+    T = np.asarray(twist, float)
+    W = np.asarray(wrench, float)
+    c, s_ = np.cos(th), np.sin(th)
+    z = np.zeros_like(c)
+    # J(x) = B_i u with u = (J11, J12, J21, J22, J33)
+    B = np.stack([np.stack([c, s_, z, z, z], 1), np.stack([z, z, c, s_, z], 1),
+                  np.stack([z, z, z, z, np.ones_like(c)], 1)], 1)        # (n, 3, 5)
+    cross = np.einsum("ijk,nj->nik", np.array(
+        [[[0, 0, 0], [0, 0, 1], [0, -1, 0]], [[0, 0, -1], [0, 0, 0], [1, 0, 0]],
+         [[0, 1, 0], [-1, 0, 0], [0, 0, 0]]], float), T)                  # t x (.)
+    Av = np.einsum("nij,njk->nik", cross, B).reshape(-1, 5) / sigma_twist
+    Aw = np.einsum("nj,njk->nk", W, B) / sigma_wrench
+    M = Av.T @ Av + Aw.T @ Aw
+    # the normalisation J_T(3,3) = 1 (the thesis's C constraint on the last
+    # component) makes the criterion's minimum one linear solve
+    u = np.append(np.linalg.solve(M[:4, :4], -M[:4, 4]), 1.0)
+    J = np.zeros((3, 3))
+    J[0, :2], J[1, :2], J[2, 2] = u[0:2], u[2:4], u[4]
+    return J

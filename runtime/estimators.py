@@ -189,12 +189,17 @@ class NodeEstimator:
     noise : SensorNoise
     dims : int
         Position components.
+    kinds : collection of str
+        The model kinds scored (``constraint``, ``velocity``, ``hf``; default all):
+        an ablation to measure what each contributes (e.g. the high-frequency-only
+        recognition of §7.3).
     """
 
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
-                 "hf_kind", "ncons", "_fvar", "_vvar")
+                 "hf_kind", "ncons", "_fvar", "_vvar", "use_constraint", "use_velocity")
 
-    def __init__(self, node, models, noise: SensorNoise, dims):
+    def __init__(self, node, models, noise: SensorNoise, dims,
+                 kinds=("constraint", "velocity", "hf")):
         self.node_id = node["id"]
         self.dims = dims
         self.noise = noise
@@ -202,12 +207,15 @@ class NodeEstimator:
         self.null = cm.get("type") == "null"
         self.ncons = int(cm.get("constraints", 0))
         pos_var = noise.position ** 2
-        self.components = [_Component(c, pos_var) for c in constraint_components(cm)]
+        self.use_constraint = "constraint" in kinds
+        self.use_velocity = "velocity" in kinds
+        self.components = [_Component(c, pos_var) for c in constraint_components(cm)] \
+            if self.use_constraint else []
         self.fixed = models[node["models"]["velocity"]].get("type") == "fixed"
         hm = models[node["models"]["hf"]]
         self.hf_kind = hm.get("type")
         self.hf = []
-        for _ in range(dims):
+        for _ in range(dims if "hf" in kinds else 0):
             if hm.get("model") == "linear-decay":
                 S = np.diag([HF_PRIOR_STD[0], 0.1 * abs(hm.get("slope", 0.1)) + 1e-3])
                 self.hf.append(TrendFilter([hm["mean"], hm.get("slope", 0.0)], S,
@@ -244,7 +252,9 @@ class NodeEstimator:
             normals.append(n)
         # force: zero in free space, only along the normals in contact
         d = self.dims
-        if self.null:
+        if not self.use_constraint:
+            basis = np.zeros((d, 0))
+        elif self.null:
             basis = np.eye(d)
         elif self.ncons >= d:
             basis = np.zeros((d, 0))
@@ -270,6 +280,7 @@ class NodeEstimator:
             z += q
             m += basis.shape[1]
         # velocity (none until the conditioner has a full span of samples)
+        has_v = has_v and self.use_velocity
         if has_v and self.fixed:
             q = float(v @ v) / self._vvar
             ll += -0.5 * (d * (LOG_2PI + math.log(self._vvar)) + q)

@@ -109,6 +109,9 @@ class Observer:
     context_free : bool
         The context-free baseline of §7.3.2: every node may follow every node and
         the start is uniform over all of them (the graph's edges unused).
+    models : collection of str
+        The model kinds scored (``constraint``, ``velocity``, ``hf``; default
+        all): an ablation, e.g. high-frequency-only recognition as in §7.3.
     exhaustive : bool
         Branch every path at every sample instead of on detected changes, and
         never prune: the exact Viterbi search over the lattice of feature
@@ -118,7 +121,13 @@ class Observer:
 
     def __init__(self, graph, action=None, p_prune=0.999, gap=20.0, threshold=8.0, q=2.0,
                  max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0,
-                 exhaustive=False, context_free=False):
+                 exhaustive=False, context_free=False,
+                 models=("constraint", "velocity", "hf")):
+        kinds = frozenset(models)
+        if not kinds or not kinds <= {"constraint", "velocity", "hf"}:
+            raise ParameterValueError("Observer: models must be a non-empty subset of "
+                                      "constraint, velocity, hf")
+        self.model_kinds = kinds
         self.exhaustive = bool(exhaustive)
         self.context_free = bool(context_free)
         if self.exhaustive:
@@ -201,7 +210,8 @@ class Observer:
         return a is None or a == action
 
     def _new_path(self, node, start, ll):
-        est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims)
+        est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims,
+                            self.model_kinds)
         det = VarianceChangeDetector(self.threshold, self.q)
         return Path(node, start, ll, est, det, start, ll)
 

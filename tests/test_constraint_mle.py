@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from featuregraph.projection.sensing import constraint_block
 from featuregraph.runtime.constraint_mle import (block_log_likelihood,
                                                  degree_of_constraint, estimate_frame,
                                                  frame_angle_error, frame_log_likelihood,
@@ -19,29 +20,10 @@ SX, SW = 1e-5, 0.0026     # the low-passed noise of the bundled sensors (§7.1)
 
 def block(rng, k, n=25, mu=0.3, d=3):
     """k rigid constraints with random normals; hand-like motion in the tangent space
-    (250 Hz), normal forces about 0.2 N, Coulomb friction against the motion."""
-    R = Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix() if d == 3 else \
-        (lambda a: np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]))(
-            rng.uniform(0, 2 * math.pi))
-    N, T = R[:, :k], R[:, k:]
-    if k < d:
-        # moved by hand, as the thesis's data: a 10 mm/s drift along a random tangent
-        # direction with a tremor in every free direction (a random walk of 25 um
-        # steps), so that the motion explores the whole tangent space
-        u = rng.standard_normal(d - k)
-        u /= np.linalg.norm(u)
-        steps = 4e-5 * u[None, :] + 1.5e-5 * rng.standard_normal((n, d - k))
-        X = np.cumsum(steps, axis=0) @ T.T
-    else:
-        X = np.zeros((n, d))
-    V = np.gradient(X, axis=0)                  # the true velocity
-    X = X + SX * rng.standard_normal((n, d))
-    lam = 0.2 + 0.03 * rng.standard_normal((n, k))
-    W = lam @ N.T
-    if 0 < k < d:
-        W = W - mu * lam.sum(1, keepdims=True) * V / np.linalg.norm(V, axis=1, keepdims=True)
-    W = W + SW * rng.standard_normal((n, d))
-    return X, W, N, V
+    (250 Hz), normal forces about 0.2 N, Coulomb friction against the motion
+    (:func:`featuregraph.projection.sensing.constraint_block`)."""
+    b = constraint_block(rng, k, n=n, d=d, position_sigma=SX, force_sigma=SW, friction=mu)
+    return b["position"], b["force"], b["normals"], b["velocity"]
 
 
 def test_friction_filter_removes_the_velocity_component():

@@ -1,0 +1,138 @@
+"""Tracking guarded moves (thesis §9.1, Figs 9.1-9.5) on the bundled guarded corner.
+
+The world (``worlds/guarded-corner.json``) is compiled to its feature graph, then
+seeded simulated trials (:func:`featuregraph.projection.sensing.simulate_trace`)
+run through the observer with the actions as context:
+
+1. *move until contact* (§9.1.1): at rest, then ``down`` onto the table; with
+   the 2 mm exploratory sinusoid of §9.1.1 (0.3 Hz base: faster would lift the
+   damper-controlled fingertip off the table) and without.  The thesis's
+   sequence 0 -> 1 -> 2 -> 1 -> 3 is here (free, fixed) -> (free, moving) ->
+   impact -> (table, fixed); the thesis's first impact came from the position
+   controller's start-up acceleration, which a generalized damper does not have.
+2. *the single command* (§9.1.2): ``combined`` (100, -100, -200) mN takes the
+   fingertip from free space to the table, along it to the wall and into the
+   corner.
+3. *three actions* (§9.1.3, Fig 9.5): ``down``, then ``to-wall`` at 3 s, then
+   ``to-corner`` at 30 s; the thesis: no error in 20 trials.
+
+Every trace also runs through the context-free observer (every node may follow
+every node, uniform start; §7.3.2).  A trial's *sequence* is right when the observer's most probable node passes
+through the same non-impact nodes, each for at least 40 ms, as the truth
+(:func:`featuregraph.compiler.evaluate.segments`).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from _common import parse_args, write_result
+
+from featuregraph.compiler.cli import main as cli
+from featuregraph.compiler.evaluate import plot_trial, score_trial
+from featuregraph.geometry.cspace import compute_cspace
+from featuregraph.runtime.graphio import load_graph
+from featuregraph.runtime.observer import Observer
+from featuregraph.worlds import bundled_world_paths
+from featuregraph.geometry.world import load_world
+from featuregraph.projection.sensing import simulate_trace
+
+SCENARIOS = {
+    "move_until_contact": ([("stop", 0.0), ("down", 0.3)], None),
+    "move_until_contact_exploring": ([("stop", 0.0), ("down", 0.3)], (0.002, 0.3)),
+    "single_command": ([("combined", 0.0)], None),
+    "three_actions": ([("down", 0.0), ("to-wall", 3.0), ("to-corner", 30.0)], None),
+}
+TRIALS = {"move_until_contact": 10, "move_until_contact_exploring": 10, "single_command": 10,
+          "three_actions": 20}
+
+
+def compile_graph(world_path, out, quick):
+    extra = ["--rollouts", "20", "--chain", "10"] if quick else []
+    code = cli(["compile", str(world_path), "-o", str(out), "--quiet", "--seed", "1", *extra])
+    if code != 0:
+        raise SystemExit(f"compile failed ({code})")
+    return load_graph(out)
+
+
+def run_scenarios(graph, world, cs, scenarios, trials, seed):
+    doc = graph.document
+    out, pictures = {}, {}
+    for si, (name, (moves, explore)) in enumerate(scenarios.items()):
+        kids = np.random.SeedSequence([seed, si]).spawn(trials[name])
+        rows = []
+        for kid in kids:
+            tr = simulate_trace(world, cs, moves, seed=int(kid.generate_state(1)[0]),
+                                graph_doc=doc, rest_time=0.5, explore=explore)
+            res = Observer(graph, action=moves[0][0]).run(tr["t"], tr["position"], tr["force"],
+                                                          actions=tr["action"])
+            sc = score_trial(doc, tr, res)
+            cf = Observer(graph, action=moves[0][0], context_free=True).run(
+                tr["t"], tr["position"], tr["force"], actions=tr["action"])
+            sc_cf = score_trial(doc, tr, cf)
+            rows.append({"accuracy": sc["correct"] / sc["samples"],
+                         "context_free_accuracy": sc_cf["correct"] / sc_cf["samples"],
+                         "context_free_final_node_correct": sc_cf["final"],
+                         "final_node_correct": sc["final"],
+                         "sequence_correct": sc["sequence_correct"],
+                         "true_sequence": sc["true_sequence"],
+                         "observed_sequence": sc["observed_sequence"],
+                         "samples": sc["samples"], "delays_s": sc["delays"],
+                         "missed_changes": sc["missed"]})
+            pictures.setdefault(name, (moves[-1][0], tr, res))
+        n = sum(r["samples"] for r in rows)
+        out[name] = {"actions": [list(m) for m in moves],
+                     "explore": list(explore) if explore else None,
+                     "trials": len(rows),
+                     "sequences_correct": sum(r["sequence_correct"] for r in rows),
+                     "final_node_correct": sum(r["final_node_correct"] for r in rows),
+                     "accuracy": sum(r["accuracy"] * r["samples"] for r in rows) / n,
+                     "context_free_accuracy": sum(r["context_free_accuracy"] * r["samples"]
+                                                  for r in rows) / n,
+                     "context_free_final_node_correct": sum(
+                         r["context_free_final_node_correct"] for r in rows),
+                     "per_trial": rows}
+    return out, pictures
+
+
+def main(argv=None):
+    args = parse_args(__doc__.splitlines()[0], argv, graph=True)
+    world_path = bundled_world_paths()["guarded-corner"]
+    world = load_world(world_path)
+    if args.graph:
+        graph = load_graph(args.graph)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            graph = compile_graph(world_path, Path(tmp) / "guarded-corner.graph.json",
+                                  args.quick)
+    cs = compute_cspace(world)
+    trials = {k: (2 if args.quick else v) for k, v in TRIALS.items()}
+    scen = SCENARIOS if not args.quick else {k: SCENARIOS[k] for k in
+                                             ("move_until_contact", "three_actions")}
+    out, pictures = run_scenarios(graph, world, cs, scen, trials, args.seed)
+    for name, typical in pictures.items():
+        plot_trial(typical, str(args.out_dir / f"guarded_moves_{name}.png"))
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    names = list(out)
+    ax.bar(range(len(names)), [out[n]["sequences_correct"] / out[n]["trials"] for n in names],
+           label="sequence right")
+    ax.plot(range(len(names)), [out[n]["accuracy"] for n in names], "ko", label="samples right")
+    ax.plot(range(len(names)), [out[n]["context_free_accuracy"] for n in names], "rx",
+            label="samples right, context-free")
+    ax.set_xticks(range(len(names)))
+    ax.set_xticklabels([n.replace("_", "\n") for n in names], fontsize=7)
+    ax.set_ylim(0, 1.05)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_title("guarded moves on the guarded corner (§9.1)")
+    fig.tight_layout()
+    write_result(args, "guarded_moves", {"graph_nodes": len(graph.document["nodes"]),
+                                         "scenarios": out,
+                                         "trial_pictures": {n: f"guarded_moves_{n}.png"
+                                                            for n in pictures}}, fig)
+
+
+if __name__ == "__main__":
+    main()
