@@ -318,13 +318,13 @@ def cmd_evaluate(args):
         report, typical = evaluate_graph(graph, world, cs, args.trials, seed=args.seed,
                                          actions=args.action, context_free=args.context_free,
                                          duration=args.duration, progress=prog)
-    text = json.dumps(report, indent=1) + "\n"
+    from featuregraph.geometry.formats import validate_document
     if args.output:
         picture = str(Path(args.output).with_suffix(".png"))
         plot_trial(typical, picture)
         report["picture"] = picture
-        text = json.dumps(report, indent=1) + "\n"
-    _emit(text, args.output)
+    validate_document(report, "evaluation", args.output or "(stdout)")
+    _emit(json.dumps(report, indent=1) + "\n", args.output)
     return 0
 
 

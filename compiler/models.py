@@ -31,10 +31,14 @@ import numpy as np
 
 __all__ = ["ModelTable", "constraint_model", "velocity_model", "hf_models",
            "block_log_energy_var",
-           "obstacle_centroid", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR"]
+           "obstacle_centroid", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR",
+           "STATIONARY_MEAN_STD", "MOVING_MEAN_STD"]
 
 #: E[log |z|] for a standard normal z: -(Euler gamma + log 2) / 2.
 LOG_ABS_NORMAL_MEAN = -(0.5772156649015329 + math.log(2.0)) / 2.0
+#: Prior standard deviations of the high-frequency models' means (log-energy).
+STATIONARY_MEAN_STD = 0.1
+MOVING_MEAN_STD = 0.5
 #: Var[log |z|] for a standard normal z: pi^2 / 8.
 LOG_ABS_NORMAL_VAR = math.pi ** 2 / 8.0
 #: Samples averaged per block of the log-energy signal (§7.1).
@@ -224,6 +228,11 @@ def hf_models(world) -> dict:
     vibration energy: by 2 in free space and 4 in contact (+log 2, +log 4 in the
     log domain); an impact's trailing edge starts 3 above the stationary level and
     decays linearly back over 20 ms at the 250 Hz rate of §7.1.
+
+    ``mean_std`` is the prior standard deviation of each model's mean (the
+    observer re-estimates it, §7.3): the stationary level is the sensor's own
+    noise, known to :data:`STATIONARY_MEAN_STD`; the motion levels vary with
+    the speed (eq. 4.40) and the surface, :data:`MOVING_MEAN_STD`.
     """
     fs = world.sensor["force_sigma"]
     fs = float(np.mean(fs)) if isinstance(fs, list) else float(fs)
@@ -234,15 +243,15 @@ def hf_models(world) -> dict:
     decay_samples = 0.020 * 250.0
     return {
         "stationary": {**base, "type": "stationary", "mean": _r(mu0), "ar": [0.0],
-                       "noise_var": _r(var)},
+                       "noise_var": _r(var), "mean_std": STATIONARY_MEAN_STD},
         "moving-free": {**base, "type": "moving-free", "mean": _r(mu0 + math.log(2.0)),
-                        "ar": [0.0], "noise_var": _r(var)},
+                        "ar": [0.0], "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
         "moving-contact": {**base, "type": "moving-contact",
                            "mean": _r(mu0 + math.log(4.0)), "ar": [0.0],
-                           "noise_var": _r(var)},
+                           "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
         "impact": {**base, "type": "impact", "model": "linear-decay",
                    "mean": _r(mu0 + 3.0), "slope": _r(-3.0 / decay_samples),
-                   "duration_s": 0.020, "noise_var": _r(var)},
+                   "duration_s": 0.020, "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
     }
 
 

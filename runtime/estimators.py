@@ -41,7 +41,7 @@ from .kalman import LOG_2PI, ARFilter, SqrtKalman, TrendFilter
 __all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "HF_PRIOR_STD"]
 
 #: Prior standard deviation of the high-frequency models' mean and AR
-#: coefficients (the graph's defaults carry no covariance).
+#: coefficients where the graph's model gives none (its ``mean_std``).
 HF_PRIOR_STD = (0.5, 0.3)
 
 
@@ -217,14 +217,15 @@ class NodeEstimator:
         self.hf = []
         for _ in range(dims if "hf" in kinds else 0):
             if hm.get("model") == "linear-decay":
-                S = np.diag([HF_PRIOR_STD[0], 0.1 * abs(hm.get("slope", 0.1)) + 1e-3])
+                S = np.diag([hm.get("mean_std", HF_PRIOR_STD[0]),
+                             0.1 * abs(hm.get("slope", 0.1)) + 1e-3])
                 self.hf.append(TrendFilter([hm["mean"], hm.get("slope", 0.0)], S,
                                            hm["noise_var"]))
             else:
                 p = int(hm.get("ar_order", 0))
                 theta = [hm["mean"] * (1.0 - sum(hm.get("ar", [0.0] * p)))] + \
                     list(hm.get("ar", [0.0] * p))
-                S = np.diag([HF_PRIOR_STD[0]] + [HF_PRIOR_STD[1]] * p)
+                S = np.diag([hm.get("mean_std", HF_PRIOR_STD[0])] + [HF_PRIOR_STD[1]] * p)
                 self.hf.append(ARFilter(p, theta, S, hm["noise_var"]))
         self._fvar = noise.force ** 2
         self._vvar = noise.velocity ** 2

@@ -144,8 +144,15 @@ def test_evaluate_cli_report_and_picture(tmp_path, capsys):
     assert main(["evaluate", str(g), "--trials", "2", "--context-free", "-o", str(rep),
                  "--quiet"]) == 0
     import json
+
+    from featuregraph.geometry.formats import schema_problems
     d = json.loads(rep.read_text())
+    assert schema_problems(d, "evaluation", str(rep)) == []
     assert d["trials"] == 4 and 0.0 <= d["accuracy"] <= 1.0
+    # exact-node accuracy is a lower bound of the model-level ones
+    assert d["accuracy"] <= d["accuracy_up_to_equal_models"] <= 1.0
+    assert all(d["accuracy_up_to_equal_models"] <= v + 1e-12
+               for v in d["accuracy_by_model"].values())
     assert d["accuracy"] > 0.8
     assert set(d["per_action"]) == {"down", "right"}
     assert set(d["confusion_by_kind"]) == {"free", "contact", "impact"}

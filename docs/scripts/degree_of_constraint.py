@@ -27,7 +27,9 @@ def main(argv=None):
     args = parse_args(__doc__.splitlines()[0], argv)
     rng = np.random.default_rng(args.seed)
     blocks = 20 if args.quick else 400
-    conf = {"true_velocity": np.zeros((4, 4)), "differenced_velocity": np.zeros((4, 4))}
+    conf = {"true_velocity": np.zeros((4, 4)), "differenced_velocity": np.zeros((4, 4)),
+            "differenced_velocity_50": np.zeros((4, 4)),
+            "differenced_velocity_100": np.zeros((4, 4))}
     for k in range(4):
         for _ in range(blocks):
             b = constraint_block(rng, k, n=25, position_sigma=SX, force_sigma=SW,
@@ -37,8 +39,14 @@ def main(argv=None):
                                   ("differenced_velocity", span_velocity(X), MIN_SPEED)):
                 conf[name][k, degree_of_constraint(X, W, SX, SW, velocity=V,
                                                    min_speed=gate)[0]] += 1
+            for n in (50, 100):
+                b = constraint_block(rng, k, n=n, position_sigma=SX, force_sigma=SW,
+                                     tremor_correlation=TREMOR_RHO)
+                conf[f"differenced_velocity_{n}"][k, degree_of_constraint(
+                    b["position"], b["force"], SX, SW, velocity=span_velocity(b["position"]),
+                    min_speed=MIN_SPEED)[0]] += 1
     out = {}
-    fig, ax = plt.subplots(1, 2, figsize=(9, 4))
+    fig, ax = plt.subplots(1, 4, figsize=(16, 4))
     for a_, (name, C) in zip(ax, conf.items()):
         C = C / blocks
         out[name] = {"confusion": C.round(4).tolist(), "diagonal": np.diag(C).round(4).tolist(),
@@ -50,7 +58,8 @@ def main(argv=None):
                         color="w" if C[i, j] > 0.5 else "k")
         a_.set_xlabel("chosen number of constraints")
         a_.set_ylabel("true number of constraints")
-        a_.set_title(name.replace("_", " "))
+        a_.set_title(name.replace("_", " ") + ("" if name[-1].isdigit() else " 25") +
+                     " samples", fontsize=9)
     fig.tight_layout()
     write_result(args, "degree_of_constraint", {"blocks_per_class": blocks, "block_samples": 25,
                                                 "velocity_span": SPAN, "thesis": THESIS,

@@ -88,9 +88,14 @@ def main(argv=None):
                                   "median_relative_position": float(np.median(e["position"]))})
     fig, ax = plt.subplots(2, 2, figsize=(11, 8))
     for r, key in enumerate(("B", "BB")):
-        x = [row["length_x_snr"] for row in rows[key]]
-        ax[r, 0].loglog(x, [row["median_angle_deg"] for row in rows[key]], "o", ms=4)
-        ax[r, 1].loglog(x, [row["median_relative_position"] for row in rows[key]], "o", ms=4)
+        for L in lengths:
+            sel = [row for row in rows[key] if row["length"] == L]
+            x = [row["length_x_snr"] for row in sel]
+            ax[r, 0].loglog(x, [row["median_angle_deg"] for row in sel], "o-", ms=4,
+                            label=f"length {L:g}")
+            ax[r, 1].loglog(x, [row["median_relative_position"] for row in sel], "o-", ms=4,
+                            label=f"length {L:g}")
+        ax[r, 0].legend(fontsize=6)
         ax[r, 0].set_ylabel("angular error (deg, median)")
         ax[r, 1].set_ylabel("relative position error (median)")
         for a_ in ax[r]:
