@@ -23,6 +23,10 @@ Keys:
                              10 % of the way to the end (flat: near 0)
   ph_vs_river_throughput     samples/s of featuregraph's Page-Hinkley / river's
                              drift.PageHinkley on the same stream (river optional)
+  simulate_realtime_factor   simulated trace seconds / wall time of ``simulate`` (the
+                             virtual fingertip with graph labels) per world: the maze's
+                             a8 (pymunk) and the guarded corner's combined (quasi-static)
+  total_seconds              wall time of the whole run (--quick: goal < 120)
 Ratios are measured within one run; compare them, not seconds.
 """
 
@@ -183,10 +187,26 @@ def _ph_vs_river(n=200_000):
             "ph_vs_river_throughput": ours / theirs}
 
 
+def _simulate_rates(quick):
+    """Simulated seconds per wall second of labelled traces (graph labels)."""
+    from featuregraph.projection.sensing import simulate_trace
+    out = {}
+    for name, action in (("gearshift-maze", "a8"), ("guarded-corner", "combined")):
+        world = load_world(bundled_world_paths()[name])
+        cs = compute_cspace(world)
+        doc = build_graph_document(world, cs)
+        t0 = time.perf_counter()
+        tr = simulate_trace(world, cs, [(action, 0.0)], seed=0, graph_doc=doc,
+                            duration=5.0 if quick else 20.0)
+        out[name] = float(tr["t"][-1] / (time.perf_counter() - t0))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args(argv)
+    start = time.perf_counter()
     n = 20 if args.quick else 60
     paths = bundled_world_paths()
     out = {"quick": args.quick}
@@ -203,6 +223,7 @@ def main(argv=None):
     out["quasistatic_steps_per_s"] = _quasistatic_rate(5 if args.quick else 20)
     out.update(_observer_benchmarks(args.quick))
     out.update(_ph_vs_river())
+    out["simulate_realtime_factor"] = _simulate_rates(args.quick)
     out["compile"] = {}
     out["cspace"] = {}
     chain, cells = (5, 32) if args.quick else (20, 64)
@@ -224,6 +245,7 @@ def main(argv=None):
             "action_edges": sum(e["kind"] == "action" for e in doc["edges"]),
             "free_partitions": sum(1 for nd in doc["nodes"] if nd.get("action")) // 2,
             "seconds": t2 - t0}
+    out["total_seconds"] = time.perf_counter() - start
     print(json.dumps(out, indent=1))
 
 

@@ -327,13 +327,16 @@ def constraint_block(rng, k, n=25, d=3, position_sigma=1e-5, force_sigma=0.0026,
 
 
 def polygon_contact_block(rng, contacts, n=100, rotation_limit=0.3, step=1.0,
-                          snr=None, push=(1.0, 0.3)):
+                          snr=None, push=(1.0, 0.3), rotational_stiffness=1.0):
     """Twists and wrenches of a planar body held in type B contacts (§8.1.3.5).
 
-    A desired motion - a random walk of translational steps of length ``step``
-    and rotations kept within ``+-rotation_limit`` radians - is turned into the
-    motion that minimises the energy ``|t - t_d|^2`` subject to the contacts
-    (its projection on their tangent space), and the contact wrench is a positive
+    A desired motion - per sample a translational step of length ``step`` in a
+    random direction and a rotation step of ``2 rotation_limit / sqrt(n)``
+    standard deviation, reflected to stay within ``+-rotation_limit`` radians
+    (so the walk spans the range) - is turned into the
+    motion that minimises the energy ``(t - t_d)^T K (t - t_d)``, ``K = diag(1, 1,
+    rotational_stiffness)``, subject to the contacts (its K-orthogonal projection
+    on their tangent space), and the contact wrench is a positive
     push ``N(push)`` along every cotangent (eq. 8.36).  With ``snr``, white noise is
     added as in the thesis: to the translational twist along each contact's
     normal and to the force along each contact's edge, with standard deviation
@@ -355,23 +358,30 @@ def polygon_contact_block(rng, contacts, n=100, rotation_limit=0.3, step=1.0,
     from featuregraph.runtime.constraint_mle import type_b_cotangent
     theta = 0.0
     th, tw, wr, Ys = [], [], [], []
+    Kinv = np.array([1.0, 1.0, 1.0 / rotational_stiffness])
+    rot_step = 2.0 * rotation_limit / math.sqrt(n)      # a walk that spans the range
     for _ in range(n):
         Y = np.array([type_b_cotangent(f, p, theta) for f, p in contacts])     # (k, 3)
         a = rng.uniform(0.0, 2.0 * math.pi)
         td = np.array([step * math.cos(a), step * math.sin(a),
-                       rng.uniform(-rotation_limit, rotation_limit) * 0.2])
-        # energy-minimising motion on the contacts: remove the cotangent part
-        Q, _ = np.linalg.qr(Y.T)
-        t = td - Q @ (Q.T @ td)
+                       rot_step * rng.standard_normal()])
+        for _flip in range(2):
+            # energy-minimising motion on the contacts: min (t-td)^T K (t-td), Y t = 0
+            A = (Y * Kinv[None, :]) @ Y.T
+            t = td - Kinv * (Y.T @ np.linalg.solve(A, Y @ td))
+            if abs(theta + t[2]) <= rotation_limit:
+                break
+            td[2] = -td[2]                               # reflect at the range's ends
+        else:
+            # the translation alone turns it out of range: shorten the step (a
+            # scaled tangent motion is still a tangent motion)
+            t = t * max(0.0, (math.copysign(rotation_limit, t[2]) - theta) / t[2])
         lam = push[0] + push[1] * np.abs(rng.standard_normal(len(contacts)))
         th.append(theta)
         tw.append(t)
         wr.append(lam @ Y)
         Ys.append(Y)
-        h = 0.1
-        if abs(theta + h * t[2]) > rotation_limit:
-            h = -h
-        theta += h * t[2]
+        theta += t[2]
     th, tw, wr = np.array(th), np.array(tw), np.array(wr)
     s_t = s_w = 0.0
     if snr is not None:

@@ -35,6 +35,8 @@ from featuregraph.runtime.changedetect import (PageHinkley, cusum_arl, mean_incr
 SNRS = (0.5, 1.0, 1.5, 2.0)
 #: The false-alarm time of the thesis's comparison (Fig 6.4: one every 6e6 samples).
 TARGET_TF = 6.0e6
+#: Run lengths above 10^12 are past the double-precision chains' resolution.
+MAX_LOG10_TF = 12.0
 
 
 def ph_arl(s, h, changed):
@@ -115,6 +117,9 @@ def main(argv=None):
         lp = [{"a": float(a), "t_d": lowpass_arl(a, s, True),
                "log10_t_f": math.log10(lowpass_arl(a, s, False)),
                "rise_time": math.log(0.5) / math.log(a)} for a in As]
+        # beyond ~1e12 samples the chain's solve has no digits left
+        lp = [p for p in lp if p["log10_t_f"] < MAX_LOG10_TF]
+        ph = [p for p in ph if p["log10_t_f"] < MAX_LOG10_TF]
         roc[str(s)] = {"page_hinkley": ph, "lowpass": lp}
 
     # equal false-alarm time: the thesis's 6e6 samples

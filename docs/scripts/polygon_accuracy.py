@@ -2,8 +2,9 @@
 §8.1.3.5, Figs 8.4 and 8.5).
 
 As the thesis's experiment: a desired random motion (unit translational steps,
-rotation within +-0.3 rad) is turned into the energy-minimising motion on the
-contacts, the contact wrench pushes along the cotangents, and noise is added to
+a rotation walk spanning +-0.3 rad) is turned into the energy-minimising motion
+on the contacts (rotational stiffness ``L^2``: turning costs what moving the
+contact vertex does, so the rotation spans the range at every length), the contact wrench pushes along the cotangents, and noise is added to
 the twist along the cotangents and to the wrench along the tangents
 (:func:`featuregraph.projection.sensing.polygon_contact_block`, 100 samples).
 The thesis set the noise to the signal's variance times a factor (0.707 ... 1e-4);
@@ -64,7 +65,8 @@ def main(argv=None):
                 phi = rng.uniform(-math.pi, math.pi)
                 a = rng.uniform(0, 2 * math.pi)
                 p = L * np.array([math.cos(a), math.sin(a)])
-                b = polygon_contact_block(rng, [(phi, p)], n=100, snr=snr)
+                b = polygon_contact_block(rng, [(phi, p)], n=100, snr=snr,
+                                          rotational_stiffness=L * L)
                 ph, pe = estimate_type_b(b["theta"], b["twist"], b["wrench"],
                                          b["sigma_twist"], b["sigma_wrench"])
                 d = math.atan2(math.sin(ph - phi), math.cos(ph - phi))
@@ -73,7 +75,8 @@ def main(argv=None):
                 a2 = rng.uniform(0, 2 * math.pi)
                 q = L * np.array([math.cos(a2), math.sin(a2)])
                 cont = [(phi, p), (phi + math.pi / 2, q)]
-                b = polygon_contact_block(rng, cont, n=100, snr=snr)
+                b = polygon_contact_block(rng, cont, n=100, snr=snr,
+                                          rotational_stiffness=L * L)
                 J = estimate_bb_tableau(b["theta"], b["twist"], b["wrench"],
                                         b["sigma_twist"], b["sigma_wrench"])
                 JT = true_tableau(cont)
