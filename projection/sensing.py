@@ -195,6 +195,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     prev_manifold, impact_until, entry_pose = None, -1.0, None
     rest = 0
     ntr = 3 if world.dimension == 3 else 2
+    body_radius = float(np.max(np.linalg.norm(np.asarray(world.moving.vertices), axis=1))) \
+        if world.rotating else 0.0
     if explore is not None:
         w_exp = 2.0 * math.pi * hz * np.asarray(EXPLORE_RATIOS[:ntr])
         b_exp = np.asarray(world.damping, float)[:ntr] * amp * w_exp
@@ -219,6 +221,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         keys = lab.touching(sim.label_obstacles, pose) if (in_contact or k == 0) else set()
         mid = lab.manifold_of(keys, pose)
         speed = float(np.linalg.norm(v[:3 if world.dimension == 3 else 2]))
+        if world.rotating:
+            speed += abs(float(v[2])) * body_radius      # turning counts as motion
         ref = speeds[ai] if speeds[ai] > 0 else vmax_ref
         moving = speed > 1e-3 * ref
         # vibration: variance grows with the speed squared (eq. 4.40)

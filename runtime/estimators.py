@@ -196,7 +196,8 @@ class NodeEstimator:
     """
 
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
-                 "hf_kind", "ncons", "_fvar", "_vvar", "use_constraint", "use_velocity")
+                 "hf_kind", "ncons", "_fvar", "_vvar", "use_constraint", "use_velocity",
+                 "stop_llr")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -229,6 +230,7 @@ class NodeEstimator:
                 self.hf.append(ARFilter(p, theta, S, hm["noise_var"]))
         self._fvar = noise.force ** 2
         self._vvar = noise.velocity ** 2
+        self.stop_llr = 0.0
 
     def update(self, x, f, v, hf):
         """One conditioned sample.
@@ -241,8 +243,14 @@ class NodeEstimator:
             Sum of squared normalised innovations (for change detection).
         m : int
             Their number (degrees of freedom of ``z``).
+
+        Also sets :attr:`stop_llr`: for a moving node, the log-likelihood ratio of
+        the fixed velocity model to the moving one at this sample (0 otherwise) -
+        the uniform moving model has no innovations, so a body coming to rest
+        shows only in this ratio.
         """
         ll, z, m = 0.0, 0.0, 0
+        self.stop_llr = 0.0
         has_v = bool(np.all(np.isfinite(v)))
         normals = []
         for comp in self.components:
@@ -289,11 +297,12 @@ class NodeEstimator:
             m += d
         elif has_v:
             vmax = self.noise.v_max
-            if np.all(np.abs(v) <= vmax):
-                ll += -d * math.log(2.0 * vmax)
-            else:
-                ll += -d * math.log(2.0 * vmax) - 0.5 * float(
-                    np.sum((np.abs(v) - vmax).clip(0) ** 2)) / self._vvar
+            lm = -d * math.log(2.0 * vmax)
+            if not np.all(np.abs(v) <= vmax):
+                lm -= 0.5 * float(np.sum((np.abs(v) - vmax).clip(0) ** 2)) / self._vvar
+            ll += lm
+            self.stop_llr = -0.5 * (d * (LOG_2PI + math.log(self._vvar)) +
+                                    float(v @ v) / self._vvar) - lm
         # high frequency, one filter per force channel
         for k, filt in enumerate(self.hf):
             y = hf[k]

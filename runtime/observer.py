@@ -11,7 +11,10 @@ its log-likelihood is the sum of its estimators' log-likelihood increments
 2. updates every path's estimators with each conditioned sample and runs a
    Page-Hinkley test (covariance change ``q``, threshold ``T^2``) on its
    normalised innovations;
-3. when a path's test alarms, spawns a path for every successor the current
+3. when a path's test alarms - or, for a moving node, a Page-Hinkley test on
+   the log-likelihood ratio of the fixed to the moving velocity model (the
+   uniform moving model has no innovations to tell that the body stopped) -
+   spawns a path for every successor the current
    action's edges allow (and a self-restart with new parameters), starting at
    the estimated change time with the spawning path's log-likelihood there,
    keeps the best path per (node, start time) and replays the buffered
@@ -39,7 +42,7 @@ import numpy as np
 from featuregraph.geometry.errors import ParameterValueError
 from featuregraph.geometry.world import trace_columns
 
-from .changedetect import VarianceChangeDetector
+from .changedetect import PageHinkley, VarianceChangeDetector
 from .estimators import NodeEstimator, SensorNoise
 from .signals import Conditioner
 
@@ -70,6 +73,8 @@ class Path:
     ll_start: float
     history: deque = field(default_factory=deque)
     mismatch: int = 0
+    stopper: PageHinkley = None
+    stop_base: int = 0
 
     def ll_before(self, k):
         """The path's log-likelihood before sample ``k`` (k >= start)."""
@@ -213,7 +218,8 @@ class Observer:
         est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims,
                             self.model_kinds)
         det = VarianceChangeDetector(self.threshold, self.q)
-        return Path(node, start, ll, est, det, start, ll)
+        stop = None if est.fixed else PageHinkley(self.threshold)
+        return Path(node, start, ll, est, det, start, ll, stopper=stop, stop_base=start)
 
     def _init_paths(self, dist, start, base_ll):
         items = sorted(dist.items(), key=lambda kv: (-kv[1], kv[0]))
@@ -292,9 +298,16 @@ class Observer:
             p.history.append((k, p.ll))
             p.mismatch = p.mismatch + 1 if m and z / m > self.reset_level else 0
             all_mismatch &= p.mismatch >= self.reset_samples
+            stopped = p.stopper is not None and p.stopper.update(p.estimator.stop_llr)
             if p.detector.update(z, m) and m and not self.exhaustive:
                 r = p.det_base + p.detector.change_index
                 r = max(r, p.start + 1)
+                spawned.append((p, min(r, k)))
+            elif stopped and not self.exhaustive:
+                # the fixed model explains the velocity better: the body may have
+                # stopped (a CUSUM on the two velocity models' likelihood ratio)
+                r = max(p.stop_base + p.stopper.change_index, p.start + 1)
+                p.stopper.reset_statistic()
                 spawned.append((p, min(r, k)))
         if spawned:
             self._branch(spawned, k)
@@ -336,6 +349,8 @@ class Observer:
                     new.mismatch = new.mismatch + 1 if m and z / m > self.reset_level else 0
                     if new.detector.update(z, m):
                         new.detector.reset_statistic()    # no branching inside a replay
+                    if new.stopper is not None and new.stopper.update(new.estimator.stop_llr):
+                        new.stopper.reset_statistic()
                 self.paths.append(new)
                 index[key] = new
             p.detector.reset_statistic()
