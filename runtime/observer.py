@@ -191,7 +191,9 @@ class Observer:
     def successors(self, node, action=None):
         """Nodes a change may lead to from ``node`` under the action: its action
         edges (none where the action's rollouts came to rest for good), the path
-        edges where they never went, and through a missed impact its successors."""
+        edges where they never went, and the successors of pass-through nodes
+        (impacts, which can be missed, and corners the rollouts never rested in,
+        which a sliding body may cross within one sample), two levels deep."""
         action = self.action if action is None else action
         if self.context_free:
             return {n: 1.0 for n in self.nodes if n != node and self._allowed(n, action)}
@@ -202,12 +204,24 @@ class Observer:
             visited = node in self._stuck.get(action, {})
             out = {} if visited else self._succ.get(None, {}).get(node, {})
         out = dict(out)
-        # an impact can be missed: its own successors are one change away too
-        for t, p in list(out.items()):
-            if self.nodes[t]["kind"] == "impact":
+        # an impact can be missed, and a corner the action's rollouts only passed
+        # through (a 0-dimensional node they never rested in) may last no sample:
+        # the successors of such pass-through nodes are one change away too
+        stuck = self._stuck.get(action, {})
+        frontier = list(out.items())
+        for _depth in range(2):
+            nxt_frontier = []
+            for t, p in frontier:
+                nd = self.nodes[t]
+                if nd["kind"] != "impact" and not (nd.get("dimension") == 0 and
+                                                   t not in stuck):
+                    continue
                 nxt = self._succ.get(action, {}).get(t) or self._succ.get(None, {}).get(t, {})
                 for u, q in nxt.items():
-                    out.setdefault(u, p * q)
+                    if u not in out:
+                        out[u] = p * q
+                        nxt_frontier.append((u, p * q))
+            frontier = nxt_frontier
         return {t: p for t, p in out.items() if self._allowed(t, action) and t != node}
 
     def _allowed(self, node, action):
