@@ -58,6 +58,12 @@ class SensorNoise:
         Half-width of the moving velocity model's uniform box.
     friction_speed : float
         Speed above which the force is friction-compensated (eq. 8.29).
+    force_max : float
+        Largest contact force a normal may carry (the uniform range of the
+        normal forces, see :class:`NodeEstimator`); 0 leaves normal forces unscored.
+    friction : float
+        Coulomb coefficient (the static friction cone of fixed nodes, the sliding
+        friction of moving ones).
     """
 
     position: float
@@ -65,6 +71,8 @@ class SensorNoise:
     velocity: float
     v_max: float
     friction_speed: float
+    force_max: float = 0.0
+    friction: float = 0.0
 
 
 class _Component:
@@ -197,7 +205,7 @@ class NodeEstimator:
 
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
                  "hf_kind", "ncons", "_fvar", "_vvar", "use_constraint", "use_velocity",
-                 "stop_llr")
+                 "stop_llr", "_half_log_pvar", "_lam_max")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -230,6 +238,8 @@ class NodeEstimator:
                 self.hf.append(ARFilter(p, theta, S, hm["noise_var"]))
         self._fvar = noise.force ** 2
         self._vvar = noise.velocity ** 2
+        self._half_log_pvar = 0.5 * math.log(pos_var)
+        self._lam_max = noise.force_max / noise.force       # scaled
         self.stop_llr = 0.0
 
     def update(self, x, f, v, hf):
@@ -255,39 +265,22 @@ class NodeEstimator:
         normals = []
         for comp in self.components:
             nu, var, l_, n = comp.update(x)
-            ll += l_
+            # in units of the position noise (every hypothesis then scores its d
+            # constraint-side directions - positions along the normals, forces
+            # along the tangents - in the same units, as eq. 8.10-8.11 scale them)
+            ll += l_ + self._half_log_pvar
             z += nu * nu / var
             m += 1
             normals.append(n)
-        # force: zero in free space, only along the normals in contact
+        # force, in units of its noise: zero in free space, along the normals
+        # in contact (a compressive push of any size up to force_max: uniform, the
+        # unilateral constraint), the tangential part zero up to friction
         d = self.dims
-        if not self.use_constraint:
-            basis = np.zeros((d, 0))
-        elif self.null:
-            basis = np.eye(d)
-        elif self.ncons >= d:
-            basis = np.zeros((d, 0))
-        else:
-            N = np.array(normals).T if normals else np.zeros((d, 0))
-            basis = _complement(N, d)
-            speed = float(np.linalg.norm(v)) if has_v else 0.0
-            if basis.shape[1] and self.fixed:
-                # at rest static friction may take any value in its cone: the
-                # tangential force tells nothing
-                basis = np.zeros((d, 0))
-            elif basis.shape[1] and speed > self.noise.friction_speed:
-                # eq. 8.29: sliding friction acts along the velocity; drop that
-                # direction.  Slower than that the direction is noise, and a node
-                # that claims to slide while the body rests under a tangential
-                # load keeps the whole tangential force as its residual
-                u = v / speed
-                basis = _complement(np.column_stack([N, u]) if N.size else u[:, None], d)
-        if basis.shape[1]:
-            r = basis.T @ f
-            q = float(r @ r) / self._fvar
-            ll += -0.5 * (basis.shape[1] * (LOG_2PI + math.log(self._fvar)) + q)
-            z += q
-            m += basis.shape[1]
+        if self.use_constraint:
+            l_f, q = self._force_terms(f, v if has_v else None, normals)
+            ll += l_f
+            z += q[0]
+            m += q[1]
         # velocity (none until the conditioner has a full span of samples)
         has_v = has_v and self.use_velocity
         if has_v and self.fixed:
@@ -316,6 +309,62 @@ class NodeEstimator:
             z += nu * nu / var
             m += 1
         return ll, z, m
+
+    def _force_terms(self, f, v, normals):
+        """Log-likelihood of the force (scaled by its noise) and its innovation
+        energy and degrees of freedom.
+
+        * free space: every component is noise, ``N(0, 1)``;
+        * along each contact normal: the push ``lambda`` is uniform on
+          ``[0, L]`` (``L = force_max / sigma_f``), with a Gaussian tail below 0
+          (a contact cannot pull) - an Occam factor ``-log L`` per constraint,
+          so a hypothesis with an extra, untouched constraint no longer fits as
+          well as the truth;
+        * tangentially, at rest: static friction, uniform in ``[-mu L, mu L]``
+          per direction (tails outside); sliding faster than the friction speed:
+          the component along the velocity is friction, uniform in ``[-mu L, 0]``
+          (eq. 8.29's compensation with the cone's bound), the rest noise;
+          slower: the whole tangential force is noise.
+        """
+        d = self.dims
+        fs = f / self.noise.force
+        if self.null:
+            q = float(fs @ fs)
+            return -0.5 * (d * LOG_2PI + q), (q, d)
+        L = self._lam_max
+        mu = self.noise.friction
+        ll = 0.0
+        N = np.array(normals).T if normals else np.zeros((d, 0))
+        k = N.shape[1]
+        if k and L > 0:
+            if k <= d:
+                lam = np.linalg.lstsq(N, fs, rcond=None)[0]
+                ll += float(np.sum(-math.log(L) - 0.5 * np.minimum(lam, 0.0) ** 2 -
+                                   0.5 * np.maximum(lam - L, 0.0) ** 2))
+            else:
+                ll -= k * math.log(L)
+        if self.ncons >= d or k >= d:
+            return ll, (0.0, 0)
+        T = _complement(N, d)
+        speed = float(np.linalg.norm(v)) if v is not None else 0.0
+        if self.fixed:
+            if mu > 0 and L > 0:
+                r = T.T @ fs
+                ll += float(np.sum(-math.log(2.0 * mu * L) -
+                                   0.5 * np.maximum(np.abs(r) - mu * L, 0.0) ** 2))
+            return ll, (0.0, 0)
+        if speed > self.noise.friction_speed:
+            u = v / speed
+            fric = float(fs @ u)
+            if mu > 0 and L > 0:
+                ll += -math.log(mu * L) - 0.5 * max(fric, 0.0) ** 2 - \
+                    0.5 * max(-fric - mu * L, 0.0) ** 2
+            T = _complement(np.column_stack([N, u]) if k else u[:, None], d)
+        if not T.shape[1]:
+            return ll, (0.0, 0)
+        r = T.T @ fs
+        q = float(r @ r)
+        return ll - 0.5 * (T.shape[1] * LOG_2PI + q), (q, T.shape[1])
 
     def parameters(self):
         """The current estimates of the contact geometry (per component)."""

@@ -161,8 +161,15 @@ class Observer:
         damping = np.asarray(self.world["controller"]["damping"], float)
         speeds = [np.abs(np.asarray(a["force"], float) / damping) for a in self.world["actions"]]
         vmax = 2.0 * float(max((s.max() for s in speeds), default=0.0)) + 5 * nz["velocity"]
+        ntr = 3 if self.world.get("dimension") == 3 else 2
+        fmax = max((float(np.linalg.norm(np.asarray(a["force"], float)[:ntr]))
+                    for a in self.world["actions"]), default=0.0)
+        fr = self.world.get("friction", 0.0)
+        fr = max(fr.values()) if isinstance(fr, dict) else float(fr)
+        # a normal's push: up to three times the largest command (impacts ring over it)
         self.noise = SensorNoise(nz["position"], nz["force"], nz["velocity"], vmax,
-                                 friction_speed=3 * nz["velocity"])
+                                 friction_speed=3 * nz["velocity"],
+                                 force_max=3.0 * fmax + 5.0 * nz["force"], friction=fr)
         self.nodes = {n["id"]: n for n in doc["nodes"]}
         self.models = graph.models
         self._succ = {}

@@ -96,9 +96,20 @@ def test_observe_cli_writes_node_probabilities(graph, tmp_path):
     assert body[-1][1] == "F0.10+F1.6+F2.0|f"
     for r in body[::50]:
         assert abs(sum(float(x) for x in r[2:]) - 1.0) < 1e-4
-    # without the action column --action gives the one in force: under the single
-    # "combined" command the observer still ends in the corner, through its own edges
-    write_trace(trace, tr, with_action=False)
+
+def test_observe_cli_action_argument(graph, corner_graph, tmp_path):
+    """Without an action column --action gives the one in force: a simulated trace of
+    the single "combined" command (table, wall, corner) ends in the corner, through
+    the combined command's own edges."""
+    from featuregraph.projection.sensing import simulate_trace
+    world, cs, doc = corner_graph
+    _, gpath = graph
+    sim = simulate_trace(world, cs, [("combined", 0.0)], seed=2, graph_doc=doc, rest_time=0.5)
+    assert sim["label"][-1] == "F0.10+F1.6+F2.0|f"
+    trace = tmp_path / "t.csv"
+    write_trace(trace, {"t": sim["t"], "position": sim["position"], "force": sim["force"],
+                        "action": sim["action"], "label": sim["label"]}, with_action=False)
+    out = tmp_path / "p.csv"
     assert main(["observe", str(gpath), str(trace), "-o", str(out), "--quiet",
                  "--action", "combined"]) == 0
     rows = list(csv.reader(out.open()))
