@@ -40,6 +40,10 @@ from .kalman import LOG_2PI, ARFilter, SqrtKalman, TrendFilter
 
 __all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "HF_PRIOR_STD"]
 
+#: Conditioned samples a moving node keeps its last sliding direction while the
+#: measured speed is within the noise (0.1 s at 250 Hz).
+FRICTION_HOLD = 25
+
 #: Prior standard deviation of the high-frequency models' mean and AR
 #: coefficients where the graph's model gives none (its ``mean_std``).
 HF_PRIOR_STD = (0.5, 0.3)
@@ -205,7 +209,7 @@ class NodeEstimator:
 
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
                  "hf_kind", "ncons", "_fvar", "_vvar", "use_constraint", "use_velocity",
-                 "stop_llr", "_half_log_pvar", "_lam_max")
+                 "stop_llr", "_half_log_pvar", "_lam_max", "_last_u", "_u_age")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -241,6 +245,7 @@ class NodeEstimator:
         self._half_log_pvar = 0.5 * math.log(pos_var)
         self._lam_max = noise.force_max / noise.force       # scaled
         self.stop_llr = 0.0
+        self._last_u, self._u_age = None, 0
 
     def update(self, x, f, v, hf):
         """One conditioned sample.
@@ -323,8 +328,10 @@ class NodeEstimator:
         * tangentially, at rest: static friction, uniform in ``[-mu L, mu L]``
           per direction (tails outside); sliding faster than the friction speed:
           the component along the velocity is friction, uniform in ``[-mu L, 0]``
-          (eq. 8.29's compensation with the cone's bound), the rest noise;
-          slower: the whole tangential force is noise.
+          (eq. 8.29's compensation with the cone's bound), the rest noise; the
+          direction is held for :data:`FRICTION_HOLD` samples while the speed
+          dips into the noise; slower for longer: the whole tangential force is
+          noise.
         """
         d = self.dims
         fs = f / self.noise.force
@@ -346,15 +353,26 @@ class NodeEstimator:
         if self.ncons >= d or k >= d:
             return ll, (0.0, 0)
         T = _complement(N, d)
-        speed = float(np.linalg.norm(v)) if v is not None else 0.0
+        # the sliding direction: the velocity's tangential part (its normal part
+        # is noise, and would mix the normal push into the friction component)
+        vt = T @ (T.T @ v) if v is not None else None
+        speed = float(np.linalg.norm(vt)) if vt is not None else 0.0
+        u = None
+        if speed > self.noise.friction_speed:
+            u = vt / speed
+            self._last_u, self._u_age = u, 0
+        elif self._last_u is not None and self._u_age < FRICTION_HOLD:
+            # a speed dipping into the noise for a sample or two keeps the sliding
+            # direction (a body that really stopped is caught by the stop test)
+            u = self._last_u
+            self._u_age += 1
         if self.fixed:
             if mu > 0 and L > 0:
                 r = T.T @ fs
                 ll += float(np.sum(-math.log(2.0 * mu * L) -
                                    0.5 * np.maximum(np.abs(r) - mu * L, 0.0) ** 2))
             return ll, (0.0, 0)
-        if speed > self.noise.friction_speed:
-            u = v / speed
+        if u is not None:
             fric = float(fs @ u)
             if mu > 0 and L > 0:
                 ll += -math.log(mu * L) - 0.5 * max(fric, 0.0) ** 2 - \
