@@ -185,8 +185,9 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     n = int(math.ceil(duration * rate))
     Ad, Bd = _second_order(sensor.natural_hz, sensor.damping_ratio, dt)
     rng = np.random.default_rng(kid_noise)
-    fsig = float(np.sqrt(np.mean(np.square(world.sensor["force_sigma"]))))
-    psig = float(np.sqrt(np.mean(np.square(world.sensor["position_sigma"]))))
+    # per coordinate (a rotating polygon's torque and angle have their own)
+    fsig = np.broadcast_to(np.asarray(world.sensor["force_sigma"], float), (dims,)).copy()
+    psig = np.broadcast_to(np.asarray(world.sensor["position_sigma"], float), (dims,)).copy()
     labels_g = _GraphLabels(graph_doc) if graph_doc else None
     mdim = {m.id: m.dimension for m in cs.manifolds}
     state = np.zeros((2, dims))                 # sensor spring state per channel

@@ -10,12 +10,18 @@ eq. 6.6-6.10; a node's log-likelihood is the sum over its three models).
   ``|(x - p) x u| - r``; rotating polygons' type A and B (below).  The parameters
   are estimated recursively by a
   linearised square-root Kalman filter (:class:`~featuregraph.runtime.kalman.SqrtKalman`),
-  so a contacted object's pose comes out of the estimate (§9.1.3).  The
-  contact force must lie in the span of the contact normals: for a moving
-  node its tangential part after the friction compensation of eq. 8.29 (the
-  component along the velocity removed) is a zero-mean residual; for a fixed
-  node static friction may take any value in its cone and the tangential force
-  is not scored; in free space the whole force is.
+  so a contacted object's pose comes out of the estimate (§9.1.3).  Every
+  hypothesis scores its constraint-side residuals in units of their noise
+  (positions along the normals, forces along the tangents: eq. 8.10-8.11's
+  scaling), so hypotheses with different numbers of constraints compare
+  fairly.  The contact force: each normal's push is uniform up to the largest
+  force a contact may carry, with a Gaussian tail for pulls (the constraint is
+  unilateral; the uniform density is an Occam factor per constraint, so an
+  untouched extra constraint never fits as well as the truth); tangentially a
+  fixed node's static friction is uniform within the friction cone, a sliding
+  node's component along the (tangential) velocity is sliding friction,
+  uniform up to the cone, and the rest is a zero-mean residual (eq. 8.29's
+  compensation); in free space the whole force is noise.
 * **Velocity** (§9.1.1): *fixed* is ``N(0, sigma_v^2 I)`` with ``sigma_v`` from the
   sensor and the conditioning filter; *moving* is uniform on ``|v_i| <= v_max``.
 * **High frequency** (§7.1): per force channel, an AR(p)-with-mean filter of the
@@ -55,11 +61,11 @@ class SensorNoise:
 
     Attributes
     ----------
-    position, force, velocity : float
-        Standard deviations after conditioning (see
-        :meth:`featuregraph.runtime.signals.Conditioner.noise`).
-    v_max : float
-        Half-width of the moving velocity model's uniform box.
+    position, force, velocity : float or (d,) array
+        Standard deviations after conditioning, per coordinate or one for all
+        (see :meth:`featuregraph.runtime.signals.Conditioner.noise`).
+    v_max : float or (d,) array
+        Half-widths of the moving velocity model's uniform box.
     friction_speed : float
         Speed above which the force is friction-compensated (eq. 8.29).
     force_max : float
@@ -70,10 +76,10 @@ class SensorNoise:
         friction of moving ones).
     """
 
-    position: float
-    force: float
-    velocity: float
-    v_max: float
+    position: object
+    force: object
+    velocity: object
+    v_max: object
     friction_speed: float
     force_max: float = 0.0
     friction: float = 0.0
@@ -82,7 +88,7 @@ class SensorNoise:
 class _Component:
     """One contact constraint with a linearised Kalman estimate of its geometry."""
 
-    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0")
+    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar")
 
     def __init__(self, comp, pos_var):
         t = comp["type"]
@@ -122,10 +128,13 @@ class _Component:
         w, V = np.linalg.eigh(0.5 * (cov + cov.T))
         S = V * np.sqrt(np.maximum(w, 0.0))[None, :]
         self.g = g
-        self.kf = SqrtKalman(g, S, pos_var)
+        # the position noise per coordinate (a scalar: the same for all)
+        self.pvar = np.atleast_1d(np.asarray(pos_var, float))
+        self.kf = SqrtKalman(g, S, float(np.mean(self.pvar)))
 
     def residual(self, x):
-        """c(x; g) and its gradients with respect to g and to x."""
+        """c(x; g) and its gradients with respect to g and to x (the latter not
+        normalised: for a rotating polygon it mixes length and angle)."""
         g = self.kf.theta
         t = self.kind
         if t == "line":
@@ -148,7 +157,7 @@ class _Component:
             st, ct = math.sin(th), math.cos(th)
             val = float(n @ x[:2]) + a1 * st + a2 * ct - d
             grad_x = np.array([n[0], n[1], a1 * ct - a2 * st])
-            return val, np.array([float(dn @ x[:2]), -1.0, st, ct]), _unit(grad_x)
+            return val, np.array([float(dn @ x[:2]), -1.0, st, ct]), grad_x
         if t == "A":
             th = float(x[2])
             ct, st = math.cos(th), math.sin(th)
@@ -157,7 +166,7 @@ class _Component:
             val = float(Rm @ rel) - self.radius
             # d/dtheta of (R m).rel: (X R m).rel
             dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
-            return val, Rm.copy(), _unit(np.array([-Rm[0], -Rm[1], dth]))
+            return val, Rm.copy(), np.array([-Rm[0], -Rm[1], dth])
         if t in ("circle", "point", "sphere"):
             r = x - g
             L = float(np.linalg.norm(r)) or 1e-300
@@ -170,11 +179,17 @@ class _Component:
         return L - self.radius, -u, u
 
     def update(self, x):
-        """Update with one position; (innovation, variance, log-lik, normal)."""
+        """Update with one position; (innovation, variance, log-likelihood in
+        units of the residual's position noise, gradient with respect to x)."""
         c, J, n = self.residual(x)
+        # the residual's noise: the positions' noise through the gradient
+        r = float(np.sum(n * n * self.pvar)) if self.pvar.size > 1 else \
+            float(self.pvar[0] * (n @ n))
+        self.kf.noise_var = r
         # linearised: 0 = c + J (g - g_hat) + noise  ->  y = J g_hat - c, psi = J
         nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
-        return nu, var, ll, n
+        # dimensionless (every hypothesis's residuals in units of their noise)
+        return nu, var, ll + 0.5 * math.log(r), n
 
 
 def constraint_components(model):
@@ -208,8 +223,9 @@ class NodeEstimator:
     """
 
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
-                 "hf_kind", "ncons", "_fvar", "_vvar", "use_constraint", "use_velocity",
-                 "stop_llr", "_half_log_pvar", "_lam_max", "_last_u", "_u_age")
+                 "hf_kind", "ncons", "_vvar", "use_constraint", "use_velocity",
+                 "stop_llr", "_fsig", "_vmax", "_lam_max", "_last_u", "_u_age",
+                 "_log_vvar")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -219,7 +235,7 @@ class NodeEstimator:
         cm = models[node["models"]["constraint"]]
         self.null = cm.get("type") == "null"
         self.ncons = int(cm.get("constraints", 0))
-        pos_var = noise.position ** 2
+        pos_var = np.asarray(noise.position, float) ** 2
         self.use_constraint = "constraint" in kinds
         self.use_velocity = "velocity" in kinds
         self.components = [_Component(c, pos_var) for c in constraint_components(cm)] \
@@ -240,10 +256,11 @@ class NodeEstimator:
                     list(hm.get("ar", [0.0] * p))
                 S = np.diag([hm.get("mean_std", HF_PRIOR_STD[0])] + [HF_PRIOR_STD[1]] * p)
                 self.hf.append(ARFilter(p, theta, S, hm["noise_var"]))
-        self._fvar = noise.force ** 2
-        self._vvar = noise.velocity ** 2
-        self._half_log_pvar = 0.5 * math.log(pos_var)
-        self._lam_max = noise.force_max / noise.force       # scaled
+        self._fsig = np.broadcast_to(np.asarray(noise.force, float), (dims,)).copy()
+        self._vvar = np.broadcast_to(np.asarray(noise.velocity, float), (dims,)) ** 2
+        self._vmax = np.broadcast_to(np.asarray(noise.v_max, float), (dims,)).copy()
+        self._lam_max = float(noise.force_max)
+        self._log_vvar = float(np.sum(np.log(self._vvar)))
         self.stop_llr = 0.0
         self._last_u, self._u_age = None, 0
 
@@ -273,7 +290,7 @@ class NodeEstimator:
             # in units of the position noise (every hypothesis then scores its d
             # constraint-side directions - positions along the normals, forces
             # along the tangents - in the same units, as eq. 8.10-8.11 scale them)
-            ll += l_ + self._half_log_pvar
+            ll += l_
             z += nu * nu / var
             m += 1
             normals.append(n)
@@ -289,18 +306,18 @@ class NodeEstimator:
         # velocity (none until the conditioner has a full span of samples)
         has_v = has_v and self.use_velocity
         if has_v and self.fixed:
-            q = float(v @ v) / self._vvar
-            ll += -0.5 * (d * (LOG_2PI + math.log(self._vvar)) + q)
+            q = float(np.sum(v * v / self._vvar))
+            ll += -0.5 * (d * LOG_2PI + self._log_vvar + q)
             z += q
             m += d
         elif has_v:
-            vmax = self.noise.v_max
-            lm = -d * math.log(2.0 * vmax)
+            vmax = self._vmax
+            lm = -float(np.sum(np.log(2.0 * vmax)))
             if not np.all(np.abs(v) <= vmax):
-                lm -= 0.5 * float(np.sum((np.abs(v) - vmax).clip(0) ** 2)) / self._vvar
+                lm -= 0.5 * float(np.sum((np.abs(v) - vmax).clip(0) ** 2 / self._vvar))
             ll += lm
-            self.stop_llr = -0.5 * (d * (LOG_2PI + math.log(self._vvar)) +
-                                    float(v @ v) / self._vvar) - lm
+            self.stop_llr = -0.5 * (d * LOG_2PI + self._log_vvar +
+                                    float(np.sum(v * v / self._vvar))) - lm
         # high frequency, one filter per force channel
         for k, filt in enumerate(self.hf):
             y = hf[k]
@@ -334,50 +351,65 @@ class NodeEstimator:
           noise.
         """
         d = self.dims
-        fs = f / self.noise.force
+        sig = self._fsig
+        fs = f / sig                       # unit-variance, independent components
         if self.null:
             q = float(fs @ fs)
             return -0.5 * (d * LOG_2PI + q), (q, d)
-        L = self._lam_max
+        F = self._lam_max
         mu = self.noise.friction
         ll = 0.0
-        N = np.array(normals).T if normals else np.zeros((d, 0))
-        k = N.shape[1]
-        if k and L > 0:
+        # a push lambda along the (physical) normal n is lambda * n / sigma here
+        Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
+        k = Ns.shape[1]
+        scale = np.linalg.norm(Ns, axis=0) if k else np.zeros(0)
+        Lk = F * scale                     # each push's range in noise units
+        if k and F > 0:
             if k <= d:
-                lam = np.linalg.lstsq(N, fs, rcond=None)[0]
-                ll += float(np.sum(-math.log(L) - 0.5 * np.minimum(lam, 0.0) ** 2 -
-                                   0.5 * np.maximum(lam - L, 0.0) ** 2))
+                lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale     # noise units
+                ll += float(np.sum(-np.log(Lk) - 0.5 * np.minimum(lam, 0.0) ** 2 -
+                                   0.5 * np.maximum(lam - Lk, 0.0) ** 2))
             else:
-                ll -= k * math.log(L)
+                ll -= float(np.sum(np.log(Lk)))
         if self.ncons >= d or k >= d:
             return ll, (0.0, 0)
-        T = _complement(N, d)
+        T = _complement(Ns / np.maximum(scale, 1e-300), d) if k else np.eye(d)
+        # friction's bound in noise units (the pushes' mean range)
+        muL = mu * (float(np.mean(Lk)) if k else F / float(np.sqrt(np.mean(sig ** 2))))
         # the sliding direction: the velocity's tangential part (its normal part
         # is noise, and would mix the normal push into the friction component)
-        vt = T @ (T.T @ v) if v is not None else None
-        speed = float(np.linalg.norm(vt)) if vt is not None else 0.0
         u = None
-        if speed > self.noise.friction_speed:
-            u = vt / speed
-            self._last_u, self._u_age = u, 0
-        elif self._last_u is not None and self._u_age < FRICTION_HOLD:
-            # a speed dipping into the noise for a sample or two keeps the sliding
-            # direction (a body that really stopped is caught by the stop test)
-            u = self._last_u
-            self._u_age += 1
+        if v is not None:
+            N = np.array(normals).T if normals else np.zeros((d, 0))
+            Tp = _complement(N / np.maximum(np.linalg.norm(N, axis=0), 1e-300), d) \
+                if k else np.eye(d)
+            vt = Tp @ (Tp.T @ v)
+            speed = float(np.linalg.norm(vt))
+            if speed > self.noise.friction_speed:
+                # friction opposes the motion: its direction in noise units
+                us = T @ (T.T @ (vt / sig))
+                nu_ = float(np.linalg.norm(us))
+                if nu_ > 0:
+                    u = us / nu_
+                    self._last_u, self._u_age = u, 0
+            elif self._last_u is not None and self._u_age < FRICTION_HOLD:
+                # a speed dipping into the noise for a sample or two keeps the
+                # sliding direction (a body that really stopped is caught by the
+                # stop test)
+                u = self._last_u
+                self._u_age += 1
         if self.fixed:
-            if mu > 0 and L > 0:
+            if mu > 0 and F > 0:
                 r = T.T @ fs
-                ll += float(np.sum(-math.log(2.0 * mu * L) -
-                                   0.5 * np.maximum(np.abs(r) - mu * L, 0.0) ** 2))
+                ll += float(np.sum(-math.log(2.0 * muL) -
+                                   0.5 * np.maximum(np.abs(r) - muL, 0.0) ** 2))
             return ll, (0.0, 0)
         if u is not None:
             fric = float(fs @ u)
-            if mu > 0 and L > 0:
-                ll += -math.log(mu * L) - 0.5 * max(fric, 0.0) ** 2 - \
-                    0.5 * max(-fric - mu * L, 0.0) ** 2
-            T = _complement(np.column_stack([N, u]) if k else u[:, None], d)
+            if mu > 0 and F > 0:
+                ll += -math.log(muL) - 0.5 * max(fric, 0.0) ** 2 - \
+                    0.5 * max(-fric - muL, 0.0) ** 2
+            T = _complement(np.column_stack([Ns, u]) if k else u[:, None], d)
         if not T.shape[1]:
             return ll, (0.0, 0)
         r = T.T @ fs

@@ -152,24 +152,38 @@ class Observer:
         sensor = self.world["sensor"]
         self.pos_cols = trace_columns(self.world)[0]
         self.dims = len(self.pos_cols)
-        # per-coordinate sigmas enter as their root mean square (one noise level
-        # per signal kind in this release)
-        fsig = float(np.sqrt(np.mean(np.square(sensor["force_sigma"]))))
-        psig = float(np.sqrt(np.mean(np.square(sensor["position_sigma"]))))
-        self.conditioner = Conditioner(sensor["rate_hz"], self.dims, fsig)
+        d = self.dims
+        # the sensor's noise per coordinate (a rotating polygon's angle and torque
+        # have their own); the high-frequency signal uses their root mean square
+        fsig = np.broadcast_to(np.asarray(sensor["force_sigma"], float), (d,)).copy()
+        psig = np.broadcast_to(np.asarray(sensor["position_sigma"], float), (d,)).copy()
+        self.conditioner = Conditioner(sensor["rate_hz"], d, float(np.sqrt(np.mean(fsig ** 2))))
         nz = self.conditioner.noise(psig, fsig)
         damping = np.asarray(self.world["controller"]["damping"], float)
-        speeds = [np.abs(np.asarray(a["force"], float) / damping) for a in self.world["actions"]]
-        vmax = 2.0 * float(max((s.max() for s in speeds), default=0.0)) + 5 * nz["velocity"]
+        speeds = np.array([np.abs(np.asarray(a["force"], float) / damping)
+                           for a in self.world["actions"]]).reshape(-1, d)
         ntr = 3 if self.world.get("dimension") == 3 else 2
+        # moving: uniform up to twice the fastest commanded translation on every
+        # translational axis (contacts deflect the motion), and for a rotating
+        # polygon up to twice the fastest commanded turn or what that translation
+        # turns the body at its rim
+        v_tr = 2.0 * float(speeds[:, :ntr].max()) if len(speeds) else 0.0
+        vmax = np.full(d, v_tr)
+        if d > ntr:
+            verts = np.asarray(self.world["moving"].get("vertices", [[1.0, 0.0]]), float)
+            rim = float(np.max(np.linalg.norm(verts, axis=1))) or 1.0
+            vmax[ntr:] = max(2.0 * float(speeds[:, ntr:].max()), v_tr / rim)
+        vmax = vmax + 5.0 * nz["velocity"]
         fmax = max((float(np.linalg.norm(np.asarray(a["force"], float)[:ntr]))
                     for a in self.world["actions"]), default=0.0)
         fr = self.world.get("friction", 0.0)
         fr = max(fr.values()) if isinstance(fr, dict) else float(fr)
         # a normal's push: up to three times the largest command (impacts ring over it)
         self.noise = SensorNoise(nz["position"], nz["force"], nz["velocity"], vmax,
-                                 friction_speed=3 * nz["velocity"],
-                                 force_max=3.0 * fmax + 5.0 * nz["force"], friction=fr)
+                                 friction_speed=3.0 * float(np.sqrt(np.mean(
+                                     nz["velocity"][:ntr] ** 2))),
+                                 force_max=3.0 * fmax + 5.0 * float(np.max(nz["force"][:ntr])),
+                                 friction=fr)
         self.nodes = {n["id"]: n for n in doc["nodes"]}
         self.models = graph.models
         self._succ = {}
