@@ -183,8 +183,8 @@ class _Component:
         units of the residual's position noise, gradient with respect to x)."""
         c, J, n = self.residual(x)
         # the residual's noise: the positions' noise through the gradient
-        r = float(np.sum(n * n * self.pvar)) if self.pvar.size > 1 else \
-            float(self.pvar[0] * (n @ n))
+        r = float((n * n) @ self.pvar) if self.pvar.size > 1 else \
+            self.pvar[0] * float(n @ n)
         self.kf.noise_var = r
         # linearised: 0 = c + J (g - g_hat) + noise  ->  y = J g_hat - c, psi = J
         nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
@@ -225,7 +225,7 @@ class NodeEstimator:
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
                  "hf_kind", "ncons", "_vvar", "use_constraint", "use_velocity",
                  "stop_llr", "_fsig", "_vmax", "_lam_max", "_last_u", "_u_age",
-                 "_log_vvar")
+                 "_log_vvar", "_iso", "_inv_vvar", "_log_box")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -261,6 +261,9 @@ class NodeEstimator:
         self._vmax = np.broadcast_to(np.asarray(noise.v_max, float), (dims,)).copy()
         self._lam_max = float(noise.force_max)
         self._log_vvar = float(np.sum(np.log(self._vvar)))
+        self._inv_vvar = 1.0 / self._vvar
+        self._log_box = -float(np.sum(np.log(2.0 * self._vmax)))
+        self._iso = bool(np.all(self._fsig == self._fsig[0]))
         self.stop_llr = 0.0
         self._last_u, self._u_age = None, 0
 
@@ -305,19 +308,20 @@ class NodeEstimator:
             m += q[1]
         # velocity (none until the conditioner has a full span of samples)
         has_v = has_v and self.use_velocity
+        if has_v:
+            q = float((v * v) @ self._inv_vvar)
         if has_v and self.fixed:
-            q = float(np.sum(v * v / self._vvar))
             ll += -0.5 * (d * LOG_2PI + self._log_vvar + q)
             z += q
             m += d
         elif has_v:
             vmax = self._vmax
-            lm = -float(np.sum(np.log(2.0 * vmax)))
-            if not np.all(np.abs(v) <= vmax):
-                lm -= 0.5 * float(np.sum((np.abs(v) - vmax).clip(0) ** 2 / self._vvar))
+            lm = self._log_box
+            excess = np.abs(v) - vmax
+            if excess.max() > 0:
+                lm -= 0.5 * float((excess.clip(0) ** 2) @ self._inv_vvar)
             ll += lm
-            self.stop_llr = -0.5 * (d * LOG_2PI + self._log_vvar +
-                                    float(np.sum(v * v / self._vvar))) - lm
+            self.stop_llr = -0.5 * (d * LOG_2PI + self._log_vvar + q) - lm
         # high frequency, one filter per force channel
         for k, filt in enumerate(self.hf):
             y = hf[k]
@@ -362,33 +366,45 @@ class NodeEstimator:
         # a push lambda along the (physical) normal n is lambda * n / sigma here
         Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
         k = Ns.shape[1]
-        scale = np.linalg.norm(Ns, axis=0) if k else np.zeros(0)
+        scale = np.sqrt(np.einsum("ij,ij->j", Ns, Ns)) if k else np.zeros(0)
         Lk = F * scale                     # each push's range in noise units
         if k and F > 0:
-            if k <= d:
-                lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale     # noise units
+            if k == 1:
+                # the common case without arrays
+                sc = float(scale[0])
+                lam1 = float(Ns[:, 0] @ fs) / sc                          # noise units
+                L1 = F * sc
+                ll += -math.log(L1) - 0.5 * min(lam1, 0.0) ** 2 - \
+                    0.5 * max(lam1 - L1, 0.0) ** 2
+            elif k <= d:
+                try:
+                    lam = np.linalg.solve(Ns.T @ Ns, Ns.T @ fs) * scale
+                except np.linalg.LinAlgError:
+                    lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
                 ll += float(np.sum(-np.log(Lk) - 0.5 * np.minimum(lam, 0.0) ** 2 -
                                    0.5 * np.maximum(lam - Lk, 0.0) ** 2))
             else:
                 ll -= float(np.sum(np.log(Lk)))
         if self.ncons >= d or k >= d:
             return ll, (0.0, 0)
-        T = _complement(Ns / np.maximum(scale, 1e-300), d) if k else np.eye(d)
+        T = _complement(Ns, d) if k else np.eye(d)
         # friction's bound in noise units (the pushes' mean range)
         muL = mu * (float(np.mean(Lk)) if k else F / float(np.sqrt(np.mean(sig ** 2))))
         # the sliding direction: the velocity's tangential part (its normal part
         # is noise, and would mix the normal push into the friction component)
         u = None
         if v is not None:
-            N = np.array(normals).T if normals else np.zeros((d, 0))
-            Tp = _complement(N / np.maximum(np.linalg.norm(N, axis=0), 1e-300), d) \
-                if k else np.eye(d)
+            if self._iso or not k:
+                Tp = T                    # the same tangent space in both units
+            else:
+                N = np.array(normals).T
+                Tp = _complement(N, d)
             vt = Tp @ (Tp.T @ v)
-            speed = float(np.linalg.norm(vt))
+            speed = math.sqrt(float(vt @ vt))
             if speed > self.noise.friction_speed:
                 # friction opposes the motion: its direction in noise units
                 us = T @ (T.T @ (vt / sig))
-                nu_ = float(np.linalg.norm(us))
+                nu_ = math.sqrt(float(us @ us))
                 if nu_ > 0:
                     u = us / nu_
                     self._last_u, self._u_age = u, 0
@@ -440,6 +456,19 @@ def _complement(N, d):
     """Orthonormal basis of the orthogonal complement of the columns of N."""
     if N.size == 0:
         return np.eye(d)
+    k = N.shape[1]
+    if k >= d and d in (2, 3):
+        # square or wider: empty unless the columns are degenerate
+        M = N[:, :d]
+        scale = float(np.prod(np.sqrt(np.einsum("ij,ij->j", M, M))))
+        if scale > 0 and abs(float(np.linalg.det(M))) > 1e-9 * scale:
+            return np.zeros((d, 0))
+    if d == 3 and k == 1:
+        n = N[:, 0] / math.sqrt(float(N[:, 0] @ N[:, 0]))
+        a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        t1 = np.cross(n, a)
+        t1 /= math.sqrt(float(t1 @ t1))
+        return np.column_stack([t1, np.cross(n, t1)])
     if d == 3 and N.shape[1] == 2:
         c = np.cross(N[:, 0], N[:, 1])
         L = float(np.linalg.norm(c))
