@@ -46,6 +46,9 @@ from .kalman import LOG_2PI, ARFilter, SqrtKalman, TrendFilter
 
 __all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "HF_PRIOR_STD"]
 
+#: Noise allowance (in force-noise units) added to the friction cone's radius.
+FRICTION_MARGIN = 3.0
+
 #: Conditioned samples a moving node keeps its last sliding direction while the
 #: measured speed is within the noise (0.1 s at 250 Hz).
 FRICTION_HOLD = 25
@@ -225,7 +228,7 @@ class NodeEstimator:
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
                  "hf_kind", "ncons", "_vvar", "use_constraint", "use_velocity",
                  "stop_llr", "_fsig", "_vmax", "_lam_max", "_last_u", "_u_age",
-                 "_log_vvar", "_iso", "_inv_vvar", "_log_box")
+                 "_log_vvar", "_iso", "_inv_vvar", "_log_box", "_fref")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -264,6 +267,8 @@ class NodeEstimator:
         self._inv_vvar = 1.0 / self._vvar
         self._log_box = -float(np.sum(np.log(2.0 * self._vmax)))
         self._iso = bool(np.all(self._fsig == self._fsig[0]))
+        ntr = 3 if dims == 3 else 2
+        self._fref = float(np.sqrt(np.mean(self._fsig[:ntr] ** 2)))
         self.stop_llr = 0.0
         self._last_u, self._u_age = None, 0
 
@@ -346,9 +351,11 @@ class NodeEstimator:
           (a contact cannot pull) - an Occam factor ``-log L`` per constraint,
           so a hypothesis with an extra, untouched constraint no longer fits as
           well as the truth;
-        * tangentially, at rest: static friction, uniform in ``[-mu L, mu L]``
-          per direction (tails outside); sliding faster than the friction speed:
-          the component along the velocity is friction, uniform in ``[-mu L, 0]``
+        * tangentially, at rest: static friction, uniform in ``[-b, b]`` per
+          direction with ``b = mu * push + FRICTION_MARGIN`` (Coulomb's cone for
+          the measured normal push; tails outside); sliding faster than the
+          friction speed: the component along the velocity is friction, uniform
+          in ``[-b, 0]``
           (eq. 8.29's compensation with the cone's bound), the rest noise; the
           direction is held for :data:`FRICTION_HOLD` samples while the speed
           dips into the noise; slower for longer: the whole tangential force is
@@ -363,6 +370,7 @@ class NodeEstimator:
         F = self._lam_max
         mu = self.noise.friction
         ll = 0.0
+        push = 0.0                       # the normals' total push (physical units)
         # a push lambda along the (physical) normal n is lambda * n / sigma here
         Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
         k = Ns.shape[1]
@@ -376,6 +384,7 @@ class NodeEstimator:
                 L1 = F * sc
                 ll += -math.log(L1) - 0.5 * min(lam1, 0.0) ** 2 - \
                     0.5 * max(lam1 - L1, 0.0) ** 2
+                push = max(lam1, 0.0) / sc                               # physical
             elif k <= d:
                 try:
                     lam = np.linalg.solve(Ns.T @ Ns, Ns.T @ fs) * scale
@@ -383,13 +392,14 @@ class NodeEstimator:
                     lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
                 ll += float(np.sum(-np.log(Lk) - 0.5 * np.minimum(lam, 0.0) ** 2 -
                                    0.5 * np.maximum(lam - Lk, 0.0) ** 2))
+                push = float(np.sum(np.maximum(lam, 0.0) / scale))
             else:
                 ll -= float(np.sum(np.log(Lk)))
         if self.ncons >= d or k >= d:
             return ll, (0.0, 0)
         T = _complement(Ns, d) if k else np.eye(d)
-        # friction's bound in noise units (the pushes' mean range)
-        muL = mu * (float(np.mean(Lk)) if k else F / float(np.sqrt(np.mean(sig ** 2))))
+        # Coulomb's cone in noise units: mu times the measured push, plus the noise
+        muL = mu * push / self._fref + FRICTION_MARGIN
         # the sliding direction: the velocity's tangential part (its normal part
         # is noise, and would mix the normal push into the friction component)
         u = None

@@ -16,14 +16,16 @@ run through the observer with the actions as context:
 3. *three actions* (§9.1.3, Fig 9.5): ``down``, then ``to-wall`` at 3 s, then
    ``to-corner`` at 30 s; the thesis: no error in 20 trials.
 
-Every trace also runs through the context-free observer (every node may follow
-every node, uniform start; §7.3.2).  A trial's *sequence* is right when the observer's most probable node passes
+Every trace of the first three scenarios also runs through the context-free
+observer (every node may follow every node, uniform start; §7.3.2; left out of
+the three-action one: its minute-long traces take that observer minutes each).  A trial's *sequence* is right when the observer's most probable node passes
 through the same non-impact nodes, each for at least 40 ms, as the truth
 (:func:`featuregraph.compiler.evaluate.segments`).
 """
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
@@ -58,7 +60,7 @@ def compile_graph(world_path, out, quick):
     return load_graph(out)
 
 
-def run_scenarios(graph, world, cs, scenarios, trials, seed):
+def run_scenarios(graph, world, cs, scenarios, trials, seed, context_free=True):
     doc = graph.document
     out, pictures = {}, {}
     for si, (name, (moves, explore)) in enumerate(scenarios.items()):
@@ -70,12 +72,16 @@ def run_scenarios(graph, world, cs, scenarios, trials, seed):
             res = Observer(graph, action=moves[0][0]).run(tr["t"], tr["position"], tr["force"],
                                                           actions=tr["action"])
             sc = score_trial(doc, tr, res)
-            cf = Observer(graph, action=moves[0][0], context_free=True).run(
-                tr["t"], tr["position"], tr["force"], actions=tr["action"])
-            sc_cf = score_trial(doc, tr, cf)
+            sc_cf = {"correct": math.nan, "samples": 1, "final": False}
+            if context_free and name != "three_actions":
+                cf = Observer(graph, action=moves[0][0], context_free=True).run(
+                    tr["t"], tr["position"], tr["force"], actions=tr["action"])
+                sc_cf = score_trial(doc, tr, cf)
+            cf_ok = context_free and name != "three_actions"
             rows.append({"accuracy": sc["correct"] / sc["samples"],
-                         "context_free_accuracy": sc_cf["correct"] / sc_cf["samples"],
-                         "context_free_final_node_correct": sc_cf["final"],
+                         "context_free_accuracy": sc_cf["correct"] / sc_cf["samples"]
+                         if cf_ok else None,
+                         "context_free_final_node_correct": sc_cf["final"] if cf_ok else None,
                          "final_node_correct": sc["final"],
                          "sequence_correct": sc["sequence_correct"],
                          "true_sequence": sc["true_sequence"],
@@ -91,9 +97,11 @@ def run_scenarios(graph, world, cs, scenarios, trials, seed):
                      "final_node_correct": sum(r["final_node_correct"] for r in rows),
                      "accuracy": sum(r["accuracy"] * r["samples"] for r in rows) / n,
                      "context_free_accuracy": sum(r["context_free_accuracy"] * r["samples"]
-                                                  for r in rows) / n,
+                                                  for r in rows) / n
+                     if rows[0]["context_free_accuracy"] is not None else None,
                      "context_free_final_node_correct": sum(
-                         r["context_free_final_node_correct"] for r in rows),
+                         r["context_free_final_node_correct"] for r in rows)
+                     if rows[0]["context_free_accuracy"] is not None else None,
                      "per_trial": rows}
     return out, pictures
 
@@ -112,7 +120,9 @@ def main(argv=None):
     trials = {k: (2 if args.quick else v) for k, v in TRIALS.items()}
     scen = SCENARIOS if not args.quick else {k: SCENARIOS[k] for k in
                                              ("move_until_contact", "three_actions")}
-    out, pictures = run_scenarios(graph, world, cs, scen, trials, args.seed)
+    # (--quick leaves the slow context-free runs out)
+    out, pictures = run_scenarios(graph, world, cs, scen, trials, args.seed,
+                                  context_free=not args.quick)
     for name, typical in pictures.items():
         plot_trial(typical, str(args.out_dir / f"guarded_moves_{name}.png"))
     fig, ax = plt.subplots(figsize=(7, 3.2))
@@ -120,8 +130,10 @@ def main(argv=None):
     ax.bar(range(len(names)), [out[n]["sequences_correct"] / out[n]["trials"] for n in names],
            label="sequence right")
     ax.plot(range(len(names)), [out[n]["accuracy"] for n in names], "ko", label="samples right")
-    ax.plot(range(len(names)), [out[n]["context_free_accuracy"] for n in names], "rx",
-            label="samples right, context-free")
+    cf_names = [i for i, n in enumerate(names) if out[n]["context_free_accuracy"] is not None]
+    if cf_names:
+        ax.plot(cf_names, [out[names[i]]["context_free_accuracy"] for i in cf_names], "rx",
+                label="samples right, context-free")
     ax.set_xticks(range(len(names)))
     ax.set_xticklabels([n.replace("_", "\n") for n in names], fontsize=7)
     ax.set_ylim(0, 1.05)
