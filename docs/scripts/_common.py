@@ -7,13 +7,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 
-__all__ = ["parse_args", "write_result", "DOCS"]
+__all__ = ["parse_args", "write_result", "world_graph", "DOCS"]
 
 DOCS = Path(__file__).resolve().parents[1]
 
@@ -47,3 +48,23 @@ def write_result(args, name, result, fig=None):
     (args.out_dir / f"{name}.json").write_text(text)
     sys.stdout.write(text)
     return result
+
+
+def world_graph(args, name, compile_args=()):
+    """The bundled world ``name`` and its graph: ``--graph`` if given, else compiled
+    (seed 1, ``compile_args`` added) into a temporary file through the CLI."""
+    from featuregraph.compiler.cli import main as cli
+    from featuregraph.geometry.world import load_world
+    from featuregraph.runtime.graphio import load_graph
+    from featuregraph.worlds import bundled_world_paths
+    world_path = bundled_world_paths()[name]
+    world = load_world(world_path)
+    if args.graph:
+        return world, load_graph(args.graph)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / f"{name}.graph.json"
+        code = cli(["compile", str(world_path), "-o", str(out), "--quiet", "--seed", "1",
+                    *compile_args])
+        if code != 0:
+            raise SystemExit(f"compile failed ({code})")
+        return world, load_graph(out)

@@ -26,20 +26,14 @@ through the same non-impact nodes, each for at least 40 ms, as the truth
 from __future__ import annotations
 
 import math
-import tempfile
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-from _common import parse_args, write_result
+from _common import parse_args, world_graph, write_result
 
-from featuregraph.compiler.cli import main as cli
 from featuregraph.compiler.evaluate import plot_trial, score_trial
 from featuregraph.geometry.cspace import compute_cspace
-from featuregraph.runtime.graphio import load_graph
 from featuregraph.runtime.observer import Observer
-from featuregraph.worlds import bundled_world_paths
-from featuregraph.geometry.world import load_world
 from featuregraph.projection.sensing import simulate_trace
 
 SCENARIOS = {
@@ -50,14 +44,6 @@ SCENARIOS = {
 }
 TRIALS = {"move_until_contact": 10, "move_until_contact_exploring": 10, "single_command": 10,
           "three_actions": 20}
-
-
-def compile_graph(world_path, out, quick):
-    extra = ["--rollouts", "20", "--chain", "10"] if quick else []
-    code = cli(["compile", str(world_path), "-o", str(out), "--quiet", "--seed", "1", *extra])
-    if code != 0:
-        raise SystemExit(f"compile failed ({code})")
-    return load_graph(out)
 
 
 def run_scenarios(graph, world, cs, scenarios, trials, seed, context_free=True):
@@ -108,14 +94,8 @@ def run_scenarios(graph, world, cs, scenarios, trials, seed, context_free=True):
 
 def main(argv=None):
     args = parse_args(__doc__.splitlines()[0], argv, graph=True)
-    world_path = bundled_world_paths()["guarded-corner"]
-    world = load_world(world_path)
-    if args.graph:
-        graph = load_graph(args.graph)
-    else:
-        with tempfile.TemporaryDirectory() as tmp:
-            graph = compile_graph(world_path, Path(tmp) / "guarded-corner.graph.json",
-                                  args.quick)
+    world, graph = world_graph(args, "guarded-corner",
+                               ["--rollouts", "20", "--chain", "10"] if args.quick else [])
     cs = compute_cspace(world)
     trials = {k: (2 if args.quick else v) for k, v in TRIALS.items()}
     scen = SCENARIOS if not args.quick else {k: SCENARIOS[k] for k in

@@ -20,36 +20,21 @@ the end; context raised the labelling of its high-frequency experiment from
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
 
 import matplotlib.pyplot as plt
-from _common import parse_args, write_result
+from _common import parse_args, world_graph, write_result
 
-from featuregraph.compiler.cli import main as cli
 from featuregraph.compiler.evaluate import evaluate_graph, plot_trial
 from featuregraph.geometry.cspace import compute_cspace
-from featuregraph.geometry.world import load_world
-from featuregraph.runtime.graphio import load_graph
-from featuregraph.worlds import bundled_world_paths
 
 ACTION = "a8"
 
 
 def main(argv=None):
     args = parse_args(__doc__.splitlines()[0], argv, graph=True)
-    world_path = bundled_world_paths()["gearshift-maze"]
-    world = load_world(world_path)
-    if args.graph:
-        graph = load_graph(args.graph)
-    else:
-        with tempfile.TemporaryDirectory() as tmp:
-            out = Path(tmp) / "maze.graph.json"
-            extra = ["--rollouts", "20", "--chain", "5"] if args.quick else []
-            if cli(["compile", str(world_path), "-o", str(out), "--quiet", "--seed", "1",
-                    "--action", ACTION, *extra]) != 0:
-                raise SystemExit("compile failed")
-            graph = load_graph(out)
+    world, graph = world_graph(args, "gearshift-maze",
+                               ["--action", ACTION] +
+                               (["--rollouts", "20", "--chain", "5"] if args.quick else []))
     cs = compute_cspace(world)
     trials = 2 if args.quick else 20
     report, typical = evaluate_graph(graph, world, cs, trials, seed=args.seed,
