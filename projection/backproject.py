@@ -266,6 +266,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
         sim = DamperSimulation(world, sample)
         step = float(np.linalg.norm(sim.v_d[:2])) * sim.dt
         lab.tol = max(1e-4 * world.scale, step)
+        lab.gap_tol = 1e-4 * world.scale
         lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
         labels, keys = [], []                 # persistent contact states, their buckets
         passed = []                           # every bucket passed in contact, its state

@@ -56,6 +56,11 @@ class Labeller:
         self.world = world
         self.tol = tol
         self.vertex_tol = None
+        #: a polygon's largest *separation* still labelled a contact (``tol`` is
+        #: then the largest penetration: a damper body pressed into a contact
+        #: sinks about a step of commanded motion, but a gap that size is free
+        #: space - in a 0.2 mm clearance it is the whole clearance); None: ``tol``
+        self.gap_tol = None
         self.by_set = {}
         for m in manifolds:
             self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
@@ -154,17 +159,22 @@ class Labeller:
         rel = body[None, :, :] - A[:, None, :]                       # (E, nb, 2)
         dd = np.einsum("ij,ij->i", D, D)[:, None]
         t = np.einsum("ijk,ik->ij", rel, D) / dd
-        foot = A[:, None, :] + t[..., None] * D[:, None, :]
-        gap = np.linalg.norm(body[None, :, :] - foot, axis=2)
-        for e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < tol))):
+        gtol = tol if self.gap_tol is None else min(self.gap_tol, tol)
+        # signed gaps: positive outside the obstacle (along its edge's outward
+        # normal) / outside the body (along the moving edge's outward normal)
+        gap = np.einsum("ijk,ik->ij", rel, tab["N"])
+        for e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < gtol) & (gap > -tol))):
             keys.add("B" + tab["ekeys"][e][1:] + f"/v{p}")
         E0 = body
         DE = np.roll(body, -1, axis=0) - body
         relq = A[:, None, :] - E0[None, :, :]                        # (V, nb, 2)
         tq = np.einsum("ijk,jk->ij", relq, DE) / np.einsum("jk,jk->j", DE, DE)[None, :]
-        footq = E0[None, :, :] + tq[..., None] * DE[None, :, :]
-        gapq = np.linalg.norm(A[:, None, :] - footq, axis=2)
-        for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < tol))):
+        ccw = float(np.sum(DE[:, 1] * (body[:, 0] + np.roll(body, -1, axis=0)[:, 0]))) > 0
+        nb_out = np.stack([DE[:, 1], -DE[:, 0]], 1) / np.linalg.norm(DE, axis=1)[:, None]
+        if not ccw:
+            nb_out = -nb_out
+        gapq = np.einsum("ijk,jk->ij", relq, nb_out)
+        for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < gtol) & (gapq > -tol))):
             keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
         return keys
 
@@ -352,6 +362,7 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
         # a damper body pressed into a contact sits about half a step of commanded
         # motion deep (each step starts at the commanded velocity): label within a step
         lab.tol = max(tol, float(np.linalg.norm(sim.v_d[:2])) * sim.dt)
+        lab.gap_tol = tol
         lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
     vref = 1e-3 * float(np.linalg.norm(sim.v_d[:3 if world.dimension == 3 else 2]) or 1.0)
     states, entries = [], []

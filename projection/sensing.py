@@ -172,6 +172,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     else:
         sim = DamperSimulation(world, first, dt=dt)
         lab.tol = max(tol, 2 * float(np.linalg.norm(sim.v_d[:2])) * dt)
+        lab.gap_tol = tol
         lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
     dims = len(world.start_pose)
     speeds = [float(np.linalg.norm((f / world.damping)[:3 if world.dimension == 3 else 2]))

@@ -44,7 +44,9 @@ import numpy as np
 
 from .kalman import LOG_2PI, ARFilter, SqrtKalman, TrendFilter
 
-__all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "HF_PRIOR_STD"]
+__all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "theta_excess",
+           "theta_interval_sigma",
+           "HF_PRIOR_STD"]
 
 #: Noise allowance (in force-noise units) added to the friction cone's radius.
 FRICTION_MARGIN = 3.0
@@ -77,6 +79,10 @@ class SensorNoise:
     friction : float
         Coulomb coefficient (the static friction cone of fixed nodes, the sliding
         friction of moving ones).
+    theta_sigma : float
+        Uncertainty (radians) of the ends of a rotating polygon's contact
+        theta-intervals (obstacle pose and angle noise); 0 leaves the
+        intervals unchecked.
     """
 
     position: object
@@ -86,12 +92,13 @@ class SensorNoise:
     friction_speed: float
     force_max: float = 0.0
     friction: float = 0.0
+    theta_sigma: float = 0.0
 
 
 class _Component:
     """One contact constraint with a linearised Kalman estimate of its geometry."""
 
-    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar")
+    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex")
 
     def __init__(self, comp, pos_var):
         t = comp["type"]
@@ -99,6 +106,7 @@ class _Component:
         self.radius = 0.0
         self.axis = None
         self.n0 = None
+        self.vertex = None
         if t == "line":
             n = np.asarray(comp["normal"], float)
             self.n0 = n
@@ -118,6 +126,7 @@ class _Component:
             # moving vertex on an obstacle edge (eq. 8.33 in the form of eq. 8.39):
             # C = n(phi).r + a1 sin(theta) + a2 cos(theta) - d
             self.n0 = np.asarray(comp["n"], float)
+            self.vertex = np.asarray(comp["moving_vertex"], float)
             g = np.array([0.0, float(comp["d"]), *map(float, comp["a"])])
         elif t == "A":
             # obstacle vertex q on a moving edge (m, d_m) (eq. 8.35):
@@ -181,6 +190,24 @@ class _Component:
         u = radial / L
         return L - self.radius, -u, u
 
+    def contact(self, x):
+        """A rotating polygon's contact point (world) and the contact's unit
+        tangent at pose ``x`` (types A and B only): where friction acts."""
+        th = float(x[2])
+        ct, st = math.cos(th), math.sin(th)
+        if self.kind == "A":
+            # the obstacle vertex, on the moving edge of world normal R(theta) m
+            m = self.n0
+            nw = (ct * m[0] - st * m[1], st * m[0] + ct * m[1])
+            c = self.kf.theta
+            return (float(c[0]), float(c[1])), (-nw[1], nw[0])
+        phi = float(self.kf.theta[0])
+        cp, sp = math.cos(phi), math.sin(phi)
+        n = (cp * self.n0[0] - sp * self.n0[1], sp * self.n0[0] + cp * self.n0[1])
+        p = self.vertex
+        c = (float(x[0]) + ct * p[0] - st * p[1], float(x[1]) + st * p[0] + ct * p[1])
+        return c, (-n[1], n[0])
+
     def update(self, x):
         """Update with one position; (innovation, variance, log-likelihood in
         units of the residual's position noise, gradient with respect to x)."""
@@ -228,7 +255,8 @@ class NodeEstimator:
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
                  "hf_kind", "ncons", "_vvar", "use_constraint", "use_velocity",
                  "stop_llr", "_fsig", "_vmax", "_lam_max", "_last_u", "_u_age",
-                 "_log_vvar", "_iso", "_inv_vvar", "_log_box", "_fref")
+                 "_log_vvar", "_iso", "_inv_vvar", "_log_box", "_fref", "_theta_iv",
+                 "_polygon")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -271,6 +299,17 @@ class NodeEstimator:
         self._fref = float(np.sqrt(np.mean(self._fsig[:ntr] ** 2)))
         self.stop_llr = 0.0
         self._last_u, self._u_age = None, 0
+        # a rotating polygon's friction acts at its contact points (types A, B)
+        self._polygon = bool(self.components) and all(c.kind in ("A", "B")
+                                                      for c in self.components)
+        # a rotating polygon's contact exists only on its manifold's theta-intervals
+        ivs = next((c.get("theta_intervals") for c in constraint_components(cm)
+                    if c.get("theta_intervals")), None)
+        self._theta_iv = np.asarray(ivs, float).reshape(-1, 2) \
+            if (ivs and self.use_constraint and dims == 3 and noise.theta_sigma > 0) else None
+        if self._theta_iv is not None and np.any(self._theta_iv[:, 1] - self._theta_iv[:, 0]
+                                                 >= 2.0 * math.pi - 1e-12):
+            self._theta_iv = None                  # every angle
 
     def update(self, x, f, v, hf):
         """One conditioned sample.
@@ -307,10 +346,19 @@ class NodeEstimator:
         # unilateral constraint), the tangential part zero up to friction
         d = self.dims
         if self.use_constraint:
-            l_f, q = self._force_terms(f, v if has_v else None, normals)
+            l_f, q = self._force_terms(f, v if has_v else None, normals,
+                                       x if self._polygon else None)
             ll += l_f
             z += q[0]
             m += q[1]
+            if self._theta_iv is not None:
+                # outside the theta-intervals: a Gaussian tail in the ends'
+                # uncertainty (it adds to the innovation energy, not to the
+                # degrees of freedom: inside, the term is exactly zero)
+                e = theta_excess(float(x[2]), self._theta_iv) / self.noise.theta_sigma
+                if e > 0.0:
+                    ll -= 0.5 * e * e
+                    z += e * e
         # velocity (none until the conditioner has a full span of samples)
         has_v = has_v and self.use_velocity
         if has_v:
@@ -341,7 +389,7 @@ class NodeEstimator:
             m += 1
         return ll, z, m
 
-    def _force_terms(self, f, v, normals):
+    def _force_terms(self, f, v, normals, x=None):
         """Log-likelihood of the force (scaled by its noise) and its innovation
         energy and degrees of freedom.
 
@@ -360,6 +408,9 @@ class NodeEstimator:
           direction is held for :data:`FRICTION_HOLD` samples while the speed
           dips into the noise; slower for longer: the whole tangential force is
           noise.
+
+        A rotating polygon (``x``, the pose, given) has its friction at the
+        contact points instead: see :meth:`_polygon_friction`.
         """
         d = self.dims
         sig = self._fsig
@@ -385,6 +436,7 @@ class NodeEstimator:
                 ll += -math.log(L1) - 0.5 * min(lam1, 0.0) ** 2 - \
                     0.5 * max(lam1 - L1, 0.0) ** 2
                 push = max(lam1, 0.0) / sc                               # physical
+                pushes = (push,)
             elif k <= d:
                 try:
                     lam = np.linalg.solve(Ns.T @ Ns, Ns.T @ fs) * scale
@@ -392,12 +444,16 @@ class NodeEstimator:
                     lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
                 ll += float(np.sum(-np.log(Lk) - 0.5 * np.minimum(lam, 0.0) ** 2 -
                                    0.5 * np.maximum(lam - Lk, 0.0) ** 2))
-                push = float(np.sum(np.maximum(lam, 0.0) / scale))
+                pushes = np.maximum(lam, 0.0) / scale
+                push = float(np.sum(pushes))
             else:
                 ll -= float(np.sum(np.log(Lk)))
         if self.ncons >= d or k >= d:
             return ll, (0.0, 0)
         T = _complement(Ns, d) if k else np.eye(d)
+        if x is not None and k and mu > 0 and F > 0:
+            l_t, q = self._polygon_friction(fs, T, pushes, x, v)
+            return ll + l_t, q
         # Coulomb's cone in noise units: mu times the measured push, plus the noise
         muL = mu * push / self._fref + FRICTION_MARGIN
         # the sliding direction: the velocity's tangential part (its normal part
@@ -442,6 +498,60 @@ class NodeEstimator:
         q = float(r @ r)
         return ll - 0.5 * (T.shape[1] * LOG_2PI + q), (q, T.shape[1])
 
+    def _polygon_friction(self, fs, T, pushes, x, v):
+        """The tangential force of a rotating polygon in contact (noise units).
+
+        Each contact ``i`` can carry friction only along its own tangent
+        ``t_i`` at its contact point ``c_i``: the wrench ``beta_i (t_i,
+        (c_i - r) x t_i)`` with ``|beta_i| <= mu lambda_i`` (Coulomb's cone for
+        its measured push ``lambda_i``).  Projected on the tangent space ``T``
+        of the normals, these give an interval per contact - symmetric when the
+        contact point is at rest (a fixed node, or a body that turns about the
+        contact), one-sided against the contact point's sliding velocity
+        ``v + omega x (c_i - r)`` when it slides faster than the friction
+        speed.  Along the friction direction (one contact: ``T`` is 2-D) or
+        along ``T`` (two contacts: 1-D) the force is uniform on the sum of the
+        intervals (widened by :data:`FRICTION_MARGIN`, Gaussian tails); the
+        rest of ``T`` is noise.  Friction about the pose's reference point
+        alone - what the Cartesian rule would give - would be wrong for a body
+        pivoting on a corner: its contact point barely slides.
+        """
+        sig = self._fsig
+        mu = self.noise.friction
+        r = T.T @ fs
+        m = T.shape[1]
+        lo, hi, dirs = 0.0, 0.0, []
+        for comp, lam in zip(self.components, pushes):
+            (cx, cy), (tx, ty) = comp.contact(x)
+            rx, ry = cx - float(x[0]), cy - float(x[1])
+            w = np.array([tx, ty, rx * ty - ry * tx]) / sig
+            a = T.T @ w
+            b = mu * float(lam)
+            slide = 0.0
+            if v is not None and not self.fixed:
+                s = (float(v[0]) - float(v[2]) * ry) * tx + (float(v[1]) + float(v[2]) * rx) * ty
+                if abs(s) > self.noise.friction_speed:
+                    slide = math.copysign(1.0, s)
+            dirs.append((a, b, slide))
+        if m == 2:
+            # one contact: friction along its projected wrench, noise across it
+            a, b, slide = dirs[0]
+            na = float(np.linalg.norm(a))
+            if na <= 1e-12:
+                q = float(r @ r)
+                return -0.5 * (2 * LOG_2PI + q), (q, 2)
+            u = a / na
+            ra = float(u @ r)
+            ro = r - ra * u
+            q = float(ro @ ro)
+            lo, hi = _friction_interval(b * na, slide)
+            return _uniform_ll(ra, lo, hi) - 0.5 * (LOG_2PI + q), (q, 1)
+        # two contacts: the one tangent direction carries every contact's friction
+        for a, b, slide in dirs:
+            l_, h_ = _friction_interval(b * float(a[0]), slide)
+            lo, hi = lo + min(l_, h_), hi + max(l_, h_)
+        return _uniform_ll(float(r[0]), lo, hi), (0.0, 0)
+
     def parameters(self):
         """The current estimates of the contact geometry (per component)."""
         out = []
@@ -460,6 +570,66 @@ class NodeEstimator:
                 out.append({"type": comp.kind, key: g.tolist(), "radius": comp.radius,
                             "cov": comp.kf.cov.tolist()})
         return out
+
+
+def _friction_interval(span, slide):
+    """Friction's range along a direction where the cone reaches ``span`` (signed,
+    noise units): ``[-|span|, |span|]`` at rest, the half against the sliding
+    sign ``slide`` otherwise; widened by the noise allowance."""
+    if slide == 0.0:
+        b = abs(span) + FRICTION_MARGIN
+        return -b, b
+    end = -slide * span
+    return (min(end, 0.0) - (FRICTION_MARGIN if end < 0 else 0.0),
+            max(end, 0.0) + (FRICTION_MARGIN if end > 0 else 0.0))
+
+
+def _uniform_ll(y, lo, hi):
+    """Log-density of ``y`` uniform on ``[lo, hi]`` with unit Gaussian tails."""
+    return -math.log(max(hi - lo, 1e-12)) - 0.5 * max(lo - y, 0.0) ** 2 - \
+        0.5 * max(y - hi, 0.0) ** 2
+
+
+def theta_interval_sigma(world, position_sigma):
+    """Uncertainty (radians) of a rotating polygon's contact theta-interval ends.
+
+    The ends move with the obstacles' pose: their angle directly, their
+    translation through the body's size (a shift ``dx`` moves a clipping event
+    by about ``dx / rim``, ``rim`` the body's largest vertex distance); the
+    measured angle adds its own (conditioned) noise.  0 for every other body
+    (its manifolds have no theta-intervals).
+
+    Parameters
+    ----------
+    world : dict
+        The world document (a graph's ``world``).
+    position_sigma : float or (3,) array
+        The conditioned position noise (the angle's is the third).
+    """
+    moving = world.get("moving", {})
+    if moving.get("shape") != "polygon" or not moving.get("rotation"):
+        return 0.0
+    osig = np.asarray(world.get("obstacle_sigma") or [0.0, 0.0, 0.0], float)
+    verts = np.asarray(moving.get("vertices", [[1.0, 0.0]]), float)
+    rim = float(np.max(np.linalg.norm(verts, axis=1))) or 1.0
+    ps = np.broadcast_to(np.asarray(position_sigma, float), (3,))
+    var = osig[2] ** 2 + (float(np.max(osig[:2])) / rim) ** 2 + float(ps[2]) ** 2
+    return math.sqrt(var) if var > 0 else 1e-9
+
+
+def theta_excess(theta, intervals):
+    """How far (radians) ``theta`` lies outside the union of ``intervals``
+    (``(k, 2)`` array of ``[lo, hi]`` in ``[-pi, pi]``), on the circle; 0 inside."""
+    two_pi = 2.0 * math.pi
+    best = math.inf
+    for lo, hi in intervals:
+        # the angle's offset from lo, in [0, 2 pi): inside when it is within the width
+        off = (theta - lo) % two_pi
+        w = hi - lo
+        if off <= w:
+            return 0.0
+        best = min(best, off - w, two_pi - off)
+    return best
 
 
 def _complement(N, d):

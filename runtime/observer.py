@@ -43,7 +43,7 @@ from featuregraph.geometry.errors import ParameterValueError
 from featuregraph.geometry.world import trace_columns
 
 from .changedetect import PageHinkley, VarianceChangeDetector
-from .estimators import NodeEstimator, SensorNoise
+from .estimators import NodeEstimator, SensorNoise, theta_interval_sigma
 from .signals import Conditioner
 
 __all__ = ["Observer", "Path"]
@@ -183,7 +183,8 @@ class Observer:
                                  friction_speed=3.0 * float(np.sqrt(np.mean(
                                      nz["velocity"][:ntr] ** 2))),
                                  force_max=3.0 * fmax + 5.0 * float(np.max(nz["force"][:ntr])),
-                                 friction=fr)
+                                 friction=fr,
+                                 theta_sigma=theta_interval_sigma(self.world, nz["position"]))
         self.nodes = {n["id"]: n for n in doc["nodes"]}
         self.models = graph.models
         self._succ = {}
