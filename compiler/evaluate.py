@@ -43,6 +43,28 @@ def segments(labels, times, kinds, min_s=MIN_SEGMENT_S):
     return out
 
 
+_TABLES = [None, None]          # the last graph document scored, and its tables
+
+
+def _node_tables(graph_doc):
+    """Per node id: its kind, its model signature, its models - made once per graph
+    document (the trials of one evaluation share it; the cache holds the document,
+    so its identity cannot be reused by another)."""
+    if _TABLES[0] is not graph_doc:
+        nodes = graph_doc["nodes"]
+        _TABLES[0] = graph_doc
+        # the high-frequency models compare by class (stationary, moving-free,
+        # moving-contact, impact: §7.3's four), the others by model
+        hf_type = {m["id"]: m.get("type") for m in graph_doc.get("models", [])
+                   if m.get("kind") == "hf"}
+        _TABLES[1] = ({n["id"]: n["kind"] for n in nodes},
+                      {n["id"]: tuple(sorted(n["models"].items())) for n in nodes},
+                      {n["id"]: dict(n["models"], hf=hf_type.get(n["models"]["hf"],
+                                                                 n["models"]["hf"]))
+                       for n in nodes})
+    return _TABLES[1]
+
+
 def score_trial(graph_doc, tr, res):
     """Compare an observer run with a simulated trace's labels.
 
@@ -52,8 +74,7 @@ def score_trial(graph_doc, tr, res):
     node is right, and the true and observed feature sequences
     (:func:`segments`) with whether they agree.
     """
-    kinds = {n["id"]: n["kind"] for n in graph_doc["nodes"]}
-    sig = {n["id"]: tuple(sorted(n["models"].items())) for n in graph_doc["nodes"]}
+    kinds, sig, mod = _node_tables(graph_doc)
     times = np.array([t for t, _ in res])
     idx = np.round(times / (tr["t"][1] - tr["t"][0])).astype(int)
     idx = np.clip(idx, 0, len(tr["label"]) - 1)
@@ -61,7 +82,6 @@ def score_trial(graph_doc, tr, res):
     maps = [next(iter(p), "") for _, p in res]
     correct = [m == t for m, t in zip(maps, truth)]
     same_models = [m == t or (m in sig and sig.get(m) == sig.get(t)) for m, t in zip(maps, truth)]
-    mod = {n["id"]: n["models"] for n in graph_doc["nodes"]}
     by_kind = {k: int(sum(m in mod and t in mod and mod[m][k] == mod[t][k]
                           for m, t in zip(maps, truth))) for k in MODEL_KINDS}
     conf = {a: {b: 0 for b in KINDS} for a in KINDS}

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .models import ModelTable, constraint_model, hf_models, velocity_model
+from .models import ModelTable, constraint_model, contact_hf_model, hf_models, velocity_model
 
 __all__ = ["build_graph_document", "model_ids", "GRAPH_FORMAT", "GRAPH_VERSION",
            "compiler_version"]
@@ -72,12 +72,20 @@ def _initial_distribution(world, cs, seed, samples=2000):
     return {free[0].id: 1.0}
 
 
-def _model_table(world, cs, curved_pieces=0):
+def _model_table(world, cs, curved_pieces=0, actions=None):
     table = ModelTable()
     hf = {k: table.add(v) for k, v in hf_models(world).items()}
     vel = {k: table.add(velocity_model(world, k)) for k in ("fixed", "moving")}
-    cmodel = {m.id: table.add(constraint_model(world, m, curved_pieces))
-              for m in cs.manifolds}
+    cmodel, hf_contact = {}, {}
+    forces = [world.actions[a] for a in (world.actions if actions is None else actions)]
+    for m in cs.manifolds:
+        cm = constraint_model(world, m, curved_pieces)
+        cmodel[m.id] = table.add(cm)
+        if m.contacts and m.dimension > 0:
+            # a sliding contact's vibration level from its quasi-static sliding speed
+            h = contact_hf_model(world, cm, forces)
+            hf_contact[m.id] = table.add(h) if h is not None else hf["moving-contact"]
+    hf["contact"] = hf_contact
     return table, hf, vel, cmodel
 
 
@@ -144,7 +152,7 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
     dict
     """
     names = list(world.actions) if actions is None else list(actions)
-    table, hf, vel, cmodel = _model_table(world, cs, curved_pieces)
+    table, hf, vel, cmodel = _model_table(world, cs, curved_pieces, names)
     by_id = cs.by_id()
     initial = _initial_distribution(world, cs, seed)
     nodes, index = [], {}
@@ -159,7 +167,7 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         twins = ("fixed", "moving") if m.dimension > 0 else ("fixed",)
         for v in twins:
             h = hf["stationary"] if v == "fixed" else \
-                hf["moving-free" if m.is_free else "moving-contact"]
+                hf["moving-free"] if m.is_free else hf["contact"][m.id]
             add_node({"id": f"{m.id}|{v[0]}", "kind": kind, "manifold": m.id,
                       "dimension": m.dimension, "contacts": contacts, "velocity": v,
                       "models": {"constraint": cmodel[m.id], "velocity": vel[v], "hf": h},

@@ -30,6 +30,7 @@ from functools import lru_cache
 import numpy as np
 
 __all__ = ["ModelTable", "constraint_model", "velocity_model", "hf_models",
+           "sliding_speed_ratio", "contact_hf_model", "CONTACT_VIBRATION",
            "block_log_energy_var",
            "obstacle_centroid", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR",
            "STATIONARY_MEAN_STD", "MOVING_MEAN_STD"]
@@ -41,6 +42,10 @@ STATIONARY_MEAN_STD = 0.1
 MOVING_MEAN_STD = 0.5
 #: Var[log |z|] for a standard normal z: pi^2 / 8.
 LOG_ABS_NORMAL_VAR = math.pi ** 2 / 8.0
+#: Ratio of a contact's vibration amplitude, sliding at the commanded speed, to the
+#: sensor noise (the default moving-contact level is log of it above stationary;
+#: eq. 4.40: the vibration's variance grows with the sliding speed squared).
+CONTACT_VIBRATION = 4.0
 #: Samples averaged per block of the log-energy signal (§7.1).
 HF_BLOCK = 8
 
@@ -247,12 +252,71 @@ def hf_models(world) -> dict:
         "moving-free": {**base, "type": "moving-free", "mean": _r(mu0 + math.log(2.0)),
                         "ar": [0.0], "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
         "moving-contact": {**base, "type": "moving-contact",
-                           "mean": _r(mu0 + math.log(4.0)), "ar": [0.0],
+                           "mean": _r(mu0 + math.log(CONTACT_VIBRATION)), "ar": [0.0],
                            "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
         "impact": {**base, "type": "impact", "model": "linear-decay",
                    "mean": _r(mu0 + 3.0), "slope": _r(-3.0 / decay_samples),
                    "duration_s": 0.020, "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
     }
+
+
+def sliding_speed_ratio(world, cmodel, force):
+    """Quasi-static sliding speed on a node's contacts over the free speed.
+
+    A generalized damper ``B v = F + N lambda - f`` held on flat contacts (lines,
+    planes: the columns of ``N`` their outward normals) by a command ``F``: the
+    pushes ``lambda = -(N^T B^-1 N)^-1 N^T B^-1 F`` and the unconstrained
+    tangential motion ``v0 = B^-1 (F + N lambda)``; Coulomb friction ``mu sum
+    lambda`` against the tangential drive slows it to ``v0 (1 - mu sum lambda /
+    |F + N lambda|)`` (zero inside the cone: the body sticks).  Returns
+    ``|v| / |B^-1 F|``, or None when the model has curved or rotating contacts,
+    is fully constrained, or the command does not press on every contact.
+    """
+    comps = cmodel.get("components", [])
+    ntr = world.dimension
+    if not comps or world.rotating or len(comps) >= ntr or \
+            any(c["type"] not in ("line", "plane") for c in comps):
+        return None
+    F = np.asarray(force, float)[:ntr]
+    binv = 1.0 / np.asarray(world.damping, float)[:ntr]
+    N = np.array([c["normal"] for c in comps], float).T            # (ntr, k)
+    free_speed = float(np.linalg.norm(binv * F))
+    if free_speed <= 0:
+        return None
+    M = N.T @ (binv[:, None] * N)
+    lam = -np.linalg.solve(M, N.T @ (binv * F))
+    if np.any(lam <= 1e-12 * float(np.linalg.norm(F))):
+        return None
+    drive = F + N @ lam
+    d = float(np.linalg.norm(drive))
+    if d <= 0:
+        return 0.0
+    v0 = binv * drive
+    slow = max(1.0 - float(world.friction) * float(np.sum(lam)) / d, 0.0)
+    return float(np.linalg.norm(v0)) * slow / free_speed
+
+
+def contact_hf_model(world, cmodel, forces):
+    """The moving-contact high-frequency model of one node from its sliding speed.
+
+    The level is ``0.5 log(1 + (g^2 - 1) s^2)`` above the stationary one (the
+    vibration's variance grows with the sliding speed squared, eq. 4.40; ``g``
+    is :data:`CONTACT_VIBRATION`, so ``s = 1`` gives the default ``log g``),
+    with ``s`` the mean of :func:`sliding_speed_ratio` over the ``forces`` (the
+    graph's actions) that press on the node's contacts.  None when no command
+    does, or the node's contacts are curved or rotating: the node keeps the
+    default.
+    """
+    ratios = [r for r in (sliding_speed_ratio(world, cmodel, f) for f in forces)
+              if r is not None]
+    if not ratios:
+        return None
+    s = float(np.mean(ratios))
+    base = hf_models(world)["moving-contact"]
+    mu0 = base["mean"] - math.log(CONTACT_VIBRATION)
+    shift = 0.5 * math.log(1.0 + (CONTACT_VIBRATION ** 2 - 1.0) * s * s)
+    return {**base, "mean": _r(mu0 + shift), "source": "quasi-static sliding speed",
+            "sliding_speed_ratio": _r(s, 6)}
 
 
 @lru_cache(maxsize=None)

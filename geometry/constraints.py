@@ -33,10 +33,18 @@ from .errors import ParameterTypeError
 from .planar import rotation
 
 __all__ = ["ContactConstraint", "SpatialConstraint", "constraint_for", "stacked_constraints",
-           "X_MATRIX"]
+           "type_b_cotangent", "X_MATRIX"]
 
 #: The planar cross-product matrix X of eq. 8.36.
 X_MATRIX = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def type_b_cotangent(phi, p, theta):
+    """Eq. 8.36: the type B cotangent ``Y_B(x) = [n; n^T X R(theta) p]`` of a moving
+    vertex ``p`` (body frame) on a fixed edge with normal ``n = (cos phi, sin phi)``:
+    the wrench of a unit normal force (force, moment about the reference point)."""
+    n = np.array([np.cos(phi), np.sin(phi)])
+    return np.array([n[0], n[1], float(n @ X_MATRIX @ rotation(theta) @ np.asarray(p, float))])
 
 
 @dataclass(frozen=True)

@@ -361,7 +361,7 @@ def polygon_contact_block(rng, contacts, n=100, rotation_limit=0.3, step=1.0,
         ``theta`` (n,), ``twist``, ``wrench`` ((n, 3), measured), ``sigma_twist``,
         ``sigma_wrench`` (the noise levels, 0 without ``snr``).
     """
-    from featuregraph.runtime.constraint_mle import type_b_cotangent
+    from featuregraph.geometry.constraints import type_b_cotangent
     theta = 0.0
     th, tw, wr, Ys = [], [], [], []
     Kinv = np.array([1.0, 1.0, 1.0 / rotational_stiffness])

@@ -31,6 +31,7 @@ import numpy as np
 from scipy import optimize
 from scipy.spatial.transform import Rotation
 
+from featuregraph.geometry.constraints import type_b_cotangent
 from featuregraph.geometry.errors import ParameterValueError
 
 from .estimators import _complement
@@ -291,13 +292,6 @@ _XM = np.array([[0.0, -1.0], [1.0, 0.0]])
 def _rot(theta):
     c, s_ = math.cos(theta), math.sin(theta)
     return np.array([[c, -s_], [s_, c]])
-
-
-def type_b_cotangent(phi, p, theta):
-    """Eq. 8.36: ``Y_B(x) = [n; n^T X R(theta) p]`` for a moving vertex ``p`` (body
-    frame) on a fixed edge with normal ``n = (cos phi, sin phi)``."""
-    n = np.array([math.cos(phi), math.sin(phi)])
-    return np.array([n[0], n[1], float(n @ _XM @ _rot(theta) @ np.asarray(p, float))])
 
 
 def bb_tangent(contacts, theta):

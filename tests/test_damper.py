@@ -108,3 +108,42 @@ def test_rollouts_are_deterministic_and_sample_the_world():
     ang = math.degrees(math.atan2(-s1.force[1], s1.force[0]))
     assert abs(ang - 30) <= 10 + 1e-9
     assert np.linalg.norm(s1.force) == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize("mu,angle", [(0.5, 20), (0.3, 45), (0.8, 30), (0.5, 70)])
+def test_compiler_sliding_speed_is_the_simulated_one(mu, angle):
+    """The compiler's quasi-static sliding speed ratio (the moving-contact HF level's
+    input) against the pymunk damper sliding on the same wall (0 inside the cone)."""
+    from featuregraph.compiler.models import constraint_model, sliding_speed_ratio
+    from featuregraph.geometry.cspace import compute_cspace
+    world = wall_world(mu, angle)
+    cs = compute_cspace(world)
+    top = next(m for m in cs.manifolds if len(m.contacts) == 1 and m.contacts[0].type == "edge"
+               and np.allclose(m.contacts[0].normal, [0.0, 1.0]))
+    ratio = sliding_speed_ratio(world, constraint_model(world, top), world.actions["push"])
+    sim = DamperSimulation(world, nominal_sample(world, "push"), dt=1e-3)
+    out = sim.run(0.3)
+    P = out["poses"]
+    v = 0.0 if out["stuck"] else (P[-1, 0] - P[-101, 0]) / (100 * sim.dt)
+    assert out["stuck"] == (angle == 70)
+    assert ratio == pytest.approx(abs(v) / (0.2 / B), abs=1e-9)
+    # pulled off the wall, the contact is not held: no ratio
+    away = wall_world(mu, -30)
+    assert sliding_speed_ratio(away, constraint_model(away, top), away.actions["push"]) is None
+
+
+def test_sliding_speed_along_an_edge_of_two_planes():
+    """3-D, isotropic damping, a fingertip on the line where a table (z) meets a wall
+    (x): pushes -fx and -fz hold it, friction mu (-fx - fz) opposes the drive fy."""
+    from types import SimpleNamespace
+    from featuregraph.compiler.models import sliding_speed_ratio
+    world = SimpleNamespace(dimension=3, rotating=False, damping=np.array([4.0, 4.0, 4.0]),
+                            friction=0.2)
+    cm = {"components": [{"type": "plane", "normal": [0.0, 0.0, 1.0]},
+                         {"type": "plane", "normal": [1.0, 0.0, 0.0]}]}
+    F = np.array([-0.1, 0.5, -0.2])
+    expect = (0.5 - 0.2 * (0.1 + 0.2)) / np.linalg.norm(F)
+    assert sliding_speed_ratio(world, cm, F) == pytest.approx(expect, rel=1e-12)
+    # curved contacts keep the default level
+    cm_curved = {"components": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.01}]}
+    assert sliding_speed_ratio(world, cm_curved, F) is None

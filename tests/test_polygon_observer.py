@@ -162,3 +162,21 @@ def test_a_gap_is_not_a_contact_but_a_pressed_in_body_is():
     # without the separation tolerance the 0.1 mm gap counted as touching the wall
     _, loose, rings = _peg_labeller(None)
     assert loose.touching(rings, np.array([0.0001, -0.01, 0.0])) == wall
+
+
+def test_type_b_cotangent_is_the_constraints_gradient():
+    """Eq. 8.36 against a central difference of C(x) = n . (r + R(theta) p) - d."""
+    from featuregraph.geometry.constraints import type_b_cotangent
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        phi, theta = rng.uniform(-math.pi, math.pi, 2)
+        p = rng.uniform(-0.05, 0.05, 2)
+        n = np.array([math.cos(phi), math.sin(phi)])
+
+        def c(x):
+            ct, st = math.cos(x[2]), math.sin(x[2])
+            return float(n @ (x[:2] + np.array([ct * p[0] - st * p[1], st * p[0] + ct * p[1]])))
+        x = np.array([*rng.uniform(-0.1, 0.1, 2), theta])
+        h = 1e-6
+        fd = np.array([(c(x + h * e) - c(x - h * e)) / (2 * h) for e in np.eye(3)])
+        np.testing.assert_allclose(type_b_cotangent(phi, p, theta), fd, atol=1e-9)
