@@ -194,6 +194,9 @@ class Observer:
         self._stuck = doc.get("stuck", {})
         self.k = 0                                  # decimated samples seen
         self.buffer = deque()                       # (k, x, f, v, hf)
+        # the last reset_samples samples, whatever the buffer keeps (a global
+        # reset scores every node on them)
+        self.recent = deque(maxlen=max(1, int(reset_samples)))
         self.paths = []
         self.ever = {}                              # node -> first index with probability
         self.resets = 0                             # global resets so far
@@ -324,6 +327,7 @@ class Observer:
         """One conditioned sample: update, branch on changes, prune."""
         k = self.k
         self.buffer.append((k, x, f, v, hf))
+        self.recent.append((k, x, f, v, hf))
         if self.exhaustive and k > 0:
             self._branch_all(k)
         spawned = []
@@ -376,17 +380,7 @@ class Observer:
                 new = self._new_path(nid, r, init)
                 # a restart that fits no better keeps counting towards a global reset
                 new.mismatch = max(0, p.mismatch - (k - r + 1))
-                for kk, x, f, v, hf in self.buffer:
-                    if kk < r:
-                        continue
-                    ll, z, m = new.estimator.update(x, f, v, hf)
-                    new.ll += ll
-                    new.history.append((kk, new.ll))
-                    new.mismatch = new.mismatch + 1 if m and z / m > self.reset_level else 0
-                    if new.detector.update(z, m):
-                        new.detector.reset_statistic()    # no branching inside a replay
-                    if new.stopper is not None and new.stopper.update(new.estimator.stop_llr):
-                        new.stopper.reset_statistic()
+                self._replay(new, self.buffer)
                 self.paths.append(new)
                 index[key] = new
             p.detector.reset_statistic()
@@ -405,14 +399,44 @@ class Observer:
         for (nid, start), init in sorted(best.items()):
             self.paths.append(self._new_path(nid, start, init))
 
+    def _replay(self, path, samples):
+        """Feed a new path the buffered samples from its start on (no branching
+        inside a replay: its tests are reset on an alarm)."""
+        for kk, x, f, v, hf in samples:
+            if kk < path.start:
+                continue
+            ll, z, m = path.estimator.update(x, f, v, hf)
+            path.ll += ll
+            path.history.append((kk, path.ll))
+            path.mismatch = path.mismatch + 1 if m and z / m > self.reset_level else 0
+            if path.detector.update(z, m):
+                path.detector.reset_statistic()
+            if path.stopper is not None and path.stopper.update(path.estimator.stop_llr):
+                path.stopper.reset_statistic()
+
     def _global_reset(self, k):
-        """Every path mismatches: start again from every node of the action (§9.3)."""
+        """Every path mismatches: start again from every node of the action (§9.3).
+
+        The new paths start where the mismatch began (the last ``reset_samples``
+        samples, which no old path explains) and are scored on them before any
+        is pruned - started after them, all would tie and the beam would keep an
+        arbitrary few."""
         self.resets += 1
-        best = max(p.ll for p in self.paths)
+        recent = list(self.recent)
+        r = recent[0][0] if recent else k + 1
+        best = max(p.ll_before(r) for p in self.paths)
         cands = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
                  and self._allowed(n, self.action)]
         u = 1.0 / len(cands)
-        self.paths = [self._new_path(n, k + 1, best + math.log(u)) for n in cands]
+        self.paths = []
+        for n in cands:
+            new = self._new_path(n, r, best + math.log(u))
+            self._replay(new, recent)
+            new.mismatch = 0            # the next reset needs a new mismatch window
+            self.paths.append(new)
+        # the replayed samples must stay available to branch the new paths
+        have = {kk for kk, *_ in self.buffer}
+        self.buffer.extendleft(reversed([s for s in recent if s[0] not in have]))
 
     def _prune(self):
         if not self.paths:

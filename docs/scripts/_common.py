@@ -19,13 +19,16 @@ __all__ = ["parse_args", "write_result", "world_graph", "DOCS"]
 DOCS = Path(__file__).resolve().parents[1]
 
 
-def parse_args(description, argv=None, graph=False):
+def parse_args(description, argv=None, graph=False, workers=False):
     """``--quick`` (a small run for the test suite), ``--out-dir`` (default
     ``docs/results``), ``--seed``; with ``graph``, ``--graph FILE`` (a compiled
-    graph of the script's world to use instead of compiling one)."""
+    graph of the script's world to use instead of compiling one); with
+    ``workers``, ``--workers N`` (trials in N processes; the same numbers)."""
     ap = argparse.ArgumentParser(description=description)
     if graph:
         ap.add_argument("--graph", default=None, help="a compiled graph of the world")
+    if workers:
+        ap.add_argument("--workers", type=int, default=1, help="worker processes")
     ap.add_argument("--quick", action="store_true", help="a small run (for tests)")
     ap.add_argument("--out-dir", default=str(DOCS / "results"))
     ap.add_argument("--seed", type=int, default=0)

@@ -46,36 +46,67 @@ TRIALS = {"move_until_contact": 10, "move_until_contact_exploring": 10, "single_
           "three_actions": 20}
 
 
-def run_scenarios(graph, world, cs, scenarios, trials, seed, context_free=True):
+_STATE = {}
+
+
+def _init_worker(doc, world_path):
+    """A worker's graph, world and C-space (made once per process)."""
+    from featuregraph.geometry.world import load_world
+    from featuregraph.runtime.graphio import graph_from_document
+    world = load_world(world_path)
+    _STATE.update(graph=graph_from_document(doc), world=world, cs=compute_cspace(world))
+
+
+def _trial(job):
+    """One seeded trial: the simulated trace through the observer (and the
+    context-free one); the trace and the result too for the first of a scenario."""
+    name, moves, explore, seed, context_free, keep = job
+    graph, world, cs = _STATE["graph"], _STATE["world"], _STATE["cs"]
     doc = graph.document
-    out, pictures = {}, {}
+    tr = simulate_trace(world, cs, moves, seed=seed, graph_doc=doc, rest_time=0.5,
+                        explore=explore)
+    obs = Observer(graph, action=moves[0][0])
+    res = obs.run(tr["t"], tr["position"], tr["force"], actions=tr["action"])
+    sc = score_trial(doc, tr, res)
+    row = {"accuracy": sc["correct"] / sc["samples"],
+           "context_free_accuracy": None, "context_free_final_node_correct": None,
+           "final_node_correct": sc["final"], "sequence_correct": sc["sequence_correct"],
+           "true_sequence": sc["true_sequence"], "observed_sequence": sc["observed_sequence"],
+           "samples": sc["samples"], "delays_s": sc["delays"], "missed_changes": sc["missed"],
+           "global_resets": obs.resets}
+    if context_free:
+        cf = Observer(graph, action=moves[0][0], context_free=True).run(
+            tr["t"], tr["position"], tr["force"], actions=tr["action"])
+        sc_cf = score_trial(doc, tr, cf)
+        row["context_free_accuracy"] = sc_cf["correct"] / sc_cf["samples"]
+        row["context_free_final_node_correct"] = sc_cf["final"]
+    return row, ((moves[-1][0], tr, res) if keep else None)
+
+
+def run_scenarios(graph, world_path, scenarios, trials, seed, context_free=True, workers=1):
+    """Every scenario's trials (seeded per scenario and trial: the same rows
+    whatever the number of worker processes)."""
+    jobs = []
     for si, (name, (moves, explore)) in enumerate(scenarios.items()):
         kids = np.random.SeedSequence([seed, si]).spawn(trials[name])
-        rows = []
-        for kid in kids:
-            tr = simulate_trace(world, cs, moves, seed=int(kid.generate_state(1)[0]),
-                                graph_doc=doc, rest_time=0.5, explore=explore)
-            res = Observer(graph, action=moves[0][0]).run(tr["t"], tr["position"], tr["force"],
-                                                          actions=tr["action"])
-            sc = score_trial(doc, tr, res)
-            sc_cf = {"correct": math.nan, "samples": 1, "final": False}
-            if context_free and name != "three_actions":
-                cf = Observer(graph, action=moves[0][0], context_free=True).run(
-                    tr["t"], tr["position"], tr["force"], actions=tr["action"])
-                sc_cf = score_trial(doc, tr, cf)
-            cf_ok = context_free and name != "three_actions"
-            rows.append({"accuracy": sc["correct"] / sc["samples"],
-                         "context_free_accuracy": sc_cf["correct"] / sc_cf["samples"]
-                         if cf_ok else None,
-                         "context_free_final_node_correct": sc_cf["final"] if cf_ok else None,
-                         "final_node_correct": sc["final"],
-                         "sequence_correct": sc["sequence_correct"],
-                         "true_sequence": sc["true_sequence"],
-                         "observed_sequence": sc["observed_sequence"],
-                         "samples": sc["samples"], "delays_s": sc["delays"],
-                         "missed_changes": sc["missed"]})
-            pictures.setdefault(name, (moves[-1][0], tr, res))
+        for j, kid in enumerate(kids):
+            jobs.append((name, moves, explore, int(kid.generate_state(1)[0]),
+                         context_free and name != "three_actions", j == 0))
+    if workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(workers, initializer=_init_worker,
+                                 initargs=(graph.document, world_path)) as ex:
+            done = list(ex.map(_trial, jobs))
+    else:
+        _init_worker(graph.document, world_path)
+        done = [_trial(j) for j in jobs]
+    out, pictures = {}, {}
+    for name, (moves, explore) in scenarios.items():
+        rows = [r for (r, _), job in zip(done, jobs) if job[0] == name]
+        typical = next(p for (_, p), job in zip(done, jobs) if job[0] == name and job[5])
+        pictures[name] = typical
         n = sum(r["samples"] for r in rows)
+        cf = rows[0]["context_free_accuracy"] is not None
         out[name] = {"actions": [list(m) for m in moves],
                      "explore": list(explore) if explore else None,
                      "trials": len(rows),
@@ -83,26 +114,26 @@ def run_scenarios(graph, world, cs, scenarios, trials, seed, context_free=True):
                      "final_node_correct": sum(r["final_node_correct"] for r in rows),
                      "accuracy": sum(r["accuracy"] * r["samples"] for r in rows) / n,
                      "context_free_accuracy": sum(r["context_free_accuracy"] * r["samples"]
-                                                  for r in rows) / n
-                     if rows[0]["context_free_accuracy"] is not None else None,
+                                                  for r in rows) / n if cf else None,
                      "context_free_final_node_correct": sum(
-                         r["context_free_final_node_correct"] for r in rows)
-                     if rows[0]["context_free_accuracy"] is not None else None,
+                         r["context_free_final_node_correct"] for r in rows) if cf else None,
+                     "global_resets": sum(r["global_resets"] for r in rows),
                      "per_trial": rows}
     return out, pictures
 
 
 def main(argv=None):
-    args = parse_args(__doc__.splitlines()[0], argv, graph=True)
+    args = parse_args(__doc__.splitlines()[0], argv, graph=True, workers=True)
     world, graph = world_graph(args, "guarded-corner",
                                ["--rollouts", "20", "--chain", "10"] if args.quick else [])
-    cs = compute_cspace(world)
     trials = {k: (2 if args.quick else v) for k, v in TRIALS.items()}
     scen = SCENARIOS if not args.quick else {k: SCENARIOS[k] for k in
                                              ("move_until_contact", "three_actions")}
     # (--quick leaves the slow context-free runs out)
-    out, pictures = run_scenarios(graph, world, cs, scen, trials, args.seed,
-                                  context_free=not args.quick)
+    from featuregraph.worlds import bundled_world_paths
+    out, pictures = run_scenarios(graph, bundled_world_paths()["guarded-corner"], scen, trials,
+                                  args.seed, context_free=not args.quick,
+                                  workers=args.workers)
     for name, typical in pictures.items():
         plot_trial(typical, str(args.out_dir / f"guarded_moves_{name}.png"))
     fig, ax = plt.subplots(figsize=(7, 3.2))
