@@ -180,3 +180,40 @@ def test_type_b_cotangent_is_the_constraints_gradient():
         h = 1e-6
         fd = np.array([(c(x + h * e) - c(x - h * e)) / (2 * h) for e in np.eye(3)])
         np.testing.assert_allclose(type_b_cotangent(phi, p, theta), fd, atol=1e-9)
+
+
+def test_global_reset_scores_every_node_before_pruning():
+    """A global reset re-seeds every node on the samples none of the old paths
+    explained; the beam then keeps the node that fits, not the first forty ids."""
+    from featuregraph.compiler.graph import build_graph_document
+    from featuregraph.geometry.cspace import compute_cspace
+    from featuregraph.geometry.world import load_world
+    from featuregraph.projection.sensing import simulate_trace
+    from featuregraph.runtime.graphio import graph_from_document
+    from featuregraph.runtime.observer import Observer
+    from featuregraph.worlds import bundled_world_paths
+    world = load_world(bundled_world_paths()["triangle-block"])
+    cs = compute_cspace(world)
+    graph = graph_from_document(build_graph_document(world, cs, rollouts=0))
+    doc = graph.document
+    tr = simulate_trace(world, cs, [("down", 0.0)], seed=5, graph_doc=doc, rest_time=1.0)
+    labels = tr["label"]
+    final = labels[-1]
+    first = labels.index(final)
+    assert len(labels) - first > 900 and final.endswith("|f")
+    cands = sorted(n["id"] for n in doc["nodes"] if n["kind"] != "impact")
+    # the node the body rests in is not among the first ids (the old reset's beam)
+    assert cands.index(final) >= 40
+    obs = Observer(graph, action="down")
+    wrong = next(n for n in cands if n.startswith("free") and n.endswith("|m"))
+    obs.paths = [obs._new_path(wrong, 0, 0.0)]
+    i0 = first + 100
+    obs.run(tr["t"][i0:i0 + 400], tr["position"][i0:i0 + 400], tr["force"][i0:i0 + 400])
+    # every path mismatching: the reset (what step() does after reset_samples of it)
+    obs._global_reset(obs.k - 1)
+    assert len(obs.paths) == len(cands)
+    obs._prune()
+    # scored on the mismatch window, the resting node is the best right away
+    assert obs.best() == final
+    res = obs.run(tr["t"][i0 + 400:], tr["position"][i0 + 400:], tr["force"][i0 + 400:])
+    assert next(iter(res[-1][1])) == final
