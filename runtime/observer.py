@@ -25,7 +25,9 @@ its log-likelihood is the sum of its estimators' log-likelihood increments
 5. reports node probabilities as the sum of path probabilities per node.
 
 Also: a *global reset* (§9.3) re-seeds every node when all paths have been
-mismatching the data for ``reset_samples`` samples; the trace's ``action``
+mismatching the data for ``reset_samples`` samples (each new path starts where
+the mismatch began and is scored on those samples before the beam is pruned);
+the trace's ``action``
 column switches the edges mid-stream; ``transition_prior`` adds the compiled
 transition probabilities as a log prior on branching (not in the thesis, off
 by default).
