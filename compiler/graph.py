@@ -74,7 +74,8 @@ def _initial_distribution(world, cs, seed, samples=2000):
 
 def _model_table(world, cs, curved_pieces=0, actions=None):
     table = ModelTable()
-    hf = {k: table.add(v) for k, v in hf_models(world).items()}
+    defaults = hf_models(world)
+    hf = {k: table.add(v) for k, v in defaults.items()}
     vel = {k: table.add(velocity_model(world, k)) for k in ("fixed", "moving")}
     cmodel, hf_contact = {}, {}
     forces = [world.actions[a] for a in (world.actions if actions is None else actions)]
@@ -83,7 +84,7 @@ def _model_table(world, cs, curved_pieces=0, actions=None):
         cmodel[m.id] = table.add(cm)
         if m.contacts and m.dimension > 0:
             # a sliding contact's vibration level from its quasi-static sliding speed
-            h = contact_hf_model(world, cm, forces)
+            h = contact_hf_model(world, cm, forces, defaults["moving-contact"])
             hf_contact[m.id] = table.add(h) if h is not None else hf["moving-contact"]
     hf["contact"] = hf_contact
     return table, hf, vel, cmodel

@@ -296,23 +296,24 @@ def sliding_speed_ratio(world, cmodel, force):
     return float(np.linalg.norm(v0)) * slow / free_speed
 
 
-def contact_hf_model(world, cmodel, forces):
+def contact_hf_model(world, cmodel, forces, default):
     """The moving-contact high-frequency model of one node from its sliding speed.
 
     The level is ``0.5 log(1 + (g^2 - 1) s^2)`` above the stationary one (the
     vibration's variance grows with the sliding speed squared, eq. 4.40; ``g``
     is :data:`CONTACT_VIBRATION`, so ``s = 1`` gives the default ``log g``),
     with ``s`` the mean of :func:`sliding_speed_ratio` over the ``forces`` (the
-    graph's actions) that press on the node's contacts.  None when no command
-    does, or the node's contacts are curved or rotating: the node keeps the
-    default.
+    graph's actions) that press on the node's contacts, and everything else
+    from ``default`` (the world's moving-contact model of :func:`hf_models`).
+    None when no command does, or the node's contacts are curved or rotating:
+    the node keeps the default.
     """
     ratios = [r for r in (sliding_speed_ratio(world, cmodel, f) for f in forces)
               if r is not None]
     if not ratios:
         return None
     s = float(np.mean(ratios))
-    base = hf_models(world)["moving-contact"]
+    base = default
     mu0 = base["mean"] - math.log(CONTACT_VIBRATION)
     shift = 0.5 * math.log(1.0 + (CONTACT_VIBRATION ** 2 - 1.0) * s * s)
     return {**base, "mean": _r(mu0 + shift), "source": "quasi-static sliding speed",

@@ -73,6 +73,13 @@ class Labeller:
         self.free_reach = 5.0 * (float(np.hypot(osig[0], osig[1])) +
                                  float(osig[2]) * world.scale) + 1e-3 * world.scale
         self.contact = [m for m in manifolds if m.contacts]
+        # a polygon body's vertex order (rotation keeps it): the sign that turns
+        # (dy, -dx) of its edges into outward normals
+        self._body_sign = 1.0
+        if world.moving.shape == "polygon":
+            b = np.asarray(world.moving.vertices, float)
+            area2 = float(np.sum(b[:, 0] * np.roll(b[:, 1], -1) - np.roll(b[:, 0], -1) * b[:, 1]))
+            self._body_sign = 1.0 if area2 > 0 else -1.0
 
     def _tables(self, rings):
         """Per-rollout arrays of the obstacles' edges and convex corners."""
@@ -169,10 +176,8 @@ class Labeller:
         DE = np.roll(body, -1, axis=0) - body
         relq = A[:, None, :] - E0[None, :, :]                        # (V, nb, 2)
         tq = np.einsum("ijk,jk->ij", relq, DE) / np.einsum("jk,jk->j", DE, DE)[None, :]
-        ccw = float(np.sum(DE[:, 1] * (body[:, 0] + np.roll(body, -1, axis=0)[:, 0]))) > 0
-        nb_out = np.stack([DE[:, 1], -DE[:, 0]], 1) / np.linalg.norm(DE, axis=1)[:, None]
-        if not ccw:
-            nb_out = -nb_out
+        nb_out = (self._body_sign * np.stack([DE[:, 1], -DE[:, 0]], 1) /
+                  np.linalg.norm(DE, axis=1)[:, None])
         gapq = np.einsum("ijk,jk->ij", relq, nb_out)
         for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < gtol) & (gapq > -tol))):
             keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
