@@ -314,20 +314,45 @@ class _Field:
             f = np.where(inside, -1.0, f)
         return f
 
-    def nearest_features(self, X, exclude=None, slack=0.0):
-        """Contacts of the features at the minimum distance (within ``slack``)."""
+    def nearest_features(self, X, exclude=None, slack=0.0, reach=np.inf):
+        """Contacts of the nearest features other than ``exclude``.
+
+        The minimum is taken over the features not excluded, so a point where
+        only the excluded (own) features touch still finds the feature that
+        comes nearest next (a contour chord cutting a corner of a clipped
+        patch lies in free space, where no other feature is at exactly r).
+
+        Parameters
+        ----------
+        X : array_like, shape (N, 3)
+        exclude : set of str, optional
+            Contact keys to leave out.
+        slack : float
+            Features within ``slack`` of the minimum are all returned.
+        reach : float
+            Only features within ``reach`` of distance ``r`` count.
+
+        Returns
+        -------
+        list of set of Contact
+        """
         X = np.atleast_2d(X)
         if len(self.tri) == 0:
             return [set() for _ in range(len(X))]
         d, region = closest_on_triangles(X, self.A, self.B, self.C)
         out = []
         for i in range(len(X)):
-            dmin = d[i].min()
-            found = set()
-            for t in np.nonzero(d[i] <= dmin + slack)[0]:
+            found, dmin = set(), None
+            for t in np.argsort(d[i], kind="stable"):
+                if dmin is not None and d[i, t] > dmin + slack:
+                    break
+                if d[i, t] > self.r + reach:
+                    break
                 c = self.feature_of(int(self.tri[t]), int(region[i, t]))
-                if exclude is None or c.key not in exclude:
-                    found.add(c)
+                if exclude is not None and c.key in exclude:
+                    continue
+                dmin = d[i, t] if dmin is None else dmin
+                found.add(c)
             out.append(found)
         return out
 
@@ -515,6 +540,51 @@ def _clip(patch, field, cells, eps):
     return parts, h, field
 
 
+def _clip_face_exact(patch, fct, feats, field, cells, tol):
+    """Kept region of a point robot's face patch, exactly.
+
+    For a point, the kept part of a facet is the facet polygon less every
+    obstacle's cross-section by the plane ``probe`` above it (the plane
+    sections of the meshes, polygonised, each face kept when its interior
+    point is inside that mesh by winding number; section vertices are snapped
+    to a grid of ``tol`` so that the segments of one section close up).  Every
+    vertex is exact to ``tol``, so
+    corners smaller than any grid cell (a wall ending a millimetre past
+    another one) are not rounded away.
+
+    Returns the same ``(parts, h, field)`` as :func:`_clip`; ``h`` is the grid
+    cell that would have been used, kept as the scale of later matching.
+    """
+    import trimesh
+    minx, miny, maxx, maxy = patch.domain.bounds
+    h = max(maxx - minx, maxy - miny) / cells
+    n = fct.normal
+    origin = fct.origin + patch.probe * n
+    removed = []
+    for mesh in feats.meshes:
+        heights = (mesh.vertices - origin) @ n
+        if heights.min() >= 0 or heights.max() <= 0:
+            continue
+        segs = trimesh.intersections.mesh_plane(mesh, n, origin)
+        if len(segs) == 0:
+            continue
+        rel = segs - fct.origin
+        uv = np.stack([rel @ fct.e1, rel @ fct.e2], -1)
+        noded = shapely.union_all(shapely.set_precision(shapely.linestrings(uv), tol))
+        for face in shapely.get_parts(shapely.polygonize(shapely.get_parts(noded))):
+            rp = np.array(face.representative_point().coords[0])
+            X = origin + rp[0] * fct.e1 + rp[1] * fct.e2
+            if winding_numbers(X[None, :], mesh.vertices, mesh.faces)[0] > 0.5:
+                removed.append(face)
+    kept = patch.domain
+    if removed:
+        kept = shapely.make_valid(kept.difference(shapely.union_all(removed)))
+    parts = [p for p in shapely.get_parts(kept) if p.geom_type == "Polygon" and
+             p.area > (1e-6 * h) ** 2 and p.area > 1e-8 * patch.domain.area]
+    ring = np.asarray(patch.domain.exterior.coords)
+    return parts, h, field.restricted(patch.probe3d(ring), patch.exclude)
+
+
 def _refine_ring(ring, xs, ys, h, patch, field, eps):
     """Move contour vertices (on grid lines) onto f = -eps by bisection."""
     ring = np.array(ring, float)
@@ -590,7 +660,11 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     parts = []  # (patch, polygon, cell)
     local_fields = []
     for k, patch in enumerate(patches):
-        polys, h, local = _clip(patch, field_, cells, eps)
+        if r == 0 and patch.kind == "face":
+            fct = feats.facets[feats.facet_by_key[patch.contact.key]]
+            polys, h, local = _clip_face_exact(patch, fct, feats, field_, cells, tol)
+        else:
+            polys, h, local = _clip(patch, field_, cells, eps)
         for poly in polys:
             parts.append((patch, poly, h))
             local_fields.append(local)
@@ -612,7 +686,8 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
             # the other obstacle, not its edge, is nearest)
             X = patch.probe3d(mids)
             nearest = local_fields[pi_].nearest_features(
-                X, exclude={patch.contact.key} | set(patch.own), slack=10 * tol)
+                X, exclude={patch.contact.key} | set(patch.own), slack=10 * tol,
+                reach=2 * h)
             for k in range(len(mids)):
                 if on_dom[k]:
                     labels.append(None)
@@ -666,6 +741,10 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
             if _polyline_distance(cv[1], pts3) < 4 * parts[pi_][2] + 1e3 * tol:
                 cv[2].add(pi_)
                 curve_of_chain[ch] = ci
+                # the two patches' chains of one curve may be cut differently
+                # (a label run broken on one side): keep the longer
+                if _arc_length(pts3) > _arc_length(cv[1]):
+                    cv[1], cv[3] = pts3, closed
                 placed = True
                 break
         if not placed:
@@ -714,6 +793,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         else:
             merged.append(pt)
     points = merged
+    _snap_curve_ends(curves, points, parts, tol)
     lines, corners0 = ([], []) if r > 0 else _point_robot_features(world, feats, field_, tol)
     # free components (voxel flood fill) and the free side of each part
     comp_of_part, n_free, free_info = _free_components(world, field_, parts)
@@ -820,6 +900,29 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     return manifolds, sorted(adj)
 
 
+def _snap_curve_ends(curves, points, parts, tol):
+    """End each two-contact curve exactly at the three-contact points it meets.
+
+    A clip chain ends at the contour vertex where its label changes, which
+    lies on the next feature's surface, not on the point where all three
+    constraints hold.  Each end of an open curve is replaced (in place) by
+    the nearest three-contact point that holds the curve's two contacts,
+    when that point is within a few cells and nearer this end than the other.
+    """
+    for pair, P, pset, closed in curves:
+        if closed or not points:
+            continue
+        reach = 4 * max(parts[q][2] for q in pset) + 1e3 * tol
+        cands = [pos for cset, pos, _ in points if pair <= cset]
+        for end, other in ((0, -1), (-1, 0)):
+            if not cands:
+                break
+            dist = [np.linalg.norm(P[end] - pos) for pos in cands]
+            k = int(np.argmin(dist))
+            if dist[k] < reach and dist[k] <= np.linalg.norm(P[other] - cands[k]):
+                P[end] = cands[k]
+
+
 def _point_robot_features(world, feats, field_, tol, samples=256):
     """Point robot: kept pieces of edges (1-D) and corners (0-D).
 
@@ -924,6 +1027,11 @@ def _interior_samples(poly, k=9):
             if inner.contains(Point(x, y)):
                 out.append(np.array([x, y]))
     return np.array(out[:k])
+
+
+def _arc_length(P):
+    """Length of a 3-D polyline."""
+    return float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
 
 
 def _polyline_distance(P, Q):
