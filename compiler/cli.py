@@ -16,7 +16,19 @@ from pathlib import Path
 
 from featuregraph.geometry.errors import FeatureGraphError, InputError, Problem
 
-__all__ = ["main", "build_parser", "resolve_world"]
+__all__ = ["main", "build_parser", "resolve_world", "MAX_ROLLOUTS", "MAX_CURVED_PIECES",
+           "MAX_BACKPROJECTION_CELLS", "MAX_TRIALS"]
+
+#: Largest ``--rollouts`` / ``--chain`` accepted (a million rollouts take days).
+MAX_ROLLOUTS = 1_000_000
+#: Largest ``--curved-pieces``.
+MAX_CURVED_PIECES = 64
+#: Largest ``--backprojection-cells``, and the memory one grid cell costs.
+MAX_BACKPROJECTION_CELLS = 1024
+BACKPROJECTION_BYTES_PER_CELL = 48
+#: Largest ``--trials`` per action.
+MAX_TRIALS = 10_000
+_SCHEDULER = __import__("re").compile(r"^(tcp|tls|inproc|ucx)://[^\s/:]+(:[0-9]{1,5})?/?$")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,6 +52,8 @@ def resolve_world(arg: str):
     path = Path(arg)
     if path.is_file():
         return load_world(path, display_name=arg)
+    if path.is_dir():
+        raise InputError([Problem(arg, "(file)", "is a folder, not a world file")])
     bundled = bundled_world_path(arg)
     if bundled is not None:
         return load_world(bundled, display_name=arg)
@@ -56,11 +70,68 @@ def _emit(text: str, out: str | None):
         write_text_atomic(out, text)
 
 
-def _check_output(out: str | None):
-    if out and out != "-":
-        parent = Path(out).resolve().parent
-        if not parent.is_dir():
-            raise InputError([Problem(out, "(file)", "the output folder does not exist")])
+def _check_output(out: str | None, suffixes=None, what="output"):
+    """Refuse an output path that cannot be written, before any work is done.
+
+    Parameters
+    ----------
+    out : str or None
+        The ``-o`` argument (``None`` or ``-``: standard output).
+    suffixes : collection of str, optional
+        The file endings this output may have (lower case, with the dot).
+    """
+    if out is None or out == "-":
+        return
+    if out == "":
+        raise InputError([Problem("-o", "(argument)", "empty file name")])
+    path = Path(out)
+    if path.is_dir():
+        raise InputError([Problem(out, "(file)", "is a folder: give the output a file name "
+                                                 "inside it")])
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise InputError([Problem(out, "(file)", "the output folder does not exist")])
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise InputError([Problem(out, "(file)", f"the {what} must end in "
+                                  f"{' or '.join(sorted(suffixes))} (got "
+                                  f"{path.suffix or 'no extension'!r})")])
+    import tempfile
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(parent))
+    except OSError as exc:
+        raise InputError([Problem(out, "(file)", f"cannot write in {str(parent)!r}: "
+                                  f"{exc.strerror or exc}")]) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def _picture_suffixes():
+    """File endings matplotlib can write (png, svg, pdf, ...)."""
+    from matplotlib.figure import Figure
+    return {"." + k for k in Figure().canvas.get_supported_filetypes()}
+
+
+def _finite(flag, value, problems, positive=True, upper=None, unit=""):
+    """Append a problem unless ``value`` is finite (and positive, and at most
+    ``upper``)."""
+    if value is None:
+        return
+    if not math.isfinite(value) or (positive and not value > 0):
+        problems.append(Problem(flag, "(argument)", f"must be a {'positive ' if positive else ''}"
+                                f"finite number, got {value!r}"))
+    elif upper is not None and value > upper:
+        problems.append(Problem(flag, "(argument)", f"{value:g}{unit} is more than the "
+                                f"{upper:g}{unit} this accepts"))
+
+
+def _workers(requested, quiet):
+    """Cap ``--workers`` at the cores, saying so on stderr."""
+    from featuregraph.projection.pool import worker_count
+    got = worker_count(requested)
+    if got < requested:
+        sys.stderr.write(f"featuregraph: --workers {requested}: this machine has {got} "
+                         f"core{'s' if got > 1 else ''}; using {got}\n")
+    return got
 
 
 class _progress_bar:
@@ -125,16 +196,30 @@ def cmd_compile(args):
         if name not in world.actions:
             problems.append(Problem(args.world, "actions", f"no action named {name!r} (the "
                                     f"world has {', '.join(world.actions)})"))
-    for flag, value in (("--rollouts", args.rollouts), ("--seed", args.seed),
-                        ("--workers", args.workers), ("--curved-pieces", args.curved_pieces),
-                        ("--chain", args.chain),
-                        ("--backprojection-cells", args.backprojection_cells)):
+    for flag, value, most in (("--rollouts", args.rollouts, MAX_ROLLOUTS),
+                              ("--seed", args.seed, 2 ** 63 - 1),
+                              ("--workers", args.workers, None),
+                              ("--curved-pieces", args.curved_pieces, MAX_CURVED_PIECES),
+                              ("--chain", args.chain, MAX_ROLLOUTS),
+                              ("--backprojection-cells", args.backprojection_cells,
+                               MAX_BACKPROJECTION_CELLS)):
         if value is not None and value < (1 if flag == "--workers" else 0):
             problems.append(Problem(flag, "(argument)", f"must be "
                                     f"{'positive' if flag == '--workers' else 'non-negative'}, "
                                     f"got {value}"))
+        elif most is not None and value > most:
+            extra = ""
+            if flag == "--backprojection-cells":
+                extra = (f": a grid of up to {value ** 2:.3g} cells would need about "
+                         f"{value ** 2 * BACKPROJECTION_BYTES_PER_CELL / 2 ** 30:.3g} GiB")
+            problems.append(Problem(flag, "(argument)", f"{value} is more than the {most} "
+                                    f"this accepts{extra}"))
+    if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
+        problems.append(Problem("--scheduler", "(argument)", f"{args.scheduler!r} is not a "
+                                "scheduler address (tcp://HOST:PORT)"))
     if problems:
         raise InputError(problems)
+    args.workers = _workers(args.workers, args.quiet)
     with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
     executor, client, workers = None, None, args.workers
@@ -146,7 +231,7 @@ def cmd_compile(args):
                                       "package: pip install 'featuregraph[dask]'")]) from None
         try:
             client = Client(args.scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise InputError([Problem("--scheduler", "(argument)",
                                       f"cannot reach {args.scheduler}: {exc}")]) from None
         executor = client.get_executor()
@@ -187,6 +272,8 @@ def cmd_compile(args):
 
 def _load_graph_arg(path):
     from featuregraph.runtime.graphio import load_graph
+    if Path(path).is_dir():
+        raise InputError([Problem(path, "(file)", "is a folder, not a graph file")])
     if not Path(path).is_file():
         raise InputError([Problem(path, "(file)", "no such file")])
     return load_graph(path, display_name=path)
@@ -236,14 +323,18 @@ def cmd_simulate(args):
             problems.append(Problem(args.world, "actions", f"no action named {name!r} (the "
                                     f"world has {', '.join(world.actions)})"))
     at = list(args.at or [])
+    if any(not math.isfinite(a) for a in at):
+        problems.append(Problem("--at", "(argument)", f"start times must be finite, got "
+                                f"{', '.join(map(repr, at))}"))
+        at = []
+        names = names[:1]
     if len(at) != len(names) - 1:
         problems.append(Problem("--at", "(argument)", f"{len(names)} actions need "
                                 f"{len(names) - 1} start times (--at), got {len(at)}"))
     elif any(b <= a for a, b in zip([0.0] + at, at)):
         problems.append(Problem("--at", "(argument)", "start times must be positive and "
                                 "increasing"))
-    if args.duration is not None and not args.duration > 0:
-        problems.append(Problem("--duration", "(argument)", "must be positive"))
+    _finite("--duration", args.duration, problems)
     if args.seed < 0:
         problems.append(Problem("--seed", "(argument)", "must be non-negative"))
     explore = None
@@ -296,19 +387,21 @@ def cmd_evaluate(args):
     import json
     from featuregraph.compiler.evaluate import evaluate_graph, plot_trial
     from featuregraph.geometry.cspace import compute_cspace
-    _check_output(args.output)
+    _check_output(args.output, {".json"}, "report (its picture goes beside it as .png)")
     graph = _load_graph_arg(args.graph)
     problems = []
     if args.trials < 1:
         problems.append(Problem("--trials", "(argument)", "must be positive"))
+    elif args.trials > MAX_TRIALS:
+        problems.append(Problem("--trials", "(argument)", f"{args.trials} is more than the "
+                                f"{MAX_TRIALS} trials per action this accepts"))
     if args.seed < 0:
         problems.append(Problem("--seed", "(argument)", "must be non-negative"))
     for name in args.action or []:
         if name not in graph.actions:
             problems.append(Problem(args.graph, "actions", f"no action named {name!r} (the "
                                     f"graph has {', '.join(graph.actions)})"))
-    if args.duration is not None and not args.duration > 0:
-        problems.append(Problem("--duration", "(argument)", "must be positive"))
+    _finite("--duration", args.duration, problems)
     if problems:
         raise InputError(problems)
     world = _graph_world(graph, args.graph)
@@ -336,10 +429,14 @@ def cmd_observe(args):
         raise InputError([Problem("--action", "(argument)", f"no action named "
                                   f"{args.action!r} (the graph has "
                                   f"{', '.join(graph.actions)})")])
+    if Path(args.trace).is_dir():
+        raise InputError([Problem(args.trace, "(file)", "is a folder, not a trace file")])
     if not Path(args.trace).is_file():
         raise InputError([Problem(args.trace, "(file)", "no such file")])
     trace = read_trace(args.trace, graph.document["world"], graph.actions,
                        display_name=args.trace)
+    for note in trace.notes:
+        sys.stderr.write(f"featuregraph: warning: {args.trace}: {note}\n")
     with _progress_bar(args.quiet, "observe") as prog:
         cb = None if prog is None else (lambda d, n: prog(d, n))
         results = observe_trace(graph, trace, action=args.action, progress=cb,
@@ -358,9 +455,19 @@ def cmd_export(args):
 
 def cmd_plot(args):
     from featuregraph.compiler.plots import plot_backprojection, plot_cspace, plot_graph
-    _check_output(args.output)
+    _check_output(args.output, _picture_suffixes(), "picture")
+    if args.theta is not None and not math.isfinite(args.theta):
+        raise InputError([Problem("--theta", "(argument)", f"must be a finite angle in "
+                                  f"radians, got {args.theta!r}")])
+    if args.what != "cspace" and args.theta is not None:
+        raise InputError([Problem("--theta", "(argument)", "only 'plot cspace' of a rotating "
+                                  "polygon world takes --theta")])
     if args.what == "cspace":
         world = resolve_world(args.source)
+        if args.theta is not None and not world.rotating:
+            raise InputError([Problem("--theta", "(argument)", f"{args.source} is not a "
+                                      "rotating polygon world: its C-space has no theta "
+                                      "to slice at")])
         plot_cspace(world, args.output, theta=args.theta)
         return 0
     graph = _load_graph_arg(args.source)
@@ -498,9 +605,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point of the ``featuregraph`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
     try:
+        args = parser.parse_args(argv)
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        sys.stderr.write("featuregraph: interrupted\n")
+        return 130
     except InputError as exc:
         for prob in exc.problems:
             sys.stderr.write(f"featuregraph: {prob}\n")

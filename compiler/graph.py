@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .models import ModelTable, constraint_model, contact_hf_model, hf_models, velocity_model
+from .models import (ModelTable, constraint_model, contact_hf_model, hf_models,
+                     obstacle_sigma_used, velocity_model)
 
 __all__ = ["build_graph_document", "model_ids", "GRAPH_FORMAT", "GRAPH_VERSION",
            "compiler_version"]
@@ -277,6 +278,9 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
         "compiler": {"version": compiler_version(), "seed": int(seed),
                      "rollouts": int(rollouts), "curved_pieces": int(curved_pieces),
                      "loss_impacts": bool(loss_impacts), "coarse": bool(coarse),
+                     "obstacle_sigma": obstacle_sigma_used(world),
+                     "obstacle_sigma_source": "world" if world.obstacle_sigma is not None
+                     else "absent from the world: exact obstacles (zero prior_cov)",
                      "action_edges": "forward projection" if stopping else
                      "not computed for this world" if projection is None else "none",
                      "stopping": stopping},

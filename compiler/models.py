@@ -32,7 +32,7 @@ import numpy as np
 __all__ = ["ModelTable", "constraint_model", "velocity_model", "hf_models",
            "sliding_speed_ratio", "contact_hf_model", "CONTACT_VIBRATION",
            "block_log_energy_var",
-           "obstacle_centroid", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR",
+           "obstacle_centroid", "obstacle_sigma_used", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR",
            "STATIONARY_MEAN_STD", "MOVING_MEAN_STD"]
 
 #: E[log |z|] for a standard normal z: -(Euler gamma + log 2) / 2.
@@ -73,14 +73,21 @@ def obstacle_centroid(world, index) -> np.ndarray:
 
 
 def _pose_cov(world):
+    """Covariance of an obstacle's pose error.  Without ``obstacle_sigma`` the
+    obstacles are exact: a zero covariance, so the constraint parameters stay
+    at the nominal geometry and only the sensor's noise is scored."""
+    return np.diag(np.asarray(obstacle_sigma_used(world), float) ** 2)
+
+
+def obstacle_sigma_used(world) -> list:
+    """The obstacle pose sigma the models are built with: the world's
+    ``obstacle_sigma``, or zeros (exact obstacles) when the world has none."""
     s = world.obstacle_sigma
-    if s is None:
-        return None
-    return np.diag(np.asarray(s, float) ** 2)
+    return [0.0] * 3 if s is None else [float(v) for v in s]
 
 
 def _cov(J, S):
-    return None if S is None else _r((J @ S @ J.T).tolist())
+    return _r((J @ S @ J.T).tolist())
 
 
 def _planar_line(world, c, radius):

@@ -20,6 +20,7 @@ __all__ = [
     "InputError",
     "WorldError",
     "FormatError",
+    "ResourceError",
     "GeometryError",
     "ParameterTypeError",
     "ParameterValueError",
@@ -103,6 +104,11 @@ class WorldError(InputError):
 
 class FormatError(InputError):
     """A cspace/graph/trace file does not match its format."""
+
+
+class ResourceError(InputError):
+    """The work asked for would not fit (memory) or not end (time): refused
+    before it starts, with the estimate in the message."""
 
 
 class GeometryError(FeatureGraphError, ValueError):

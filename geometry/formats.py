@@ -12,6 +12,7 @@ import json
 import math
 import os
 import re
+import sys
 import tempfile
 from functools import lru_cache
 from importlib import resources
@@ -22,6 +23,9 @@ import jsonschema
 from .errors import FormatError, Problem, format_path
 
 __all__ = [
+    "MAX_INPUT_BYTES",
+    "MAX_JSON_DEPTH",
+    "read_text_file",
     "load_schema",
     "schema_problems",
     "read_json_document",
@@ -29,6 +33,27 @@ __all__ = [
     "dumps_document",
     "write_text_atomic",
 ]
+
+
+#: Largest input file read (bytes): larger ones are refused, not loaded.
+MAX_INPUT_BYTES = 2 * 2 ** 30
+#: Deepest JSON nesting accepted (the formats need fewer than 12 levels).
+MAX_JSON_DEPTH = 64
+
+
+def _depth(node) -> int:
+    """Nesting depth of a parsed JSON value, without recursion."""
+    deepest, stack = 0, [(node, 1)]
+    while stack:
+        n, d = stack.pop()
+        deepest = max(deepest, d)
+        if deepest > MAX_JSON_DEPTH:
+            return deepest
+        if isinstance(n, dict):
+            stack.extend((v, d + 1) for v in n.values())
+        elif isinstance(n, list):
+            stack.extend((v, d + 1) for v in n)
+    return deepest
 
 
 @lru_cache(maxsize=None)
@@ -87,6 +112,32 @@ def _walk_nonfinite(node, path, file, out):
             _walk_nonfinite(v, path + [i], file, out)
 
 
+def read_text_file(path, file: str, error_class=FormatError) -> str:
+    """The text of a UTF-8 file (a leading byte-order mark dropped).
+
+    Raises ``error_class`` with one problem saying why it cannot be read: no
+    such file, a folder given for a file, no permission, not UTF-8, too large.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise error_class([Problem(file, "(file)", "is a folder, not a file")])
+    if not p.exists():
+        raise error_class([Problem(file, "(file)", "no such file")])
+    try:
+        size = p.stat().st_size
+        if size > MAX_INPUT_BYTES:
+            raise error_class([Problem(file, "(file)", f"{size / 2**20:.0f} MiB is larger "
+                                       f"than the {MAX_INPUT_BYTES / 2**20:.0f} MiB this "
+                                       "reader accepts")])
+        return p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error_class([Problem(file, "(file)", f"not UTF-8 text (byte {exc.start} is "
+                                   f"0x{exc.object[exc.start]:02x})")]) from None
+    except OSError as exc:
+        raise error_class([Problem(file, "(file)",
+                                   f"cannot read: {exc.strerror or exc}")]) from None
+
+
 def read_json_document(path, schema_name: str, expected_format: str | None = None,
                        error_class=FormatError, display_name: str | None = None):
     """Read a JSON file and validate it, reporting every problem at once.
@@ -116,10 +167,7 @@ def read_json_document(path, schema_name: str, expected_format: str | None = Non
         With one problem per defect.
     """
     file = display_name or str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error_class([Problem(file, "(file)", f"cannot read: {exc}")]) from None
+    text = read_text_file(path, file, error_class)
     problems: list[Problem] = []
     duplicates: list[str] = []
 
@@ -137,6 +185,15 @@ def read_json_document(path, schema_name: str, expected_format: str | None = Non
         raise error_class([Problem(file, "(file)",
                                    f"not valid JSON: {exc.msg} at line {exc.lineno} "
                                    f"column {exc.colno}")]) from None
+    except RecursionError:
+        raise error_class([Problem(file, "(file)", "JSON nested too deeply to read (more "
+                                   f"than about {sys.getrecursionlimit()} levels)")]) from None
+    except ValueError as exc:   # an integer of more digits than Python converts
+        raise error_class([Problem(file, "(file)", f"not readable JSON: {exc}; numbers "
+                                   "of that many digits are not accepted")]) from None
+    if _depth(doc) > MAX_JSON_DEPTH:
+        raise error_class([Problem(file, "(file)", f"JSON nested deeper than "
+                                   f"{MAX_JSON_DEPTH} levels: not a featuregraph file")])
     for k in duplicates:
         problems.append(Problem(file, "(file)", f"duplicate key {k!r}"))
     _walk_nonfinite(doc, [], file, problems)

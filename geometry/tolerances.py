@@ -15,6 +15,18 @@ RELATIVE_SAMPLE_TOL : float
     distance computations (looser: independent code paths round differently).
 ANGLE_TOL : float
     Two directions closer than this (radians) are parallel.
+RELATIVE_MIN_FEATURE : float
+    An obstacle edge or box side shorter than this fraction of the world's
+    scale is refused as degenerate (the geometry resolves 1e-9 of the scale;
+    a feature must be far above it).
+MAX_MAGNITUDE : float
+    No number in a world may exceed this in absolute value (world units):
+    coordinates, sizes, forces, damping.  Squares must stay finite.
+MIN_POSITIVE : float
+    A positive quantity (a sigma, a size, a damping) below this is refused:
+    its square or reciprocal is not representable.
+MAX_RATE_HZ : float
+    Highest sensor rate accepted.
 ARC_SEGMENTS_PER_RADIAN : int
     Chords per radian when an exact arc must be turned into a polyline (only
     for polygonising free-space faces and for pictures; manifolds stay exact).
@@ -29,6 +41,10 @@ __all__ = [
     "RELATIVE_SAMPLE_TOL",
     "ANGLE_TOL",
     "ARC_SEGMENTS_PER_RADIAN",
+    "RELATIVE_MIN_FEATURE",
+    "MAX_MAGNITUDE",
+    "MIN_POSITIVE",
+    "MAX_RATE_HZ",
     "Tolerances",
 ]
 
@@ -36,6 +52,10 @@ RELATIVE_LENGTH_TOL = 1e-9
 RELATIVE_SAMPLE_TOL = 1e-7
 ANGLE_TOL = 1e-9
 ARC_SEGMENTS_PER_RADIAN = 64
+RELATIVE_MIN_FEATURE = 1e-6
+MAX_MAGNITUDE = 1e9
+MIN_POSITIVE = 1e-100
+MAX_RATE_HZ = 1e6
 
 
 @dataclass(frozen=True)

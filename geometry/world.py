@@ -31,7 +31,8 @@ from shapely.geometry import Point, Polygon
 
 from .errors import Problem, WorldError, format_path
 from .formats import read_json_document
-from .tolerances import Tolerances
+from .tolerances import (MAX_MAGNITUDE, MAX_RATE_HZ, MIN_POSITIVE, RELATIVE_LENGTH_TOL,
+                         RELATIVE_MIN_FEATURE, Tolerances)
 
 __all__ = [
     "BOX_FACES",
@@ -42,6 +43,7 @@ __all__ = [
     "World",
     "load_world",
     "world_from_dict",
+    "world_document_problems",
     "rpy_matrix",
     "place_polygon",
     "signed_distance_2d",
@@ -266,6 +268,41 @@ def world_from_dict(doc: dict, file: str = "(world)", folder=None) -> World:
     return world
 
 
+def world_document_problems(doc, file: str, prefix: str = "") -> list:
+    """Problems of a world document that need no geometry: the schema, number
+    magnitudes and the sensor's values (what a runtime reading a graph's
+    embedded world checks; mesh files are not opened).
+
+    Parameters
+    ----------
+    doc : object
+        The parsed world document.
+    file : str
+        Name used in messages.
+    prefix : str
+        Prepended to every field path (``"world."`` inside a graph).
+
+    Returns
+    -------
+    list of Problem
+    """
+    from .formats import schema_problems
+    problems = schema_problems(doc, "world", file)
+    if not problems:
+        checker = _Checker(file, None)
+        checker.magnitudes(doc, [])
+        if not checker.problems:
+            dim = doc["dimension"]
+            mv = doc["moving"]
+            rot = mv.get("shape") == "polygon" and mv.get("rotation")
+            checker.sensor_values(doc["sensor"], 3 if dim == 3 or rot else 2)
+        problems = checker.problems
+    if not prefix:
+        return problems
+    return [Problem(p.file, prefix + p.path if p.path not in ("(root)", "(file)")
+                    else prefix.rstrip("."), p.message) for p in problems]
+
+
 class _Checker:
     """Semantic checks; appends to ``self.problems`` and keeps going."""
 
@@ -279,6 +316,12 @@ class _Checker:
 
     # ---- 2-D rings
     def ring(self, pts, path, min_vertices=3):
+        bad = [j for j, v in enumerate(pts) if len(v) != 2]
+        for j in bad:
+            self.bad(path + [j], f"a planar vertex is [x, y]; this one has {len(pts[j])} "
+                     "numbers")
+        if bad:
+            return None
         arr = np.asarray(pts, dtype=float)
         ok = True
         if arr.ndim != 2 or arr.shape[1] != 2:
@@ -295,7 +338,13 @@ class _Checker:
                 self.bad(path + [(j + 1) % n], f"zero-length edge {j}: {what}")
                 ok = False
         if ok and abs(_ring_area(arr)) <= 0.0:
-            self.bad(path, "ring has zero area (all vertices collinear)")
+            centred = arr - arr.mean(axis=0)
+            sv = np.linalg.svd(centred, compute_uv=False)
+            if sv[1] <= 1e-12 * max(sv[0], 1e-300):
+                self.bad(path, "ring has zero area: all its vertices are collinear")
+            else:
+                self.bad(path, "ring crosses itself (a bow-tie: its signed area is zero); "
+                         "self-intersecting rings are not polygons")
             ok = False
         return arr if ok else None
 
@@ -400,8 +449,82 @@ class _Checker:
             return None
         return self.polyhedron(mesh.vertices, mesh.faces, path)
 
+    # ---- numbers: magnitudes and positivity
+    def magnitudes(self, node, path):
+        """Every number within +-MAX_MAGNITUDE (and no sigma, size or damping so
+        small that its square or reciprocal underflows)."""
+        if isinstance(node, dict):
+            for k, v in node.items():
+                self.magnitudes(v, path + [k])
+        elif isinstance(node, list):
+            for i, v in enumerate(node):
+                if self.problems and len(self.problems) > 50:
+                    return
+                self.magnitudes(v, path + [i])
+        elif isinstance(node, (int, float)) and not isinstance(node, bool):
+            if abs(node) > MAX_MAGNITUDE:
+                self.bad(path, f"{_num(node)} is beyond +-{_num(MAX_MAGNITUDE)}, the largest "
+                         "magnitude featuregraph computes with (rescale the world's units)")
+            elif 0 < abs(node) < MIN_POSITIVE:
+                self.bad(path, f"{_num(node)} is too small to compute with (below "
+                         f"{_num(MIN_POSITIVE)}); use 0 or a representable value")
+
+    def sensor_values(self, sensor, dof):
+        rate = sensor["rate_hz"]
+        if rate > MAX_RATE_HZ:
+            self.bad(["sensor", "rate_hz"], f"{_num(rate)} Hz is above the {_num(MAX_RATE_HZ)} "
+                     "Hz this supports")
+        for key in ("force_sigma", "position_sigma"):
+            val = sensor[key]
+            vals = val if isinstance(val, list) else [val]
+            for k, v in enumerate(vals):
+                if v <= 0:
+                    self.bad(["sensor", key] + ([k] if isinstance(val, list) else []),
+                             "must be positive: the observer scores residuals in units of "
+                             "the sensor's noise")
+
+    def controller_speed(self, world):
+        """A commanded speed that crosses the whole world within one sensor sample
+        means the damping is degenerate (too small)."""
+        step = 1.0 / float(world.sensor["rate_hz"])
+        ntr = 3 if world.dimension == 3 else 2
+        for name, f in world.actions.items():
+            speed = np.abs(f) / world.damping
+            dist = float(np.max(speed[:ntr])) * step
+            if dist > world.scale:
+                self.bad(["controller", "damping"], f"action {name!r} commands "
+                         f"{_num(float(np.max(speed[:ntr])))} units/s: it would cross the "
+                         f"whole world ({_num(world.scale)}) within one sensor sample; the "
+                         "damping is too small")
+                return
+
+    def feature_sizes(self, world):
+        """Obstacle edges and box sides far above the geometric resolution."""
+        least = RELATIVE_MIN_FEATURE * world.scale
+        for i, ob in enumerate(world.obstacles):
+            if world.dimension == 3:
+                doc = world.document["obstacles"][i]
+                if "box" in doc:
+                    for k, v in enumerate(doc["box"]["size"]):
+                        if v < least:
+                            self.bad(["obstacles", i, "box", "size", k], f"{_num(v)} is "
+                                     f"below {_num(RELATIVE_MIN_FEATURE)} of the world's size "
+                                     f"({_num(world.scale)}): a degenerate box")
+                continue
+            for k, ring in enumerate(ob.rings):
+                lengths = np.linalg.norm(np.roll(ring, -1, axis=0) - ring, axis=1)
+                j = int(np.argmin(lengths))
+                if lengths[j] < RELATIVE_LENGTH_TOL * world.scale:
+                    where = ["obstacles", i] + (["vertices"] if k == 0 else ["holes", k - 1])
+                    self.bad(where + [(j + 1) % len(ring)], f"edge {j} is "
+                             f"{_num(float(lengths[j]))} long, below the geometric "
+                             f"resolution ({_num(RELATIVE_LENGTH_TOL)} of the world's size)")
+
     # ---- the whole document
     def build(self, doc):
+        self.magnitudes(doc, [])
+        if self.problems:
+            return None
         dim = doc["dimension"]
         mv = doc["moving"]
         shape = mv["shape"]
@@ -462,6 +585,7 @@ class _Checker:
             val = sensor[key]
             if isinstance(val, list) and len(val) != dof:
                 self.bad(["sensor", key], f"needs one number or {dof}, has {len(val)}")
+        self.sensor_values(sensor, dof)
 
         if self.problems:
             return None
@@ -475,7 +599,10 @@ class _Checker:
             cone_half_angle_deg=float(ctrl["cone_half_angle_deg"]), actions=actions,
             sensor=sensor, document=doc, source=self.file, folder=self.folder,
             units=dict(doc.get("units", {})))
-        self.start_collision(world)
+        self.feature_sizes(world)
+        self.controller_speed(world)
+        if not self.problems:
+            self.start_collision(world)
         return world
 
     def obstacle2d(self, ob, p):
@@ -574,6 +701,12 @@ def signed_distance_2d(polygon, x, y) -> float:
     pt = Point(x, y)
     d = polygon.boundary.distance(pt)
     return -d if polygon.contains(pt) else d
+
+
+def _num(v) -> str:
+    """A number for a message: plain Python formatting, never a numpy repr."""
+    v = float(v)
+    return f"{v:.6g}"
 
 
 def _ring_area(arr) -> float:

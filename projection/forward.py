@@ -26,12 +26,12 @@ and the widest interval is below ``interval_tol``, or the ``rollouts`` cap.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import shapely
 
 from .damper import DamperSimulation, RolloutSample, sample_rollout, trajectory
+from .pool import worker_pool
 
 __all__ = ["project_action", "wilson_interval", "Labeller", "SpatialLabeller", "run_rollout",
            "make_labeller", "make_simulation", "project_chained", "Tally",
@@ -543,10 +543,8 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
     root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
     children = root.spawn(int(rollouts))
     done, rule, rests = 0, "cap", []
-    own_pool = None
-    if executor is None and workers > 1:
-        own_pool = executor = ProcessPoolExecutor(max_workers=workers)
-    try:
+    with worker_pool(workers if executor is None else 1) as own_pool:
+        executor = executor or own_pool
         while done < rollouts:
             seeds = children[done:done + batch]
             results = _run_jobs(world, manifolds, action, seeds, duration, persist, tol,
@@ -563,9 +561,6 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
             if set(tally.edges) == before and widest < interval_tol and done >= batch:
                 rule = "converged"
                 break
-    finally:
-        if own_pool is not None:
-            own_pool.shutdown()
     out = tally.result()
     out.update(rollouts=done, rule=rule, rests=rests)
     return out
@@ -605,15 +600,9 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
             offsets = sample_rollout(world, prev, psd).obstacle_offsets
             items.append((kid, np.asarray(pose, float), offsets))
         chained[prev] = len(rests[prev])
-    own_pool = None
-    if executor is None and workers > 1 and items:
-        own_pool = executor = ProcessPoolExecutor(max_workers=workers)
-    try:
+    with worker_pool(workers if executor is None and items else 1) as own_pool:
         results = _run_jobs(world, manifolds, action, items, duration, persist, tol,
-                            workers, executor) if items else []
-    finally:
-        if own_pool is not None:
-            own_pool.shutdown()
+                            workers, executor or own_pool) if items else []
     for res in results:
         tally.add(res, count_start=False)
     out = tally.result()
@@ -684,11 +673,8 @@ class ForwardProjection:
     def run(self, node_ids):
         """Project the actions and chain them; returns {action: result}."""
         names = self.actions
-        own_pool = None
-        executor = self.executor
-        if executor is None and self.workers > 1:
-            own_pool = executor = ProcessPoolExecutor(max_workers=self.workers)
-        try:
+        with worker_pool(self.workers if self.executor is None else 1) as own_pool:
+            executor = self.executor or own_pool
             from .backproject import supports_backprojection
             parts = {a: {} for a in names}
             if self.backprojection_cells > 0 and supports_backprojection(self.world):
@@ -724,9 +710,6 @@ class ForwardProjection:
                             n = sum(ch["chained"].values())
                             prog(n, n, len(ch["edges"]), 0.0)
                     _merge(out[a], ch)
-        finally:
-            if own_pool is not None:
-                own_pool.shutdown()
         self.results = out
         return out
 

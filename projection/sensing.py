@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from featuregraph.geometry.errors import ParameterValueError
+from featuregraph.geometry.errors import ParameterValueError, Problem, ResourceError
 
 from .damper import DamperSimulation, sample_rollout
 from .forward import make_labeller
@@ -109,6 +109,29 @@ class _GraphLabels:
 EXPLORE_RATIOS = (1.0, 1.31, 1.73)
 
 
+#: Most samples one simulated trace may hold (about 2.3 GiB of rows in memory).
+MAX_TRACE_SAMPLES = 5_000_000
+#: Memory one simulated sample takes while the trace is built (bytes).
+TRACE_BYTES_PER_SAMPLE = 500
+
+
+def _trace_samples(world, duration, rate, auto):
+    """Samples of a trace of ``duration`` s at ``rate`` Hz, refused with the
+    estimate when more than :data:`MAX_TRACE_SAMPLES`."""
+    n = duration * rate
+    if not n <= MAX_TRACE_SAMPLES:
+        gib = n * TRACE_BYTES_PER_SAMPLE / 2 ** 30
+        where = Problem(world.source, "sensor.rate_hz", "") if auto else \
+            Problem("--duration", "(argument)", "")
+        why = (f"the body would take {duration:.3g} s to come to rest at its commanded "
+               "speed" if auto else f"{duration:.3g} s")
+        raise ResourceError([Problem(where.file, where.path,
+                                     f"{why} at {rate:g} Hz is {n:.3g} samples, about "
+                                     f"{gib:.3g} GiB of memory; at most {MAX_TRACE_SAMPLES} samples "
+                                     "are simulated at once (give a shorter --duration)")])
+    return int(math.ceil(n))
+
+
 def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
                    sensor: SensorModel = SensorModel(), rest_time=0.3, explore=None):
     """Simulate a labelled sensor trace.
@@ -183,7 +206,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         auto = True
     else:
         auto = False
-    n = int(math.ceil(duration * rate))
+    n = _trace_samples(world, duration, rate, auto)
     Ad, Bd = _second_order(sensor.natural_hz, sensor.damping_ratio, dt)
     rng = np.random.default_rng(kid_noise)
     # per coordinate (a rotating polygon's torque and angle have their own)

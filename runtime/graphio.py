@@ -91,38 +91,205 @@ class FeatureGraph:
                 if n.initial_probability > 0}
 
 
+#: Fields each constraint component type needs, with their lengths (None: a
+#: number), and the number of its estimated parameters (the prior_cov's size).
+_COMPONENT_FIELDS = {
+    "line": ({"normal": 2, "offset": None}, 2),
+    "plane": ({"normal": 3, "offset": None}, 1),
+    "circle": ({"center": 2, "radius": None}, 2),
+    "sphere": ({"center": 3, "radius": None}, 3),
+    "point": ({"center": (2, 3)}, None),
+    "cylinder": ({"axis_point": 3, "axis_direction": 3, "radius": None}, 3),
+    "B": ({"n": 2, "d": None, "a": 2, "moving_vertex": 2}, 4),
+    "A": ({"n": 2, "d": None, "obstacle_vertex": 2}, 2),
+}
+_HF_TYPES = ("stationary", "moving-free", "moving-contact", "impact")
+
+
+def _is_number(v) -> bool:
+    import math
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _vector_problem(v, n):
+    ok = isinstance(v, list) and all(_is_number(x) for x in v)
+    lengths = n if isinstance(n, tuple) else (n,)
+    if not ok or len(v) not in lengths:
+        return f"must be {' or '.join(map(str, lengths))} numbers"
+    return None
+
+
+def _component_problems(comp, where):
+    """What a constraint component lacks for the estimators (eq. 8.33-8.35)."""
+    t = comp.get("type") if isinstance(comp, dict) else None
+    if t == "line" and "axis_point" in comp:
+        t = "cylinder"                    # a point robot's 3-D edge (radius 0)
+    if t not in _COMPONENT_FIELDS:
+        return [(where + ".type", f"unknown constraint component type {t!r} (known: "
+                 f"{', '.join(_COMPONENT_FIELDS)})")]
+    fields, nparam = _COMPONENT_FIELDS[t]
+    out = []
+    for key, n in fields.items():
+        if key not in comp:
+            out.append((f"{where}.{key}", f"missing (a {t!r} component needs "
+                        f"{', '.join(fields)})"))
+        elif n is None:
+            if not _is_number(comp[key]):
+                out.append((f"{where}.{key}", "must be a finite number"))
+        else:
+            msg = _vector_problem(comp[key], n)
+            if msg:
+                out.append((f"{where}.{key}", msg))
+    if out:
+        return out
+    if nparam is None:
+        nparam = len(comp["center"])
+    cov = comp.get("prior_cov")
+    if not (isinstance(cov, list) and len(cov) == nparam and
+            all(isinstance(r, list) and len(r) == nparam and all(_is_number(x) for x in r)
+                for r in cov)):
+        out.append((f"{where}.prior_cov", f"must be a {nparam} x {nparam} matrix of finite "
+                    f"numbers (the prior covariance of the {nparam} parameters; a graph "
+                    "compiled before obstacle_sigma defaulted to exact obstacles has null: "
+                    "recompile it)"))
+    elif any(cov[i][i] < 0 for i in range(nparam)):
+        out.append((f"{where}.prior_cov", "has a negative variance on its diagonal"))
+    return out
+
+
+def _model_problems(m, i):
+    """What a model lacks for the runtime's estimators."""
+    where = f"models[{i}]"
+    kind, t = m.get("kind"), m.get("type")
+    out = []
+    if kind == "constraint":
+        if t == "null":
+            return out
+        comps = m.get("components")
+        if not isinstance(comps, list) or not comps:
+            return [(f"{where}.components", f"a {t!r} constraint model needs a non-empty "
+                     "list of components")]
+        for k, c in enumerate(comps):
+            out += _component_problems(c, f"{where}.components[{k}]")
+    elif kind == "velocity":
+        if t == "fixed":
+            msg = _vector_problem(m.get("velocity_sigma"), (2, 3))
+            if msg or any(x <= 0 for x in m["velocity_sigma"]):
+                out.append((f"{where}.velocity_sigma", "a fixed velocity model needs a "
+                            "positive velocity_sigma per coordinate"))
+        elif t != "moving":
+            out.append((f"{where}.type", f"unknown velocity model {t!r} (fixed or moving)"))
+    elif kind == "hf":
+        if t not in _HF_TYPES:
+            out.append((f"{where}.type", f"unknown high-frequency model {t!r} (known: "
+                        f"{', '.join(_HF_TYPES)})"))
+        if not _is_number(m.get("mean")):
+            out.append((f"{where}.mean", "must be a finite number"))
+        nv = m.get("noise_var")
+        if not (_is_number(nv) and nv > 0):
+            out.append((f"{where}.noise_var", "must be a positive number"))
+        p = m.get("ar_order", 0)
+        ar = m.get("ar", [0.0] * p if isinstance(p, int) else [])
+        if not (isinstance(p, int) and p >= 0 and isinstance(ar, list) and len(ar) == p and
+                all(_is_number(x) for x in ar)):
+            out.append((f"{where}.ar", "needs ar_order finite coefficients"))
+    return out
+
+
+def _start_problems(doc, node_ids, actions):
+    """pi(0) and the per-action start distributions: known nodes, some mass."""
+    out = []
+    initial = doc.get("initial", {})
+    if not isinstance(initial, dict):
+        return [("initial", "must be an object {node id: probability}")]
+    manifolds = {m.get("id") for m in doc.get("manifolds", []) if isinstance(m, dict)}
+    for nid, p in initial.items():
+        if nid not in node_ids and nid not in manifolds:
+            out.append((f"initial.{nid}", f"unknown manifold id {nid!r}"))
+        elif not (_is_number(p) and p >= 0):
+            out.append((f"initial.{nid}", "must be a probability"))
+    per = doc.get("start_per_action", {})
+    if not isinstance(per, dict):
+        return out + [("start_per_action", "must be an object {action: {node: p}}")]
+    for a, dist in per.items():
+        if a not in actions:
+            out.append((f"start_per_action.{a}", f"unknown action {a!r}"))
+            continue
+        if not isinstance(dist, dict):
+            out.append((f"start_per_action.{a}", "must be an object {node id: probability}"))
+            continue
+        for nid, p in dist.items():
+            if nid not in node_ids:
+                out.append((f"start_per_action.{a}.{nid}", f"unknown node id {nid!r}"))
+            elif not (_is_number(p) and p >= 0):
+                out.append((f"start_per_action.{a}.{nid}", "must be a probability"))
+    node_mass = sum(float(n.get("initial_probability", 0.0)) for n in doc["nodes"])
+    init_mass = sum(p for p in initial.values() if _is_number(p))
+    per_mass = [sum(p for p in d.values() if _is_number(p)) for d in per.values()
+                if isinstance(d, dict)]
+    if node_mass <= 0 and init_mass <= 0 and not any(m > 0 for m in per_mass):
+        out.append(("start", "the graph has no start distribution: no node has "
+                    "initial_probability > 0 and no 'initial' or 'start_per_action' entry "
+                    "gives any mass"))
+    return out
+
+
 def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
     """Build a :class:`FeatureGraph` from a parsed, schema-valid document.
+
+    Checks what the schema cannot: unique node and model ids, every reference
+    (a node's model slots, edges, start distributions, stuck nodes) resolving
+    to something of the right kind, every model carrying the fields the
+    estimators need, a non-empty start, and the embedded world's own values
+    (its problems are reported under ``world.``).
 
     Raises
     ------
     FormatError
-        When an edge or node refers to an id that does not exist.
+        Every problem found, each with its field path.
     """
+    from featuregraph.geometry.world import world_document_problems
+    problems = list(world_document_problems(doc["world"], file, prefix="world."))
+    bad = []
     g = FeatureGraph(document=doc)
-    g.models = {m["id"]: m for m in doc["models"]}
+    for i, m in enumerate(doc["models"]):
+        if m["id"] in g.models:
+            bad.append((f"models[{i}].id", f"duplicate model id {m['id']!r}"))
+        g.models[m["id"]] = m
+        bad += _model_problems(m, i)
     g.actions = [a["name"] for a in doc["actions"]]
-    problems = []
+    if len(set(g.actions)) != len(g.actions):
+        bad.append(("actions", "duplicate action names"))
     for i, n in enumerate(doc["nodes"]):
+        if n["id"] in g.nodes:
+            bad.append((f"nodes[{i}].id", f"duplicate node id {n['id']!r}"))
         for k, mid in n["models"].items():
             if mid not in g.models:
-                problems.append(Problem(file, f"nodes[{i}].models.{k}",
-                                        f"unknown model id {mid!r}"))
+                bad.append((f"nodes[{i}].models.{k}", f"unknown model id {mid!r}"))
+            elif g.models[mid]["kind"] != k:
+                bad.append((f"nodes[{i}].models.{k}", f"model {mid!r} is a "
+                            f"{g.models[mid]['kind']} model, not a {k} model"))
         g.nodes[n["id"]] = Node(n["id"], n["kind"], n["velocity"], dict(n["models"]),
                                 tuple(n["contacts"]), n.get("manifold"),
                                 float(n.get("initial_probability", 0.0)))
     for i, e in enumerate(doc["edges"]):
         for end in ("source", "target"):
             if e[end] not in g.nodes:
-                problems.append(Problem(file, f"edges[{i}].{end}",
-                                        f"unknown node id {e[end]!r}"))
+                bad.append((f"edges[{i}].{end}", f"unknown node id {e[end]!r}"))
         if e["kind"] == "action" and e["action"] not in g.actions:
-            problems.append(Problem(file, f"edges[{i}].action",
-                                    f"unknown action {e['action']!r}"))
+            bad.append((f"edges[{i}].action", f"unknown action {e['action']!r}"))
         g.edges.append(Edge(e["source"], e["target"], e["kind"], e["action"],
                             int(e["count"]), float(e["probability"])))
+    bad += _start_problems(doc, g.nodes, g.actions)
+    for a, per in (doc.get("stuck") or {}).items():
+        for nid in per if isinstance(per, dict) else ():
+            if nid not in g.nodes:
+                bad.append((f"stuck.{a}.{nid}", f"unknown node id {nid!r}"))
+    problems += [Problem(file, path, msg) for path, msg in bad]
     if problems:
-        raise FormatError(problems)
+        raise FormatError(problems[:100] + ([Problem(file, "(file)", f"{len(problems) - 100} "
+                                                     "more problems not shown")]
+                                            if len(problems) > 100 else []))
     return g
 
 
@@ -139,8 +306,8 @@ def load_graph(path, display_name: str | None = None) -> FeatureGraph:
     from pathlib import Path
     file = display_name or str(path)
     try:
-        head = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        head = json.loads(Path(path).read_text(encoding="utf-8-sig"))
+    except (OSError, ValueError, RecursionError):
         head = None
     if isinstance(head, dict) and head.get("format") == "featuregraph.graph" and \
             head.get("version") not in SUPPORTED_VERSIONS:
