@@ -174,7 +174,7 @@ def cmd_cspace(args):
     from featuregraph.geometry.formats import dumps_document
     _check_output(args.output)
     world = resolve_world(args.world)
-    with _progress_bar(args.quiet, "C-space slices") as progress:
+    with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
     _emit(dumps_document(cs.to_json()), args.output)
     if not args.quiet:
@@ -380,7 +380,15 @@ def _graph_world(graph, graph_path):
         w = load_world(bundled)
         if w.document == doc:
             return w
-    return world_from_dict(doc, file=graph_path, folder=Path(graph_path).resolve().parent)
+    folder = Path(graph_path).resolve().parent
+    try:
+        return world_from_dict(doc, file=graph_path, folder=folder)
+    except InputError as exc:
+        raise InputError([Problem(p.file, f"world.{p.path}", p.message +
+                                  (f" (mesh paths of a graph's world are looked up next to "
+                                   f"the graph file, in {str(folder)!r})"
+                                   if ".mesh" in p.path else ""))
+                          for p in exc.problems]) from None
 
 
 def cmd_evaluate(args):

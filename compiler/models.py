@@ -142,7 +142,8 @@ def _spatial(world, c):
                 "parameters": ["d"], "prior_cov": _cov(n[None, :], S)}
     if c.type == "edge":
         pa, pb = np.asarray(dict(c.extra)["points"], float).reshape(2, 3)
-        return {"type": "cylinder" if r > 0 else "line", "axis_point": _r(pa),
+        # a point robot's edge is the cylinder of radius 0 (its line)
+        return {"type": "cylinder", "axis_point": _r(pa),
                 "axis_direction": _r((pb - pa) / np.linalg.norm(pb - pa)), "radius": _r(r),
                 "parameters": ["px", "py", "pz"], "prior_cov": _cov(np.eye(3), S)}
     v = np.asarray(c.point, float)

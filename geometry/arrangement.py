@@ -333,7 +333,7 @@ def _cluster_points(pts, tol):
 
 # ----------------------------------------------------------------------------- main entry
 
-def arrange(candidates, inside, tol, free_offset=None) -> BoundaryArrangement:
+def arrange(candidates, inside, tol, free_offset=None, progress=None) -> BoundaryArrangement:
     """Compute the labelled boundary of a planar C-obstacle union.
 
     Parameters
@@ -349,6 +349,9 @@ def arrange(candidates, inside, tol, free_offset=None) -> BoundaryArrangement:
     free_offset : float, optional
         Distance from a piece to the probe point on its free side (defaults
         to ``1000 * tol``).
+    progress : callable, optional
+        ``progress(done, total)`` while the candidates are split at their
+        intersections (the quadratic step), about a hundred calls.
 
     Returns
     -------
@@ -361,7 +364,10 @@ def arrange(candidates, inside, tol, free_offset=None) -> BoundaryArrangement:
     splits = [[0.0, 1.0] for _ in range(n)]
     lo = np.array([c.bbox()[0] for c in cands]) if n else np.zeros((0, 2))
     hi = np.array([c.bbox()[1] for c in cands]) if n else np.zeros((0, 2))
+    every = max(1, n // 100)
     for i in range(n):
+        if progress is not None and i % every == 0:
+            progress(i, n)
         ci = cands[i]
         if ci.kind == "point":
             continue

@@ -223,8 +223,8 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
     ----------
     world : World
     progress : callable, optional
-        ``progress(done, total)`` for long computations (rotating polygons: theta
-        slices; 3-D worlds: patches).
+        ``progress(done, total)`` for long computations (planar slices: the
+        candidates split; rotating polygons: theta slices; 3-D worlds: patches).
     **options
         Passed to the solver: ``base_step``, ``min_gap`` (rotating polygons) or
         ``cells`` (3-D).
@@ -237,7 +237,7 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
     t0 = time.perf_counter()
     if world.dimension == 2 and not world.rotating:
         from .planar import slice_arrangement
-        arr = slice_arrangement(world)
+        arr = slice_arrangement(world, progress=progress)
         manifolds, adjacency = manifolds_from_arrangement(arr)
     elif world.dimension == 2:
         from .rotating import rotating_cspace

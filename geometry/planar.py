@@ -313,7 +313,7 @@ def polygon_inside(world, theta: float, pen_tol: float):
     return inside
 
 
-def slice_arrangement(world, features=None, theta: float = 0.0, body=None):
+def slice_arrangement(world, features=None, theta: float = 0.0, body=None, progress=None):
     """The exact C-obstacle boundary of a planar world at orientation ``theta``.
 
     Parameters
@@ -326,6 +326,9 @@ def slice_arrangement(world, features=None, theta: float = 0.0, body=None):
         Orientation of a polygon body (ignored for points and disks).
     body : BodyFeatures, optional
         Precomputed :func:`body_features`.
+    progress : callable, optional
+        ``progress(done, total)`` while candidates are split (see
+        :func:`~featuregraph.geometry.arrangement.arrange`).
 
     Returns
     -------
@@ -340,7 +343,7 @@ def slice_arrangement(world, features=None, theta: float = 0.0, body=None):
         body = body_features(world.moving.vertices) if body is None else body
         cands = polygon_candidates(features, body, theta)
         inside = polygon_inside(world, theta, 10 * tol)
-    return arrange(cands, inside, tol)
+    return arrange(cands, inside, tol, progress=progress)
 
 
 def _half_circle(center):

@@ -49,6 +49,8 @@ __all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CEL
 DEFAULT_CELLS = 64
 #: Face domains get cells of at most r / 8, but never more than this many across.
 MAX_CELLS = 256
+#: Contoured patch parts smaller than this many grid cells (area) are dropped.
+MIN_PART_CELLS = 0.05
 
 
 def _f(v):
@@ -535,8 +537,10 @@ def _clip(patch, field, cells, eps):
         kept = shapely.union_all([shapely.make_valid(p) for p in rings_all]) \
             if rings_all else Polygon()
         kept = kept.intersection(patch.domain)
+    # a sliver thinner than the grid resolves (a twentieth of a cell's area) is
+    # an artefact of contouring, not a place the body can be in contact
     parts = [p for p in shapely.get_parts(kept) if p.geom_type == "Polygon" and
-             p.area > (1e-6 * h) ** 2 and p.area > 1e-8 * patch.domain.area]
+             p.area > MIN_PART_CELLS * h * h and p.area > 1e-8 * patch.domain.area]
     return parts, h, field
 
 

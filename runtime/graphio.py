@@ -122,8 +122,6 @@ def _vector_problem(v, n):
 def _component_problems(comp, where):
     """What a constraint component lacks for the estimators (eq. 8.33-8.35)."""
     t = comp.get("type") if isinstance(comp, dict) else None
-    if t == "line" and "axis_point" in comp:
-        t = "cylinder"                    # a point robot's 3-D edge (radius 0)
     if t not in _COMPONENT_FIELDS:
         return [(where + ".type", f"unknown constraint component type {t!r} (known: "
                  f"{', '.join(_COMPONENT_FIELDS)})")]

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from featuregraph.geometry.errors import FormatError, Problem
+from featuregraph.geometry.formats import read_text_file
 from featuregraph.geometry.tolerances import MAX_MAGNITUDE
 
 from featuregraph.geometry.world import trace_columns
@@ -53,15 +54,7 @@ def read_trace(path, world_doc, actions, display_name=None) -> Trace:
         unknown action names - every problem, with line and column.
     """
     file = display_name or str(path)
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            text = fh.read()
-    except UnicodeDecodeError as exc:
-        raise FormatError([Problem(file, "(file)", f"not UTF-8 text (byte {exc.start} is "
-                                   f"0x{exc.object[exc.start]:02x})")]) from None
-    except OSError as exc:
-        raise FormatError([Problem(file, "(file)",
-                                   f"cannot read: {exc.strerror or exc}")]) from None
+    text = read_text_file(path, file, FormatError)
     if "\x00" in text:
         raise FormatError([Problem(file, "(file)", "contains NUL bytes: not a CSV text file")])
     reader = csv.reader(io.StringIO(text))

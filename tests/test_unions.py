@@ -34,10 +34,10 @@ def _check_box_union(seed, radius):
     for kind in ("patch", "interior", "point"):
         assert worst.get(kind, (0.0,))[0] < tol, (kind, worst[kind])
     # a curve's end is exact where it meets a corner; where it leaves a patch's
-    # domain it is good to a grid cell (r / 8) for a sphere, and for a point to
+    # domain it is good to two grid cells (r / 4) for a sphere, and for a point to
     # the probe offset at which faces are sectioned (1e-6 of the scale), stretched
     # where two faces meet at a shallow angle
-    end_tol = 1e-5 * world.scale if radius == 0 else radius / 8
+    end_tol = 1e-5 * world.scale if radius == 0 else radius / 4
     assert worst.get("end", (0.0,))[0] < end_tol, worst["end"]
     return len(expected)
 

@@ -1,0 +1,139 @@
+"""A valid world without its optional fields runs end to end, and Ctrl-C is clean.
+
+Every bundled world, stripped of ``obstacle_sigma``, ``units``, its
+description and every action's description, goes through compile -> simulate
+-> observe -> evaluate with exit 0 (each field alone: the slow variant).  An
+absent ``obstacle_sigma`` means exact obstacles: zero prior covariances,
+stated in the graph's compiler block.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from featuregraph.compiler.cli import main
+from featuregraph.geometry.formats import validate_document
+from featuregraph.worlds import bundled_world_paths
+
+OPTIONAL = {
+    "obstacle_sigma": lambda d: d.pop("obstacle_sigma", None),
+    "units": lambda d: d.pop("units", None),
+    "description": lambda d: d.pop("description", None),
+    "action descriptions": lambda d: [a.pop("description", None) for a in d["actions"]],
+}
+
+
+def _pipeline(doc, folder: Path):
+    """compile -> simulate -> observe -> evaluate on a world document; returns the
+    graph document."""
+    w = folder / "w.json"
+    w.write_text(json.dumps(doc))
+    meshes = Path(bundled_world_paths()["wedge-ramp"]).parent / "meshes"
+    if not (folder / "meshes").exists():
+        shutil.copytree(meshes, folder / "meshes")
+    action = doc["actions"][0]["name"]
+    g, t, o, e = (str(folder / n) for n in ("g.json", "t.csv", "o.csv", "e.json"))
+    assert main(["compile", str(w), "-o", g, "--rollouts", "2", "--chain", "0",
+                 "--backprojection-cells", "8", "--quiet"]) == 0
+    assert main(["simulate", str(w), "--action", action, "--duration", "0.3", "--graph", g,
+                 "-o", t, "--quiet"]) == 0
+    assert main(["observe", g, t, "-o", o, "--quiet"]) == 0
+    assert main(["evaluate", g, "--trials", "1", "--action", action, "--duration", "0.3",
+                 "-o", e, "--quiet"]) == 0
+    report = json.loads(Path(e).read_text())
+    validate_document(report, "evaluation", e)
+    rows = Path(o).read_text().splitlines()
+    assert rows[0].startswith("t,map") and len(rows) > 10
+    return json.loads(Path(g).read_text())
+
+
+@pytest.mark.parametrize("name", sorted(bundled_world_paths()))
+def test_bundled_world_without_optional_fields(name, tmp_path):
+    doc = json.loads(Path(bundled_world_paths()[name]).read_text())
+    for drop in OPTIONAL.values():
+        drop(doc)
+    graph = _pipeline(doc, tmp_path)
+    comp = graph["compiler"]
+    assert comp["obstacle_sigma"] == [0.0, 0.0, 0.0]
+    assert "absent" in comp["obstacle_sigma_source"]
+    covs = [c["prior_cov"] for m in graph["models"] for c in m.get("components", [])]
+    assert covs and all(all(v == 0.0 for row in cov for v in row) for cov in covs)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("field", sorted(OPTIONAL))
+@pytest.mark.parametrize("name", sorted(bundled_world_paths()))
+def test_bundled_world_each_optional_field(name, field, tmp_path):
+    doc = json.loads(Path(bundled_world_paths()[name]).read_text())
+    OPTIONAL[field](doc)
+    _pipeline(doc, tmp_path)
+
+
+def test_obstacle_sigma_present_is_propagated(tmp_path):
+    """With obstacle_sigma the priors are not zero and the source says 'world'."""
+    doc = json.loads(Path(bundled_world_paths()["point-hole"]).read_text())
+    w = tmp_path / "w.json"
+    w.write_text(json.dumps(doc))
+    assert main(["compile", str(w), "-o", str(tmp_path / "g.json"), "--rollouts", "0",
+                 "--quiet"]) == 0
+    graph = json.loads((tmp_path / "g.json").read_text())
+    assert graph["compiler"]["obstacle_sigma_source"] == "world"
+    assert graph["compiler"]["obstacle_sigma"] == [float(v) for v in doc["obstacle_sigma"]]
+    covs = [c["prior_cov"] for m in graph["models"] for c in m.get("components", [])]
+    assert any(v > 0 for cov in covs for row in cov for v in row)
+
+
+def _children(pid):
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True,
+                         text=True).stdout.split()
+    return [int(p) for p in out]
+
+
+def test_interrupt_is_one_line_exit_130_no_output_no_workers(tmp_path):
+    """SIGINT during a two-worker compile: one line, exit 130, no output file and
+    no temp file, and no worker process left."""
+    out = tmp_path / "g.json"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "featuregraph.compiler.cli", "compile",
+                             "gearshift-maze", "-o", str(out), "--workers", "2", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path, env=env, start_new_session=True)
+    deadline = time.time() + 60
+    workers = []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = _children(proc.pid)
+    assert workers, "the compile never started its worker pool"
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGINT)      # like Ctrl-C: the whole process group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["featuregraph: interrupted"], err
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+    time.sleep(0.5)
+    alive = []
+    for pid in workers:
+        try:
+            os.kill(pid, 0)
+            alive.append(pid)
+        except ProcessLookupError:
+            pass
+    assert not alive, alive
+
+
+@pytest.mark.parametrize("radius", [0.0, 0.004])
+def test_spatial_union_world_end_to_end(radius, tmp_path):
+    """A 3-D point (its edge contacts are radius-0 cylinders) or sphere among a
+    random union of boxes, a world nobody here drew, through the whole pipeline."""
+    from union_checks import random_box_union, spatial_doc
+    _pipeline(spatial_doc(random_box_union(0)[:3], radius), tmp_path)
