@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import traceback
 from pathlib import Path
@@ -28,7 +29,7 @@ MAX_BACKPROJECTION_CELLS = 1024
 BACKPROJECTION_BYTES_PER_CELL = 48
 #: Largest ``--trials`` per action.
 MAX_TRIALS = 10_000
-_SCHEDULER = __import__("re").compile(r"^(tcp|tls|inproc|ucx)://[^\s/:]+(:[0-9]{1,5})?/?$")
+_SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s/:]+(:[0-9]{1,5})?/?$")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -111,20 +112,16 @@ def _picture_suffixes():
     return {"." + k for k in Figure().canvas.get_supported_filetypes()}
 
 
-def _finite(flag, value, problems, positive=True, upper=None, unit=""):
-    """Append a problem unless ``value`` is finite (and positive, and at most
-    ``upper``)."""
+def _finite(flag, value, problems):
+    """Append a problem unless ``value`` (a flag's number) is positive and finite."""
     if value is None:
         return
-    if not math.isfinite(value) or (positive and not value > 0):
-        problems.append(Problem(flag, "(argument)", f"must be a {'positive ' if positive else ''}"
-                                f"finite number, got {value!r}"))
-    elif upper is not None and value > upper:
-        problems.append(Problem(flag, "(argument)", f"{value:g}{unit} is more than the "
-                                f"{upper:g}{unit} this accepts"))
+    if not (math.isfinite(value) and value > 0):
+        problems.append(Problem(flag, "(argument)", f"must be a positive finite number, "
+                                f"got {value!r}"))
 
 
-def _workers(requested, quiet):
+def _workers(requested):
     """Cap ``--workers`` at the cores, saying so on stderr."""
     from featuregraph.projection.pool import worker_count
     got = worker_count(requested)
@@ -219,7 +216,7 @@ def cmd_compile(args):
                                 "scheduler address (tcp://HOST:PORT)"))
     if problems:
         raise InputError(problems)
-    args.workers = _workers(args.workers, args.quiet)
+    args.workers = _workers(args.workers)
     with _progress_bar(args.quiet, "C-space") as progress:
         cs = compute_cspace(world, progress=progress)
     executor, client, workers = None, None, args.workers
