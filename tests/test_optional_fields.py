@@ -93,9 +93,16 @@ def test_obstacle_sigma_present_is_propagated(tmp_path):
 
 
 def _children(pid):
-    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True,
-                         text=True).stdout.split()
-    return [int(p) for p in out]
+    """Process ids whose parent is ``pid`` (from /proc, no ps needed)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
 
 
 def test_interrupt_is_one_line_exit_130_no_output_no_workers(tmp_path):
