@@ -340,7 +340,7 @@ class _Checker:
         if ok and abs(_ring_area(arr)) <= 0.0:
             centred = arr - arr.mean(axis=0)
             sv = np.linalg.svd(centred, compute_uv=False)
-            if sv[1] <= 1e-12 * max(sv[0], 1e-300):
+            if sv[1] <= RELATIVE_LENGTH_TOL * sv[0]:   # rank 1: one line
                 self.bad(path, "ring has zero area: all its vertices are collinear")
             else:
                 self.bad(path, "ring crosses itself (a bow-tie: its signed area is zero); "
