@@ -105,6 +105,15 @@ def _children(pid):
     return out
 
 
+def _running(pid):
+    """Whether ``pid`` is a live process (not gone, not a zombie)."""
+    stat = Path(f"/proc/{pid}/stat")
+    try:
+        return stat.read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def test_interrupt_is_one_line_exit_130_no_output_no_workers(tmp_path):
     """SIGINT during a two-worker compile: one line, exit 130, no output file and
     no temp file, and no worker process left."""
@@ -128,13 +137,7 @@ def test_interrupt_is_one_line_exit_130_no_output_no_workers(tmp_path):
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
     time.sleep(0.5)
-    alive = []
-    for pid in workers:
-        try:
-            os.kill(pid, 0)
-            alive.append(pid)
-        except ProcessLookupError:
-            pass
+    alive = [pid for pid in workers if _running(pid)]
     assert not alive, alive
 
 
