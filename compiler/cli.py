@@ -1,35 +1,37 @@
-"""The ``featuregraph`` command line (verbs and exit codes fixed in CONTRACT.md).
+"""The ``featuregraph`` command line: a thin shell over the library's API.
+
+Each verb parses its flags, checks that its output can be written, calls the
+API (:mod:`featuregraph.compiler.api` and the modules ``import featuregraph``
+re-exports), writes the result and says what it found in one line on stderr.
+Argument problems the API raises name its parameters; they are reported
+under the flags that set them.
 
 Exit codes: 0 done; 2 bad input (one line per problem on stderr: file, field
-path, what is wrong; no traceback; no partial output file); 1 internal error.
-Set ``FEATUREGRAPH_DEBUG=1`` to see the traceback of an internal error.
+path, what is wrong; no traceback; no partial output file); 1 internal error;
+130 interrupted.  Set ``FEATUREGRAPH_DEBUG=1`` to see the traceback of an
+internal error.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+import json
 import os
-import re
 import sys
 import traceback
+import warnings
 from pathlib import Path
 
-from featuregraph.geometry.errors import FeatureGraphError, InputError, Problem
+import featuregraph
+from featuregraph.geometry.errors import (FeatureGraphError, FeatureGraphWarning, InputError,
+                                          Problem)
+from featuregraph.geometry.formats import check_output_path, dumps_document, save_text
+from featuregraph.geometry.progress import progress_bar
 
-__all__ = ["main", "build_parser", "resolve_world", "MAX_ROLLOUTS", "MAX_CURVED_PIECES",
-           "MAX_BACKPROJECTION_CELLS", "MAX_TRIALS"]
+__all__ = ["main", "build_parser", "FLAGS"]
 
-#: Largest ``--rollouts`` / ``--chain`` accepted (a million rollouts take days).
-MAX_ROLLOUTS = 1_000_000
-#: Largest ``--curved-pieces``.
-MAX_CURVED_PIECES = 64
-#: Largest ``--backprojection-cells``, and the memory one grid cell costs.
-MAX_BACKPROJECTION_CELLS = 1024
-BACKPROJECTION_BYTES_PER_CELL = 48
-#: Largest ``--trials`` per action.
-MAX_TRIALS = 10_000
-_SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s/:]+(:[0-9]{1,5})?/?$")
+#: API parameter -> the flag that sets it (others: ``--`` + the name, dashed).
+FLAGS = {"actions": "--action", "start_times": "--at", "action": "--action"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,251 +41,81 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def resolve_world(arg: str):
-    """Load a world given a path or the name of a bundled world.
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that shows every option's default (and none for flags and Nones)."""
 
-    Raises
-    ------
-    InputError
-        If ``arg`` is neither a readable file nor a bundled world's name, or
-        the world is invalid.
-    """
-    from featuregraph.geometry.world import load_world
-    from featuregraph.worlds import bundled_world_path, bundled_world_paths
-    path = Path(arg)
-    if path.is_file():
-        return load_world(path, display_name=arg)
-    if path.is_dir():
-        raise InputError([Problem(arg, "(file)", "is a folder, not a world file")])
-    bundled = bundled_world_path(arg)
-    if bundled is not None:
-        return load_world(bundled, display_name=arg)
-    names = ", ".join(bundled_world_paths())
-    raise InputError([Problem(arg, "(file)", f"no such file, and no bundled world of that "
-                                             f"name (bundled: {names})")])
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default is None or action.default is False or \
+                action.default == argparse.SUPPRESS or action.required or \
+                "%(default)" in text or action.option_strings == []:
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
 
 
-def _emit(text: str, out: str | None):
-    from featuregraph.geometry.formats import write_text_atomic
-    if out is None or out == "-":
-        sys.stdout.write(text)
-    else:
-        write_text_atomic(out, text)
+def _flag_problem(prob: Problem) -> Problem:
+    """An API argument problem (``compile_graph(): rollouts: ...``) under its flag."""
+    if not prob.file.endswith("()"):
+        return prob
+    flag = FLAGS.get(prob.path, "--" + prob.path.replace("_", "-"))
+    return Problem(flag, "(argument)", prob.message)
 
 
-def _check_output(out: str | None, suffixes=None, what="output"):
-    """Refuse an output path that cannot be written, before any work is done.
-
-    Parameters
-    ----------
-    out : str or None
-        The ``-o`` argument (``None`` or ``-``: standard output).
-    suffixes : collection of str, optional
-        The file endings this output may have (lower case, with the dot).
-    """
-    if out is None or out == "-":
-        return
-    if out == "":
-        raise InputError([Problem("-o", "(argument)", "empty file name")])
-    path = Path(out)
-    if path.is_dir():
-        raise InputError([Problem(out, "(file)", "is a folder: give the output a file name "
-                                                 "inside it")])
-    parent = path.resolve().parent
-    if not parent.is_dir():
-        raise InputError([Problem(out, "(file)", "the output folder does not exist")])
-    if suffixes is not None and path.suffix.lower() not in suffixes:
-        raise InputError([Problem(out, "(file)", f"the {what} must end in "
-                                  f"{' or '.join(sorted(suffixes))} (got "
-                                  f"{path.suffix or 'no extension'!r})")])
-    import tempfile
-    try:
-        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(parent))
-    except OSError as exc:
-        raise InputError([Problem(out, "(file)", f"cannot write in {str(parent)!r}: "
-                                  f"{exc.strerror or exc}")]) from None
-    os.close(fd)
-    os.unlink(probe)
-
-
-def _picture_suffixes():
-    """File endings matplotlib can write (png, svg, pdf, ...)."""
-    from matplotlib.figure import Figure
-    return {"." + k for k in Figure().canvas.get_supported_filetypes()}
-
-
-def _finite(flag, value, problems):
-    """Append a problem unless ``value`` (a flag's number) is positive and finite."""
-    if value is None:
-        return
-    if not (math.isfinite(value) and value > 0):
-        problems.append(Problem(flag, "(argument)", f"must be a positive finite number, "
-                                f"got {value!r}"))
-
-
-def _workers(requested):
-    """Cap ``--workers`` at the cores, saying so on stderr."""
-    from featuregraph.projection.pool import worker_count
-    got = worker_count(requested)
-    if got < requested:
-        sys.stderr.write(f"featuregraph: --workers {requested}: this machine has {got} "
-                         f"core{'s' if got > 1 else ''}; using {got}\n")
-    return got
-
-
-class _progress_bar:
-    """Context manager giving a ``progress(done, total)`` callback drawing a tqdm
-    bar on stderr (``None`` when quiet)."""
-
-    def __init__(self, quiet, desc):
-        self.quiet, self.desc, self.bar = quiet, desc, None
-
-    def __enter__(self):
-        if self.quiet:
-            return None
-
-        def progress(done, total, **postfix):
-            if self.bar is None:
-                from tqdm import tqdm
-                self.bar = tqdm(total=total, desc=self.desc, file=sys.stderr, leave=False)
-            if postfix:
-                self.bar.set_postfix(postfix, refresh=False)
-            self.bar.update(done - self.bar.n)
-        return progress
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.close()
-        return False
+def _say(args, text):
+    """The one-line summary on stderr (not with --quiet)."""
+    if not getattr(args, "quiet", False):
+        sys.stderr.write(text + "\n")
 
 
 def cmd_worlds(args):
-    from featuregraph.worlds import describe_bundled
+    from featuregraph.worlds import describe_bundled, load_world
     rows = describe_bundled()
     width = max(len(r[0]) for r in rows)
     for name, dim, desc in rows:
         print(f"{name:<{width}}  {dim}-D  {desc}")
+        print(f"{'':<{width}}       actions: {', '.join(load_world(name).actions)}")
     return 0
 
 
 def cmd_cspace(args):
-    from featuregraph.geometry.cspace import compute_cspace
-    from featuregraph.geometry.formats import dumps_document
-    _check_output(args.output)
-    world = resolve_world(args.world)
-    with _progress_bar(args.quiet, "C-space") as progress:
-        cs = compute_cspace(world, progress=progress)
-    _emit(dumps_document(cs.to_json()), args.output)
-    if not args.quiet:
-        counts = cs.counts()
-        sys.stderr.write(f"{world.name}: {counts['manifolds']} manifolds "
-                         f"({', '.join(f'{v} {k}' for k, v in counts.items() if k not in ('manifolds', 'adjacency'))}), "
-                         f"{counts['adjacency']} adjacencies, {cs.stats['seconds']:.2f} s\n")
+    check_output_path(args.output)
+    world = featuregraph.load_world(args.world)
+    with progress_bar(not args.quiet, "C-space", "step") as progress:
+        cs = featuregraph.compute_cspace(world, progress=progress)
+    save_text(args.output, dumps_document(cs.to_dict()))
+    counts = cs.counts()
+    kinds = ", ".join(f"{v} {k}" for k, v in counts.items()
+                      if k not in ("manifolds", "adjacency"))
+    _say(args, f"{world.name}: {counts['manifolds']} manifolds ({kinds}), "
+               f"{counts['adjacency']} adjacencies, {cs.stats['seconds']:.2f} s")
     return 0
 
 
 def cmd_compile(args):
-    from featuregraph.compiler.graph import build_graph_document
-    from featuregraph.geometry.cspace import compute_cspace
-    from featuregraph.geometry.formats import dumps_document, validate_document
-    _check_output(args.output)
-    world = resolve_world(args.world)
-    problems = []
-    for name in args.action or []:
-        if name not in world.actions:
-            problems.append(Problem(args.world, "actions", f"no action named {name!r} (the "
-                                    f"world has {', '.join(world.actions)})"))
-    for flag, value, most in (("--rollouts", args.rollouts, MAX_ROLLOUTS),
-                              ("--seed", args.seed, 2 ** 63 - 1),
-                              ("--workers", args.workers, None),
-                              ("--curved-pieces", args.curved_pieces, MAX_CURVED_PIECES),
-                              ("--chain", args.chain, MAX_ROLLOUTS),
-                              ("--backprojection-cells", args.backprojection_cells,
-                               MAX_BACKPROJECTION_CELLS)):
-        if value is not None and value < (1 if flag == "--workers" else 0):
-            problems.append(Problem(flag, "(argument)", f"must be "
-                                    f"{'positive' if flag == '--workers' else 'non-negative'}, "
-                                    f"got {value}"))
-        elif most is not None and value > most:
-            extra = ""
-            if flag == "--backprojection-cells":
-                extra = (f": a grid of up to {value ** 2:.3g} cells would need about "
-                         f"{value ** 2 * BACKPROJECTION_BYTES_PER_CELL / 2 ** 30:.3g} GiB")
-            problems.append(Problem(flag, "(argument)", f"{value} is more than the {most} "
-                                    f"this accepts{extra}"))
-    if args.scheduler is not None and not _SCHEDULER.match(args.scheduler):
-        problems.append(Problem("--scheduler", "(argument)", f"{args.scheduler!r} is not a "
-                                "scheduler address (tcp://HOST:PORT)"))
-    if problems:
-        raise InputError(problems)
-    args.workers = _workers(args.workers)
-    with _progress_bar(args.quiet, "C-space") as progress:
-        cs = compute_cspace(world, progress=progress)
-    executor, client, workers = None, None, args.workers
-    if args.scheduler and args.rollouts > 0:
-        try:
-            from distributed import Client
-        except ImportError:
-            raise InputError([Problem("--scheduler", "(argument)", "needs the 'distributed' "
-                                      "package: pip install 'featuregraph[dask]'")]) from None
-        try:
-            client = Client(args.scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise InputError([Problem("--scheduler", "(argument)",
-                                      f"cannot reach {args.scheduler}: {exc}")]) from None
-        executor = client.get_executor()
-        workers = max(1, sum(client.nthreads().values()))
-
-    import contextlib
-
-    @contextlib.contextmanager
-    def progress_factory(label):
-        with _progress_bar(args.quiet, label) as prog:
-            yield None if prog is None else \
-                (lambda d, n, e, w: prog(d, n, edges=e, widest=f"{w:.3f}"))
-
-    projection = None
-    if args.rollouts > 0:
-        from featuregraph.projection.forward import ForwardProjection
-        projection = ForwardProjection(world, cs, seed=args.seed, rollouts=args.rollouts,
-                                       chain=args.chain, workers=workers, executor=executor,
-                                       progress_factory=progress_factory,
-                                       actions=args.action,
-                                       backprojection_cells=args.backprojection_cells)
-    try:
-        doc = build_graph_document(world, cs, seed=args.seed, rollouts=args.rollouts,
-                                   actions=args.action, curved_pieces=args.curved_pieces,
-                                   loss_impacts=args.loss_impacts, coarse=args.coarse,
-                                   projection=projection)
-    finally:
-        if client is not None:
-            client.close()
-    validate_document(doc, "graph", "(graph output)")
-    _emit(dumps_document(doc), args.output)
-    if not args.quiet:
-        sys.stderr.write(f"{world.name}: {len(doc['nodes'])} nodes, {len(doc['edges'])} edges, "
-                         f"{len(doc['models'])} models, {len(doc['ambiguity_groups'])} "
-                         f"ambiguity groups\n")
+    check_output_path(args.output)
+    world = featuregraph.load_world(args.world)
+    graph = featuregraph.compile_graph(
+        world, seed=args.seed, rollouts=args.rollouts, workers=args.workers,
+        scheduler=args.scheduler, actions=args.action, progress=not args.quiet,
+        chain=args.chain, backprojection_cells=args.backprojection_cells,
+        curved_pieces=args.curved_pieces, loss_impacts=args.loss_impacts, coarse=args.coarse)
+    graph.save(args.output)
+    doc = graph.document
+    _say(args, f"{world.name}: {len(doc['nodes'])} nodes, {len(doc['edges'])} edges, "
+               f"{len(doc['models'])} models, {len(doc['ambiguity_groups'])} ambiguity groups")
     return 0
 
 
-def _load_graph_arg(path):
-    from featuregraph.runtime.graphio import load_graph
-    if Path(path).is_dir():
-        raise InputError([Problem(path, "(file)", "is a folder, not a graph file")])
-    if not Path(path).is_file():
-        raise InputError([Problem(path, "(file)", "no such file")])
-    return load_graph(path, display_name=path)
+def _graph(path):
+    return featuregraph.load_graph(path, display_name=path)
 
 
 def cmd_inspect(args):
-    import json
-    from featuregraph.runtime.graphio import graph_statistics
-    graph = _load_graph_arg(args.graph)
+    graph = _graph(args.graph)
     if args.action is not None and args.action not in graph.actions:
         raise InputError([Problem(args.graph, "actions", f"no action named {args.action!r} "
                                   f"(the graph has {', '.join(graph.actions)})")])
-    st = graph_statistics(graph, args.action)
+    st = graph.statistics(args.action)
     if args.json:
         print(json.dumps(st, indent=1))
         return 0
@@ -306,319 +138,265 @@ def cmd_inspect(args):
 
 
 def cmd_simulate(args):
-    import csv
-    import io
-    from featuregraph.geometry.cspace import compute_cspace
-    from featuregraph.geometry.world import trace_columns
-    from featuregraph.projection.sensing import simulate_trace
-    _check_output(args.output)
-    world = resolve_world(args.world)
-    problems = []
-    names = args.action
-    for name in names:
-        if name not in world.actions:
-            problems.append(Problem(args.world, "actions", f"no action named {name!r} (the "
-                                    f"world has {', '.join(world.actions)})"))
+    check_output_path(args.output)
+    world = featuregraph.load_world(args.world)
     at = list(args.at or [])
-    if any(not math.isfinite(a) for a in at):
-        problems.append(Problem("--at", "(argument)", f"start times must be finite, got "
-                                f"{', '.join(map(repr, at))}"))
-        at = []
-        names = names[:1]
-    if len(at) != len(names) - 1:
-        problems.append(Problem("--at", "(argument)", f"{len(names)} actions need "
-                                f"{len(names) - 1} start times (--at), got {len(at)}"))
-    elif any(b <= a for a, b in zip([0.0] + at, at)):
-        problems.append(Problem("--at", "(argument)", "start times must be positive and "
-                                "increasing"))
-    _finite("--duration", args.duration, problems)
-    if args.seed < 0:
-        problems.append(Problem("--seed", "(argument)", "must be non-negative"))
-    explore = None
-    if args.explore is not None:
-        if not (args.explore > 0 and math.isfinite(args.explore)):
-            problems.append(Problem("--explore", "(argument)", "must be a positive length"))
-        if not (args.explore_hz > 0 and math.isfinite(args.explore_hz)):
-            problems.append(Problem("--explore-hz", "(argument)", "must be positive"))
-        explore = (args.explore, args.explore_hz)
-    graph_doc = None
-    if args.graph is not None:
-        graph = _load_graph_arg(args.graph)
-        if graph.document["world"] != world.document:
-            problems.append(Problem(args.graph, "world", "the graph was compiled from "
-                                    "another world (its world block differs)"))
-        graph_doc = graph.document
-    if problems:
-        raise InputError(problems)
-    with _progress_bar(args.quiet, "C-space") as progress:
-        cs = compute_cspace(world, progress=progress)
-    tr = simulate_trace(world, cs, list(zip(names, [0.0] + at)), seed=args.seed,
-                        duration=args.duration, graph_doc=graph_doc, explore=explore)
-    pos, frc = trace_columns(world.document)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["t", *pos, *frc, "action", "label"])
-    for i in range(len(tr["t"])):
-        w.writerow([repr(float(tr["t"][i])), *(repr(float(v)) for v in tr["position"][i]),
-                    *(repr(float(v)) for v in tr["force"][i]), tr["action"][i],
-                    tr["label"][i]])
-    _emit(buf.getvalue(), args.output)
+    if len(at) != len(args.action) - 1:
+        raise InputError([Problem("--at", "(argument)", f"{len(args.action)} actions need "
+                                  f"{len(args.action) - 1} start times (--at), got "
+                                  f"{len(at)}")])
+    graph = None if args.graph is None else _graph(args.graph)
+    explore = None if args.explore is None else (args.explore, args.explore_hz)
+    trace = featuregraph.simulate(world, list(zip(args.action, [0.0] + at)), seed=args.seed,
+                                  duration=args.duration, graph=graph, explore=explore,
+                                  progress=not args.quiet)
+    trace.save(args.output)
+    visited = len(dict.fromkeys(trace.label))
+    _say(args, f"{world.name}: {len(trace)} samples, {trace.t[-1] - trace.t[0]:.3f} s, "
+               f"{len(args.action)} action{'s' if len(args.action) > 1 else ''}, "
+               f"{visited} {'node' if graph is not None else 'contact set'}"
+               f"{'s' if visited != 1 else ''} visited")
     return 0
 
 
-def _graph_world(graph, graph_path):
-    """The world a graph was compiled from (mesh paths resolved next to the bundled
-    world of the same name and document, else next to the graph file)."""
-    from featuregraph.geometry.world import load_world, world_from_dict
-    from featuregraph.worlds import bundled_world_paths
-    doc = graph.document["world"]
-    bundled = bundled_world_paths().get(doc.get("name"))
-    if bundled is not None:
-        w = load_world(bundled)
-        if w.document == doc:
-            return w
-    folder = Path(graph_path).resolve().parent
-    try:
-        return world_from_dict(doc, file=graph_path, folder=folder)
-    except InputError as exc:
-        raise InputError([Problem(p.file, f"world.{p.path}", p.message +
-                                  (f" (mesh paths of a graph's world are looked up next to "
-                                   f"the graph file, in {str(folder)!r})"
-                                   if ".mesh" in p.path else ""))
-                          for p in exc.problems]) from None
-
-
 def cmd_evaluate(args):
-    import json
-    from featuregraph.compiler.evaluate import evaluate_graph, plot_trial
-    from featuregraph.geometry.cspace import compute_cspace
-    _check_output(args.output, {".json"}, "report (its picture goes beside it as .png)")
-    graph = _load_graph_arg(args.graph)
-    problems = []
-    if args.trials < 1:
-        problems.append(Problem("--trials", "(argument)", "must be positive"))
-    elif args.trials > MAX_TRIALS:
-        problems.append(Problem("--trials", "(argument)", f"{args.trials} is more than the "
-                                f"{MAX_TRIALS} trials per action this accepts"))
-    if args.seed < 0:
-        problems.append(Problem("--seed", "(argument)", "must be non-negative"))
-    for name in args.action or []:
-        if name not in graph.actions:
-            problems.append(Problem(args.graph, "actions", f"no action named {name!r} (the "
-                                    f"graph has {', '.join(graph.actions)})"))
-    _finite("--duration", args.duration, problems)
-    if problems:
-        raise InputError(problems)
-    world = _graph_world(graph, args.graph)
-    with _progress_bar(args.quiet, "C-space") as progress:
-        cs = compute_cspace(world, progress=progress)
-    with _progress_bar(args.quiet, "trials") as prog:
-        report, typical = evaluate_graph(graph, world, cs, args.trials, seed=args.seed,
-                                         actions=args.action, context_free=args.context_free,
-                                         duration=args.duration, progress=prog)
-    from featuregraph.geometry.formats import validate_document
-    if args.output:
-        picture = str(Path(args.output).with_suffix(".png"))
-        plot_trial(typical, picture)
-        report["picture"] = picture
-    validate_document(report, "evaluation", args.output or "(stdout)")
-    _emit(json.dumps(report, indent=1) + "\n", args.output)
+    check_output_path(args.output, {".json"}, "report (its picture goes beside it as .png)")
+    graph = _graph(args.graph)
+    picture = None if not args.output else str(Path(args.output).with_suffix(".png"))
+    report = featuregraph.evaluate(graph, args.trials, actions=args.action,
+                                   context_free=args.context_free, seed=args.seed,
+                                   duration=args.duration, picture=picture,
+                                   progress=not args.quiet)
+    save_text(args.output, json.dumps(report, indent=1) + "\n")
+    cf = report.get("context_free")
+    _say(args, f"{report['trials']} trials, {report['samples']} samples: accuracy "
+               f"{report['accuracy']:.3f}"
+               + (f", context-free {cf['accuracy']:.3f}" if cf else "")
+               + f", final node right {report['final_node_correct']:.0%}, sequences right "
+                 f"{report['sequences_correct']}/{report['trials']}")
     return 0
 
 
 def cmd_observe(args):
-    from featuregraph.runtime.traces import format_output, observe_trace, read_trace
-    _check_output(args.output)
-    graph = _load_graph_arg(args.graph)
+    from featuregraph.runtime.traces import format_output, observe_trace
+    check_output_path(args.output)
+    graph = _graph(args.graph)
     if args.action is not None and args.action not in graph.actions:
         raise InputError([Problem("--action", "(argument)", f"no action named "
                                   f"{args.action!r} (the graph has "
                                   f"{', '.join(graph.actions)})")])
-    if Path(args.trace).is_dir():
-        raise InputError([Problem(args.trace, "(file)", "is a folder, not a trace file")])
-    if not Path(args.trace).is_file():
-        raise InputError([Problem(args.trace, "(file)", "no such file")])
-    trace = read_trace(args.trace, graph.document["world"], graph.actions,
-                       display_name=args.trace)
+    trace = featuregraph.read_trace(args.trace, graph, display_name=args.trace)
     for note in trace.notes:
         sys.stderr.write(f"featuregraph: warning: {args.trace}: {note}\n")
-    with _progress_bar(args.quiet, "observe") as prog:
-        cb = None if prog is None else (lambda d, n: prog(d, n))
-        results = observe_trace(graph, trace, action=args.action, progress=cb,
+    with progress_bar(not args.quiet, "observe", "sample") as prog:
+        results = observe_trace(graph, trace, action=args.action, progress=prog,
                                 transition_prior=args.transition_prior)
-    _emit(format_output(results), args.output)
+    save_text(args.output, format_output(results))
+    final = results[-1][1] if results else {}
+    best = next(iter(final), None)
+    changes = sum(1 for (_, a), (_, b) in zip(results, results[1:])
+                  if next(iter(a), None) != next(iter(b), None))
+    _say(args, f"{args.trace}: {len(results)} conditioned samples, {changes} changes of the "
+               f"most probable node, last {best} (p = {final.get(best, 0.0):.3f})")
     return 0
 
 
 def cmd_export(args):
     from featuregraph.runtime.exports import export_graph
-    _check_output(args.output)
-    graph = _load_graph_arg(args.graph)
-    _emit(export_graph(graph, args.format), args.output)
+    check_output_path(args.output)
+    graph = _graph(args.graph)
+    save_text(args.output, export_graph(graph, args.format))
     return 0
 
 
 def cmd_plot(args):
-    from featuregraph.compiler.plots import plot_backprojection, plot_cspace, plot_graph
-    _check_output(args.output, _picture_suffixes(), "picture")
-    if args.theta is not None and not math.isfinite(args.theta):
-        raise InputError([Problem("--theta", "(argument)", f"must be a finite angle in "
-                                  f"radians, got {args.theta!r}")])
-    if args.what != "cspace" and args.theta is not None:
-        raise InputError([Problem("--theta", "(argument)", "only 'plot cspace' of a rotating "
-                                  "polygon world takes --theta")])
+    from featuregraph.compiler.plots import (picture_suffixes, plot_backprojection,
+                                             plot_cspace, plot_graph)
+    check_output_path(args.output, picture_suffixes(), "picture")
     if args.what == "cspace":
-        world = resolve_world(args.source)
-        if args.theta is not None and not world.rotating:
-            raise InputError([Problem("--theta", "(argument)", f"{args.source} is not a "
-                                      "rotating polygon world: its C-space has no theta "
-                                      "to slice at")])
-        plot_cspace(world, args.output, theta=args.theta)
-        return 0
-    graph = _load_graph_arg(args.source)
-    if args.action is not None and args.action not in graph.actions:
-        raise InputError([Problem(args.source, "actions", f"no action named "
-                                  f"{args.action!r}")])
-    if args.what == "graph":
-        plot_graph(graph, args.output, action=args.action)
-        return 0
-    if args.action is None:
-        raise InputError([Problem("--action", "(argument)", "plot backprojection needs "
-                                  "--action NAME")])
-    if not any(n.get("action") == args.action for n in graph.document["nodes"]):
-        raise InputError([Problem(args.source, "nodes", f"the graph has no back-projection "
-                                  f"partitions for action {args.action!r} (compiled with "
-                                  "--backprojection-cells 0, or not a planar translating "
-                                  "world)")])
-    plot_backprojection(graph, args.output, args.action)
+        plot_cspace(featuregraph.load_world(args.source), args.output, theta=args.theta)
+    elif args.what == "graph":
+        plot_graph(_graph(args.source), args.output, action=args.action)
+    else:
+        plot_backprojection(_graph(args.source), args.output, args.action)
+    _say(args, f"wrote {args.output}")
     return 0
+
+
+def _common(parser, output=True, quiet=True, seed=False):
+    if output:
+        parser.add_argument("-o", "--output", metavar="FILE",
+                            help="the output file (default: standard output)")
+    if seed:
+        parser.add_argument("--seed", type=int, metavar="N", default=0,
+                            help="root random seed: the same seed gives byte-identical "
+                                 "output")
+    if quiet:
+        parser.add_argument("--quiet", action="store_true",
+                            help="no progress bars or summary line on stderr")
+
+
+def _verb(sub, name, func, help_text):
+    parser = sub.add_parser(name, help=help_text, description=help_text[0].upper() +
+                            help_text[1:] + ".", formatter_class=_Help)
+    parser.set_defaults(func=func)
+    return parser
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
-    p = _Parser(prog="featuregraph",
-                description="Contact feature graphs from world geometry (Eberman 1995).")
-    sub = p.add_subparsers(dest="verb", required=True, parser_class=_Parser)
-    w = sub.add_parser("worlds", help="list the bundled worlds")
-    w.set_defaults(func=cmd_worlds)
-    c = sub.add_parser("cspace", help="C-space contact manifolds and their adjacency, as JSON")
-    c.add_argument("world", metavar="WORLD", help="world file or bundled world name")
-    c.add_argument("-o", "--output", metavar="FILE")
-    c.add_argument("--quiet", action="store_true", help="no progress or summary on stderr")
-    c.set_defaults(func=cmd_cspace)
-    co = sub.add_parser("compile", help="the feature graph of a world, as graph JSON")
-    co.add_argument("world", metavar="WORLD")
-    co.add_argument("-o", "--output", metavar="FILE")
-    co.add_argument("--rollouts", type=int, default=100,
+    p = _Parser(prog="featuregraph", formatter_class=_Help,
+                description="Contact feature graphs from world geometry, and the observer "
+                            "that consumes them (Eberman 1995). WORLD is a world file or a "
+                            "bundled world's name (featuregraph worlds); GRAPH a graph "
+                            "file from featuregraph compile.")
+    p.add_argument("--version", action="version",
+                   version=f"featuregraph {featuregraph.__version__}")
+    sub = p.add_subparsers(dest="verb", required=True, parser_class=_Parser, metavar="VERB")
+    _verb(sub, "worlds", cmd_worlds, "list the bundled worlds and their actions")
+    c = _verb(sub, "cspace", cmd_cspace, "the C-space contact manifolds and their adjacency, "
+                                         "as JSON")
+    c.add_argument("world", metavar="WORLD", help="a world file or a bundled world's name")
+    _common(c)
+    co = _verb(sub, "compile", cmd_compile, "the feature graph of a world, as graph JSON")
+    co.add_argument("world", metavar="WORLD", help="a world file or a bundled world's name")
+    _common(co, quiet=False, seed=True)
+    co.add_argument("--rollouts", type=int, metavar="N", default=100,
                     help="cap on Monte-Carlo rollouts per action (0: path edges only); "
                          "batches of 50 stop earlier once no new edge appears")
-    co.add_argument("--backprojection-cells", type=int, default=64,
-                    help="grid cells across the box of the back-projection partitions of "
-                         "free space (Def. 5.4; planar translating worlds; 0: one free node)")
-    co.add_argument("--chain", type=int, default=20,
+    co.add_argument("--chain", type=int, metavar="N", default=20,
                     help="rollouts of each action chained from where up to this many "
                          "rollouts of every other action came to rest (0: none)")
-    co.add_argument("--seed", type=int, default=0)
-    co.add_argument("--workers", type=int, default=1)
-    co.add_argument("--scheduler", metavar="ADDRESS", default=None,
+    co.add_argument("--backprojection-cells", type=int, metavar="N", default=64,
+                    help="grid cells across the box of the back-projection partitions of "
+                         "free space (Def. 5.4; planar translating worlds; 0: one free node)")
+    co.add_argument("--workers", type=int, metavar="N", default=1,
+                    help="worker processes for the rollouts (capped at the cores); the "
+                         "graph does not depend on it")
+    co.add_argument("--scheduler", metavar="ADDRESS",
                     help="run the rollouts on a Dask distributed cluster (tcp://host:port)")
     co.add_argument("--action", action="append", metavar="NAME",
-                    help="only these actions (repeatable; default all)")
+                    help="only these actions (repeatable; default: all)")
     co.add_argument("--curved-pieces", type=int, default=0, metavar="K",
                     help="also approximate each curved contact by K linear models (§9.2)")
     co.add_argument("--loss-impacts", action="store_true",
                     help="also impact nodes on leaving a constraint (stored elastic energy)")
     co.add_argument("--coarse", action="store_true",
                     help="merge nodes that share all their models (Fig 5.1's coarse graph)")
-    co.add_argument("--quiet", action="store_true")
-    co.set_defaults(func=cmd_compile)
-    ins = sub.add_parser("inspect", help="node, edge and model counts, branching factors")
-    ins.add_argument("graph", metavar="GRAPH")
-    ins.add_argument("--action", metavar="NAME")
+    _common(co, output=False)
+    ins = _verb(sub, "inspect", cmd_inspect, "node, edge and model counts and branching "
+                                             "factors of a graph")
+    ins.add_argument("graph", metavar="GRAPH", help="a graph file")
+    ins.add_argument("--action", metavar="NAME",
+                     help="branching under this action only (default: every action)")
     ins.add_argument("--json", action="store_true", help="print one JSON object")
-    ins.set_defaults(func=cmd_inspect)
-    si = sub.add_parser("simulate", help="a simulated, labelled sensor trace (CSV)")
-    si.add_argument("world", metavar="WORLD")
+    si = _verb(sub, "simulate", cmd_simulate, "a simulated, labelled sensor trace (CSV)")
+    si.add_argument("world", metavar="WORLD", help="a world file or a bundled world's name")
     si.add_argument("--action", action="append", required=True, metavar="NAME",
                     help="the action (repeat for a sequence; the later ones start --at)")
     si.add_argument("--at", type=float, action="append", metavar="SECONDS",
                     help="start time of the second, third ... action")
-    si.add_argument("--seed", type=int, default=0)
-    si.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                    help="default: until the body rests 0.3 s after the last action began")
-    si.add_argument("--explore", type=float, default=None, metavar="LENGTH",
+    si.add_argument("--duration", type=float, metavar="SECONDS",
+                    help="seconds of trace (default: until the body rests 0.3 s after the "
+                         "last action began)")
+    si.add_argument("--explore", type=float, metavar="LENGTH",
                     help="add a sinusoidal exploratory motion of this amplitude on every "
-                         "translational axis (thesis §9.1.1: 0.002)")
+                         "translational axis (thesis §9.1.1: 0.002; default: none)")
     si.add_argument("--explore-hz", type=float, default=2.0, metavar="HZ",
                     help="its base frequency (the axes run at 1, 1.31, 1.73 times it)")
     si.add_argument("--graph", metavar="GRAPH",
-                    help="label samples with this compiled graph's node ids")
-    si.add_argument("-o", "--output", metavar="FILE")
-    si.add_argument("--quiet", action="store_true")
-    si.set_defaults(func=cmd_simulate)
-    ev = sub.add_parser("evaluate", help="simulated trials through the observer: a JSON "
-                                          "report (accuracy, confusion, delays) and a "
-                                          "picture of one trial")
-    ev.add_argument("graph", metavar="GRAPH")
+                    help="label samples with this compiled graph's node ids (default: the "
+                         "contact sets)")
+    _common(si, seed=True)
+    ev = _verb(sub, "evaluate", cmd_evaluate, "simulated trials through the observer: a JSON "
+                                              "report (accuracy, confusion, delays) and a "
+                                              "picture of one trial")
+    ev.add_argument("graph", metavar="GRAPH", help="a graph file")
     ev.add_argument("--trials", type=int, required=True, metavar="N",
                     help="trials per action")
     ev.add_argument("--action", action="append", metavar="NAME",
-                    help="only these actions (default all)")
+                    help="only these actions (repeatable; default: all)")
     ev.add_argument("--context-free", action="store_true",
                     help="also score the context-free baseline (every node may follow "
                          "every node, uniform start)")
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+    ev.add_argument("--duration", type=float, metavar="SECONDS",
                     help="seconds per trial (default: until the body rests)")
     ev.add_argument("-o", "--output", metavar="REPORT.json",
-                    help="the report; the picture goes beside it as REPORT.png")
-    ev.add_argument("--quiet", action="store_true")
-    ev.set_defaults(func=cmd_evaluate)
-    ob = sub.add_parser("observe", help="run the observer over a sensor trace: per-sample "
-                                         "node probabilities (CSV)")
-    ob.add_argument("graph", metavar="GRAPH")
-    ob.add_argument("trace", metavar="TRACE")
+                    help="the report, and the picture beside it as REPORT.png (default: "
+                         "the report on standard output, no picture)")
+    _common(ev, output=False, seed=True)
+    ob = _verb(sub, "observe", cmd_observe, "run the observer over a sensor trace: "
+                                            "per-sample node probabilities (CSV)")
+    ob.add_argument("graph", metavar="GRAPH", help="a graph file")
+    ob.add_argument("trace", metavar="TRACE", help="a trace CSV (t, positions, forces, "
+                                                   "optional action and label)")
     ob.add_argument("--action", metavar="NAME",
                     help="the action in force where the trace has no action column "
                          "(default: the graph's first)")
     ob.add_argument("--transition-prior", action="store_true",
                     help="add the compiled transition probabilities as a log prior on "
                          "branching (not in the thesis)")
-    ob.add_argument("-o", "--output", metavar="FILE")
-    ob.add_argument("--quiet", action="store_true")
-    ob.set_defaults(func=cmd_observe)
-    ex = sub.add_parser("export", help="the graph in other tools' formats")
-    ex.add_argument("graph", metavar="GRAPH")
-    ex.add_argument("--format", required=True, choices=["graphml", "dot", "node-link"])
-    ex.add_argument("-o", "--output", metavar="FILE")
-    ex.set_defaults(func=cmd_export)
-    pl = sub.add_parser("plot", help="pictures (PNG/SVG/PDF by the file's extension)")
-    pl.add_argument("what", choices=["cspace", "graph", "backprojection"],
-                    help="cspace WORLD: the C-space (slice) of a world; graph GRAPH: the "
-                         "feature graph in layers from the start; backprojection GRAPH "
-                         "--action NAME: the partitions of free space (Fig 5.4)")
-    pl.add_argument("source", metavar="WORLD|GRAPH")
-    pl.add_argument("--action", metavar="NAME",
-                    help="graph: draw this action's edges; backprojection: its partitions")
-    pl.add_argument("-o", "--output", metavar="FILE", required=True)
-    pl.add_argument("--theta", type=float, default=None,
-                    help="orientation of the slice for a rotating polygon (radians)")
-    pl.set_defaults(func=cmd_plot)
+    _common(ob)
+    ex = _verb(sub, "export", cmd_export, "the graph in other tools' formats")
+    ex.add_argument("graph", metavar="GRAPH", help="a graph file")
+    ex.add_argument("--format", required=True, choices=["graphml", "dot", "node-link"],
+                    help="graphml (yEd, Gephi, networkx), dot (Graphviz) or node-link "
+                         "(networkx JSON)")
+    _common(ex, quiet=False)
+    pl = _verb(sub, "plot", cmd_plot, "pictures (PNG, SVG or PDF by the file's extension)")
+    kinds = pl.add_subparsers(dest="what", required=True, parser_class=_Parser,
+                              metavar="WHAT")
+    pc = _verb(kinds, "cspace", cmd_plot, "the C-space of a world: a planar world's slice, a "
+                                          "3-D world's manifolds in perspective")
+    pc.add_argument("source", metavar="WORLD", help="a world file or a bundled world's name")
+    pc.add_argument("--theta", type=float, metavar="RADIANS",
+                    help="orientation of the slice for a rotating polygon (default: the "
+                         "start orientation)")
+    pg = _verb(kinds, "graph", cmd_plot, "the feature graph in layers from the start")
+    pg.add_argument("source", metavar="GRAPH", help="a graph file")
+    pg.add_argument("--action", metavar="NAME",
+                    help="draw only this action's edges (default: every action's)")
+    pb = _verb(kinds, "backprojection", cmd_plot, "the back-projection partitions of free "
+                                                  "space under an action (Fig 5.4)")
+    pb.add_argument("source", metavar="GRAPH", help="a graph file")
+    pb.add_argument("--action", metavar="NAME", required=True, help="the action")
+    for parser in (pc, pg, pb):
+        parser.add_argument("-o", "--output", metavar="FILE", required=True,
+                            help="the picture file (.png, .svg, .pdf, ...)")
+        _common(parser, output=False)
     return p
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings as one ``featuregraph: warning:`` line each on stderr."""
+    sys.stderr.write(f"featuregraph: warning: {message}\n")
+
+
 def main(argv=None) -> int:
-    """Entry point of the ``featuregraph`` console script."""
+    """Entry point of the ``featuregraph`` console script.
+
+    Examples
+    --------
+    >>> main(["--version"])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    SystemExit: 0
+    >>> main(["inspect", "no-such.graph.json"])
+    2
+    """
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", FeatureGraphWarning)
+            warnings.showwarning = _show_warning
+            args = parser.parse_args(argv)
+            return int(args.func(args) or 0)
     except KeyboardInterrupt:
         sys.stderr.write("featuregraph: interrupted\n")
         return 130
     except InputError as exc:
         for prob in exc.problems:
-            sys.stderr.write(f"featuregraph: {prob}\n")
+            sys.stderr.write(f"featuregraph: {_flag_problem(prob)}\n")
         return 2
     except BrokenPipeError:
         return 0

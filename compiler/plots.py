@@ -9,7 +9,26 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_cspace", "plot_graph", "plot_backprojection"]
+from featuregraph.geometry.errors import InputError, Problem  # noqa: E402
+from featuregraph.geometry.formats import check_output_path  # noqa: E402
+
+__all__ = ["plot_cspace", "plot_graph", "plot_backprojection", "picture_suffixes"]
+
+
+def picture_suffixes() -> set:
+    """File endings matplotlib can write (``.png``, ``.svg``, ``.pdf``, ...)."""
+    from matplotlib.figure import Figure
+    return {"." + k for k in Figure().canvas.get_supported_filetypes()}
+
+
+def _check_picture(path):
+    check_output_path(path, picture_suffixes(), "picture")
+
+
+def _check_action(graph, action, function):
+    if action is not None and action not in graph.actions:
+        raise InputError([Problem(f"{function}()", "action", f"no action named {action!r} "
+                                  f"(the graph has {', '.join(graph.actions)})")])
 
 _COLOURS = {"edge": "#1f77b4", "vertex": "#d62728", "B": "#1f77b4", "A": "#2ca02c",
             "flush": "#9467bd"}
@@ -25,10 +44,37 @@ def plot_cspace(world, path, theta=None):
     path : str
         Output file; the format follows the extension.
     theta : float, optional
-        Orientation of a polygon body (default: the start orientation).  A 3-D
-        world is drawn in perspective: obstacles, the boundaries of the contact
-        patches, the two-contact curves and the multi-contact points.
+        Orientation of a rotating polygon body (default: the start
+        orientation).  A 3-D world is drawn in perspective: obstacles, the
+        boundaries of the contact patches, the two-contact curves and the
+        multi-contact points.
+
+    Raises
+    ------
+    InputError
+        A path matplotlib cannot write, or a ``theta`` that is not finite or
+        given for a world that does not rotate.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import featuregraph as fg
+    >>> path = os.path.join(tempfile.mkdtemp(), "maze.png")
+    >>> plot_cspace(fg.load_world("gearshift-maze"), path)
+    >>> os.path.getsize(path) > 10000
+    True
     """
+    _check_picture(path)
+    if theta is not None:
+        import math
+        if isinstance(theta, bool) or not isinstance(theta, (int, float)) or \
+                not math.isfinite(theta):
+            raise InputError([Problem("plot_cspace()", "theta", f"must be a finite angle in "
+                                      f"radians, got {theta!r}")])
+        if not world.rotating:
+            raise InputError([Problem("plot_cspace()", "theta", f"{world.source} is not a "
+                                      "rotating polygon world: its C-space has no theta to "
+                                      "slice at")])
     if world.dimension == 3:
         return _plot_cspace_3d(world, path)
     from featuregraph.geometry.planar import slice_arrangement
@@ -179,77 +225,102 @@ def _plot_cspace_3d(world, path):
 _HF_LETTER = {"stationary": "S", "moving-free": "MF", "moving-contact": "MC", "impact": "I"}
 
 
-def plot_graph(graph, path, action=None):
-    """Draw a feature graph in layers from its start nodes (like thesis Fig 9.8).
+def _group_text(grp, graph):
+    """Two lines: the group's label and what it holds."""
+    if grp.kind == "free" and len(grp.members) > 2:
+        what = f"{len(grp.members)} partitions"
+    else:
+        what = " ".join(sorted({graph.nodes[m].velocity[0] for m in grp.members}))
+        hf = {graph.models[graph.nodes[m].models["hf"]]["type"] for m in grp.members
+              if graph.nodes[m].models.get("hf") in graph.models}
+        what += "  " + "/".join(sorted(_HF_LETTER.get(h, "?") for h in hf))
+    label = grp.label if len(grp.label) <= 28 else grp.label[:26] + "…"
+    return f"{label}\n{what}"
 
-    Nodes are labelled with their model letters (constraint model id, f/m, and
-    the high-frequency model: S, MF, MC, I) and coloured by kind; path edges are
-    grey, action edges (of ``action``, or all) black.
+
+def plot_graph(graph, path, action=None):
+    """Draw a feature graph, folded into groups, in layers from the start (Fig 9.8).
+
+    Each box is a manifold's fixed and moving nodes (labelled by its contacts
+    and the velocity and high-frequency models: f/m, S, MF, MC, I), or the
+    back-projection partitions of free space under one action; impact nodes
+    are drawn as red edges into the contact they enter.  Black edges are
+    action edges (width by the rollouts along them), grey ones path edges.
+    ``.html`` writes the interactive page of :mod:`.htmlview` instead.
 
     Parameters
     ----------
     graph : FeatureGraph
     path : str
+        A picture file (``.png``, ``.svg``, ``.pdf``, ...) or ``.html``.
     action : str, optional
+        Only this action's edges and partitions.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import featuregraph as fg
+    >>> g = fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0)
+    >>> out = os.path.join(tempfile.mkdtemp(), "graph.png")
+    >>> plot_graph(g, out)
+    >>> os.path.getsize(out) > 10000
+    True
     """
-    import networkx as nx
-    g = nx.DiGraph()
-    for n in graph.nodes.values():
-        g.add_node(n.id)
-    for e in graph.edges:
-        if e.kind == "path" or action is None or e.action == action:
-            g.add_edge(e.source, e.target, kind=e.kind)
-    start = [nid for nid, p in graph.initial_distribution().items() if p > 0] or \
-        [next(iter(graph.nodes))]
-    layer = {s: 0 for s in start}
-    frontier = list(start)
-    while frontier:
-        nxt = []
-        for u in frontier:
-            for v in sorted(g.successors(u)):
-                if v not in layer:
-                    layer[v] = layer[u] + 1
-                    nxt.append(v)
-        frontier = nxt
-    depth = max(layer.values()) + 1
-    for nid in graph.nodes:          # unreachable nodes in a last column
-        layer.setdefault(nid, depth)
-    cols = {}
-    for nid in graph.nodes:
-        cols.setdefault(layer[nid], []).append(nid)
-    pos = {}
-    for x, ids in cols.items():
-        for k, nid in enumerate(ids):
-            pos[nid] = (x, -(k - (len(ids) - 1) / 2))
-    hf = {mid: m for mid, m in graph.models.items() if m["kind"] == "hf"}
-    labels = {n.id: f"{n.models['constraint']}{n.velocity[0]}\n"
-                    f"{_HF_LETTER.get(hf.get(n.models['hf'], {}).get('type'), '?')}"
-              for n in graph.nodes.values()}
-    colour = {"free": "#9ecae1", "contact": "#a1d99b", "impact": "#fc9272"}
-    width = max(6.0, 1.1 * len(cols))
-    height = max(4.0, 0.45 * max(len(v) for v in cols.values()))
-    fig, ax = plt.subplots(figsize=(min(width, 40), min(height, 40)), dpi=100)
-    path_edges = [(a, b) for a, b, d in g.edges(data=True) if d["kind"] == "path"]
-    act_edges = [(a, b) for a, b, d in g.edges(data=True) if d["kind"] == "action"]
-    nx.draw_networkx_edges(g, pos, edgelist=path_edges, ax=ax, edge_color="#bbbbbb",
-                           arrows=True, arrowsize=6, width=0.5)
-    nx.draw_networkx_edges(g, pos, edgelist=act_edges, ax=ax, edge_color="black",
-                           arrows=True, arrowsize=8, width=1.0)
-    nx.draw_networkx_nodes(g, pos, ax=ax, node_size=420,
-                           node_color=[colour.get(graph.nodes[n].kind, "white")
-                                       for n in g.nodes])
-    nx.draw_networkx_labels(g, pos, labels=labels, ax=ax, font_size=6)
-    for kind, c in colour.items():
-        ax.scatter([], [], color=c, label=kind, s=60)
-    ax.legend(loc="upper left", fontsize=7)
+    from .graphview import layered_layout, summary_graph
+    if str(path).lower().endswith(".html"):
+        from .htmlview import write_graph_html
+        _check_action(graph, action, "plot_graph")
+        return write_graph_html(graph, path, action=action)
+    _check_picture(path)
+    _check_action(graph, action, "plot_graph")
+    s = summary_graph(graph.document, action)
+    pos = layered_layout(s)
+    ncols = 1 + max(x for x, _ in pos.values())
+    nrows = max(sum(1 for x2, _ in pos.values() if x2 == x) for x in range(ncols))
+    fig, ax = plt.subplots(figsize=(min(3.0 + 2.3 * ncols, 60), min(2.0 + 0.55 * nrows, 60)),
+                           dpi=100)
+    colour = {"free": "#c6dbef", "contact": "#c7e9c0"}
+    style = {"path": dict(color="#bbbbbb", lw=0.6, ls=(0, (3, 2))),
+             "impact": dict(color="#de2d26", lw=1.0, ls="-"),
+             "action": dict(color="black", lw=1.0, ls="-")}
+    for a, b, d in s.edges(data=True):
+        (x0, y0), (x1, y1) = pos[a], pos[b]
+        st = dict(style[d["kind"]])
+        if d["kind"] == "action":
+            st["lw"] = 0.6 + 0.5 * np.log10(1 + d["count"])
+        # within a column: around the boxes between, bulging about 0.6 inch
+        bend = min(0.5, 1.2 / max(abs(y1 - y0), 1e-9)) if x0 == x1 else 0.08
+        ax.annotate("", xy=(x1, y1), xytext=(x0, y0), zorder=1,
+                    arrowprops=dict(arrowstyle="-|>", color=st["color"], lw=st["lw"],
+                                    ls=st["ls"], shrinkA=22, shrinkB=22, mutation_scale=8,
+                                    connectionstyle=f"arc3,rad={bend}"))
+    for k, (x, y) in pos.items():
+        grp = s.nodes[k]["group"]
+        ax.text(x, y, _group_text(grp, graph), ha="center", va="center", fontsize=6.5,
+                zorder=3, bbox=dict(boxstyle="round,pad=0.3", fc=colour[grp.kind],
+                                    ec="#08519c" if grp.start > 0 else "#777777",
+                                    lw=1.6 if grp.start > 0 else 0.6))
+    handles = [plt.Line2D([], [], color=v["color"], lw=1.2, ls=v["ls"], label=f"{k} edge")
+               for k, v in style.items()]
+    handles += [plt.Line2D([], [], marker="s", ls="", ms=9, color=c, label=k)
+                for k, c in colour.items()]
+    handles.append(plt.Line2D([], [], marker="s", ls="", ms=9, mfc="white", mec="#08519c",
+                              mew=1.6, label="start"))
+    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.9)
     name = graph.document["world"]["name"]
-    ax.set_title(f"{name}: feature graph in layers from the start"
-                 + (f", action {action}" if action else ""), fontsize=9)
+    ax.set_title(f"{name}: {len(graph.nodes)} nodes in {len(s)} groups, in layers from the "
+                 "start" + (f", action {action}" if action else ""), fontsize=9)
+    fig.text(0.01, 0.005, "boxes: a manifold's nodes, labelled by its contacts (E edge, V corner, "
+             "B/A moving vertex/edge contacts, F/L/P face, edge, corner in 3-D), f/m fixed/"
+             "moving, S/MF/MC/I high-frequency models; or the back-projection partitions "
+             "of one action", fontsize=6.5, color="#444444")
+    ax.set_xlim(-0.8, ncols - 0.2)
+    ys = [y for _, y in pos.values()]
+    ax.set_ylim(min(ys) - 0.8, max(ys) + 0.8)
     ax.axis("off")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
-
 
 
 def plot_backprojection(graph, path, action):
@@ -264,8 +335,22 @@ def plot_backprojection(graph, path, action):
     graph : FeatureGraph
     path : str
     action : str
+
+    Raises
+    ------
+    InputError
+        An unwritable path, an unknown action, or a graph without partitions
+        for it.
     """
     import math
+
+    _check_picture(path)
+    _check_action(graph, action, "plot_backprojection")
+    if not any(n.get("action") == action for n in graph.document["nodes"]):
+        raise InputError([Problem("plot_backprojection()", "action", f"the graph has no "
+                                  f"back-projection partitions for action {action!r} "
+                                  "(compiled with --backprojection-cells 0, or not a planar "
+                                  "translating world)")])
 
     from matplotlib.patches import Polygon as MplPolygon
 

@@ -387,6 +387,8 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
             for p in ci.endpoints():
                 if cj.distance(p) <= tol:
                     splits[j].append(cj.param(p))
+    if progress is not None:
+        progress(n, n)
     # 2. sub-pieces and the inside test at their midpoints
     subs = []   # (candidate index, t0, t1)
     for i, c in enumerate(cands):

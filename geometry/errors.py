@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 __all__ = [
     "FeatureGraphError",
+    "FeatureGraphWarning",
     "Problem",
     "InputError",
     "WorldError",
@@ -30,6 +31,11 @@ __all__ = [
 
 class FeatureGraphError(Exception):
     """Base class of every exception featuregraph raises on purpose."""
+
+
+class FeatureGraphWarning(UserWarning):
+    """Something worth knowing that does not stop the work (a request capped at
+    what the machine has, a trace's rate off the graph's)."""
 
 
 def format_path(parts) -> str:

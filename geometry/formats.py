@@ -32,6 +32,8 @@ __all__ = [
     "validate_document",
     "dumps_document",
     "write_text_atomic",
+    "check_output_path",
+    "save_text",
 ]
 
 
@@ -250,3 +252,69 @@ def write_text_atomic(path, text: str) -> None:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def check_output_path(path, suffixes=None, what: str = "output") -> None:
+    """Refuse an output path that cannot be written, before any work is done.
+
+    Parameters
+    ----------
+    path : str or os.PathLike or None
+        Where the output goes (``None`` or ``"-"``: standard output, always fine).
+    suffixes : collection of str, optional
+        The endings the file may have (lower case, with the dot).
+    what : str
+        What the file is, for the message (``"picture"``).
+
+    Raises
+    ------
+    FormatError
+        An empty name, a folder, a missing folder, a wrong ending, or a folder
+        that cannot be written in (found by creating and removing a probe file).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> check_output_path(os.path.join(tempfile.gettempdir(), "g.json"))
+    >>> check_output_path("g.txt", {".png"}, "picture")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.FormatError: g.txt: (file): the picture must end in .png (got '.txt')
+    """
+    if path is None or str(path) == "-":
+        return
+    out = str(path)
+    if out == "":
+        raise FormatError([Problem("-o", "(argument)", "empty file name")])
+    p = Path(out)
+    if p.is_dir():
+        raise FormatError([Problem(out, "(file)", "is a folder: give the output a file name "
+                                                  "inside it")])
+    parent = p.resolve().parent
+    if not parent.is_dir():
+        raise FormatError([Problem(out, "(file)", "the output folder does not exist")])
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise FormatError([Problem(out, "(file)", f"the {what} must end in "
+                                   f"{' or '.join(sorted(suffixes))} (got "
+                                   f"{p.suffix or 'no extension'!r})")])
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=str(parent))
+    except OSError as exc:
+        raise FormatError([Problem(out, "(file)", f"cannot write in {str(parent)!r}: "
+                                   f"{exc.strerror or exc}")]) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def save_text(path, text: str, suffixes=None, what: str = "output") -> None:
+    """Check ``path`` (:func:`check_output_path`), then write ``text`` atomically;
+    ``None`` or ``"-"`` writes to standard output."""
+    check_output_path(path, suffixes, what)
+    if path is None or str(path) == "-":
+        sys.stdout.write(text)
+        return
+    try:
+        write_text_atomic(path, text)
+    except OSError as exc:
+        raise FormatError([Problem(str(path), "(file)", f"cannot write: "
+                                   f"{exc.strerror or exc}")]) from None

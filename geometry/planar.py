@@ -33,6 +33,7 @@ from shapely.ops import unary_union
 
 from .arrangement import Curve, arrange
 from .contacts import Contact
+from .manifolds import Manifold, assign_ids, clean_float
 
 __all__ = [
     "RingFeatures",
@@ -47,6 +48,8 @@ __all__ = [
     "polygon_inside",
     "slice_arrangement",
     "applicability_intervals",
+    "manifolds_from_arrangement",
+    "planar_cspace",
 ]
 
 _X = np.array([[0.0, -1.0], [1.0, 0.0]])  # the cross-product matrix X of eq. 8.36
@@ -428,3 +431,77 @@ def applicability_intervals(world, features=None) -> dict:
                     if arcs:
                         out[f"A{of.index}.{k}.{j}/e{i}"] = _to_intervals(arcs)
     return out
+
+
+def _curve_geometry(curve):
+    if curve.kind == "segment":
+        return {"type": "segment", "start": [clean_float(v) for v in curve.a],
+                "end": [clean_float(v) for v in curve.b]}
+    if curve.kind == "arc":
+        return {"type": "arc", "center": [clean_float(v) for v in curve.a], "radius": clean_float(curve.radius),
+                "start_angle": clean_float(curve.angle0), "end_angle": clean_float(curve.angle0 + curve.sweep)}
+    return {"type": "point", "point": [clean_float(v) for v in curve.a]}
+
+
+def manifolds_from_arrangement(arr):
+    """Manifolds and adjacency of a translation-only planar slice.
+
+    Parameters
+    ----------
+    arr : BoundaryArrangement
+
+    Returns
+    -------
+    (list of Manifold, list of (str, str))
+    """
+    records = []   # (contacts, dim, sort key, geometry)
+    face_rec, piece_rec, corner_rec = {}, {}, {}
+    for fi, face in enumerate(arr.faces):
+        geo = {"type": "region", "bounded": face.bounded,
+               "representative_point": [clean_float(v) for v in face.representative]}
+        if face.bounded:
+            geo["area"] = clean_float(face.area)
+            poly = face.polygon
+            geo["polygon"] = [[[clean_float(v) for v in p] for p in np.asarray(r.coords)[:-1]]
+                              for r in (poly.exterior, *poly.interiors)]
+        face_rec[fi] = len(records)
+        records.append(((), 2, (0 if not face.bounded else 1, fi), geo))
+    for k, p in enumerate(arr.pieces):
+        piece_rec[k] = len(records)
+        mid = tuple(np.round(p.curve.at(0.5), 12))
+        records.append((tuple(sorted(p.contacts)), p.dimension, mid,
+                        _curve_geometry(p.curve)))
+    for j, junc in enumerate(arr.junctions):
+        if junc.kind != "corner":
+            continue
+        corner_rec[j] = len(records)
+        records.append((tuple(sorted(junc.contacts)), 0, tuple(np.round(junc.point, 12)),
+                        {"type": "point", "point": [clean_float(v) for v in junc.point]}))
+    ids = assign_ids(records)
+    manifolds = [Manifold(ids[i], dim, contacts, geo)
+                 for i, (contacts, dim, _, geo) in enumerate(records)]
+    table = {"face": face_rec, "piece": piece_rec, "corner": corner_rec}
+    adj = set()
+    for ka, a, kb, b in arr.links:
+        ia, ib = ids[table[ka][a]], ids[table[kb][b]]
+        if ia != ib:
+            adj.add(tuple(sorted((ia, ib))))
+    manifolds.sort(key=lambda m: (bool(m.contacts), -m.dimension, m.id))
+    return manifolds, sorted(adj)
+
+
+def planar_cspace(world, progress=None):
+    """Manifolds and adjacency of a planar world whose body does not rotate.
+
+    Parameters
+    ----------
+    world : World
+        A point, disk or non-rotating polygon among planar obstacles.
+    progress : callable, optional
+        ``progress(done, total)`` while the candidates are split.
+
+    Returns
+    -------
+    (list of Manifold, list of (str, str))
+    """
+    return manifolds_from_arrangement(slice_arrangement(world, progress=progress))

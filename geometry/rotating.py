@@ -34,7 +34,7 @@ import math
 import numpy as np
 import shapely
 
-from .cspace import Manifold, assign_ids
+from .manifolds import Manifold, assign_ids
 from .planar import (applicability_intervals, body_features, obstacle_features,
                      polygon_inside, rotation, slice_arrangement)
 

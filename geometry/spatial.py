@@ -40,6 +40,7 @@ import shapely
 from shapely.geometry import Point, Polygon, box
 
 from .contacts import Contact
+from .manifolds import Manifold, assign_ids
 from .mesh3d import closest_on_triangles, winding_numbers
 
 __all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CELLS",
@@ -647,7 +648,6 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     -------
     (list of Manifold, list of (str, str))
     """
-    from .cspace import Manifold, assign_ids
     r = world.moving.radius
     feats = spatial_features(world)
     field_ = _Field(world, feats)

@@ -35,7 +35,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 
-from .damper import POINT_RADIUS, DamperSimulation, RolloutSample, trajectory
+from .damper import (POINT_RADIUS, DamperSimulation, RolloutSample, rollout_duration,
+                     trajectory)
+from .labels import Labeller
 
 __all__ = ["FreePartition", "backproject_action", "c_obstacles", "cone_rays",
            "supports_backprojection"]
@@ -195,7 +197,6 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     dict
         Free manifold id -> :class:`FreePartition` (components with grid cells).
     """
-    from .forward import Labeller, _duration
     free = [m for m in cs.manifolds if m.is_free]
     cob = c_obstacles(world)
     pts = [np.asarray(ob.rings[0]) for ob in world.obstacles]
@@ -246,7 +247,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     step0 = 0.1 * size                             # the damper's step (see DamperSimulation)
     memo = [dict() for _ in dirs]
     busy = [set() for _ in dirs]
-    duration = _duration(world, action)      # the cone's rays share the command's speed
+    duration = rollout_duration(world, action)      # the cone's rays share the command's speed
 
     def bucket(p):
         return (int(math.floor(p[0] / hb)), int(math.floor(p[1] / hb)))

@@ -37,7 +37,7 @@ from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
            "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
-           "POINT_RADIUS"]
+           "POINT_RADIUS", "rollout_duration"]
 
 #: A point robot is simulated as a disk of this radius (fraction of the world's
 #: scale) among obstacles shrunk by it.
@@ -357,3 +357,11 @@ def run_simulation(sim, duration, rest_time=0.05):
         stuck = at_rest
     return {"poses": np.array(poses), "forces": np.array(forces),
             "times": np.array(times), "stuck": stuck}
+
+
+def rollout_duration(world, action) -> float:
+    """Seconds a rollout of ``action`` may run: three scale lengths at the
+    commanded speed."""
+    speed = float(np.linalg.norm((world.actions[action] / world.damping)
+                                 [:3 if world.dimension == 3 else 2])) or 1e-300
+    return 3.0 * world.scale / speed

@@ -30,12 +30,14 @@ import math
 import numpy as np
 import shapely
 
-from .damper import DamperSimulation, RolloutSample, sample_rollout, trajectory
+from .backproject import backproject_action, supports_backprojection
+from .damper import (DamperSimulation, RolloutSample, rollout_duration, sample_rollout,
+                     trajectory)
+from .labels import make_labeller
 from .pool import worker_pool
 
-__all__ = ["project_action", "wilson_interval", "Labeller", "SpatialLabeller", "run_rollout",
-           "make_labeller", "make_simulation", "project_chained", "Tally",
-           "ForwardProjection"]
+__all__ = ["project_action", "wilson_interval", "run_rollout", "make_simulation",
+           "project_chained", "Tally", "ForwardProjection"]
 
 
 def wilson_interval(k, n, z=1.959963984540054):
@@ -47,272 +49,6 @@ def wilson_interval(k, n, z=1.959963984540054):
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
     return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-class Labeller:
-    """Map a pose of a rollout to a manifold id of the nominal C-space."""
-
-    def __init__(self, world, manifolds, tol):
-        self.world = world
-        self.tol = tol
-        self.vertex_tol = None
-        #: a polygon's largest *separation* still labelled a contact (``tol`` is
-        #: then the largest penetration: a damper body pressed into a contact
-        #: sinks about a step of commanded motion, but a gap that size is free
-        #: space - in a 0.2 mm clearance it is the whole clearance); None: ``tol``
-        self.gap_tol = None
-        self.by_set = {}
-        for m in manifolds:
-            self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
-        self.free_bounded = [(m.id, shapely.Polygon(m.geometry["polygon"][0],
-                                                    m.geometry["polygon"][1:]))
-                             for m in manifolds if m.is_free and m.geometry.get("bounded")
-                             and "polygon" in m.geometry]
-        self.free_default = next(m.id for m in manifolds if m.is_free)
-        osig = np.zeros(3) if world.obstacle_sigma is None else np.asarray(world.obstacle_sigma)
-        self.free_reach = 5.0 * (float(np.hypot(osig[0], osig[1])) +
-                                 float(osig[2]) * world.scale) + 1e-3 * world.scale
-        self.contact = [m for m in manifolds if m.contacts]
-        # a polygon body's vertex order (rotation keeps it): the sign that turns
-        # (dy, -dx) of its edges into outward normals
-        self._body_sign = 1.0
-        if world.moving.shape == "polygon":
-            b = np.asarray(world.moving.vertices, float)
-            area2 = float(np.sum(b[:, 0] * np.roll(b[:, 1], -1) - np.roll(b[:, 0], -1) * b[:, 1]))
-            self._body_sign = 1.0 if area2 > 0 else -1.0
-
-    def _tables(self, rings):
-        """Per-rollout arrays of the obstacles' edges and convex corners."""
-        # identity, holding the rings so their id cannot be reused by a later rollout
-        if getattr(self, "_cache_rings", None) is rings:
-            return self._cache
-        A, D, N, ekeys, V, D0, D1, vkeys, vedges = [], [], [], [], [], [], [], [], []
-        for i, orings in enumerate(rings):
-            for k, ring in enumerate(orings):
-                ring = np.asarray(ring, float)
-                left = shapely.LinearRing(ring).is_ccw == (k == 0)
-                sgn = 1.0 if left else -1.0
-                d = np.roll(ring, -1, axis=0) - ring
-                L = np.linalg.norm(d, axis=1)
-                nrm = sgn * np.stack([d[:, 1], -d[:, 0]], 1) / L[:, None]
-                dprev = np.roll(d, 1, axis=0)
-                turn = sgn * (dprev[:, 0] * d[:, 1] - dprev[:, 1] * d[:, 0])
-                A.append(ring)
-                D.append(d)
-                N.append(nrm)
-                ekeys += [f"E{i}.{k}.{j}" for j in range(len(ring))]
-                conv = turn > 0
-                V.append(ring[conv])
-                D0.append(dprev[conv])
-                D1.append(d[conv])
-                vkeys += [f"V{i}.{k}.{j}" for j in np.nonzero(conv)[0]]
-                n = len(ring)
-                vedges += [(f"E{i}.{k}.{(j - 1) % n}", f"E{i}.{k}.{j}")
-                           for j in np.nonzero(conv)[0]]
-                # the obstacle corners for type A contacts (all vertices)
-        tab = {"A": np.vstack(A), "D": np.vstack(D), "N": np.vstack(N), "ekeys": ekeys,
-               "V": np.vstack(V) if V else np.zeros((0, 2)),
-               "D0": np.vstack(D0) if D0 else np.zeros((0, 2)),
-               "D1": np.vstack(D1) if D1 else np.zeros((0, 2)), "vkeys": vkeys,
-               "vedges": vedges,
-               "rings": [(i, k, np.asarray(r, float)) for i, o in enumerate(rings)
-                         for k, r in enumerate(o)]}
-        self._cache_rings, self._cache = rings, tab
-        return tab
-
-    def touching(self, rings, pose):
-        """Contact keys at ``pose`` against the rollout's obstacle rings (vectorised)."""
-        w = self.world
-        tol = self.tol
-        tab = self._tables(rings)
-        keys = set()
-        if w.moving.shape in ("point", "disk"):
-            x = np.asarray(pose[:2], float)
-            r = w.moving.radius
-            rel = x - tab["A"]
-            t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
-            dist = np.einsum("ij,ij->i", rel, tab["N"])
-            if r > 0:
-                hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
-            else:
-                # a point robot sits exactly on the ends of the edges at a corner:
-                # the edges are closed (within the tolerance)
-                slack = tol / np.sqrt(np.einsum("ij,ij->i", tab["D"], tab["D"]))
-                hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
-            keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
-            if len(tab["V"]):
-                u = x - tab["V"]
-                du = np.linalg.norm(u, axis=1)
-                if r > 0:
-                    hit = (np.abs(du - r) < tol) & \
-                        (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
-                        (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
-                else:
-                    # a point on a convex corner is in the corner's manifold alone
-                    # (within ``vertex_tol``: a simulated point is a small disk that
-                    # rolls round the corner)
-                    hit = du < max(tol, self.vertex_tol or 0.0)
-                for j in np.nonzero(hit)[0]:
-                    keys.add(tab["vkeys"][j])
-                    if r == 0:
-                        keys -= set(tab["vedges"][j])
-            return keys
-        # polygons: type B (moving vertex on an obstacle edge), type A (obstacle
-        # corner on a moving edge), interiors of the features only
-        th = pose[2] if w.rotating else 0.0
-        c, s = math.cos(th), math.sin(th)
-        body = np.asarray(w.moving.vertices) @ np.array([[c, s], [-s, c]]) + pose[:2]
-        A, D = tab["A"], tab["D"]
-        rel = body[None, :, :] - A[:, None, :]                       # (E, nb, 2)
-        dd = np.einsum("ij,ij->i", D, D)[:, None]
-        t = np.einsum("ijk,ik->ij", rel, D) / dd
-        gtol = tol if self.gap_tol is None else min(self.gap_tol, tol)
-        # signed gaps: positive outside the obstacle (along its edge's outward
-        # normal) / outside the body (along the moving edge's outward normal)
-        gap = np.einsum("ijk,ik->ij", rel, tab["N"])
-        for e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < gtol) & (gap > -tol))):
-            keys.add("B" + tab["ekeys"][e][1:] + f"/v{p}")
-        E0 = body
-        DE = np.roll(body, -1, axis=0) - body
-        relq = A[:, None, :] - E0[None, :, :]                        # (V, nb, 2)
-        tq = np.einsum("ijk,jk->ij", relq, DE) / np.einsum("jk,jk->j", DE, DE)[None, :]
-        nb_out = (self._body_sign * np.stack([DE[:, 1], -DE[:, 0]], 1) /
-                  np.linalg.norm(DE, axis=1)[:, None])
-        gapq = np.einsum("ijk,jk->ij", relq, nb_out)
-        for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < gtol) & (gapq > -tol))):
-            keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
-        return keys
-
-    def label(self, rings, pose, touching=True):
-        """The manifold id at ``pose``; with ``touching`` false, the free
-        component only (the simulation reports no contact)."""
-        keys = self.touching(rings, pose) if touching else ()
-        return self.manifold_of(keys, pose)
-
-    def manifold_of(self, keys, pose):
-        """The manifold id of a contact set found at ``pose`` (see :meth:`touching`)."""
-        keys = frozenset(keys)
-        x = np.asarray(pose[:2])
-        if not keys:
-            # the rollout's obstacles are perturbed: take the nearest bounded free
-            # component of the nominal C-space when it is within reach
-            pt = shapely.Point(*x)
-            best, bestd = self.free_default, self.free_reach
-            for mid, poly in self.free_bounded:
-                d = poly.distance(pt)
-                if d <= bestd:
-                    best, bestd = mid, d
-            return best
-        cands = self.by_set.get(keys)
-        if cands and len(cands) == 1:
-            return cands[0].id
-        pool = cands if cands else self.contact
-        return min(pool, key=lambda m: (_distance(m.geometry, x), m.id)).id
-
-
-def _distance(geo, x):
-    t = geo.get("type")
-    if t == "segment":
-        a, b = np.asarray(geo["start"]), np.asarray(geo["end"])
-        d = b - a
-        s = np.clip(np.dot(x - a, d) / max(d @ d, 1e-300), 0, 1)
-        return float(np.linalg.norm(a + s * d - x))
-    if t == "arc":
-        c = np.asarray(geo["center"])
-        ang = math.atan2(x[1] - c[1], x[0] - c[0])
-        a0, a1 = geo["start_angle"], geo["end_angle"]
-        rel = (ang - a0) % (2 * math.pi)
-        if rel <= a1 - a0:
-            return abs(float(np.linalg.norm(x - c)) - geo["radius"])
-        ends = [c + geo["radius"] * np.array([math.cos(a), math.sin(a)]) for a in (a0, a1)]
-        return min(float(np.linalg.norm(x - e)) for e in ends)
-    if t == "point":
-        return float(np.linalg.norm(x - np.asarray(geo["point"][:2])))
-    return math.inf
-
-
-class SpatialLabeller:
-    """Map a position of a spatial rollout to a manifold id of the nominal C-space.
-
-    The contacts are the obstacle features within ``tol`` of the sphere (the
-    feature that holds each near triangle's closest point, from the rollout's
-    translated obstacles); an edge is dropped when one of its own facets is
-    touched, a corner when one of its facets or edges is (the sphere is on the
-    face, merely near its border).  The manifold is the nominal one with exactly
-    that contact set (the nearest of its pieces), else the nearest manifold that
-    shares most contacts.
-    """
-
-    def __init__(self, world, manifolds, tol, features=None):
-        from featuregraph.geometry.spatial import spatial_features
-        self.world, self.tol = world, tol
-        self.feats = features if features is not None else spatial_features(world)
-        self.by_set = {}
-        for m in manifolds:
-            self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
-        self.free_default = next(m.id for m in manifolds if m.is_free)
-        self.contact = [m for m in manifolds if m.contacts]
-        self.r = float(world.moving.radius)
-        f = self.feats
-        self.owners = {}
-        for fe in f.edges:
-            self.owners[fe.contact.key] = {f.facets[k].contact.key for k in fe.facets}
-        for cn in f.corners:
-            self.owners[cn.contact.key] = ({f.facets[k].contact.key for k in cn.facets} |
-                                           {f.edges[g].contact.key for g in cn.edges})
-
-    def _tables(self, offsets):
-        if getattr(self, "_cache_offsets", None) is offsets:
-            return self._cache
-        f = self.feats
-        off = np.asarray(offsets, float)[f.tri_obstacle]
-        self._cache_offsets = offsets
-        self._cache = (f.tri_A + off, f.tri_B + off, f.tri_C + off)
-        return self._cache
-
-    def touching(self, offsets, pose):
-        """Contact keys at ``pose`` against the rollout's translated obstacles."""
-        from featuregraph.geometry.mesh3d import closest_on_triangles
-        from featuregraph.geometry.spatial import feature_contact
-        A, B, C = self._tables(offsets)
-        d, region = closest_on_triangles(np.asarray(pose, float)[None, :3], A, B, C)
-        keys = {feature_contact(self.feats, int(t), int(region[0, t])).key
-                for t in np.nonzero(d[0] - self.r < self.tol)[0]}
-        return {k for k in keys if not (self.owners.get(k, set()) & keys)}
-
-    def label(self, offsets, pose, touching=True):
-        """The manifold id at ``pose`` (see :meth:`Labeller.label`)."""
-        keys = self.touching(offsets, pose) if touching else ()
-        return self.manifold_of(keys, pose)
-
-    def manifold_of(self, keys, pose):
-        """The manifold id of a contact set found at ``pose``."""
-        keys = frozenset(keys)
-        if not keys:
-            return self.free_default
-        x = np.asarray(pose, float)[:3]
-        cands = self.by_set.get(keys)
-        if not cands:
-            best = max(len(keys & frozenset(m.contact_keys)) for m in self.contact)
-            cands = [m for m in self.contact if len(keys & frozenset(m.contact_keys)) == best]
-        return min(cands, key=lambda m: (_distance3(m.geometry, x), m.id)).id
-
-
-def _distance3(geo, x):
-    pts = [geo["point"]] if "point" in geo else []
-    for k in ("points", "samples", "boundary"):
-        pts += list(geo.get(k, []))
-    if not pts:
-        return math.inf
-    return float(np.min(np.linalg.norm(np.asarray(pts, float)[:, :3] - x, axis=1)))
-
-
-def make_labeller(world, manifolds, tol):
-    """The labeller for a world's kind: :class:`Labeller` (planar) or
-    :class:`SpatialLabeller`."""
-    if world.dimension == 3:
-        return SpatialLabeller(world, manifolds, tol)
-    return Labeller(world, manifolds, tol)
 
 
 def make_simulation(world, sample, labeller=None):
@@ -405,9 +141,12 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
     return states, stuck, entries, pose
 
 
-def _batch(args):
-    world, manifolds, action, items, duration, persist, tol = args
-    lab = make_labeller(world, manifolds, tol)
+#: Jobs per worker a batch of rollouts is cut into (progress moves per job).
+JOBS_PER_WORKER = 4
+
+
+def _run_items(world, manifolds, action, items, duration, persist, tol, lab, on_done=None):
+    """Run rollouts (seeds, or chained ``(seed, start, offsets)`` tuples) in order."""
     out = []
     for item in items:
         if isinstance(item, tuple):
@@ -421,22 +160,34 @@ def _batch(args):
         else:
             out.append(run_rollout(world, manifolds, action, item, duration, persist, tol,
                                    lab))
+        if on_done is not None:
+            on_done(1)
     return out
 
 
-def _run_jobs(world, manifolds, action, items, duration, persist, tol, workers, executor):
-    """Run rollouts (seeds or chained tuples) on the executor, in their given order."""
-    nw = max(1, workers)
-    chunks = [items[i::nw] for i in range(nw)]
-    jobs = [(world, manifolds, action, ch, duration, persist, tol) for ch in chunks if len(ch)]
+def _batch(args):
+    world, manifolds, action, items, duration, persist, tol = args
+    lab = make_labeller(world, manifolds, tol)
+    return _run_items(world, manifolds, action, items, duration, persist, tol, lab)
+
+
+def _run_jobs(world, manifolds, action, items, duration, persist, tol, workers, executor,
+              on_done=None):
+    """Run rollouts on the executor (in this process without one), results in the
+    items' order whatever the chunking; ``on_done(n)`` as each job finishes."""
     if executor is None:
-        parts = [_batch(j) for j in jobs]
-    else:
-        parts = list(executor.map(_batch, jobs))
+        lab = make_labeller(world, manifolds, tol)
+        return _run_items(world, manifolds, action, items, duration, persist, tol, lab,
+                          on_done)
+    pieces = max(1, min(len(items), max(1, workers) * JOBS_PER_WORKER))
+    chunks = [items[i::pieces] for i in range(pieces)]
+    jobs = [(world, manifolds, action, ch, duration, persist, tol) for ch in chunks]
     results = [None] * len(items)
-    for ci, part in enumerate(parts):       # restore the order whatever the chunking
-        for k, res in enumerate(part):
-            results[ci + k * nw] = res
+    for ci, part in enumerate(executor.map(_batch, jobs)):
+        for k, res in enumerate(part):      # restore the order whatever the chunking
+            results[ci + k * pieces] = res
+        if on_done is not None:
+            on_done(len(part))
     return results
 
 
@@ -490,12 +241,6 @@ class Tally:
                 "visits": self.visits, "start": self.start}
 
 
-def _duration(world, action):
-    speed = float(np.linalg.norm((world.actions[action] / world.damping)
-                                 [:3 if world.dimension == 3 else 2])) or 1e-300
-    return 3.0 * world.scale / speed
-
-
 def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=50,
                    interval_tol=0.2, persist=3, workers=1, executor=None, progress=None,
                    node_of=None):
@@ -524,7 +269,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
         Processes (ignored when ``executor`` is given).
     executor : concurrent.futures.Executor, optional
     progress : callable, optional
-        ``progress(done, cap, edges, widest)``.
+        ``progress(done, cap, edges=..., widest=...)`` as rollouts finish.
     node_of : callable, optional
         See :class:`Tally`.
 
@@ -538,7 +283,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
     """
     manifolds = cs.manifolds
     tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
-    duration = _duration(world, action)
+    duration = rollout_duration(world, action)
     tol = 1e-4 * world.scale
     root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
     children = root.spawn(int(rollouts))
@@ -547,8 +292,15 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
         executor = executor or own_pool
         while done < rollouts:
             seeds = children[done:done + batch]
+            running = [done]
+
+            def finished(n, running=running):
+                running[0] += n
+                if progress is not None:
+                    progress(running[0], rollouts, edges=len(tally.edges),
+                             widest=f"{tally.widest():.3f}")
             results = _run_jobs(world, manifolds, action, seeds, duration, persist, tol,
-                                workers, executor)
+                                workers, executor, on_done=finished)
             before = set(tally.edges)
             for sd, res in zip(seeds, results):
                 tally.add(res)
@@ -557,7 +309,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
             done += len(seeds)
             widest = tally.widest()
             if progress is not None:
-                progress(done, rollouts, len(tally.edges), widest)
+                progress(done, rollouts, edges=len(tally.edges), widest=f"{widest:.3f}")
             if set(tally.edges) == before and widest < interval_tol and done >= batch:
                 rule = "converged"
                 break
@@ -567,7 +319,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
 
 
 def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, workers=1,
-                    executor=None, node_of=None):
+                    executor=None, node_of=None, on_done=None):
     """Forward-project ``action`` from where other actions' rollouts came to rest.
 
     A sequence of guarded moves (Fig 9.5) commands an action where the previous
@@ -579,6 +331,8 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
     ----------
     rests : dict
         Previous action name -> list of (seed, final pose) (see :func:`project_action`).
+    on_done : callable, optional
+        ``on_done(n)`` as chained rollouts finish.
 
     Returns
     -------
@@ -587,7 +341,7 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
     """
     manifolds = cs.manifolds
     tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
-    duration = _duration(world, action)
+    duration = rollout_duration(world, action)
     tol = 1e-4 * world.scale
     names = sorted(world.actions)
     items, chained = [], {}
@@ -602,7 +356,7 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
         chained[prev] = len(rests[prev])
     with worker_pool(workers if executor is None and items else 1) as own_pool:
         results = _run_jobs(world, manifolds, action, items, duration, persist, tol,
-                            workers, executor or own_pool) if items else []
+                            workers, executor or own_pool, on_done) if items else []
     for res in results:
         tally.add(res, count_start=False)
     out = tally.result()
@@ -638,7 +392,8 @@ class ForwardProjection:
     executor : concurrent.futures.Executor, optional
     progress_factory : callable, optional
         ``progress_factory(label)`` returns a context manager yielding
-        ``progress(done, total, edges, widest)`` or None.
+        ``progress(done, total, **status)`` or None; one per stage
+        (back-projection, rollouts from the start, chained rollouts).
     actions : list of str, optional
         The actions to project (default: all the world's); chains run among them.
     backprojection_cells : int, keyword
@@ -675,43 +430,68 @@ class ForwardProjection:
         names = self.actions
         with worker_pool(self.workers if self.executor is None else 1) as own_pool:
             executor = self.executor or own_pool
-            from .backproject import supports_backprojection
-            parts = {a: {} for a in names}
-            if self.backprojection_cells > 0 and supports_backprojection(self.world):
-                jobs = [(self.world, self.cs, a, self.backprojection_cells) for a in names]
-                with self._progress("back-projection") as prog:
-                    results = executor.map(_backproject_job, jobs) if executor is not None \
-                        else map(_backproject_job, jobs)
-                    for i, (a, res) in enumerate(zip(names, results)):
-                        parts[a] = res
-                        if prog is not None:
-                            prog(i + 1, len(names), sum(len(fp.sets) for fp in res.values()),
-                                 0.0)
-            self.partitions = parts
-            out = {}
-            node_of = {a: self._node_of(a, parts[a], node_ids) for a in names}
-            for a in names:
-                with self._progress(f"rollouts {a}") as prog:
-                    out[a] = project_action(self.world, self.cs, node_ids, a, seed=self.seed,
-                                            rollouts=self.rollouts, workers=self.workers,
-                                            executor=executor, progress=prog,
-                                            node_of=node_of[a], **self.options)
-                out[a]["free_nodes"] = _free_nodes(a, parts[a])
+            self.partitions = self._backproject(names, executor)
+            node_of = {a: self._node_of(a, self.partitions[a], node_ids) for a in names}
+            out = self._project(names, node_ids, node_of, executor)
             if self.chain > 0 and len(names) > 1:
-                rests = {a: out[a]["rests"][:self.chain] for a in names}
-                for a in names:
-                    with self._progress(f"chained {a}") as prog:
-                        ch = project_chained(self.world, self.cs, node_ids, a, rests,
-                                             seed=self.seed,
-                                             persist=self.options.get("persist", 3),
-                                             workers=self.workers, executor=executor,
-                                             node_of=node_of[a])
-                        if prog is not None:
-                            n = sum(ch["chained"].values())
-                            prog(n, n, len(ch["edges"]), 0.0)
-                    _merge(out[a], ch)
+                self._chain(names, node_ids, node_of, executor, out)
         self.results = out
         return out
+
+    def _backproject(self, names, executor):
+        """Back-projection partitions per action (empty where none apply)."""
+        parts = {a: {} for a in names}
+        if self.backprojection_cells <= 0 or not supports_backprojection(self.world):
+            return parts
+        jobs = [(self.world, self.cs, a, self.backprojection_cells) for a in names]
+        with self._progress("back-projection (actions)") as prog:
+            results = executor.map(_backproject_job, jobs) if executor is not None \
+                else map(_backproject_job, jobs)
+            found = 0
+            for i, (a, res) in enumerate(zip(names, results)):
+                parts[a] = res
+                found += sum(len(fp.sets) for fp in res.values())
+                if prog is not None:
+                    prog(i + 1, len(names), action=a, partitions=found)
+        return parts
+
+    def _project(self, names, node_ids, node_of, executor):
+        """Rollouts of every action from the start, one bar over all of them whose
+        total shrinks as actions stop early under the stopping rule."""
+        out = {}
+        with self._progress("rollouts from the start") as prog:
+            total, base = len(names) * self.rollouts, 0
+            for a in names:
+                def report(done, cap, base=base, a=a, **status):
+                    if prog is not None:
+                        prog(base + done, total, action=a, **status)
+                out[a] = project_action(self.world, self.cs, node_ids, a, seed=self.seed,
+                                        rollouts=self.rollouts, workers=self.workers,
+                                        executor=executor, progress=report,
+                                        node_of=node_of[a], **self.options)
+                out[a]["free_nodes"] = _free_nodes(a, self.partitions[a])
+                total -= self.rollouts - out[a]["rollouts"]     # stopped early
+                base += out[a]["rollouts"]
+                if prog is not None:
+                    prog(base, total, action=a, rule=out[a]["rule"])
+        return out
+
+    def _chain(self, names, node_ids, node_of, executor, out):
+        """Each action from where the others' rollouts came to rest, one bar."""
+        rests = {a: out[a]["rests"][:self.chain] for a in names}
+        total = sum(len(rests[p]) for a in names for p in names if p != a)
+        with self._progress("chained rollouts") as prog:
+            done = [0]
+            for a in names:
+                def finished(n, a=a):
+                    done[0] += n
+                    if prog is not None:
+                        prog(done[0], total, action=a)
+                ch = project_chained(self.world, self.cs, node_ids, a, rests,
+                                     seed=self.seed, persist=self.options.get("persist", 3),
+                                     workers=self.workers, executor=executor,
+                                     node_of=node_of[a], on_done=finished)
+                _merge(out[a], ch)
 
     @staticmethod
     def _node_of(action, parts, node_ids):
@@ -740,7 +520,6 @@ def _merge(into, extra):
 
 
 def _backproject_job(args):
-    from .backproject import backproject_action
     world, cs, action, cells = args
     return backproject_action(world, cs, action, cells=cells)
 

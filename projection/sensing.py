@@ -28,7 +28,7 @@ import shapely
 from featuregraph.geometry.errors import ParameterValueError, Problem, ResourceError
 
 from .damper import DamperSimulation, sample_rollout
-from .forward import make_labeller
+from .labels import make_labeller
 
 __all__ = ["SensorModel", "simulate_trace", "constraint_block", "random_frame",
            "polygon_contact_block"]
@@ -122,13 +122,13 @@ def _trace_samples(world, duration, rate, auto):
     if not n <= MAX_TRACE_SAMPLES:
         gib = n * TRACE_BYTES_PER_SAMPLE / 2 ** 30
         where = Problem(world.source, "sensor.rate_hz", "") if auto else \
-            Problem("--duration", "(argument)", "")
+            Problem("simulate()", "duration", "")
         why = (f"the body would take {duration:.3g} s to come to rest at its commanded "
                "speed" if auto else f"{duration:.3g} s")
         raise ResourceError([Problem(where.file, where.path,
                                      f"{why} at {rate:g} Hz is {n:.3g} samples, about "
                                      f"{gib:.3g} GiB of memory; at most {MAX_TRACE_SAMPLES} samples "
-                                     "are simulated at once (give a shorter --duration)")])
+                                     "are simulated at once (give a shorter duration)")])
     return int(math.ceil(n))
 
 

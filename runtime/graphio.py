@@ -9,12 +9,14 @@ clear error for an unknown ``version``) and returns a :class:`FeatureGraph`;
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import networkx as nx
 
 from featuregraph.geometry.errors import FormatError, Problem
-from featuregraph.geometry.formats import dumps_document, read_json_document
+from featuregraph.geometry.formats import dumps_document, read_json_document, save_text
 
 __all__ = ["FeatureGraph", "Node", "Edge", "load_graph", "graph_from_document",
            "graph_statistics", "SUPPORTED_VERSIONS"]
@@ -49,18 +51,36 @@ class Edge:
 
 @dataclass
 class FeatureGraph:
-    """A loaded graph file.
+    """A validated feature graph: compiled (:func:`featuregraph.compile_graph`)
+    or read back (:func:`load_graph`).
 
     Attributes
     ----------
     document : dict
-        The file as read (dumped back unchanged by :meth:`dumps`).
+        The graph document (written unchanged by :meth:`save`; treat it as
+        read-only, :meth:`to_dict` gives a copy to change).
     nodes : dict
         Node id -> :class:`Node`, file order.
     edges : list of Edge
     models : dict
         Model id -> model dict.
     actions : list of str
+    path : pathlib.Path or None
+        The file it was read from (mesh paths of its world are looked up next
+        to it), ``None`` for a graph compiled in memory.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> g = fg.compile_graph(fg.load_world("point-hole"), rollouts=0,
+    ...                      backprojection_cells=0)
+    >>> g.statistics()["nodes"] == len(g.nodes)
+    True
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "point-hole.graph.json")
+    >>> g.save(path)
+    >>> fg.load_graph(path).to_dict() == g.to_dict()
+    True
     """
 
     document: dict
@@ -68,10 +88,30 @@ class FeatureGraph:
     edges: list = field(default_factory=list)
     models: dict = field(default_factory=dict)
     actions: list = field(default_factory=list)
+    path: Path | None = None
 
     def dumps(self) -> str:
         """The graph file's text (byte-identical to what the compiler wrote)."""
         return dumps_document(self.document)
+
+    def save(self, path) -> None:
+        """Write the graph file atomically (``"-"``: standard output).
+
+        Raises
+        ------
+        FormatError
+            The path cannot be written (a folder, a missing folder, no permission).
+        """
+        save_text(path, self.dumps())
+
+    def to_dict(self) -> dict:
+        """A deep copy of the graph document (the graph file as a dict)."""
+        return copy.deepcopy(self.document)
+
+    def statistics(self, action: str | None = None) -> dict:
+        """Counts and branching factors: what ``featuregraph inspect --json`` prints
+        (:func:`graph_statistics`)."""
+        return graph_statistics(self, action)
 
     def to_networkx(self) -> nx.MultiDiGraph:
         """Nodes with their attributes; one edge per file edge, keyed by index."""
@@ -294,11 +334,32 @@ def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
 def load_graph(path, display_name: str | None = None) -> FeatureGraph:
     """Read and validate a graph file.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A graph file written by ``featuregraph compile`` or
+        :meth:`FeatureGraph.save`.
+    display_name : str, optional
+        How to name the file in error messages.
+
+    Returns
+    -------
+    FeatureGraph
+        Whose :meth:`~FeatureGraph.save` writes the file back byte-identically.
+
     Raises
     ------
     FormatError
         Unreadable file, wrong ``format``, unknown ``version``, schema violations
         or dangling references - every problem, with its field path.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> fg.load_graph("no-such.graph.json")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.FormatError: no-such.graph.json: (file): no such file
     """
     import json
     from pathlib import Path
@@ -315,7 +376,9 @@ def load_graph(path, display_name: str | None = None) -> FeatureGraph:
                                    f"{', '.join(map(str, SUPPORTED_VERSIONS))})")])
     doc = read_json_document(path, "graph", expected_format="featuregraph.graph",
                              error_class=FormatError, display_name=file)
-    return graph_from_document(doc, file)
+    graph = graph_from_document(doc, file)
+    graph.path = Path(path)
+    return graph
 
 
 def _branching(graph: FeatureGraph, action: str | None):

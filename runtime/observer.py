@@ -283,13 +283,46 @@ class Observer:
         self.action = action
 
     def update(self, t, position, force):
-        """Feed raw samples (one or many rows); returns the node probabilities
-        after the last conditioned sample they complete (None if none did)."""
+        """Feed raw sensor samples: one, or a block.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (n,)
+            Seconds, increasing across calls.
+        position, force : array_like, shape (d,) or (n, d)
+            Raw positions and generalized forces in the trace's column order
+            (the observer filters and decimates them itself, §7.1).
+
+        Returns
+        -------
+        dict
+            Node id -> probability after the samples, most probable first
+            (unchanged until a block of :data:`~.signals.DECIMATION` raw samples
+            completes a conditioned one).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import featuregraph as fg
+        >>> g = fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0)
+        >>> obs = fg.Observer(g, action="down")
+        >>> t = np.arange(40) / 1000.0
+        >>> x = np.tile([-0.02, 0.02], (40, 1))
+        >>> probs = obs.update(t, x, np.zeros((40, 2)))
+        >>> abs(sum(probs.values()) - 1.0) < 1e-9
+        True
+        """
+        t = np.atleast_1d(np.asarray(t, float))
+        position = np.asarray(position, float).reshape(len(t), -1)
+        force = np.asarray(force, float).reshape(len(t), -1)
+        if position.shape[1] != self.dims or force.shape[1] != self.dims:
+            raise ParameterValueError(f"Observer.update: positions and forces need "
+                                      f"{self.dims} columns ({', '.join(self.pos_cols)}), "
+                                      f"got {position.shape[1]} and {force.shape[1]}")
         cs = self.conditioner.process(t, position, force)
-        probs = None
         for i in range(len(cs)):
-            probs = self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
-        return probs
+            self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
+        return self.node_probabilities()
 
     def run(self, t, position, force, actions=None, progress=None, chunk=1 << 14):
         """Feed a whole trace; returns ``[(t, node probabilities)]`` per conditioned

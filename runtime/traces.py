@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from featuregraph.geometry.errors import FormatError, Problem
-from featuregraph.geometry.formats import read_text_file
+from featuregraph.geometry.errors import FormatError, ParameterTypeError, Problem
+from featuregraph.geometry.formats import read_text_file, save_text
 from featuregraph.geometry.tolerances import MAX_MAGNITUDE
 
 from featuregraph.geometry.world import trace_columns
@@ -31,9 +31,53 @@ from .signals import DECIMATION
 __all__ = ["Trace", "read_trace", "observe_trace", "format_output"]
 
 
+#: The column sets a trace may have (contract): position and force names.
+COLUMN_SETS = (
+    (("x", "y", "theta"), ("fx", "fy", "tau")),
+    (("x", "y", "z"), ("fx", "fy", "fz")),
+    (("x", "y"), ("fx", "fy")),
+)
+
+
+def _default_columns(d):
+    for pos, frc in COLUMN_SETS[1:]:
+        if len(pos) == d:
+            return pos, frc
+    raise ParameterTypeError(f"Trace: positions need 2 or 3 columns, got {d}")
+
+
 @dataclass
 class Trace:
-    """A parsed trace: arrays and the optional text columns."""
+    """A sensor trace: times, positions, forces and the optional text columns.
+
+    ``trace["fx"]`` is a column as a numpy array (any name of the trace file's
+    header: ``t``, the position and force columns, ``action``, ``label``).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Seconds, increasing, shape (n,).
+    position, force : numpy.ndarray
+        Shape (n, d): ``x,y`` / ``fx,fy``, ``x,y,theta`` / ``fx,fy,tau`` or
+        ``x,y,z`` / ``fx,fy,fz``.
+    action, label : list of str or None
+        The action in force and the true node (or contact set) per sample.
+    notes : list of str
+        Warnings about the trace (rate off the graph's, gaps), one line each.
+    position_columns, force_columns : tuple of str
+        The column names (default: ``x,y(,z)`` and ``fx,fy(,fz)`` by the width).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tr = Trace(np.arange(3) / 1000.0, np.zeros((3, 2)), np.ones((3, 2)), None, None)
+    >>> tr.columns
+    ('t', 'x', 'y', 'fx', 'fy')
+    >>> tr["fx"]
+    array([1., 1., 1.])
+    >>> print(tr.to_csv().splitlines()[1])
+    0.0,0.0,0.0,1.0,1.0
+    """
 
     t: np.ndarray
     position: np.ndarray
@@ -41,17 +85,116 @@ class Trace:
     action: list | None
     label: list | None
     notes: list = field(default_factory=list)
-    """Warnings about the trace (rate off the graph's, gaps), one line each."""
+    position_columns: tuple | None = None
+    force_columns: tuple | None = None
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, float)
+        self.position = np.atleast_2d(np.asarray(self.position, float))
+        self.force = np.atleast_2d(np.asarray(self.force, float))
+        if self.position_columns is None or self.force_columns is None:
+            pos, frc = _default_columns(self.position.shape[1])
+            self.position_columns = self.position_columns or pos
+            self.force_columns = self.force_columns or frc
+        self.position_columns = tuple(self.position_columns)
+        self.force_columns = tuple(self.force_columns)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def columns(self) -> tuple:
+        """The trace file's header, in order."""
+        extra = tuple(c for c, v in (("action", self.action), ("label", self.label))
+                      if v is not None)
+        return ("t", *self.position_columns, *self.force_columns, *extra)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "t":
+            return self.t
+        if name in self.position_columns:
+            return self.position[:, self.position_columns.index(name)]
+        if name in self.force_columns:
+            return self.force[:, self.force_columns.index(name)]
+        if name in ("action", "label") and getattr(self, name) is not None:
+            return np.asarray(getattr(self, name), dtype=str)
+        raise KeyError(f"the trace has no column {name!r} (it has "
+                       f"{', '.join(self.columns)})")
+
+    def to_csv(self) -> str:
+        """The trace file's text (``repr`` floats: a byte-identical round trip)."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.columns)
+        texts = [v for v in (self.action, self.label) if v is not None]
+        for i in range(len(self.t)):
+            w.writerow([repr(float(self.t[i])), *(repr(float(v)) for v in self.position[i]),
+                        *(repr(float(v)) for v in self.force[i]), *(c[i] for c in texts)])
+        return buf.getvalue()
+
+    def save(self, path) -> None:
+        """Write the trace CSV atomically (``"-"``: standard output)."""
+        save_text(path, self.to_csv())
 
 
-def read_trace(path, world_doc, actions, display_name=None) -> Trace:
-    """Read and check a trace CSV for a graph's world.
+def _expected(like):
+    """(position columns, force columns, action names, sensor rate) from a graph,
+    a world or a world document; ``None`` entries where ``like`` is None."""
+    if like is None:
+        return None, None, None, None
+    doc = getattr(like, "document", like)
+    if isinstance(doc, dict) and doc.get("format") == "featuregraph.graph":
+        doc = doc["world"]
+    if not isinstance(doc, dict) or "dimension" not in doc:
+        raise ParameterTypeError("read_trace: like must be a FeatureGraph, a World or a "
+                                 f"world document, got {type(like).__name__}")
+    pos, frc = trace_columns(doc)
+    return pos, frc, [a["name"] for a in doc["actions"]], float(doc["sensor"]["rate_hz"])
+
+
+def _header_columns(header):
+    """The first column set of :data:`COLUMN_SETS` the header has in full."""
+    for pos, frc in COLUMN_SETS:
+        if all(c in header for c in (*pos, *frc)):
+            return list(pos), list(frc)
+    return ["x", "y"], ["fx", "fy"]
+
+
+def read_trace(path, like=None, *, display_name=None) -> Trace:
+    """Read and check a trace CSV.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The trace file (contract: ``t``, position and force columns, optional
+        ``action`` and ``label``).
+    like : FeatureGraph or World or dict, optional
+        The graph (or world) the trace is for: fixes the columns needed, the
+        action names allowed and the sensor rate checked.  Without it the
+        columns are taken from the header (``x,y,theta`` / ``x,y,z`` / ``x,y``).
+    display_name : str, optional
+        How to name the file in error messages.
+
+    Returns
+    -------
+    Trace
 
     Raises
     ------
     FormatError
         Missing columns, non-numeric or non-finite cells, non-increasing ``t``,
-        unknown action names - every problem, with line and column.
+        unknown action names, a rate below half the graph's - every problem,
+        with line and column.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import numpy as np
+    >>> path = os.path.join(tempfile.mkdtemp(), "t.csv")
+    >>> t = np.arange(8) / 1000.0
+    >>> Trace(t, np.zeros((8, 3)), np.zeros((8, 3)), None, None).save(path)
+    >>> read_trace(path).columns
+    ('t', 'x', 'y', 'z', 'fx', 'fy', 'fz')
     """
     file = display_name or str(path)
     text = read_text_file(path, file, FormatError)
@@ -71,7 +214,9 @@ def read_trace(path, world_doc, actions, display_name=None) -> Trace:
     line_of = [ln for ln, _ in rows]
     rows = [r for _, r in rows]
     header = [h.strip() for h in rows[0]]
-    pos, frc = trace_columns(world_doc)
+    pos, frc, actions, rate_hz = _expected(like)
+    if pos is None:
+        pos, frc = _header_columns(header)
     need = ["t", *pos, *frc]
     problems = [Problem(file, "line 1", f"missing column {c!r} (this graph's world needs "
                         f"{', '.join(need)})") for c in need if c not in header]
@@ -116,7 +261,7 @@ def read_trace(path, world_doc, actions, display_name=None) -> Trace:
         last_t = tv
         if acts is not None:
             a = row[col["action"]].strip()
-            if a not in actions:
+            if actions is not None and a not in actions:
                 problems.append(Problem(file, f"line {r}, column action", f"unknown action "
                                         f"{a!r} (the graph has {', '.join(actions)})"))
             acts.append(a)
@@ -134,8 +279,9 @@ def read_trace(path, world_doc, actions, display_name=None) -> Trace:
     if problems:
         raise FormatError(problems)
     d = len(pos)
-    notes = _timing_notes(file, data[:, 0], float(world_doc["sensor"]["rate_hz"]))
-    return Trace(data[:, 0], data[:, 1:1 + d], data[:, 1 + d:1 + 2 * d], acts, labels, notes)
+    notes = [] if rate_hz is None else _timing_notes(file, data[:, 0], rate_hz)
+    return Trace(data[:, 0], data[:, 1:1 + d], data[:, 1 + d:1 + 2 * d], acts, labels, notes,
+                 tuple(pos), tuple(frc))
 
 
 #: A trace whose median rate is below the graph's by more than this factor is refused.

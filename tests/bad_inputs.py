@@ -359,7 +359,7 @@ def _flag_cases(action):
     out.append(Case("compile-workers-1000", "unbounded", ["compile", "w2.json", "--rollouts", "2",
                                                           "--chain", "0", "--workers", "1000",
                                                           "-o", "wk.json"],
-                    exit=0, stderr_has=("--workers",)))
+                    exit=0, stderr_has=("workers=1000",)))
     out.append(Case("evaluate-trials-0", "flag", ["evaluate", "g.json", "--trials", "0"],
                     stderr_has=("--trials",)))
     out.append(Case("evaluate-duration-inf", "flag", ["evaluate", "g.json", "--trials", "1",

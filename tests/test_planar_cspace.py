@@ -121,7 +121,8 @@ def test_random_translating_polygon_worlds(seed):
 def test_rotating_worlds_fixed_theta_slices(name):
     """For many theta, the exact slice of a rotating world against placed-body checks
     and the per-triangle Minkowski union (an independent fixed-theta slice)."""
-    from featuregraph.geometry.cspace import CSpace, manifolds_from_arrangement
+    from featuregraph.geometry.cspace import CSpace
+    from featuregraph.geometry.planar import manifolds_from_arrangement
     from featuregraph.geometry.planar import slice_arrangement
     world = load_world(bundled_world_paths()[name])
     rng = np.random.default_rng(7)

@@ -15,7 +15,8 @@ from featuregraph.compiler.graph import build_graph_document
 from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.formats import dumps_document, validate_document
 from featuregraph.geometry.world import load_world, world_from_dict
-from featuregraph.projection.forward import Labeller, project_action, wilson_interval
+from featuregraph.projection.forward import project_action, wilson_interval
+from featuregraph.projection.labels import Labeller
 from featuregraph.worlds import bundled_world_paths
 
 

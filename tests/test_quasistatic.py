@@ -16,7 +16,8 @@ from featuregraph.geometry.formats import validate_document
 from featuregraph.geometry.world import load_world, world_from_dict
 from featuregraph.projection.damper import (RolloutSample, nominal_sample, run_simulation,
                                             sample_rollout)
-from featuregraph.projection.forward import ForwardProjection, SpatialLabeller
+from featuregraph.projection.forward import ForwardProjection
+from featuregraph.projection.labels import SpatialLabeller
 from featuregraph.projection.quasistatic import REST_GAP, QuasiStaticSimulation
 from featuregraph.worlds import bundled_world_paths
 

@@ -53,21 +53,11 @@ def write_result(args, name, result, fig=None):
     return result
 
 
-def world_graph(args, name, compile_args=()):
+def world_graph(args, name, compile_options=None):
     """The bundled world ``name`` and its graph: ``--graph`` if given, else compiled
-    (seed 1, ``compile_args`` added) into a temporary file through the CLI."""
-    from featuregraph.compiler.cli import main as cli
-    from featuregraph.geometry.world import load_world
-    from featuregraph.runtime.graphio import load_graph
-    from featuregraph.worlds import bundled_world_paths
-    world_path = bundled_world_paths()[name]
-    world = load_world(world_path)
+    with seed 1 and ``compile_options`` (keywords of :func:`featuregraph.compile_graph`)."""
+    import featuregraph as fg
+    world = fg.load_world(name)
     if args.graph:
-        return world, load_graph(args.graph)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / f"{name}.graph.json"
-        code = cli(["compile", str(world_path), "-o", str(out), "--quiet", "--seed", "1",
-                    *compile_args])
-        if code != 0:
-            raise SystemExit(f"compile failed ({code})")
-        return world, load_graph(out)
+        return world, fg.load_graph(args.graph)
+    return world, fg.compile_graph(world, seed=1, **dict(compile_options or {}))

@@ -125,7 +125,7 @@ def run_scenarios(graph, world_path, scenarios, trials, seed, context_free=True,
 def main(argv=None):
     args = parse_args(__doc__.splitlines()[0], argv, graph=True, workers=True)
     world, graph = world_graph(args, "guarded-corner",
-                               ["--rollouts", "20", "--chain", "10"] if args.quick else [])
+                               {"rollouts": 20, "chain": 10} if args.quick else {})
     trials = {k: (2 if args.quick else v) for k, v in TRIALS.items()}
     scen = SCENARIOS if not args.quick else {k: SCENARIOS[k] for k in
                                              ("move_until_contact", "three_actions")}

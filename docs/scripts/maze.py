@@ -33,8 +33,8 @@ ACTION = "a8"
 def main(argv=None):
     args = parse_args(__doc__.splitlines()[0], argv, graph=True)
     world, graph = world_graph(args, "gearshift-maze",
-                               ["--action", ACTION] +
-                               (["--rollouts", "20", "--chain", "5"] if args.quick else []))
+                               {"actions": [ACTION],
+                                **({"rollouts": 20, "chain": 5} if args.quick else {})})
     cs = compute_cspace(world)
     trials = 2 if args.quick else 20
     report, typical = evaluate_graph(graph, world, cs, trials, seed=args.seed,

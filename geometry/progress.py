@@ -1,0 +1,80 @@
+"""Progress bars on standard error for long work (tqdm), behind one callback.
+
+Long computations take a ``progress(done, total, **status)`` callback and know
+nothing of how it is shown; :func:`progress_bar` turns ``progress=True`` into a
+tqdm bar with a description that says what is being done.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+
+__all__ = ["progress_bar", "ProgressBar"]
+
+
+class ProgressBar:
+    """A ``progress(done, total, **status)`` callback drawing one tqdm bar.
+
+    The bar appears on the first call (so work that ends before reporting
+    shows nothing), its total follows the latest call (work that stops early
+    shrinks it), and it stays on screen with its final count when closed.
+
+    Parameters
+    ----------
+    desc : str
+        What the bar counts (``"rollouts push-left"``).
+    unit : str
+        The unit of ``done`` (``"rollout"``).
+    """
+
+    def __init__(self, desc: str, unit: str = "it"):
+        self.desc, self.unit, self.bar = desc, unit, None
+
+    def __call__(self, done, total, **status):
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, desc=self.desc, unit=self.unit, file=sys.stderr,
+                            leave=True, dynamic_ncols=True)
+        if total != self.bar.total:
+            self.bar.total = total
+        if status:
+            self.bar.set_postfix(status, refresh=False)
+        self.bar.update(done - self.bar.n)
+
+    def close(self):
+        """Draw the final count (however fast the last steps came) and end the line."""
+        if self.bar is not None:
+            self.bar.refresh()
+            self.bar.close()
+            self.bar = None
+
+
+@contextlib.contextmanager
+def progress_bar(show, desc: str, unit: str = "it"):
+    """Yield a progress callback for ``desc``, or ``None`` when ``show`` is false.
+
+    ``show`` may also be a callable already, which is passed through.
+
+    Examples
+    --------
+    >>> with progress_bar(False, "rollouts") as progress:
+    ...     progress is None
+    True
+    >>> calls = []
+    >>> with progress_bar(lambda d, n, **s: calls.append((d, n)), "x") as progress:
+    ...     progress(1, 2)
+    >>> calls
+    [(1, 2)]
+    """
+    if callable(show):
+        yield show
+        return
+    if not show:
+        yield None
+        return
+    bar = ProgressBar(desc, unit)
+    try:
+        yield bar
+    finally:
+        bar.close()

@@ -1,0 +1,285 @@
+"""Labelling a rollout's poses with the manifolds of the nominal C-space.
+
+The *contact set* at a pose is found from the rollout's own (perturbed)
+obstacles: an edge touches when the body is within ``tol`` of it with the foot
+inside the edge, a corner when it is within ``tol`` inside its normal cone (a
+moving vertex on an obstacle edge, or an obstacle corner on a moving edge, for
+polygons); the manifold is the nominal one with exactly that contact set (the
+nearest piece when a set has several), else the nearest contact manifold.
+:class:`Labeller` does the plane, :class:`SpatialLabeller` space.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+from featuregraph.geometry.mesh3d import closest_on_triangles
+from featuregraph.geometry.spatial import feature_contact, spatial_features
+
+__all__ = ["Labeller", "SpatialLabeller", "make_labeller"]
+
+
+class Labeller:
+    """Map a pose of a rollout to a manifold id of the nominal C-space."""
+
+    def __init__(self, world, manifolds, tol):
+        self.world = world
+        self.tol = tol
+        self.vertex_tol = None
+        #: a polygon's largest *separation* still labelled a contact (``tol`` is
+        #: then the largest penetration: a damper body pressed into a contact
+        #: sinks about a step of commanded motion, but a gap that size is free
+        #: space - in a 0.2 mm clearance it is the whole clearance); None: ``tol``
+        self.gap_tol = None
+        self.by_set = {}
+        for m in manifolds:
+            self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
+        self.free_bounded = [(m.id, shapely.Polygon(m.geometry["polygon"][0],
+                                                    m.geometry["polygon"][1:]))
+                             for m in manifolds if m.is_free and m.geometry.get("bounded")
+                             and "polygon" in m.geometry]
+        self.free_default = next(m.id for m in manifolds if m.is_free)
+        osig = np.zeros(3) if world.obstacle_sigma is None else np.asarray(world.obstacle_sigma)
+        self.free_reach = 5.0 * (float(np.hypot(osig[0], osig[1])) +
+                                 float(osig[2]) * world.scale) + 1e-3 * world.scale
+        self.contact = [m for m in manifolds if m.contacts]
+        # a polygon body's vertex order (rotation keeps it): the sign that turns
+        # (dy, -dx) of its edges into outward normals
+        self._body_sign = 1.0
+        if world.moving.shape == "polygon":
+            b = np.asarray(world.moving.vertices, float)
+            area2 = float(np.sum(b[:, 0] * np.roll(b[:, 1], -1) - np.roll(b[:, 0], -1) * b[:, 1]))
+            self._body_sign = 1.0 if area2 > 0 else -1.0
+
+    def _tables(self, rings):
+        """Per-rollout arrays of the obstacles' edges and convex corners."""
+        # identity, holding the rings so their id cannot be reused by a later rollout
+        if getattr(self, "_cache_rings", None) is rings:
+            return self._cache
+        A, D, N, ekeys, V, D0, D1, vkeys, vedges = [], [], [], [], [], [], [], [], []
+        for i, orings in enumerate(rings):
+            for k, ring in enumerate(orings):
+                ring = np.asarray(ring, float)
+                left = shapely.LinearRing(ring).is_ccw == (k == 0)
+                sgn = 1.0 if left else -1.0
+                d = np.roll(ring, -1, axis=0) - ring
+                L = np.linalg.norm(d, axis=1)
+                nrm = sgn * np.stack([d[:, 1], -d[:, 0]], 1) / L[:, None]
+                dprev = np.roll(d, 1, axis=0)
+                turn = sgn * (dprev[:, 0] * d[:, 1] - dprev[:, 1] * d[:, 0])
+                A.append(ring)
+                D.append(d)
+                N.append(nrm)
+                ekeys += [f"E{i}.{k}.{j}" for j in range(len(ring))]
+                conv = turn > 0
+                V.append(ring[conv])
+                D0.append(dprev[conv])
+                D1.append(d[conv])
+                vkeys += [f"V{i}.{k}.{j}" for j in np.nonzero(conv)[0]]
+                n = len(ring)
+                vedges += [(f"E{i}.{k}.{(j - 1) % n}", f"E{i}.{k}.{j}")
+                           for j in np.nonzero(conv)[0]]
+                # the obstacle corners for type A contacts (all vertices)
+        tab = {"A": np.vstack(A), "D": np.vstack(D), "N": np.vstack(N), "ekeys": ekeys,
+               "V": np.vstack(V) if V else np.zeros((0, 2)),
+               "D0": np.vstack(D0) if D0 else np.zeros((0, 2)),
+               "D1": np.vstack(D1) if D1 else np.zeros((0, 2)), "vkeys": vkeys,
+               "vedges": vedges,
+               "rings": [(i, k, np.asarray(r, float)) for i, o in enumerate(rings)
+                         for k, r in enumerate(o)]}
+        self._cache_rings, self._cache = rings, tab
+        return tab
+
+    def touching(self, rings, pose):
+        """Contact keys at ``pose`` against the rollout's obstacle rings (vectorised)."""
+        w = self.world
+        tol = self.tol
+        tab = self._tables(rings)
+        keys = set()
+        if w.moving.shape in ("point", "disk"):
+            x = np.asarray(pose[:2], float)
+            r = w.moving.radius
+            rel = x - tab["A"]
+            t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
+            dist = np.einsum("ij,ij->i", rel, tab["N"])
+            if r > 0:
+                hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+            else:
+                # a point robot sits exactly on the ends of the edges at a corner:
+                # the edges are closed (within the tolerance)
+                slack = tol / np.sqrt(np.einsum("ij,ij->i", tab["D"], tab["D"]))
+                hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
+            keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
+            if len(tab["V"]):
+                u = x - tab["V"]
+                du = np.linalg.norm(u, axis=1)
+                if r > 0:
+                    hit = (np.abs(du - r) < tol) & \
+                        (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
+                        (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
+                else:
+                    # a point on a convex corner is in the corner's manifold alone
+                    # (within ``vertex_tol``: a simulated point is a small disk that
+                    # rolls round the corner)
+                    hit = du < max(tol, self.vertex_tol or 0.0)
+                for j in np.nonzero(hit)[0]:
+                    keys.add(tab["vkeys"][j])
+                    if r == 0:
+                        keys -= set(tab["vedges"][j])
+            return keys
+        # polygons: type B (moving vertex on an obstacle edge), type A (obstacle
+        # corner on a moving edge), interiors of the features only
+        th = pose[2] if w.rotating else 0.0
+        c, s = math.cos(th), math.sin(th)
+        body = np.asarray(w.moving.vertices) @ np.array([[c, s], [-s, c]]) + pose[:2]
+        A, D = tab["A"], tab["D"]
+        rel = body[None, :, :] - A[:, None, :]                       # (E, nb, 2)
+        dd = np.einsum("ij,ij->i", D, D)[:, None]
+        t = np.einsum("ijk,ik->ij", rel, D) / dd
+        gtol = tol if self.gap_tol is None else min(self.gap_tol, tol)
+        # signed gaps: positive outside the obstacle (along its edge's outward
+        # normal) / outside the body (along the moving edge's outward normal)
+        gap = np.einsum("ijk,ik->ij", rel, tab["N"])
+        for e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < gtol) & (gap > -tol))):
+            keys.add("B" + tab["ekeys"][e][1:] + f"/v{p}")
+        E0 = body
+        DE = np.roll(body, -1, axis=0) - body
+        relq = A[:, None, :] - E0[None, :, :]                        # (V, nb, 2)
+        tq = np.einsum("ijk,jk->ij", relq, DE) / np.einsum("jk,jk->j", DE, DE)[None, :]
+        nb_out = (self._body_sign * np.stack([DE[:, 1], -DE[:, 0]], 1) /
+                  np.linalg.norm(DE, axis=1)[:, None])
+        gapq = np.einsum("ijk,jk->ij", relq, nb_out)
+        for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < gtol) & (gapq > -tol))):
+            keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
+        return keys
+
+    def label(self, rings, pose, touching=True):
+        """The manifold id at ``pose``; with ``touching`` false, the free
+        component only (the simulation reports no contact)."""
+        keys = self.touching(rings, pose) if touching else ()
+        return self.manifold_of(keys, pose)
+
+    def manifold_of(self, keys, pose):
+        """The manifold id of a contact set found at ``pose`` (see :meth:`touching`)."""
+        keys = frozenset(keys)
+        x = np.asarray(pose[:2])
+        if not keys:
+            # the rollout's obstacles are perturbed: take the nearest bounded free
+            # component of the nominal C-space when it is within reach
+            pt = shapely.Point(*x)
+            best, bestd = self.free_default, self.free_reach
+            for mid, poly in self.free_bounded:
+                d = poly.distance(pt)
+                if d <= bestd:
+                    best, bestd = mid, d
+            return best
+        cands = self.by_set.get(keys)
+        if cands and len(cands) == 1:
+            return cands[0].id
+        pool = cands if cands else self.contact
+        return min(pool, key=lambda m: (_distance(m.geometry, x), m.id)).id
+
+
+def _distance(geo, x):
+    t = geo.get("type")
+    if t == "segment":
+        a, b = np.asarray(geo["start"]), np.asarray(geo["end"])
+        d = b - a
+        s = np.clip(np.dot(x - a, d) / max(d @ d, 1e-300), 0, 1)
+        return float(np.linalg.norm(a + s * d - x))
+    if t == "arc":
+        c = np.asarray(geo["center"])
+        ang = math.atan2(x[1] - c[1], x[0] - c[0])
+        a0, a1 = geo["start_angle"], geo["end_angle"]
+        rel = (ang - a0) % (2 * math.pi)
+        if rel <= a1 - a0:
+            return abs(float(np.linalg.norm(x - c)) - geo["radius"])
+        ends = [c + geo["radius"] * np.array([math.cos(a), math.sin(a)]) for a in (a0, a1)]
+        return min(float(np.linalg.norm(x - e)) for e in ends)
+    if t == "point":
+        return float(np.linalg.norm(x - np.asarray(geo["point"][:2])))
+    return math.inf
+
+
+class SpatialLabeller:
+    """Map a position of a spatial rollout to a manifold id of the nominal C-space.
+
+    The contacts are the obstacle features within ``tol`` of the sphere (the
+    feature that holds each near triangle's closest point, from the rollout's
+    translated obstacles); an edge is dropped when one of its own facets is
+    touched, a corner when one of its facets or edges is (the sphere is on the
+    face, merely near its border).  The manifold is the nominal one with exactly
+    that contact set (the nearest of its pieces), else the nearest manifold that
+    shares most contacts.
+    """
+
+    def __init__(self, world, manifolds, tol, features=None):
+        self.world, self.tol = world, tol
+        self.feats = features if features is not None else spatial_features(world)
+        self.by_set = {}
+        for m in manifolds:
+            self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
+        self.free_default = next(m.id for m in manifolds if m.is_free)
+        self.contact = [m for m in manifolds if m.contacts]
+        self.r = float(world.moving.radius)
+        f = self.feats
+        self.owners = {}
+        for fe in f.edges:
+            self.owners[fe.contact.key] = {f.facets[k].contact.key for k in fe.facets}
+        for cn in f.corners:
+            self.owners[cn.contact.key] = ({f.facets[k].contact.key for k in cn.facets} |
+                                           {f.edges[g].contact.key for g in cn.edges})
+
+    def _tables(self, offsets):
+        if getattr(self, "_cache_offsets", None) is offsets:
+            return self._cache
+        f = self.feats
+        off = np.asarray(offsets, float)[f.tri_obstacle]
+        self._cache_offsets = offsets
+        self._cache = (f.tri_A + off, f.tri_B + off, f.tri_C + off)
+        return self._cache
+
+    def touching(self, offsets, pose):
+        """Contact keys at ``pose`` against the rollout's translated obstacles."""
+        A, B, C = self._tables(offsets)
+        d, region = closest_on_triangles(np.asarray(pose, float)[None, :3], A, B, C)
+        keys = {feature_contact(self.feats, int(t), int(region[0, t])).key
+                for t in np.nonzero(d[0] - self.r < self.tol)[0]}
+        return {k for k in keys if not (self.owners.get(k, set()) & keys)}
+
+    def label(self, offsets, pose, touching=True):
+        """The manifold id at ``pose`` (see :meth:`Labeller.label`)."""
+        keys = self.touching(offsets, pose) if touching else ()
+        return self.manifold_of(keys, pose)
+
+    def manifold_of(self, keys, pose):
+        """The manifold id of a contact set found at ``pose``."""
+        keys = frozenset(keys)
+        if not keys:
+            return self.free_default
+        x = np.asarray(pose, float)[:3]
+        cands = self.by_set.get(keys)
+        if not cands:
+            best = max(len(keys & frozenset(m.contact_keys)) for m in self.contact)
+            cands = [m for m in self.contact if len(keys & frozenset(m.contact_keys)) == best]
+        return min(cands, key=lambda m: (_distance3(m.geometry, x), m.id)).id
+
+
+def _distance3(geo, x):
+    pts = [geo["point"]] if "point" in geo else []
+    for k in ("points", "samples", "boundary"):
+        pts += list(geo.get(k, []))
+    if not pts:
+        return math.inf
+    return float(np.min(np.linalg.norm(np.asarray(pts, float)[:, :3] - x, axis=1)))
+
+
+def make_labeller(world, manifolds, tol):
+    """The labeller for a world's kind: :class:`Labeller` (planar) or
+    :class:`SpatialLabeller`."""
+    if world.dimension == 3:
+        return SpatialLabeller(world, manifolds, tol)
+    return Labeller(world, manifolds, tol)

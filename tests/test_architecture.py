@@ -1,0 +1,106 @@
+"""The package's shape: no import cycles between modules (function-level
+imports included), subpackages depending one way, and the world kind decided
+in one place.
+
+The import graph is read from the source with :mod:`ast`, so an import hidden
+inside a function counts as much as one at the top of a module.
+"""
+
+import ast
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+__all__: list = []
+
+REPO = Path(__file__).resolve().parents[1]
+SUBPACKAGES = ("geometry", "compiler", "projection", "runtime", "worlds")
+
+
+def _module_files(root=REPO, subpackages=SUBPACKAGES):
+    """featuregraph module name -> source file."""
+    out = {"featuregraph": root / "__init__.py"}
+    for pkg in subpackages:
+        for f in sorted((root / pkg).rglob("*.py")):
+            parts = f.relative_to(root).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(("featuregraph",) + parts)] = f
+    return out
+
+
+def _resolve(name, modules):
+    """The featuregraph module an imported dotted name lands in (or None)."""
+    while name and name not in modules:
+        name = name.rpartition(".")[0]
+    return name or None
+
+
+def import_graph(root=REPO, subpackages=SUBPACKAGES):
+    """Directed graph module -> module it imports (anywhere in its source)."""
+    modules = _module_files(root, subpackages)
+    g = nx.DiGraph()
+    g.add_nodes_from(modules)
+    for mod, path in modules.items():
+        package = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = package.split(".")
+                    up = up[:len(up) - (node.level - 1)]
+                    base = ".".join(up + ([base] if base else []))
+                # "from pkg import name": the submodule pkg.name if there is one
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
+                           for a in node.names]
+            for t in targets:
+                hit = _resolve(t, modules) if t.startswith("featuregraph") else None
+                if hit is not None and hit != mod:
+                    g.add_edge(mod, hit, line=node.lineno)
+    return g
+
+
+def _cycles(g):
+    return [sorted(c) for c in nx.strongly_connected_components(g) if len(c) > 1]
+
+
+def test_no_import_cycles():
+    g = import_graph()
+    cycles = _cycles(g)
+    described = []
+    for comp in cycles:
+        cyc = nx.find_cycle(g.subgraph(comp))
+        described.append(" -> ".join(f"{a} (line {g.edges[a, b]['line']})"
+                                     for a, b in cyc) + f" -> {cyc[0][0]}")
+    assert not cycles, "import cycles:\n" + "\n".join(described)
+
+
+@pytest.mark.parametrize("pkg,forbidden", [
+    ("geometry", ("compiler", "projection", "runtime", "worlds")),
+    ("runtime", ("compiler", "projection")),
+    ("projection", ("compiler",)),
+])
+def test_subpackages_depend_one_way(pkg, forbidden):
+    g = import_graph()
+    bad = [(a, b) for a, b in g.edges
+           if a.split(".")[1:2] == [pkg] and b.split(".")[1:2] and
+           b.split(".")[1] in forbidden]
+    assert not bad, bad
+
+
+def test_the_cycle_check_sees_function_level_and_relative_imports(tmp_path):
+    """The checker itself, on a made-up package: a cycle closed only by a
+    relative import inside a function is found, and without it none is."""
+    (tmp_path / "__init__.py").write_text("")
+    (tmp_path / "geometry").mkdir()
+    (tmp_path / "geometry" / "__init__.py").write_text("")
+    (tmp_path / "geometry" / "a.py").write_text("from featuregraph.geometry.b import f\n")
+    (tmp_path / "geometry" / "b.py").write_text("def f():\n    from . import a\n")
+    assert _cycles(import_graph(tmp_path, ("geometry",))) == [
+        ["featuregraph.geometry.a", "featuregraph.geometry.b"]]
+    (tmp_path / "geometry" / "b.py").write_text("def f():\n    import math\n")
+    assert _cycles(import_graph(tmp_path, ("geometry",))) == []
