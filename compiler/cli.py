@@ -378,9 +378,8 @@ def main(argv=None) -> int:
     Examples
     --------
     >>> main(["--version"])  # doctest: +ELLIPSIS
-    Traceback (most recent call last):
-    ...
-    SystemExit: 0
+    featuregraph ...
+    0
     >>> main(["inspect", "no-such.graph.json"])
     2
     """
@@ -389,7 +388,10 @@ def main(argv=None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("always", FeatureGraphWarning)
             warnings.showwarning = _show_warning
-            args = parser.parse_args(argv)
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:       # --help, --version, a bad flag (2)
+                return int(exc.code or 0)
             return int(args.func(args) or 0)
     except KeyboardInterrupt:
         sys.stderr.write("featuregraph: interrupted\n")
