@@ -25,6 +25,7 @@ The result is the contract's graph document (:func:`build_graph_document`).
 from __future__ import annotations
 
 import numpy as np
+import shapely
 
 from .models import (ModelTable, constraint_model, contact_hf_model, hf_models,
                      obstacle_sigma_used, velocity_model)
@@ -53,12 +54,8 @@ def _initial_distribution(world, cs, seed, samples=2000):
     rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
     pose = world.start_pose
     pts = pose + rng.normal(size=(samples, len(pose))) * world.start_sigma
-    if world.dimension == 2 and not world.rotating:
-        import shapely
-        from featuregraph.geometry.planar import point_disk_inside, polygon_inside
-        tol = world.tol.length
-        inside = (point_disk_inside(world, 10 * tol) if world.moving.shape != "polygon"
-                  else polygon_inside(world, 0.0, 10 * tol))
+    inside = world.kind.free_inside(world, 10 * world.tol.length)
+    if inside is not None:
         ok = ~inside(pts[:, :2])
         counts = {}
         bounded = [(m, shapely.Polygon(m.geometry["polygon"][0], m.geometry["polygon"][1:]))

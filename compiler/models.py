@@ -65,11 +65,7 @@ def _r(v, digits=12):
 
 def obstacle_centroid(world, index) -> np.ndarray:
     """Centre the obstacle's pose error rotates about: its area (volume) centroid."""
-    ob = world.obstacles[index]
-    if world.dimension == 2:
-        c = ob.polygon.centroid
-        return np.array([c.x, c.y])
-    return np.asarray(ob.trimesh().center_mass, float)
+    return world.obstacles[index].centroid()
 
 
 def _pose_cov(world):
@@ -281,7 +277,7 @@ def sliding_speed_ratio(world, cmodel, force):
     is fully constrained, or the command does not press on every contact.
     """
     comps = cmodel.get("components", [])
-    ntr = world.dimension
+    ntr = world.kind.translation_dims
     if not comps or world.rotating or len(comps) >= ntr or \
             any(c["type"] not in ("line", "plane") for c in comps):
         return None

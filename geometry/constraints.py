@@ -32,8 +32,9 @@ from scipy.linalg import null_space
 from .errors import ParameterTypeError
 from .planar import rotation
 
-__all__ = ["ContactConstraint", "SpatialConstraint", "constraint_for", "stacked_constraints",
-           "type_b_cotangent", "X_MATRIX"]
+__all__ = ["planar_constraint", "spatial_constraint", "ContactConstraint",
+           "SpatialConstraint", "constraint_for", "stacked_constraints", "type_b_cotangent",
+           "X_MATRIX"]
 
 #: The planar cross-product matrix X of eq. 8.36.
 X_MATRIX = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -193,7 +194,7 @@ class SpatialConstraint:
 
 
 def constraint_for(world, contact):
-    """Build the constraint of ``contact`` in ``world``.
+    """Build the constraint of ``contact`` in ``world`` (its kind decides how).
 
     Returns
     -------
@@ -201,20 +202,26 @@ def constraint_for(world, contact):
         Planar contacts (types ``edge``, ``vertex``, ``A``, ``B``) in a planar
         world, spatial ones (``face``, ``edge``, ``vertex``) in a 3-D world.
     """
-    if world.dimension == 3:
-        r = world.moving.radius
-        if contact.type == "face":
-            return SpatialConstraint(contact, "plane", np.asarray(contact.normal, float),
-                                     float(contact.offset), r)
-        if contact.type == "edge":
-            pa, pb = np.asarray(dict(contact.extra)["points"], float).reshape(2, 3)
-            return SpatialConstraint(contact, "line", pa, (pb - pa) / np.linalg.norm(pb - pa),
-                                     r)
-        if contact.type == "vertex":
-            return SpatialConstraint(contact, "corner", np.asarray(contact.point, float),
-                                     None, r)
-        raise ParameterTypeError(f"unknown 3-D contact type {contact.type!r}")
-    rot = world.rotating
+    return world.kind.constraint(world, contact)
+
+
+def spatial_constraint(world, contact) -> SpatialConstraint:
+    """The constraint of a 3-D point or sphere's contact (face, edge, corner)."""
+    r = world.moving.radius
+    if contact.type == "face":
+        return SpatialConstraint(contact, "plane", np.asarray(contact.normal, float),
+                                 float(contact.offset), r)
+    if contact.type == "edge":
+        pa, pb = np.asarray(dict(contact.extra)["points"], float).reshape(2, 3)
+        return SpatialConstraint(contact, "line", pa, (pb - pa) / np.linalg.norm(pb - pa), r)
+    if contact.type == "vertex":
+        return SpatialConstraint(contact, "corner", np.asarray(contact.point, float), None, r)
+    raise ParameterTypeError(f"unknown 3-D contact type {contact.type!r}")
+
+
+def planar_constraint(world, contact, rotating: bool) -> ContactConstraint:
+    """The constraint of a planar contact: a point or disk's line and corner
+    contacts, a polygon's type B and A (in (x, y, theta) when ``rotating``)."""
     if contact.type == "edge":
         return ContactConstraint(contact, "line", False, np.asarray(contact.normal, float),
                                  float(contact.offset), None, world.moving.radius)
@@ -223,13 +230,13 @@ def constraint_for(world, contact):
                                  np.asarray(contact.point, float), world.moving.radius)
     verts = np.asarray(world.moving.vertices, float)
     if contact.type == "B":
-        return ContactConstraint(contact, "B", rot, np.asarray(contact.normal, float),
+        return ContactConstraint(contact, "B", rotating, np.asarray(contact.normal, float),
                                  float(contact.offset), verts[contact.moving])
     if contact.type == "A":
         extra = dict(contact.extra)
-        return ContactConstraint(contact, "A", rot, np.asarray(extra["moving_normal"], float),
-                                 float(extra["moving_offset"]),
-                                 np.asarray(contact.point, float))
+        return ContactConstraint(contact, "A", rotating,
+                                 np.asarray(extra["moving_normal"], float),
+                                 float(extra["moving_offset"]), np.asarray(contact.point, float))
     raise ParameterTypeError(f"unknown planar contact type {contact.type!r}")
 
 

@@ -1,6 +1,6 @@
 """C-space contact manifolds of a world and their path-connectivity graph.
 
-:func:`compute_cspace` dispatches on the world:
+:func:`compute_cspace` runs the solver of the world's kind (:mod:`.kinds`):
 
 * planar point, disk, or polygon without rotation: one exact (x, y) slice
   (:mod:`.planar`, :mod:`.arrangement`);
@@ -20,9 +20,6 @@ from __future__ import annotations
 import time
 
 from .manifolds import CSpace, Manifold
-from .planar import planar_cspace
-from .rotating import rotating_cspace
-from .spatial import spatial_cspace
 
 __all__ = ["Manifold", "CSpace", "compute_cspace"]
 
@@ -56,12 +53,7 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
     'featuregraph.cspace'
     """
     t0 = time.perf_counter()
-    if world.dimension == 2 and not world.rotating:
-        manifolds, adjacency = planar_cspace(world, progress=progress)
-    elif world.dimension == 2:
-        manifolds, adjacency = rotating_cspace(world, progress=progress, **options)
-    else:
-        manifolds, adjacency = spatial_cspace(world, progress=progress, **options)
+    manifolds, adjacency = world.kind.cspace(world, progress=progress, **options)
     cs = CSpace(world, manifolds, adjacency)
     cs.stats["seconds"] = time.perf_counter() - t0
     return cs

@@ -50,6 +50,8 @@ __all__ = [
     "applicability_intervals",
     "manifolds_from_arrangement",
     "planar_cspace",
+    "place_polygon",
+    "signed_distance_2d",
 ]
 
 _X = np.array([[0.0, -1.0], [1.0, 0.0]])  # the cross-product matrix X of eq. 8.36
@@ -59,6 +61,20 @@ def rotation(theta: float) -> np.ndarray:
     """Planar rotation R(theta), eq. 8.30."""
     c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s], [s, c]])
+
+
+def place_polygon(vertices, x, y, theta=0.0) -> np.ndarray:
+    """World coordinates ``R(theta) v + (x, y)`` of body-frame vertices (eq. 8.30)."""
+    c, s = math.cos(theta), math.sin(theta)
+    v = np.asarray(vertices, float)
+    return v @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def signed_distance_2d(polygon, x, y) -> float:
+    """Signed distance from (x, y) to a shapely polygon: negative inside."""
+    pt = shapely.Point(x, y)
+    d = polygon.boundary.distance(pt)
+    return -d if polygon.contains(pt) else d
 
 
 def _signed_area(v):

@@ -31,6 +31,7 @@ from shapely.geometry import Point, Polygon
 
 from .errors import Problem, WorldError, format_path
 from .formats import read_json_document
+from .kinds import WorldKind, kind_of, kind_problems
 from .tolerances import (MAX_MAGNITUDE, MAX_RATE_HZ, MIN_POSITIVE, RELATIVE_LENGTH_TOL,
                          RELATIVE_MIN_FEATURE, Tolerances)
 
@@ -45,8 +46,6 @@ __all__ = [
     "world_from_dict",
     "world_document_problems",
     "rpy_matrix",
-    "place_polygon",
-    "signed_distance_2d",
 ]
 
 #: Triangles of a box, vertex ``i = 4*bx + 2*by + bz``, wound outward.
@@ -110,6 +109,16 @@ class Obstacle2D:
     rings: list
     polygon: Polygon
 
+    @property
+    def points(self) -> np.ndarray:
+        """The outer ring's vertices (what bounds the obstacle)."""
+        return self.rings[0]
+
+    def centroid(self) -> np.ndarray:
+        """The area centroid (what a pose error rotates the obstacle about)."""
+        c = self.polygon.centroid
+        return np.array([c.x, c.y])
+
 
 @dataclass(frozen=True)
 class Obstacle3D:
@@ -129,6 +138,15 @@ class Obstacle3D:
     kind: str
     vertices: np.ndarray
     faces: np.ndarray
+
+    @property
+    def points(self) -> np.ndarray:
+        """The polyhedron's vertices (what bounds the obstacle)."""
+        return self.vertices
+
+    def centroid(self) -> np.ndarray:
+        """The volume centroid (what a pose error rotates the obstacle about)."""
+        return np.asarray(self.trimesh().center_mass, float)
 
     def trimesh(self):
         """A ``trimesh.Trimesh`` on the same vertices and faces (no reordering)."""
@@ -160,6 +178,9 @@ class World:
         The world document exactly as read (echoed into output files).
     source : str
         The file as the user named it.
+    kind : WorldKind
+        What the body is and how it moves (:mod:`.kinds`): it decides the
+        pose's coordinates, the C-space solver and the constraint equations.
     """
 
     name: str
@@ -180,26 +201,24 @@ class World:
     folder: Path | None = None
     units: dict = field(default_factory=dict)
 
+    kind: WorldKind | None = None
+
     @property
     def dof(self) -> int:
         """Number of generalized coordinates (2 or 3)."""
-        if self.dimension == 3:
-            return 3
-        if self.moving.shape == "polygon" and self.moving.rotation:
-            return 3
-        return 2
+        return self.kind.dof
 
     @property
     def rotating(self) -> bool:
         """True for a rotating planar polygon (C-space is (x, y, theta))."""
-        return self.dimension == 2 and self.moving.shape == "polygon" and self.moving.rotation
+        return self.kind.rotates
 
     @property
     def scale(self) -> float:
         """Diagonal of the bounding box of obstacles, body and start pose."""
         pts = [np.atleast_2d(self.start_pose[: self.dimension])]
         for ob in self.obstacles:
-            pts.append(ob.rings[0] if self.dimension == 2 else ob.vertices)
+            pts.append(ob.points)
         if self.moving.vertices is not None:
             pts.append(self.moving.vertices)
         allp = np.vstack(pts)
@@ -291,11 +310,10 @@ def world_document_problems(doc, file: str, prefix: str = "") -> list:
     if not problems:
         checker = _Checker(file, None)
         checker.magnitudes(doc, [])
+        for path, message in ([] if checker.problems else kind_problems(doc)):
+            checker.bad(path, message)
         if not checker.problems:
-            dim = doc["dimension"]
-            mv = doc["moving"]
-            rot = mv.get("shape") == "polygon" and mv.get("rotation")
-            checker.sensor_values(doc["sensor"], 3 if dim == 3 or rot else 2)
+            checker.sensor_values(doc["sensor"], kind_of(doc).dof)
         problems = checker.problems
     if not prefix:
         return problems
@@ -487,7 +505,7 @@ class _Checker:
         """A commanded speed that crosses the whole world within one sensor sample
         means the damping is degenerate (too small)."""
         step = 1.0 / float(world.sensor["rate_hz"])
-        ntr = 3 if world.dimension == 3 else 2
+        ntr = world.kind.translation_dims
         for name, f in world.actions.items():
             speed = np.abs(f) / world.damping
             dist = float(np.max(speed[:ntr])) * step
@@ -502,7 +520,7 @@ class _Checker:
         """Obstacle edges and box sides far above the geometric resolution."""
         least = RELATIVE_MIN_FEATURE * world.scale
         for i, ob in enumerate(world.obstacles):
-            if world.dimension == 3:
+            if isinstance(ob, Obstacle3D):
                 doc = world.document["obstacles"][i]
                 if "box" in doc:
                     for k, v in enumerate(doc["box"]["size"]):
@@ -528,18 +546,9 @@ class _Checker:
         dim = doc["dimension"]
         mv = doc["moving"]
         shape = mv["shape"]
-        if dim == 2 and shape == "sphere":
-            self.bad(["moving", "shape"], "a sphere needs dimension 3 (use 'disk' in 2-D)")
-        if dim == 3 and shape in ("disk", "polygon"):
-            self.bad(["moving", "shape"], f"{shape!r} is planar; dimension 3 takes 'point' or "
-                     "'sphere'")
-        for key in ("radius",):
-            if key in mv and shape in ("point", "polygon"):
-                self.bad(["moving", key], f"a {shape} has no radius")
-        if shape != "polygon":
-            for key in ("vertices", "rotation"):
-                if key in mv:
-                    self.bad(["moving", key], f"only a polygon body has {key!r}")
+        for path, message in kind_problems(doc):
+            self.bad(path, message)
+        kind = kind_of(doc) if not self.problems else None
         body_vertices = None
         if shape == "polygon":
             ring = self.ring(mv["vertices"], ["moving", "vertices"])
@@ -549,7 +558,9 @@ class _Checker:
                     body_vertices = ring
         moving = MovingBody(shape=shape, radius=float(mv.get("radius", 0.0)),
                             vertices=body_vertices, rotation=bool(mv.get("rotation", False)))
-        dof = 3 if (dim == 3 or (shape == "polygon" and moving.rotation)) else 2
+        if kind is None:
+            return None
+        dof = kind.dof
 
         obstacles = []
         names = set()
@@ -565,19 +576,19 @@ class _Checker:
         start = doc["start"]
         for key in ("pose", "sigma"):
             if len(start[key]) != dof:
-                self.bad(["start", key], f"needs {dof} numbers {_coords(dim, dof)}, has "
+                self.bad(["start", key], f"needs {dof} numbers ({', '.join(kind.position_columns)}), has "
                          f"{len(start[key])}")
         osig = doc.get("obstacle_sigma")
         ctrl = doc["controller"]
         if len(ctrl["damping"]) != dof:
-            self.bad(["controller", "damping"], f"needs {dof} numbers {_coords(dim, dof)}, "
+            self.bad(["controller", "damping"], f"needs {dof} numbers ({', '.join(kind.position_columns)}), "
                      f"has {len(ctrl['damping'])}")
         actions = {}
         for i, act in enumerate(doc["actions"]):
             if act["name"] in actions:
                 self.bad(["actions", i, "name"], f"duplicate action name {act['name']!r}")
             if len(act["force"]) != dof:
-                self.bad(["actions", i, "force"], f"needs {dof} numbers {_forces(dim, dof)}, "
+                self.bad(["actions", i, "force"], f"needs {dof} numbers ({', '.join(kind.force_columns)}), "
                          f"has {len(act['force'])}")
             actions[act["name"]] = np.asarray(act["force"], dtype=float)
         sensor = dict(doc["sensor"])
@@ -598,7 +609,7 @@ class _Checker:
             friction=float(doc["friction"]), damping=np.asarray(ctrl["damping"], dtype=float),
             cone_half_angle_deg=float(ctrl["cone_half_angle_deg"]), actions=actions,
             sensor=sensor, document=doc, source=self.file, folder=self.folder,
-            units=dict(doc.get("units", {})))
+            units=dict(doc.get("units", {})), kind=kind)
         self.feature_sizes(world)
         self.controller_speed(world)
         if not self.problems:
@@ -660,48 +671,8 @@ class _Checker:
         return Obstacle3D(ob["name"], kind, np.asarray(got[0], float), np.asarray(got[1]))
 
     def start_collision(self, world):
-        tol = world.tol.length * 10
-        pose = world.start_pose
-        if world.dimension == 2:
-            if world.moving.shape == "polygon":
-                theta = pose[2] if world.rotating else 0.0
-                body = Polygon(place_polygon(world.moving.vertices, pose[0], pose[1], theta))
-                shrunk = body.buffer(-tol)
-                for i, ob in enumerate(world.obstacles):
-                    if shrunk.intersects(ob.polygon):
-                        self.bad(["start", "pose"], f"the body at the start pose overlaps "
-                                 f"obstacle {i} ({ob.name!r})")
-            else:
-                r = world.moving.radius
-                for i, ob in enumerate(world.obstacles):
-                    if signed_distance_2d(ob.polygon, pose[0], pose[1]) < r - tol:
-                        self.bad(["start", "pose"], f"the start pose is in collision with "
-                                 f"obstacle {i} ({ob.name!r})")
-        else:
-            import trimesh
-            r = world.moving.radius
-            for i, ob in enumerate(world.obstacles):
-                mesh = ob.trimesh()
-                sd = float(trimesh.proximity.signed_distance(mesh, pose[None, :3])[0])
-                # trimesh: positive inside
-                if sd > tol or -sd < r - tol:
-                    self.bad(["start", "pose"], f"the start pose is in collision with "
-                             f"obstacle {i} ({ob.name!r})")
-
-
-def place_polygon(vertices, x, y, theta=0.0) -> np.ndarray:
-    """World coordinates ``R(theta) v + (x, y)`` of body-frame vertices (eq. 8.30)."""
-    c, s = math.cos(theta), math.sin(theta)
-    v = np.asarray(vertices, float)
-    return v @ np.array([[c, s], [-s, c]]) + np.array([x, y])
-
-
-def signed_distance_2d(polygon, x, y) -> float:
-    """Signed distance from (x, y) to a shapely polygon: negative inside."""
-    pt = Point(x, y)
-    d = polygon.boundary.distance(pt)
-    return -d if polygon.contains(pt) else d
-
+        for path, message in world.kind.start_problems(world, world.tol.length * 10):
+            self.bad(path, message)
 
 def _num(v) -> str:
     """A number for a message: plain Python formatting, never a numpy repr."""
@@ -714,27 +685,20 @@ def _ring_area(arr) -> float:
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
-def _coords(dim, dof):
-    return {2: "(x, y)", 3: "(x, y, theta)" if dim == 2 else "(x, y, z)"}[dof]
-
-
-def _forces(dim, dof):
-    return {2: "(fx, fy)", 3: "(fx, fy, tau)" if dim == 2 else "(fx, fy, fz)"}[dof]
-
-
 def trace_columns(doc) -> tuple:
     """The position and force column names of a world's sensor traces (the contract):
     ``x,y`` / ``fx,fy``, ``x,y,theta`` / ``fx,fy,tau`` for a rotating polygon, and
-    ``x,y,z`` / ``fx,fy,fz`` in 3-D.
+    ``x,y,z`` / ``fx,fy,fz`` in 3-D (the world kind's columns).
 
     Parameters
     ----------
     doc : dict
         A world document (``World.document``).
+
+    Examples
+    --------
+    >>> trace_columns({"dimension": 2, "moving": {"shape": "polygon", "rotation": True}})
+    (['x', 'y', 'theta'], ['fx', 'fy', 'tau'])
     """
-    if doc["dimension"] == 3:
-        return ["x", "y", "z"], ["fx", "fy", "fz"]
-    moving = doc["moving"]
-    if moving.get("shape") == "polygon" and moving.get("rotation"):
-        return ["x", "y", "theta"], ["fx", "fy", "tau"]
-    return ["x", "y"], ["fx", "fy"]
+    kind = kind_of(doc)
+    return list(kind.position_columns), list(kind.force_columns)

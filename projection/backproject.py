@@ -45,7 +45,7 @@ __all__ = ["FreePartition", "backproject_action", "c_obstacles", "cone_rays",
 
 def supports_backprojection(world) -> bool:
     """Back-projection partitions are computed for planar translating bodies."""
-    return world.dimension == 2 and not world.rotating
+    return world.kind.backprojects
 
 
 def cone_rays(world, action, rays=None):

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from featuregraph.geometry.cones import cone_direction, cone_direction_3d
 from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
@@ -63,25 +64,6 @@ class RolloutSample:
     force: np.ndarray
 
 
-def cone_direction(force, half_angle_deg, u):
-    """Rotate the translational part of ``force`` by an angle uniform in the cone.
-
-    Parameters
-    ----------
-    force : array_like
-        Commanded generalized force (2 or 3 components; a torque is kept).
-    half_angle_deg : float
-        The controller's cone half-angle.
-    u : float
-        A uniform draw in [0, 1).
-    """
-    f = np.asarray(force, float).copy()
-    a = math.radians(half_angle_deg) * (2.0 * u - 1.0)
-    c, s = math.cos(a), math.sin(a)
-    f[0], f[1] = c * f[0] - s * f[1], s * f[0] + c * f[1]
-    return f
-
-
 def sample_rollout(world, action, seed) -> RolloutSample:
     """Draw one rollout's start pose, obstacle perturbations and command.
 
@@ -97,11 +79,7 @@ def sample_rollout(world, action, seed) -> RolloutSample:
     start = world.start_pose + rng.standard_normal(len(world.start_pose)) * world.start_sigma
     osig = np.zeros(3) if world.obstacle_sigma is None else np.asarray(world.obstacle_sigma)
     offsets = rng.standard_normal((len(world.obstacles), 3)) * osig
-    if world.dimension == 3:
-        force = cone_direction_3d(world.actions[action], world.cone_half_angle_deg,
-                                  rng.random(), rng.random())
-    else:
-        force = cone_direction(world.actions[action], world.cone_half_angle_deg, rng.random())
+    force = world.kind.command_in_cone(world.actions[action], world.cone_half_angle_deg, rng)
     return RolloutSample(start, offsets, force)
 
 
@@ -109,36 +87,6 @@ def nominal_sample(world, action):
     """The rollout with no draws: the nominal start and obstacles, the command itself."""
     return RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
                          np.asarray(world.actions[action], float))
-
-
-def cone_direction_3d(force, half_angle_deg, u1, u2):
-    """A spatial force of the same magnitude, its direction uniform over the
-    spherical cap of the cone about ``force``.
-
-    Parameters
-    ----------
-    force : array_like
-        Commanded force (3 components).
-    half_angle_deg : float
-        The controller's cone half-angle.
-    u1, u2 : float
-        Uniform draws in [0, 1): ``cos`` of the polar angle is uniform on
-        ``[cos a, 1]`` (equal areas of the cap), the azimuth uniform.
-    """
-    f = np.asarray(force, float).copy()
-    mag = float(np.linalg.norm(f[:3]))
-    if mag == 0.0:
-        return f
-    axis = f[:3] / mag
-    cos_t = 1.0 - u1 * (1.0 - math.cos(math.radians(half_angle_deg)))
-    sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
-    phi = 2.0 * math.pi * u2
-    a = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(axis, a)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(axis, e1)
-    f[:3] = mag * (cos_t * axis + sin_t * (math.cos(phi) * e1 + math.sin(phi) * e2))
-    return f
 
 
 class DamperSimulation:
@@ -316,8 +264,7 @@ def trajectory(sim, duration, rest_time=0.05, speed_tol=1e-6, min_rest_steps=1):
         now been at rest for ``rest_time``; the last item yielded has
         ``at_rest`` true when the run ended at rest.
     """
-    vref = speed_tol * float(np.linalg.norm(sim.v_d[:3 if sim.world.dimension == 3 else 2])
-                             or 1.0)
+    vref = speed_tol * float(np.linalg.norm(sim.world.kind.translation(sim.v_d)) or 1.0)
     yield 0, 0.0, sim.pose(), 0.0, False
     t, k, still_since, still_steps = 0.0, 0, None, 0
     while t < duration:
@@ -325,7 +272,7 @@ def trajectory(sim, duration, rest_time=0.05, speed_tol=1e-6, min_rest_steps=1):
         t += sim.step()
         k += 1
         v = sim.velocity()
-        speed = float(np.linalg.norm(v[:3] if sim.world.dimension == 3 else v[:2]))
+        speed = float(np.linalg.norm(sim.world.kind.translation(v)))
         if speed < vref:
             still_steps += 1
             still_since = t_prev if still_since is None else still_since
@@ -362,6 +309,6 @@ def run_simulation(sim, duration, rest_time=0.05):
 def rollout_duration(world, action) -> float:
     """Seconds a rollout of ``action`` may run: three scale lengths at the
     commanded speed."""
-    speed = float(np.linalg.norm((world.actions[action] / world.damping)
-                                 [:3 if world.dimension == 3 else 2])) or 1e-300
+    speed = float(np.linalg.norm(world.kind.translation(world.actions[action] /
+                                                        world.damping))) or 1e-300
     return 3.0 * world.scale / speed

@@ -31,9 +31,8 @@ import numpy as np
 import shapely
 
 from .backproject import backproject_action, supports_backprojection
-from .damper import (DamperSimulation, RolloutSample, rollout_duration, sample_rollout,
-                     trajectory)
-from .labels import make_labeller
+from .damper import RolloutSample, rollout_duration, sample_rollout, trajectory
+from .engines import engine_for, make_labeller
 from .pool import worker_pool
 
 __all__ = ["project_action", "wilson_interval", "run_rollout", "make_simulation",
@@ -52,13 +51,8 @@ def wilson_interval(k, n, z=1.959963984540054):
 
 
 def make_simulation(world, sample, labeller=None):
-    """The simulation for a world's kind: pymunk's damper (planar) or the
-    quasi-static integrator (spatial, sharing the labeller's features)."""
-    if world.dimension == 3:
-        from .quasistatic import QuasiStaticSimulation
-        return QuasiStaticSimulation(world, sample,
-                                     features=getattr(labeller, "feats", None))
-    return DamperSimulation(world, sample)
+    """The simulation for a world's kind (:func:`.engines.engine_for`)."""
+    return engine_for(world).simulation(world, sample, labeller)
 
 
 def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller=None,
@@ -97,15 +91,8 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
     sample = sample if sample is not None else sample_rollout(world, action, seed)
     lab = labeller if labeller is not None else make_labeller(world, manifolds, tol)
     sim = make_simulation(world, sample, lab)
-    if world.dimension == 3:
-        lab.tol = tol
-    else:
-        # a damper body pressed into a contact sits about half a step of commanded
-        # motion deep (each step starts at the commanded velocity): label within a step
-        lab.tol = max(tol, float(np.linalg.norm(sim.v_d[:2])) * sim.dt)
-        lab.gap_tol = tol
-        lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
-    vref = 1e-3 * float(np.linalg.norm(sim.v_d[:3 if world.dimension == 3 else 2]) or 1.0)
+    engine_for(world).label_within(lab, sim, tol, steps=1)
+    vref = 1e-3 * float(np.linalg.norm(world.kind.translation(sim.v_d)) or 1.0)
     states, entries = [], []
     current, candidate, run, cand_pose = None, None, 0, None
     free_label = None

@@ -19,7 +19,7 @@ import shapely
 from featuregraph.geometry.mesh3d import closest_on_triangles
 from featuregraph.geometry.spatial import feature_contact, spatial_features
 
-__all__ = ["Labeller", "SpatialLabeller", "make_labeller"]
+__all__ = ["Labeller", "SpatialLabeller"]
 
 
 class Labeller:
@@ -275,11 +275,3 @@ def _distance3(geo, x):
     if not pts:
         return math.inf
     return float(np.min(np.linalg.norm(np.asarray(pts, float)[:, :3] - x, axis=1)))
-
-
-def make_labeller(world, manifolds, tol):
-    """The labeller for a world's kind: :class:`Labeller` (planar) or
-    :class:`SpatialLabeller`."""
-    if world.dimension == 3:
-        return SpatialLabeller(world, manifolds, tol)
-    return Labeller(world, manifolds, tol)

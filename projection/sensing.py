@@ -27,8 +27,8 @@ import shapely
 
 from featuregraph.geometry.errors import ParameterValueError, Problem, ResourceError
 
-from .damper import DamperSimulation, sample_rollout
-from .labels import make_labeller
+from .damper import sample_rollout
+from .engines import engine_for
 
 __all__ = ["SensorModel", "simulate_trace", "constraint_block", "random_frame",
            "polygon_contact_block"]
@@ -187,18 +187,12 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     rate = float(world.sensor["rate_hz"])
     dt = 1.0 / rate
     tol = 1e-4 * world.scale
-    lab = make_labeller(world, cs.manifolds, tol)
-    if world.dimension == 3:
-        from .quasistatic import QuasiStaticSimulation
-        sim = QuasiStaticSimulation(world, first, dt=dt, features=lab.feats, fixed_step=True)
-        lab.tol = tol
-    else:
-        sim = DamperSimulation(world, first, dt=dt)
-        lab.tol = max(tol, 2 * float(np.linalg.norm(sim.v_d[:2])) * dt)
-        lab.gap_tol = tol
-        lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
+    engine = engine_for(world)
+    lab = engine.labeller(world, cs.manifolds, tol)
+    sim = engine.simulation(world, first, lab, dt=dt, fixed_step=True)
+    engine.label_within(lab, sim, tol, steps=2)
     dims = len(world.start_pose)
-    speeds = [float(np.linalg.norm((f / world.damping)[:3 if world.dimension == 3 else 2]))
+    speeds = [float(np.linalg.norm(world.kind.translation(f / world.damping)))
               for f in forces]
     vmax_ref = max(max(speeds), 1e-300)
     if duration is None:
@@ -219,9 +213,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     ai = 0
     prev_manifold, impact_until, entry_pose = None, -1.0, None
     rest = 0
-    ntr = 3 if world.dimension == 3 else 2
-    body_radius = float(np.max(np.linalg.norm(np.asarray(world.moving.vertices), axis=1))) \
-        if world.rotating else 0.0
+    ntr = world.kind.translation_dims
     if explore is not None:
         w_exp = 2.0 * math.pi * hz * np.asarray(EXPLORE_RATIOS[:ntr])
         b_exp = np.asarray(world.damping, float)[:ntr] * amp * w_exp
@@ -245,9 +237,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         in_contact = bool(k) and sim.in_contact()
         keys = lab.touching(sim.label_obstacles, pose) if (in_contact or k == 0) else set()
         mid = lab.manifold_of(keys, pose)
-        speed = float(np.linalg.norm(v[:3 if world.dimension == 3 else 2]))
-        if world.rotating:
-            speed += abs(float(v[2])) * body_radius      # turning counts as motion
+        speed = world.kind.body_speed(world, v)        # turning counts as motion
         ref = speeds[ai] if speeds[ai] > 0 else vmax_ref
         moving = speed > 1e-3 * ref
         # vibration: variance grows with the speed squared (eq. 4.40)

@@ -137,8 +137,9 @@ def test_sliding_speed_along_an_edge_of_two_planes():
     (x): pushes -fx and -fz hold it, friction mu (-fx - fz) opposes the drive fy."""
     from types import SimpleNamespace
     from featuregraph.compiler.models import sliding_speed_ratio
+    from featuregraph.geometry.kinds import SpatialPointSphere
     world = SimpleNamespace(dimension=3, rotating=False, damping=np.array([4.0, 4.0, 4.0]),
-                            friction=0.2)
+                            friction=0.2, kind=SpatialPointSphere())
     cm = {"components": [{"type": "plane", "normal": [0.0, 0.0, 1.0]},
                          {"type": "plane", "normal": [1.0, 0.0, 0.0]}]}
     F = np.array([-0.1, 0.5, -0.2])

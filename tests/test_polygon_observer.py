@@ -129,7 +129,7 @@ def test_friction_acts_at_the_contact_point_of_a_polygon():
 def _peg_labeller(gap_tol):
     from featuregraph.geometry.cspace import compute_cspace
     from featuregraph.geometry.world import load_world
-    from featuregraph.projection.labels import make_labeller
+    from featuregraph.projection.engines import make_labeller
     from featuregraph.worlds import bundled_world_paths
     world = load_world(bundled_world_paths()["peg-in-hole"])
     cs = compute_cspace(world)

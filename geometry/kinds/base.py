@@ -1,0 +1,124 @@
+"""What every world kind provides (:class:`WorldKind`).
+
+A *kind* is what the moving body is and how it moves: a point or disk in the
+plane, a translating polygon, a rotating polygon, a point or sphere in space.
+It fixes the pose's coordinates and the trace columns, which C-space solver
+and which constraint equations apply, how a start pose is tested against the
+obstacles, and which simulation engine of :mod:`featuregraph.projection`
+rolls it out.  Code outside the kind modules asks the world's kind
+(``world.kind``) instead of testing its dimension or its body's shape.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cones import cone_direction
+
+__all__ = ["WorldKind"]
+
+
+class WorldKind:
+    """Base class of the world kinds (one subclass per kind, one module each).
+
+    Attributes
+    ----------
+    name : str
+        The kind's name (``"planar-point"``).
+    dimension : int
+        The workspace's (2 or 3).
+    position_columns, force_columns : tuple of str
+        The trace file's pose and generalized-force columns (contract).
+    rotates : bool
+        The pose has an angle (x, y, theta).
+    backprojects : bool
+        Back-projection partitions of free space (Def. 5.4) are computed.
+    shapes : tuple of str
+        The ``moving.shape`` values the kind takes.
+    engine : str
+        The simulation engine family of :mod:`featuregraph.projection.engines`
+        (``"planar"``: pymunk; ``"spatial"``: the quasi-static damper).
+    """
+
+    name = "abstract"
+    dimension = 0
+    position_columns: tuple = ()
+    force_columns: tuple = ()
+    rotates = False
+    backprojects = False
+    shapes: tuple = ()
+    engine = ""
+
+    # ----------------------------------------------------------- identity
+    @classmethod
+    def matches(cls, doc: dict) -> bool:
+        """Whether a (schema-valid) world document is of this kind."""
+        raise NotImplementedError
+
+    @classmethod
+    def moving_problems(cls, doc: dict) -> list:
+        """``(field path, message)`` for a moving body this kind cannot take:
+        the shapes of the other dimension, fields the shape does not have."""
+        return []
+
+    def __repr__(self) -> str:
+        return f"<world kind {self.name}>"
+
+    def __eq__(self, other) -> bool:
+        return type(self) is type(other)
+
+    def __hash__(self) -> int:
+        return hash(type(self))
+
+    # ----------------------------------------------------------- coordinates
+    @property
+    def dof(self) -> int:
+        """Generalized coordinates of the pose."""
+        return len(self.position_columns)
+
+    @property
+    def translation_dims(self) -> int:
+        """Translational coordinates (the pose's first ones)."""
+        return self.dimension
+
+    def translation(self, v) -> np.ndarray:
+        """The translational part of a pose-sized vector (a velocity, a force)."""
+        return np.asarray(v, float)[..., :self.translation_dims]
+
+    def body_speed(self, world, v) -> float:
+        """How fast the body moves for a pose-rate ``v``: its translation's speed
+        (a rotating kind adds the turn's speed at the rim)."""
+        return float(np.linalg.norm(self.translation(v)))
+
+    def command_in_cone(self, force, half_angle_deg, rng) -> np.ndarray:
+        """A commanded force with its direction drawn uniformly in the cone
+        (the planar kinds: one angle, one draw of ``rng``)."""
+        return cone_direction(force, half_angle_deg, rng.random())
+
+    def rim(self, world) -> float:
+        """The body's largest distance from its reference point (0 for a point;
+        what a turn moves the body's boundary by, per radian)."""
+        return float(world.moving.radius)
+
+    def body_points(self, world):
+        """Points of the body (body frame) that bound it, for the world's scale."""
+        return None
+
+    # ----------------------------------------------------------- geometry
+    def cspace(self, world, progress=None, **options):
+        """``(manifolds, adjacency)`` of the world's C-space."""
+        raise NotImplementedError
+
+    def constraint(self, world, contact):
+        """The constraint equations of one contact (:mod:`..constraints`)."""
+        raise NotImplementedError
+
+    def start_problems(self, world, tol) -> list:
+        """``(field path, message)`` where the start pose overlaps an obstacle."""
+        return []
+
+    def free_inside(self, world, tol):
+        """``inside(points) -> bool array`` for poses inside the C-obstacles of an
+        exact (x, y) slice, or ``None`` when the kind has none (pi(0) is then
+        put on the unbounded free component)."""
+        return None

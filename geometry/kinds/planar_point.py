@@ -1,0 +1,65 @@
+"""A point or a disk moving in the plane (pose x, y).
+
+C-space: each obstacle edge offset by the radius along its free normal and an
+arc around each convex corner (a point for a point robot), arranged exactly
+(:mod:`..planar`, :mod:`..arrangement`); constraints ``n.x - d - r`` and
+``|x - p| - r`` (:class:`..constraints.ContactConstraint`).
+"""
+
+from __future__ import annotations
+
+from ..constraints import planar_constraint
+from ..planar import planar_cspace, point_disk_inside, signed_distance_2d
+from .base import WorldKind
+
+__all__ = ["PlanarPointDisk"]
+
+
+def planar_start_problems(world, tol, inside):
+    """Start-pose problems for a planar body, given the overlap test."""
+    out = []
+    for i, ob in enumerate(world.obstacles):
+        if inside(i):
+            out.append((["start", "pose"], f"the start pose is in collision with obstacle "
+                        f"{i} ({ob.name!r})"))
+    return out
+
+
+class PlanarPointDisk(WorldKind):
+    """``{"shape": "point"}`` or ``{"shape": "disk", "radius": r}`` in 2-D."""
+
+    name = "planar-point"
+    dimension = 2
+    position_columns = ("x", "y")
+    force_columns = ("fx", "fy")
+    backprojects = True
+    shapes = ("point", "disk")
+    engine = "planar"
+
+    @classmethod
+    def matches(cls, doc):
+        return doc["dimension"] == 2 and doc["moving"]["shape"] in ("point", "disk")
+
+    @classmethod
+    def moving_problems(cls, doc):
+        mv = doc["moving"]
+        out = [(["moving", k], f"only a polygon body has {k!r}")
+               for k in ("vertices", "rotation") if k in mv]
+        if mv["shape"] == "point" and "radius" in mv:
+            out.append((["moving", "radius"], "a point has no radius"))
+        return out
+
+    def cspace(self, world, progress=None, **options):
+        return planar_cspace(world, progress=progress)
+
+    def constraint(self, world, contact):
+        return planar_constraint(world, contact, rotating=False)
+
+    def start_problems(self, world, tol):
+        x, y = world.start_pose[:2]
+        r = world.moving.radius
+        return planar_start_problems(
+            world, tol, lambda i: signed_distance_2d(world.obstacles[i].polygon, x, y) < r - tol)
+
+    def free_inside(self, world, tol):
+        return point_disk_inside(world, tol)

@@ -1,0 +1,47 @@
+"""A polygon that translates and rotates in the plane (pose x, y, theta).
+
+C-space: the ruled surfaces of the type A and B contacts (eq. 8.33, 8.35) with
+their theta-intervals, their two-contact curves and three-contact points
+(:mod:`..rotating`); constraints in the parameters of eq. 8.39.  Its trace
+columns carry the angle and the torque.
+"""
+
+from __future__ import annotations
+
+from ..constraints import planar_constraint
+from ..rotating import rotating_cspace
+from .planar_polygon import PlanarPolygon, polygon_start_problems
+
+__all__ = ["RotatingPolygon"]
+
+
+class RotatingPolygon(PlanarPolygon):
+    """``{"shape": "polygon", "vertices": [...], "rotation": true}`` in 2-D."""
+
+    name = "rotating-polygon"
+    position_columns = ("x", "y", "theta")
+    force_columns = ("fx", "fy", "tau")
+    rotates = True
+    backprojects = False
+
+    @classmethod
+    def matches(cls, doc):
+        mv = doc["moving"]
+        return doc["dimension"] == 2 and mv["shape"] == "polygon" and \
+            bool(mv.get("rotation", False))
+
+    def body_speed(self, world, v):
+        """The translation's speed plus the turn's at the rim (turning is motion)."""
+        return super().body_speed(world, v) + abs(float(v[2])) * self.rim(world)
+
+    def cspace(self, world, progress=None, **options):
+        return rotating_cspace(world, progress=progress, **options)
+
+    def constraint(self, world, contact):
+        return planar_constraint(world, contact, rotating=True)
+
+    def start_problems(self, world, tol):
+        return polygon_start_problems(world, tol, float(world.start_pose[2]))
+
+    def free_inside(self, world, tol):
+        return None

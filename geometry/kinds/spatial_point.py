@@ -1,0 +1,62 @@
+"""A point or a sphere moving in space (pose x, y, z) among polyhedra.
+
+C-space: face patches offset by the radius, cylinders about edges, spheres
+about corners, their two-contact curves and three-contact points
+(:mod:`..spatial`); constraints ``n.x - d - r``, ``|x - p(x)| - r``
+(:class:`..constraints.SpatialConstraint`).
+"""
+
+from __future__ import annotations
+
+from ..cones import cone_direction_3d
+from ..constraints import spatial_constraint
+from ..spatial import spatial_cspace
+from .base import WorldKind
+
+__all__ = ["SpatialPointSphere"]
+
+
+class SpatialPointSphere(WorldKind):
+    """``{"shape": "point"}`` or ``{"shape": "sphere", "radius": r}`` in 3-D."""
+
+    name = "spatial-point"
+    dimension = 3
+    position_columns = ("x", "y", "z")
+    force_columns = ("fx", "fy", "fz")
+    shapes = ("point", "sphere")
+    engine = "spatial"
+
+    @classmethod
+    def matches(cls, doc):
+        return doc["dimension"] == 3 and doc["moving"]["shape"] in ("point", "sphere")
+
+    @classmethod
+    def moving_problems(cls, doc):
+        mv = doc["moving"]
+        out = [(["moving", k], f"only a polygon body has {k!r}")
+               for k in ("vertices", "rotation") if k in mv]
+        if mv["shape"] == "point" and "radius" in mv:
+            out.append((["moving", "radius"], "a point has no radius"))
+        return out
+
+    def command_in_cone(self, force, half_angle_deg, rng):
+        """Uniform over the cone's spherical cap (two draws of ``rng``)."""
+        return cone_direction_3d(force, half_angle_deg, rng.random(), rng.random())
+
+    def cspace(self, world, progress=None, **options):
+        return spatial_cspace(world, progress=progress, **options)
+
+    def constraint(self, world, contact):
+        return spatial_constraint(world, contact)
+
+    def start_problems(self, world, tol):
+        import trimesh
+        r = world.moving.radius
+        out = []
+        for i, ob in enumerate(world.obstacles):
+            sd = float(trimesh.proximity.signed_distance(ob.trimesh(),
+                                                         world.start_pose[None, :3])[0])
+            if sd > tol or -sd < r - tol:          # trimesh: positive inside
+                out.append((["start", "pose"], f"the start pose is in collision with "
+                            f"obstacle {i} ({ob.name!r})"))
+        return out

@@ -1,0 +1,103 @@
+"""The simulation engines, one per family of world kinds (``world.kind.engine``).
+
+An engine knows how to roll a world of its kinds out and how to label the
+poses it visits:
+
+* ``"planar"`` (:class:`PlanarEngine`): the generalized damper in pymunk
+  (:class:`~.damper.DamperSimulation`) with the planar
+  :class:`~.labels.Labeller`;
+* ``"spatial"`` (:class:`SpatialEngine`): the quasi-static damper
+  (:class:`~.quasistatic.QuasiStaticSimulation`) with the
+  :class:`~.labels.SpatialLabeller`, sharing its features.
+
+A world kind names its engine; nothing here tests a world's dimension or its
+body's shape.  A new family of motion (a polyhedral body) adds an engine to
+:data:`ENGINES`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from featuregraph.geometry.errors import ParameterValueError
+
+from .damper import DamperSimulation
+from .labels import Labeller, SpatialLabeller
+from .quasistatic import QuasiStaticSimulation
+
+__all__ = ["PlanarEngine", "SpatialEngine", "ENGINES", "engine_for", "make_labeller"]
+
+
+class PlanarEngine:
+    """pymunk's generalized damper and the planar labeller."""
+
+    name = "planar"
+
+    @staticmethod
+    def labeller(world, manifolds, tol):
+        return Labeller(world, manifolds, tol)
+
+    @staticmethod
+    def simulation(world, sample, labeller=None, dt=None, fixed_step=False):
+        """A rollout of ``sample`` (its start, obstacle offsets and command)."""
+        return DamperSimulation(world, sample) if dt is None else \
+            DamperSimulation(world, sample, dt=dt)
+
+    @staticmethod
+    def label_within(labeller, sim, tol, steps=1):
+        """Set the labeller's tolerances for ``sim``: a damper body pressed into a
+        contact sits about half a step of commanded motion deep (each step starts
+        at the commanded velocity), so a contact holds within ``steps`` steps;
+        a gap above ``tol`` is free space; a point robot's corner contact within
+        its small pymunk radius."""
+        labeller.tol = max(tol, steps * float(np.linalg.norm(sim.v_d[:2])) * sim.dt)
+        labeller.gap_tol = tol
+        labeller.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
+
+
+class SpatialEngine:
+    """The quasi-static damper among polyhedra and the spatial labeller."""
+
+    name = "spatial"
+
+    @staticmethod
+    def labeller(world, manifolds, tol):
+        return SpatialLabeller(world, manifolds, tol)
+
+    @staticmethod
+    def simulation(world, sample, labeller=None, dt=None, fixed_step=False):
+        """A rollout of ``sample``; it shares the labeller's features."""
+        options = {} if dt is None else {"dt": dt, "fixed_step": fixed_step}
+        return QuasiStaticSimulation(world, sample, features=getattr(labeller, "feats", None),
+                                     **options)
+
+    @staticmethod
+    def label_within(labeller, sim, tol, steps=1):
+        """The quasi-static body never sinks into a contact: ``tol`` as it is."""
+        labeller.tol = tol
+
+
+#: Engine name -> engine.
+ENGINES = {"planar": PlanarEngine(), "spatial": SpatialEngine()}
+
+
+def engine_for(world):
+    """The engine of a world's kind.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> engine_for(fg.load_world("guarded-corner")).name
+    'spatial'
+    """
+    try:
+        return ENGINES[world.kind.engine]
+    except KeyError:
+        raise ParameterValueError(f"no simulation engine {world.kind.engine!r} for world "
+                                  f"kind {world.kind.name!r}") from None
+
+
+def make_labeller(world, manifolds, tol):
+    """The labeller of a world's engine (:class:`~.labels.Labeller` in the plane,
+    :class:`~.labels.SpatialLabeller` in space)."""
+    return engine_for(world).labeller(world, manifolds, tol)
