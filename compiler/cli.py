@@ -212,7 +212,8 @@ def cmd_export(args):
 def cmd_plot(args):
     from featuregraph.compiler.plots import (picture_suffixes, plot_backprojection,
                                              plot_cspace, plot_graph)
-    check_output_path(args.output, picture_suffixes(), "picture")
+    pages = {".html", ".htm"} if args.what == "graph" else set()
+    check_output_path(args.output, picture_suffixes() | pages, "picture")
     if args.what == "cspace":
         plot_cspace(featuregraph.load_world(args.source), args.output, theta=args.theta)
     elif args.what == "graph":
@@ -352,7 +353,8 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("--theta", type=float, metavar="RADIANS",
                     help="orientation of the slice for a rotating polygon (default: the "
                          "start orientation)")
-    pg = _verb(kinds, "graph", cmd_plot, "the feature graph in layers from the start")
+    pg = _verb(kinds, "graph", cmd_plot, "the feature graph, folded into groups, in layers "
+                                         "from the start (FILE.html: an interactive page)")
     pg.add_argument("source", metavar="GRAPH", help="a graph file")
     pg.add_argument("--action", metavar="NAME",
                     help="draw only this action's edges (default: every action's)")

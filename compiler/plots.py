@@ -266,6 +266,8 @@ def plot_graph(graph, path, action=None):
     >>> os.path.getsize(out) > 10000
     True
     """
+    import networkx as nx
+
     from .graphview import layered_layout, summary_graph
     if str(path).lower().endswith(".html"):
         from .htmlview import write_graph_html
@@ -310,10 +312,20 @@ def plot_graph(graph, path, action=None):
     name = graph.document["world"]["name"]
     ax.set_title(f"{name}: {len(graph.nodes)} nodes in {len(s)} groups, in layers from the "
                  "start" + (f", action {action}" if action else ""), fontsize=9)
-    fig.text(0.01, 0.005, "boxes: a manifold's nodes, labelled by its contacts (E edge, V corner, "
-             "B/A moving vertex/edge contacts, F/L/P face, edge, corner in 3-D), f/m fixed/"
-             "moving, S/MF/MC/I high-frequency models; or the back-projection partitions "
-             "of one action", fontsize=6.5, color="#444444")
+    starts = [k for k, d in s.nodes(data=True) if d["group"].start > 0]
+    reach = set(starts).union(*(nx.descendants(s, k) for k in starts)) if starts else set(s)
+    away = [k for k in s if k not in reach]
+    if away:
+        x = pos[away[0]][0]
+        top = max(pos[k][1] for k in away)
+        ax.text(x, top + 0.7, "not reachable\nfrom the start", ha="center", va="bottom",
+                fontsize=7, color="#777777", style="italic")
+    import textwrap
+    note = ("boxes: a manifold's nodes, labelled by its contacts (E edge, V corner, B/A "
+            "moving vertex/edge contacts, F/L/P face, edge, corner in 3-D), f/m fixed/moving, "
+            "S/MF/MC/I high-frequency models; or the back-projection partitions of one action")
+    fig.text(0.01, 0.005, textwrap.fill(note, int(18 * fig.get_figwidth())), fontsize=6.5,
+             color="#444444", va="bottom")
     ax.set_xlim(-0.8, ncols - 0.2)
     ys = [y for _, y in pos.values()]
     ax.set_ylim(min(ys) - 0.8, max(ys) + 0.8)
