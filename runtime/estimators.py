@@ -42,7 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kalman import LOG_2PI, ARFilter, SqrtKalman, TrendFilter
+from .components import constraint_components, make_component
+from .kalman import LOG_2PI, ARFilter, TrendFilter
 
 __all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "theta_excess",
            "theta_interval_sigma",
@@ -95,140 +96,6 @@ class SensorNoise:
     theta_sigma: float = 0.0
 
 
-class _Component:
-    """One contact constraint with a linearised Kalman estimate of its geometry."""
-
-    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex")
-
-    def __init__(self, comp, pos_var):
-        t = comp["type"]
-        self.kind = t
-        self.radius = 0.0
-        self.axis = None
-        self.n0 = None
-        self.vertex = None
-        if t == "line":
-            n = np.asarray(comp["normal"], float)
-            self.n0 = n
-            g = np.array([0.0, float(comp["offset"])])          # (phi, d)
-        elif t == "plane":
-            self.n0 = np.asarray(comp["normal"], float)
-            g = np.array([float(comp["offset"])])                # (d,)
-        elif t in ("circle", "point", "sphere"):
-            g = np.asarray(comp["center"], float).copy()
-            self.radius = float(comp.get("radius", 0.0))
-        elif t == "cylinder":
-            g = np.asarray(comp["axis_point"], float).copy()
-            u = np.asarray(comp["axis_direction"], float)
-            self.axis = u / np.linalg.norm(u)
-            self.radius = float(comp["radius"])
-        elif t == "B":
-            # moving vertex on an obstacle edge (eq. 8.33 in the form of eq. 8.39):
-            # C = n(phi).r + a1 sin(theta) + a2 cos(theta) - d
-            self.n0 = np.asarray(comp["n"], float)
-            self.vertex = np.asarray(comp["moving_vertex"], float)
-            g = np.array([0.0, float(comp["d"]), *map(float, comp["a"])])
-        elif t == "A":
-            # obstacle vertex q on a moving edge (m, d_m) (eq. 8.35):
-            # C = m . R(theta)^T (q - r) - d_m, estimated: q
-            self.n0 = np.asarray(comp["n"], float)
-            self.radius = float(comp["d"])
-            g = np.asarray(comp["obstacle_vertex"], float).copy()
-        else:
-            raise KeyError(t)
-        cov = np.asarray(comp.get("prior_cov", np.eye(len(g)) * 1e-8), float)
-        w, V = np.linalg.eigh(0.5 * (cov + cov.T))
-        S = V * np.sqrt(np.maximum(w, 0.0))[None, :]
-        self.g = g
-        # the position noise per coordinate (a scalar: the same for all)
-        self.pvar = np.atleast_1d(np.asarray(pos_var, float))
-        self.kf = SqrtKalman(g, S, float(np.mean(self.pvar)))
-
-    def residual(self, x):
-        """c(x; g) and its gradients with respect to g and to x (the latter not
-        normalised: for a rotating polygon it mixes length and angle)."""
-        g = self.kf.theta
-        t = self.kind
-        if t == "line":
-            phi, d = g
-            c, s = math.cos(phi), math.sin(phi)
-            n = np.array([c * self.n0[0] - s * self.n0[1], s * self.n0[0] + c * self.n0[1]])
-            dn = np.array([-n[1], n[0]])
-            x2 = x[:2]
-            full = np.zeros(len(x))
-            full[:2] = n
-            return float(n @ x2 - d), np.array([float(dn @ x2), -1.0]), full
-        if t == "plane":
-            return float(self.n0 @ x - g[0]), np.array([-1.0]), self.n0
-        if t == "B":
-            phi, d, a1, a2 = g
-            c, s = math.cos(phi), math.sin(phi)
-            n = np.array([c * self.n0[0] - s * self.n0[1], s * self.n0[0] + c * self.n0[1]])
-            dn = np.array([-n[1], n[0]])
-            th = float(x[2])
-            st, ct = math.sin(th), math.cos(th)
-            val = float(n @ x[:2]) + a1 * st + a2 * ct - d
-            grad_x = np.array([n[0], n[1], a1 * ct - a2 * st])
-            return val, np.array([float(dn @ x[:2]), -1.0, st, ct]), grad_x
-        if t == "A":
-            th = float(x[2])
-            ct, st = math.cos(th), math.sin(th)
-            Rm = np.array([ct * self.n0[0] - st * self.n0[1], st * self.n0[0] + ct * self.n0[1]])
-            rel = g - x[:2]
-            val = float(Rm @ rel) - self.radius
-            # d/dtheta of (R m).rel: (X R m).rel
-            dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
-            return val, Rm.copy(), np.array([-Rm[0], -Rm[1], dth])
-        if t in ("circle", "point", "sphere"):
-            r = x - g
-            L = float(np.linalg.norm(r)) or 1e-300
-            u = r / L
-            return L - self.radius, -u, u
-        r = x - g
-        radial = r - (r @ self.axis) * self.axis
-        L = float(np.linalg.norm(radial)) or 1e-300
-        u = radial / L
-        return L - self.radius, -u, u
-
-    def contact(self, x):
-        """A rotating polygon's contact point (world) and the contact's unit
-        tangent at pose ``x`` (types A and B only): where friction acts."""
-        th = float(x[2])
-        ct, st = math.cos(th), math.sin(th)
-        if self.kind == "A":
-            # the obstacle vertex, on the moving edge of world normal R(theta) m
-            m = self.n0
-            nw = (ct * m[0] - st * m[1], st * m[0] + ct * m[1])
-            c = self.kf.theta
-            return (float(c[0]), float(c[1])), (-nw[1], nw[0])
-        phi = float(self.kf.theta[0])
-        cp, sp = math.cos(phi), math.sin(phi)
-        n = (cp * self.n0[0] - sp * self.n0[1], sp * self.n0[0] + cp * self.n0[1])
-        p = self.vertex
-        c = (float(x[0]) + ct * p[0] - st * p[1], float(x[1]) + st * p[0] + ct * p[1])
-        return c, (-n[1], n[0])
-
-    def update(self, x):
-        """Update with one position; (innovation, variance, log-likelihood in
-        units of the residual's position noise, gradient with respect to x)."""
-        c, J, n = self.residual(x)
-        # the residual's noise: the positions' noise through the gradient
-        r = float((n * n) @ self.pvar) if self.pvar.size > 1 else \
-            self.pvar[0] * float(n @ n)
-        self.kf.noise_var = r
-        # linearised: 0 = c + J (g - g_hat) + noise  ->  y = J g_hat - c, psi = J
-        nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
-        # dimensionless (every hypothesis's residuals in units of their noise)
-        return nu, var, ll + 0.5 * math.log(r), n
-
-
-def constraint_components(model):
-    """The estimable components of a constraint model (empty for null)."""
-    return [c for c in model.get("components", [])
-            if c["type"] in ("line", "plane", "circle", "point", "sphere", "cylinder",
-                             "A", "B")]
-
-
 def _unit(v):
     L = float(np.linalg.norm(v))
     return v / L if L > 0 else v
@@ -269,7 +136,7 @@ class NodeEstimator:
         pos_var = np.asarray(noise.position, float) ** 2
         self.use_constraint = "constraint" in kinds
         self.use_velocity = "velocity" in kinds
-        self.components = [_Component(c, pos_var) for c in constraint_components(cm)] \
+        self.components = [make_component(c, pos_var) for c in constraint_components(cm)] \
             if self.use_constraint else []
         self.fixed = models[node["models"]["velocity"]].get("type") == "fixed"
         hm = models[node["models"]["hf"]]
@@ -554,22 +421,7 @@ class NodeEstimator:
 
     def parameters(self):
         """The current estimates of the contact geometry (per component)."""
-        out = []
-        for comp in self.components:
-            g = comp.kf.theta
-            if comp.kind == "line":
-                c, s = math.cos(g[0]), math.sin(g[0])
-                n = [c * comp.n0[0] - s * comp.n0[1], s * comp.n0[0] + c * comp.n0[1]]
-                out.append({"type": "line", "normal": n, "offset": float(g[1]),
-                            "cov": comp.kf.cov.tolist()})
-            elif comp.kind == "plane":
-                out.append({"type": "plane", "normal": comp.n0.tolist(),
-                            "offset": float(g[0]), "cov": comp.kf.cov.tolist()})
-            else:
-                key = "axis_point" if comp.kind == "cylinder" else "center"
-                out.append({"type": comp.kind, key: g.tolist(), "radius": comp.radius,
-                            "cov": comp.kf.cov.tolist()})
-        return out
+        return [comp.estimate() for comp in self.components]
 
 
 def _friction_interval(span, slide):

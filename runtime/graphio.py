@@ -18,6 +18,8 @@ import networkx as nx
 from featuregraph.geometry.errors import FormatError, Problem
 from featuregraph.geometry.formats import dumps_document, read_json_document, save_text
 
+from .components import COMPONENTS
+
 __all__ = ["FeatureGraph", "Node", "Edge", "load_graph", "graph_from_document",
            "graph_statistics", "SUPPORTED_VERSIONS"]
 
@@ -131,18 +133,6 @@ class FeatureGraph:
                 if n.initial_probability > 0}
 
 
-#: Fields each constraint component type needs, with their lengths (None: a
-#: number), and the number of its estimated parameters (the prior_cov's size).
-_COMPONENT_FIELDS = {
-    "line": ({"normal": 2, "offset": None}, 2),
-    "plane": ({"normal": 3, "offset": None}, 1),
-    "circle": ({"center": 2, "radius": None}, 2),
-    "sphere": ({"center": 3, "radius": None}, 3),
-    "point": ({"center": (2, 3)}, None),
-    "cylinder": ({"axis_point": 3, "axis_direction": 3, "radius": None}, 3),
-    "B": ({"n": 2, "d": None, "a": 2, "moving_vertex": 2}, 4),
-    "A": ({"n": 2, "d": None, "obstacle_vertex": 2}, 2),
-}
 _HF_TYPES = ("stationary", "moving-free", "moving-contact", "impact")
 
 
@@ -162,10 +152,10 @@ def _vector_problem(v, n):
 def _component_problems(comp, where):
     """What a constraint component lacks for the estimators (eq. 8.33-8.35)."""
     t = comp.get("type") if isinstance(comp, dict) else None
-    if t not in _COMPONENT_FIELDS:
+    if t not in COMPONENTS:
         return [(where + ".type", f"unknown constraint component type {t!r} (known: "
-                 f"{', '.join(_COMPONENT_FIELDS)})")]
-    fields, nparam = _COMPONENT_FIELDS[t]
+                 f"{', '.join(COMPONENTS)})")]
+    fields = COMPONENTS[t].fields
     out = []
     for key, n in fields.items():
         if key not in comp:
@@ -180,8 +170,7 @@ def _component_problems(comp, where):
                 out.append((f"{where}.{key}", msg))
     if out:
         return out
-    if nparam is None:
-        nparam = len(comp["center"])
+    nparam = COMPONENTS[t].parameter_count(comp)
     cov = comp.get("prior_cov")
     if not (isinstance(cov, list) and len(cov) == nparam and
             all(isinstance(r, list) and len(r) == nparam and all(_is_number(x) for x in r)

@@ -175,7 +175,7 @@ def test_polygon_constraints_match_the_geometry():
     from featuregraph.geometry.cspace import compute_cspace
     from featuregraph.geometry.world import load_world
     from featuregraph.compiler.graph import build_graph_document
-    from featuregraph.runtime.estimators import _Component
+    from featuregraph.runtime.components import make_component
     from featuregraph.worlds import bundled_world_paths
     world = load_world(bundled_world_paths()["triangle-block"])
     cs = compute_cspace(world)
@@ -189,7 +189,7 @@ def test_polygon_constraints_match_the_geometry():
             continue
         comp = models[n["models"]["constraint"]]["components"][0]
         ref = constraint_for(world, by_id[n["manifold"]].contacts[0])
-        c = _Component(comp, 1e-10)
+        c = make_component(comp, 1e-10)
         for _ in range(5):
             x = np.array([rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05),
                           rng.uniform(-3, 3)])

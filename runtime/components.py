@@ -1,0 +1,311 @@
+"""The components of a contact constraint model: one class per component ``type``.
+
+Each class owns what its component means to the runtime: the fields a graph
+file must give (checked by :mod:`.graphio`), its geometric parameters ``g``
+(estimated by a linearised square-root Kalman filter,
+:class:`~featuregraph.runtime.kalman.SqrtKalman`, from the nominal value and
+the compiler's ``prior_cov``: the nominal-frame prior of eq. 8.69-8.70), the
+constraint ``c(x; g) = 0`` with its gradients, and how it reports its
+estimate.  A new constraint type is one class here and one builder in the
+compiler.
+
+=============  =============================  ==============================
+``type``       parameters ``g``               ``c(x; g)``
+=============  =============================  ==============================
+``line``       ``(phi, d)``                   ``n(phi).x - d``
+``plane``      ``(d,)``                       ``n.x - d``
+``circle``     the centre (2)                 ``|x - c| - r``
+``point``      the corner (2 or 3)            ``|x - c|``
+``sphere``     the centre (3)                 ``|x - c| - r``
+``cylinder``   a point of the axis (3)        ``|(x - p) x u| - r``
+``B``          ``(phi, d, a1, a2)``           eq. 8.33 in the form of eq. 8.39
+``A``          the obstacle vertex (2)        eq. 8.35
+=============  =============================  ==============================
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .kalman import SqrtKalman
+
+__all__ = ["Component", "COMPONENTS", "make_component", "constraint_components"]
+
+
+def _rotated(n0, phi):
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([c * n0[0] - s * n0[1], s * n0[0] + c * n0[1]])
+
+
+class Component:
+    """One contact constraint with a linearised Kalman estimate of its geometry.
+
+    Attributes
+    ----------
+    type : str
+        The component type (class attribute).
+    fields : dict
+        Field name -> its length (``None``: a number; a tuple: any of them), as
+        a graph file must give it (class attribute).
+    n_params : int or None
+        Size of ``g`` and of ``prior_cov`` (``None``: the centre's length).
+    """
+
+    type = ""
+    fields: dict = {}
+    n_params: int | None = None
+    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex")
+
+    def __init__(self, comp, pos_var):
+        self.kind = self.type
+        self.radius, self.axis, self.n0, self.vertex = 0.0, None, None, None
+        g = self.initial(comp)
+        cov = np.asarray(comp.get("prior_cov", np.eye(len(g)) * 1e-8), float)
+        w, V = np.linalg.eigh(0.5 * (cov + cov.T))
+        S = V * np.sqrt(np.maximum(w, 0.0))[None, :]
+        self.g = g
+        # the position noise per coordinate (a scalar: the same for all)
+        self.pvar = np.atleast_1d(np.asarray(pos_var, float))
+        self.kf = SqrtKalman(g, S, float(np.mean(self.pvar)))
+
+    @classmethod
+    def parameter_count(cls, comp) -> int:
+        """Size of ``g`` for a component dict of this type."""
+        return cls.n_params if cls.n_params is not None else len(comp["center"])
+
+    def initial(self, comp) -> np.ndarray:
+        """The nominal parameters (and the fixed geometry kept on ``self``)."""
+        raise NotImplementedError
+
+    def residual(self, x):
+        """c(x; g) and its gradients with respect to g and to x (the latter not
+        normalised: for a rotating polygon it mixes length and angle)."""
+        raise NotImplementedError
+
+    def contact(self, x):
+        """A rotating polygon's contact point (world) and unit tangent at pose
+        ``x``: where friction acts (types A and B)."""
+        raise NotImplementedError(f"a {self.type!r} component has no contact point")
+
+    def update(self, x):
+        """Update with one position; (innovation, variance, log-likelihood in
+        units of the residual's position noise, gradient with respect to x)."""
+        c, J, n = self.residual(x)
+        # the residual's noise: the positions' noise through the gradient
+        r = float((n * n) @ self.pvar) if self.pvar.size > 1 else \
+            self.pvar[0] * float(n @ n)
+        self.kf.noise_var = r
+        # linearised: 0 = c + J (g - g_hat) + noise  ->  y = J g_hat - c, psi = J
+        nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
+        # dimensionless (every hypothesis's residuals in units of their noise)
+        return nu, var, ll + 0.5 * math.log(r), n
+
+    def estimate(self) -> dict:
+        """The current estimate of the contact geometry, with its covariance."""
+        key = "axis_point" if self.type == "cylinder" else "center"
+        return {"type": self.type, key: self.kf.theta.tolist(), "radius": self.radius,
+                "cov": self.kf.cov.tolist()}
+
+
+class Line(Component):
+    """A planar line ``n(phi).x = d`` (a point or disk on an edge; offset by r)."""
+
+    type = "line"
+    fields = {"normal": 2, "offset": None}
+    n_params = 2
+    __slots__ = ()
+
+    def initial(self, comp):
+        self.n0 = np.asarray(comp["normal"], float)
+        return np.array([0.0, float(comp["offset"])])          # (phi, d)
+
+    def residual(self, x):
+        phi, d = self.kf.theta
+        n = _rotated(self.n0, phi)
+        dn = np.array([-n[1], n[0]])
+        full = np.zeros(len(x))
+        full[:2] = n
+        return float(n @ x[:2] - d), np.array([float(dn @ x[:2]), -1.0]), full
+
+    def estimate(self):
+        g = self.kf.theta
+        return {"type": "line", "normal": _rotated(self.n0, g[0]).tolist(),
+                "offset": float(g[1]), "cov": self.kf.cov.tolist()}
+
+
+class Plane(Component):
+    """A plane ``n.x = d`` in space (a point or sphere on a face)."""
+
+    type = "plane"
+    fields = {"normal": 3, "offset": None}
+    n_params = 1
+    __slots__ = ()
+
+    def initial(self, comp):
+        self.n0 = np.asarray(comp["normal"], float)
+        return np.array([float(comp["offset"])])                # (d,)
+
+    def residual(self, x):
+        return float(self.n0 @ x - self.kf.theta[0]), np.array([-1.0]), self.n0
+
+    def estimate(self):
+        return {"type": "plane", "normal": self.n0.tolist(), "offset": float(self.kf.theta[0]),
+                "cov": self.kf.cov.tolist()}
+
+
+class _Round(Component):
+    """``|x - c| - r``: a disk or sphere on a corner, a point on a corner."""
+
+    __slots__ = ()
+
+    def initial(self, comp):
+        self.radius = float(comp.get("radius", 0.0))
+        return np.asarray(comp["center"], float).copy()
+
+    def residual(self, x):
+        r = x - self.kf.theta
+        L = float(np.linalg.norm(r)) or 1e-300
+        u = r / L
+        return L - self.radius, -u, u
+
+
+class Circle(_Round):
+    """A disk on a corner: the arc ``|x - c| = r`` in the plane."""
+
+    type = "circle"
+    fields = {"center": 2, "radius": None}
+    n_params = 2
+    __slots__ = ()
+
+
+class Point(_Round):
+    """A point robot on a corner (2-D or 3-D)."""
+
+    type = "point"
+    fields = {"center": (2, 3)}
+    n_params = None
+    __slots__ = ()
+
+
+class Sphere(_Round):
+    """A sphere on a corner in space."""
+
+    type = "sphere"
+    fields = {"center": 3, "radius": None}
+    n_params = 3
+    __slots__ = ()
+
+
+class Cylinder(Component):
+    """A point or sphere on an edge in space: ``|(x - p) x u| = r``."""
+
+    type = "cylinder"
+    fields = {"axis_point": 3, "axis_direction": 3, "radius": None}
+    n_params = 3
+    __slots__ = ()
+
+    def initial(self, comp):
+        u = np.asarray(comp["axis_direction"], float)
+        self.axis = u / np.linalg.norm(u)
+        self.radius = float(comp["radius"])
+        return np.asarray(comp["axis_point"], float).copy()
+
+    def residual(self, x):
+        r = x - self.kf.theta
+        radial = r - (r @ self.axis) * self.axis
+        L = float(np.linalg.norm(radial)) or 1e-300
+        u = radial / L
+        return L - self.radius, -u, u
+
+
+class TypeB(Component):
+    """A moving vertex on an obstacle edge (eq. 8.33 in the form of eq. 8.39):
+    ``C = n(phi).r + a1 sin(theta) + a2 cos(theta) - d``."""
+
+    type = "B"
+    fields = {"n": 2, "d": None, "a": 2, "moving_vertex": 2}
+    n_params = 4
+    __slots__ = ()
+
+    def initial(self, comp):
+        self.n0 = np.asarray(comp["n"], float)
+        self.vertex = np.asarray(comp["moving_vertex"], float)
+        return np.array([0.0, float(comp["d"]), *map(float, comp["a"])])
+
+    def residual(self, x):
+        phi, d, a1, a2 = self.kf.theta
+        n = _rotated(self.n0, phi)
+        dn = np.array([-n[1], n[0]])
+        th = float(x[2])
+        st, ct = math.sin(th), math.cos(th)
+        val = float(n @ x[:2]) + a1 * st + a2 * ct - d
+        grad_x = np.array([n[0], n[1], a1 * ct - a2 * st])
+        return val, np.array([float(dn @ x[:2]), -1.0, st, ct]), grad_x
+
+    def contact(self, x):
+        th = float(x[2])
+        ct, st = math.cos(th), math.sin(th)
+        phi = float(self.kf.theta[0])
+        cp, sp = math.cos(phi), math.sin(phi)
+        n = (cp * self.n0[0] - sp * self.n0[1], sp * self.n0[0] + cp * self.n0[1])
+        p = self.vertex
+        c = (float(x[0]) + ct * p[0] - st * p[1], float(x[1]) + st * p[0] + ct * p[1])
+        return c, (-n[1], n[0])
+
+
+class TypeA(Component):
+    """An obstacle vertex ``q`` on a moving edge ``(m, d_m)`` (eq. 8.35):
+    ``C = m . R(theta)^T (q - r) - d_m``, estimated: ``q``."""
+
+    type = "A"
+    fields = {"n": 2, "d": None, "obstacle_vertex": 2}
+    n_params = 2
+    __slots__ = ()
+
+    def initial(self, comp):
+        self.n0 = np.asarray(comp["n"], float)
+        self.radius = float(comp["d"])
+        return np.asarray(comp["obstacle_vertex"], float).copy()
+
+    def residual(self, x):
+        th = float(x[2])
+        ct, st = math.cos(th), math.sin(th)
+        Rm = np.array([ct * self.n0[0] - st * self.n0[1], st * self.n0[0] + ct * self.n0[1]])
+        rel = self.kf.theta - x[:2]
+        val = float(Rm @ rel) - self.radius
+        # d/dtheta of (R m).rel: (X R m).rel
+        dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
+        return val, Rm.copy(), np.array([-Rm[0], -Rm[1], dth])
+
+    def contact(self, x):
+        th = float(x[2])
+        ct, st = math.cos(th), math.sin(th)
+        m = self.n0
+        nw = (ct * m[0] - st * m[1], st * m[0] + ct * m[1])
+        c = self.kf.theta
+        return (float(c[0]), float(c[1])), (-nw[1], nw[0])
+
+
+#: Component type -> its class.
+COMPONENTS = {cls.type: cls for cls in (Line, Plane, Circle, Point, Sphere, Cylinder,
+                                         TypeB, TypeA)}
+
+
+def make_component(comp, pos_var) -> Component:
+    """The estimator of one component dict of a graph's constraint model.
+
+    Examples
+    --------
+    >>> c = make_component({"type": "line", "normal": [0.0, 1.0], "offset": 0.0,
+    ...                     "prior_cov": [[0.0, 0.0], [0.0, 1e-8]]}, 1e-10)
+    >>> round(c.residual(np.array([0.3, 0.002]))[0], 12)
+    0.002
+    """
+    return COMPONENTS[comp["type"]](comp, pos_var)
+
+
+def constraint_components(model):
+    """The estimable components of a constraint model (empty for null)."""
+    return [c for c in model.get("components", []) if c["type"] in COMPONENTS]
