@@ -112,8 +112,8 @@ def summary_graph(doc: dict, action: str | None = None) -> nx.DiGraph:
     >>> import featuregraph as fg
     >>> g = fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0)
     >>> s = summary_graph(g.document)
-    >>> len(s) < len(g.nodes), {d["group"].kind for _, d in s.nodes(data=True)}
-    (True, {'contact', 'free'})
+    >>> len(s) < len(g.nodes), sorted({d["group"].kind for _, d in s.nodes(data=True)})
+    (True, ['contact', 'free'])
     """
     nodes = {n["id"]: n for n in doc["nodes"]}
     starts = _starts(doc)

@@ -29,6 +29,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from .components import (build_component, canonical as _r, obstacle_centroid,
+                         obstacle_sigma_used)
+
 __all__ = ["ModelTable", "constraint_model", "velocity_model", "hf_models",
            "sliding_speed_ratio", "contact_hf_model", "CONTACT_VIBRATION",
            "block_log_energy_var",
@@ -49,115 +52,6 @@ CONTACT_VIBRATION = 4.0
 #: Samples averaged per block of the log-energy signal (§7.1).
 HF_BLOCK = 8
 
-_X = np.array([[0.0, -1.0], [1.0, 0.0]])
-
-
-def _r(v, digits=12):
-    """Round for canonical comparison and output (drops -0.0)."""
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return [_r(x, digits) for x in v]
-    v = float(v)
-    if v == 0 or not math.isfinite(v):
-        return 0.0
-    out = float(f"{v:.{digits}g}")
-    return 0.0 if out == 0 else out
-
-
-def obstacle_centroid(world, index) -> np.ndarray:
-    """Centre the obstacle's pose error rotates about: its area (volume) centroid."""
-    return world.obstacles[index].centroid()
-
-
-def _pose_cov(world):
-    """Covariance of an obstacle's pose error.  Without ``obstacle_sigma`` the
-    obstacles are exact: a zero covariance, so the constraint parameters stay
-    at the nominal geometry and only the sensor's noise is scored."""
-    return np.diag(np.asarray(obstacle_sigma_used(world), float) ** 2)
-
-
-def obstacle_sigma_used(world) -> list:
-    """The obstacle pose sigma the models are built with: the world's
-    ``obstacle_sigma``, or zeros (exact obstacles) when the world has none."""
-    s = world.obstacle_sigma
-    return [0.0] * 3 if s is None else [float(v) for v in s]
-
-
-def _cov(J, S):
-    return _r((J @ S @ J.T).tolist())
-
-
-def _planar_line(world, c, radius):
-    n = np.asarray(c.normal, float)
-    cen = obstacle_centroid(world, c.obstacle)
-    # (phi, d) of n = (cos phi, sin phi), n.x = d; obstacle pose (dx, dy, dtheta)
-    J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)]])
-    return {"type": "line", "normal": _r(n), "offset": _r(c.offset + radius),
-            "parameters": ["phi", "d"], "prior_cov": _cov(J, _pose_cov(world))}
-
-
-def _planar_corner(world, c, radius):
-    v = np.asarray(c.point, float)
-    cen = obstacle_centroid(world, c.obstacle)
-    J = np.array([[1.0, 0.0, -(v - cen)[1]], [0.0, 1.0, (v - cen)[0]]])
-    out = {"type": "circle" if radius > 0 else "point", "center": _r(v),
-           "radius": _r(radius), "parameters": ["cx", "cy"],
-           "prior_cov": _cov(J, _pose_cov(world))}
-    return out
-
-
-def _polygon_contact(world, c, intervals):
-    body = np.asarray(world.moving.vertices, float)
-    S = _pose_cov(world)
-    cen = obstacle_centroid(world, c.obstacle)
-    if c.type == "B":
-        n = np.asarray(c.normal, float)
-        p = body[c.moving]
-        a = np.array([n @ _X @ p, n @ p])                      # eq. 8.37-8.38
-        # (phi, d, a1, a2) against the obstacle pose: da1 = a2 dphi, da2 = -a1 dphi
-        J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)],
-                      [0.0, 0.0, a[1]], [0.0, 0.0, -a[0]]])
-        return {"type": "B", "n": _r(n), "d": _r(c.offset), "a": _r(a),
-                "moving_vertex": _r(p), "parameters": ["phi", "d", "a1", "a2"],
-                "prior_cov": _cov(J, S), "theta_intervals": intervals}
-    extra = dict(c.extra)
-    n = np.asarray(extra["moving_normal"], float)
-    q = np.asarray(c.point, float)
-    a = np.array([n @ _X @ q, n @ q])
-    J = np.array([[1.0, 0.0, -(q - cen)[1]], [0.0, 1.0, (q - cen)[0]]])
-    return {"type": "A", "n": _r(n), "d": _r(extra["moving_offset"]), "a": _r(a),
-            "obstacle_vertex": _r(q), "parameters": ["qx", "qy"], "prior_cov": _cov(J, S),
-            "theta_intervals": intervals}
-
-
-def _spatial(world, c):
-    r = world.moving.radius
-    S = _pose_cov(world)   # 3-D obstacle_sigma is a translation (x, y, z)
-    if c.type == "face":
-        n = np.asarray(c.normal, float)
-        return {"type": "plane", "normal": _r(n), "offset": _r(c.offset + r),
-                "parameters": ["d"], "prior_cov": _cov(n[None, :], S)}
-    if c.type == "edge":
-        pa, pb = np.asarray(dict(c.extra)["points"], float).reshape(2, 3)
-        # a point robot's edge is the cylinder of radius 0 (its line)
-        return {"type": "cylinder", "axis_point": _r(pa),
-                "axis_direction": _r((pb - pa) / np.linalg.norm(pb - pa)), "radius": _r(r),
-                "parameters": ["px", "py", "pz"], "prior_cov": _cov(np.eye(3), S)}
-    v = np.asarray(c.point, float)
-    return {"type": "sphere" if r > 0 else "point", "center": _r(v), "radius": _r(r),
-            "parameters": ["cx", "cy", "cz"], "prior_cov": _cov(np.eye(3), S)}
-
-
-def _linear_pieces(center, radius, a0, a1, k):
-    """K tangent lines approximating an arc (the thesis's maze simplification)."""
-    out = []
-    for i in range(k):
-        ang = a0 + (i + 0.5) * (a1 - a0) / k
-        n = np.array([math.cos(ang), math.sin(ang)])
-        out.append({"normal": _r(n), "offset": _r(n @ np.asarray(center) + radius),
-                    "angles": _r([a0 + i * (a1 - a0) / k, a0 + (i + 1) * (a1 - a0) / k])})
-    return out
-
-
 def constraint_model(world, manifold, curved_pieces=0) -> dict:
     """The constraint model of a manifold (free space: the null constraint).
 
@@ -172,22 +66,7 @@ def constraint_model(world, manifold, curved_pieces=0) -> dict:
     dof = world.dof
     if not manifold.contacts:
         return {"kind": "constraint", "type": "null", "dof": dof, "constraints": 0}
-    comps = []
-    for c in manifold.contacts:
-        if world.dimension == 3:
-            comps.append(_spatial(world, c))
-        elif c.type == "edge":
-            comps.append(_planar_line(world, c, world.moving.radius))
-        elif c.type == "vertex":
-            comp = _planar_corner(world, c, world.moving.radius)
-            geo = manifold.geometry
-            if curved_pieces > 0 and geo.get("type") == "arc":
-                comp["linear_pieces"] = _linear_pieces(geo["center"], geo["radius"],
-                                                       geo["start_angle"], geo["end_angle"],
-                                                       curved_pieces)
-            comps.append(comp)
-        else:
-            comps.append(_polygon_contact(world, c, _r(manifold.theta_intervals or [])))
+    comps = [build_component(world, c, manifold, curved_pieces) for c in manifold.contacts]
     out = {"kind": "constraint", "type": "contact", "dof": dof,
            "constraints": len(manifold.contacts), "components": comps}
     # the nominal constraint frame P_N (eq. 8.69) for line and plane contacts

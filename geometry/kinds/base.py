@@ -113,6 +113,17 @@ class WorldKind:
         """The constraint equations of one contact (:mod:`..constraints`)."""
         raise NotImplementedError
 
+    def component_type(self, world, contact) -> str:
+        """The constraint component type of one contact (``line``, ``circle``,
+        ``point``, ``plane``, ``cylinder``, ``sphere``, ``B``, ``A``)."""
+        raise NotImplementedError
+
+    def point_jacobian(self, point, centroid) -> np.ndarray:
+        """How a point of an obstacle moves with the obstacle's pose error: the
+        planar kinds' pose ``(dx, dy, dtheta)`` turns it about the centroid."""
+        v = np.asarray(point, float) - np.asarray(centroid, float)
+        return np.array([[1.0, 0.0, -v[1]], [0.0, 1.0, v[0]]])
+
     def start_problems(self, world, tol) -> list:
         """``(field path, message)`` where the start pose overlaps an obstacle."""
         return []

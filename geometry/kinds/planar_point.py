@@ -49,6 +49,11 @@ class PlanarPointDisk(WorldKind):
             out.append((["moving", "radius"], "a point has no radius"))
         return out
 
+    def component_type(self, world, contact):
+        if contact.type == "edge":
+            return "line"
+        return "circle" if world.moving.radius > 0 else "point"
+
     def cspace(self, world, progress=None, **options):
         return planar_cspace(world, progress=progress)
 

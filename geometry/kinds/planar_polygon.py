@@ -59,6 +59,9 @@ class PlanarPolygon(WorldKind):
     def body_points(self, world):
         return world.moving.vertices
 
+    def component_type(self, world, contact):
+        return contact.type                      # "B" or "A"
+
     def cspace(self, world, progress=None, **options):
         return planar_cspace(world, progress=progress)
 

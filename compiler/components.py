@@ -1,0 +1,216 @@
+"""Building the components of a contact constraint model: one class per ``type``.
+
+The compiler's side of :mod:`featuregraph.runtime.components`: for every
+contact of a manifold the world's kind names the component type
+(:meth:`~featuregraph.geometry.kinds.base.WorldKind.component_type`) and its
+builder here writes the component dict of the graph file - the nominal
+geometry, the names of the estimated parameters and their prior covariance,
+the obstacle's pose error (``obstacle_sigma``) propagated through each
+parameter's Jacobian with respect to that pose (the nominal-frame prior of
+eq. 8.69-8.70; a planar obstacle turns about its area centroid).  A new
+constraint type is one builder here and one estimator there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["ComponentBuilder", "BUILDERS", "build_component", "canonical",
+           "obstacle_centroid", "obstacle_sigma_used"]
+
+_X = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def canonical(v, digits=12):
+    """Round for canonical comparison and output (drops -0.0)."""
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [canonical(x, digits) for x in v]
+    v = float(v)
+    if v == 0 or not math.isfinite(v):
+        return 0.0
+    out = float(f"{v:.{digits}g}")
+    return 0.0 if out == 0 else out
+
+
+def obstacle_centroid(world, index) -> np.ndarray:
+    """Centre the obstacle's pose error rotates about: its area (volume) centroid."""
+    return world.obstacles[index].centroid()
+
+
+def _pose_cov(world):
+    """Covariance of an obstacle's pose error.  Without ``obstacle_sigma`` the
+    obstacles are exact: a zero covariance, so the constraint parameters stay
+    at the nominal geometry and only the sensor's noise is scored."""
+    return np.diag(np.asarray(obstacle_sigma_used(world), float) ** 2)
+
+
+def obstacle_sigma_used(world) -> list:
+    """The obstacle pose sigma the models are built with: the world's
+    ``obstacle_sigma``, or zeros (exact obstacles) when the world has none."""
+    s = world.obstacle_sigma
+    return [0.0] * 3 if s is None else [float(v) for v in s]
+
+
+def _cov(J, S):
+    return canonical((J @ S @ J.T).tolist())
+
+
+def _linear_pieces(center, radius, a0, a1, k):
+    """K tangent lines approximating an arc (the thesis's maze simplification)."""
+    out = []
+    for i in range(k):
+        ang = a0 + (i + 0.5) * (a1 - a0) / k
+        n = np.array([math.cos(ang), math.sin(ang)])
+        ends = [a0 + i * (a1 - a0) / k, a0 + (i + 1) * (a1 - a0) / k]
+        out.append({"normal": canonical(n),
+                    "offset": canonical(n @ np.asarray(center) + radius),
+                    "angles": canonical(ends)})
+    return out
+
+
+class ComponentBuilder:
+    """Writes one component type's dict from a contact (subclasses per type)."""
+
+    type = ""
+
+    def build(self, world, contact, manifold, curved_pieces=0) -> dict:
+        raise NotImplementedError
+
+
+class LineBuilder(ComponentBuilder):
+    """A point or disk on an obstacle edge: ``(phi, d)`` of ``n.x = d + r``."""
+
+    type = "line"
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        n = np.asarray(c.normal, float)
+        cen = obstacle_centroid(world, c.obstacle)
+        # (phi, d) of n = (cos phi, sin phi), n.x = d; obstacle pose (dx, dy, dtheta)
+        J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)]])
+        return {"type": "line", "normal": canonical(n),
+                "offset": canonical(c.offset + world.moving.radius),
+                "parameters": ["phi", "d"], "prior_cov": _cov(J, _pose_cov(world))}
+
+
+class _CornerBuilder(ComponentBuilder):
+    """A body on an obstacle corner: its centre (the corner) and radius."""
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        v = np.asarray(c.point, float)
+        J = world.kind.point_jacobian(v, obstacle_centroid(world, c.obstacle))
+        return {"type": self.type, "center": canonical(v),
+                "radius": canonical(world.moving.radius),
+                "parameters": ["cx", "cy", "cz"][:len(v)],
+                "prior_cov": _cov(J, _pose_cov(world))}
+
+
+class CircleBuilder(_CornerBuilder):
+    """A disk on a corner (an arc), optionally with K tangent-line pieces (§9.2)."""
+
+    type = "circle"
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        out = super().build(world, c, manifold)
+        geo = manifold.geometry
+        if curved_pieces > 0 and geo.get("type") == "arc":
+            out["linear_pieces"] = _linear_pieces(geo["center"], geo["radius"],
+                                                  geo["start_angle"], geo["end_angle"],
+                                                  curved_pieces)
+        return out
+
+
+class PointBuilder(_CornerBuilder):
+    """A point robot on a corner (plane or space)."""
+
+    type = "point"
+
+
+class SphereBuilder(_CornerBuilder):
+    """A sphere on a corner in space."""
+
+    type = "sphere"
+
+
+class PlaneBuilder(ComponentBuilder):
+    """A point or sphere on a face: ``n.x = d + r``, ``d`` estimated."""
+
+    type = "plane"
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        n = np.asarray(c.normal, float)
+        return {"type": "plane", "normal": canonical(n),
+                "offset": canonical(c.offset + world.moving.radius), "parameters": ["d"],
+                "prior_cov": _cov(n[None, :], _pose_cov(world))}
+
+
+class CylinderBuilder(ComponentBuilder):
+    """A point or sphere on an edge in space (a point robot's: radius 0, its line)."""
+
+    type = "cylinder"
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        pa, pb = np.asarray(dict(c.extra)["points"], float).reshape(2, 3)
+        return {"type": "cylinder", "axis_point": canonical(pa),
+                "axis_direction": canonical((pb - pa) / np.linalg.norm(pb - pa)),
+                "radius": canonical(world.moving.radius), "parameters": ["px", "py", "pz"],
+                "prior_cov": _cov(np.eye(3), _pose_cov(world))}
+
+
+class TypeBBuilder(ComponentBuilder):
+    """A moving vertex on an obstacle edge: ``(phi, d, a1, a2)`` of eq. 8.37-8.39."""
+
+    type = "B"
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        n = np.asarray(c.normal, float)
+        p = np.asarray(world.moving.vertices, float)[c.moving]
+        cen = obstacle_centroid(world, c.obstacle)
+        a = np.array([n @ _X @ p, n @ p])                      # eq. 8.37-8.38
+        # (phi, d, a1, a2) against the obstacle pose: da1 = a2 dphi, da2 = -a1 dphi
+        J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)],
+                      [0.0, 0.0, a[1]], [0.0, 0.0, -a[0]]])
+        return {"type": "B", "n": canonical(n), "d": canonical(c.offset), "a": canonical(a),
+                "moving_vertex": canonical(p), "parameters": ["phi", "d", "a1", "a2"],
+                "prior_cov": _cov(J, _pose_cov(world)),
+                "theta_intervals": canonical(manifold.theta_intervals or [])}
+
+
+class TypeABuilder(ComponentBuilder):
+    """An obstacle vertex on a moving edge: the vertex ``q`` (eq. 8.35)."""
+
+    type = "A"
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        extra = dict(c.extra)
+        n = np.asarray(extra["moving_normal"], float)
+        q = np.asarray(c.point, float)
+        cen = obstacle_centroid(world, c.obstacle)
+        a = np.array([n @ _X @ q, n @ q])
+        J = np.array([[1.0, 0.0, -(q - cen)[1]], [0.0, 1.0, (q - cen)[0]]])
+        return {"type": "A", "n": canonical(n), "d": canonical(extra["moving_offset"]),
+                "a": canonical(a), "obstacle_vertex": canonical(q), "parameters": ["qx", "qy"],
+                "prior_cov": _cov(J, _pose_cov(world)),
+                "theta_intervals": canonical(manifold.theta_intervals or [])}
+
+
+#: Component type -> its builder.
+BUILDERS = {b.type: b for b in (LineBuilder(), CircleBuilder(), PointBuilder(),
+                                SphereBuilder(), PlaneBuilder(), CylinderBuilder(),
+                                TypeBBuilder(), TypeABuilder())}
+
+
+def build_component(world, contact, manifold, curved_pieces=0) -> dict:
+    """The component dict of one contact of ``manifold`` (its type from the kind).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> w = fg.load_world("point-hole")
+    >>> m = next(m for m in fg.compute_cspace(w).manifolds if len(m.contacts) == 1)
+    >>> build_component(w, m.contacts[0], m)["type"]
+    'line'
+    """
+    return BUILDERS[world.kind.component_type(world, contact)].build(
+        world, contact, manifold, curved_pieces)
