@@ -194,12 +194,18 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     dims = len(world.start_pose)
     speeds = [float(np.linalg.norm(world.kind.translation(f / world.damping)))
               for f in forces]
-    vmax_ref = max(max(speeds), 1e-300)
+    vmax_ref = max(speeds)
+    if vmax_ref <= 0:      # no action translates the body (a stop, a pure turn)
+        vmax_ref = max(world.kind.body_speed(world, f / world.damping) for f in forces)
     if duration is None:
-        duration = actions[-1][1] + 3.0 * world.scale / vmax_ref
+        # the body crosses the world 3 times at most; one never commanded to move
+        # rests from the start
+        duration = actions[-1][1] + (3.0 * world.scale / vmax_ref if vmax_ref > 0
+                                     else 2.0 * rest_time)
         auto = True
     else:
         auto = False
+    vmax_ref = max(vmax_ref, 1e-300)
     n = _trace_samples(world, duration, rate, auto)
     Ad, Bd = _second_order(sensor.natural_hz, sensor.damping_ratio, dt)
     rng = np.random.default_rng(kid_noise)

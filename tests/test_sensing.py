@@ -168,3 +168,15 @@ def test_evaluate_cli_report_and_picture(tmp_path, capsys):
     assert d == d2
     assert main(["evaluate", str(g), "--trials", "0", "--quiet"]) == 2
     assert main(["evaluate", str(g), "--trials", "1", "--action", "fly", "--quiet"]) == 2
+
+
+def test_an_action_that_commands_no_motion_simulates_until_at_rest():
+    """guarded-corner's 'stop' commands zero force: the default duration is the rest
+    time (it was 3 scale lengths at zero speed: 1e300 s, refused as too long)."""
+    import featuregraph as fg
+    world = fg.load_world("guarded-corner")
+    tr = fg.simulate(world, ["stop"], seed=0)
+    assert 0.25 <= tr.t[-1] <= 1.0
+    assert set(tr.label) == {"free"}
+    moved = fg.simulate(world, [("down", 0.0), ("stop", 0.4)], seed=0)
+    assert moved.t[-1] > 0.4 and moved["action"][-1] == "stop"
