@@ -122,7 +122,10 @@ def test_interrupt_is_one_line_exit_130_no_output_no_workers(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "featuregraph.compiler.cli", "compile",
                              "gearshift-maze", "-o", str(out), "--workers", "2", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=tmp_path, env=env, start_new_session=True)
+                            cwd=tmp_path, env=env, start_new_session=True,
+                            # a suite run in the background inherits SIGINT ignored
+                            # (POSIX shells do that to background jobs): undo it
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 60
     workers = []
     while time.time() < deadline and len(workers) < 2:
