@@ -31,12 +31,43 @@ import numpy as np
 
 from .kalman import SqrtKalman
 
-__all__ = ["Component", "COMPONENTS", "make_component", "constraint_components"]
+__all__ = ["Component", "COMPONENTS", "make_component", "constraint_components",
+           "complement"]
 
 
 def _rotated(n0, phi):
     c, s = math.cos(phi), math.sin(phi)
     return np.array([c * n0[0] - s * n0[1], s * n0[0] + c * n0[1]])
+
+
+def complement(N, d):
+    """Orthonormal basis of the orthogonal complement of the columns of N."""
+    if N.size == 0:
+        return np.eye(d)
+    k = N.shape[1]
+    if k >= d and d in (2, 3):
+        # square or wider: empty unless the columns are degenerate
+        M = N[:, :d]
+        scale = float(np.prod(np.sqrt(np.einsum("ij,ij->j", M, M))))
+        if scale > 0 and abs(float(np.linalg.det(M))) > 1e-9 * scale:
+            return np.zeros((d, 0))
+    if d == 3 and k == 1:
+        n = N[:, 0] / math.sqrt(float(N[:, 0] @ N[:, 0]))
+        a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        t1 = np.cross(n, a)
+        t1 /= math.sqrt(float(t1 @ t1))
+        return np.column_stack([t1, np.cross(n, t1)])
+    if d == 3 and N.shape[1] == 2:
+        c = np.cross(N[:, 0], N[:, 1])
+        L = float(np.linalg.norm(c))
+        if L > 1e-9:
+            return (c / L)[:, None]
+    if d == 2 and N.shape[1] == 1:
+        n = N[:, 0] / float(np.linalg.norm(N[:, 0]))
+        return np.array([[-n[1]], [n[0]]])
+    Q, R = np.linalg.qr(N, mode="complete")
+    rank = int(np.sum(np.abs(np.diag(R[:min(R.shape)]) if R.ndim == 2 else R) > 1e-9))
+    return Q[:, rank:]
 
 
 class Component:
@@ -88,6 +119,12 @@ class Component:
         """A rotating polygon's contact point (world) and unit tangent at pose
         ``x``: where friction acts (types A and B)."""
         raise NotImplementedError(f"a {self.type!r} component has no contact point")
+
+    def friction_directions(self, x, n) -> np.ndarray:
+        """The directions (columns, pose space) friction can push along at this
+        contact: the tangent plane of its normal ``n`` for a point, disk or
+        sphere (the body translates, so the contact point moves with it)."""
+        return complement(np.asarray(n, float)[:, None], len(n))
 
     def update(self, x):
         """Update with one position; (innovation, variance, log-likelihood in
@@ -238,14 +275,17 @@ class TypeB(Component):
         phi, d, a1, a2 = self.kf.theta
         n = _rotated(self.n0, phi)
         dn = np.array([-n[1], n[0]])
-        th = float(x[2])
+        th = _angle(x)
         st, ct = math.sin(th), math.cos(th)
         val = float(n @ x[:2]) + a1 * st + a2 * ct - d
-        grad_x = np.array([n[0], n[1], a1 * ct - a2 * st])
+        grad_x = np.array([n[0], n[1], a1 * ct - a2 * st])[:len(x)]
         return val, np.array([float(dn @ x[:2]), -1.0, st, ct]), grad_x
 
+    def friction_directions(self, x, n):
+        return _contact_wrench(self, x)
+
     def contact(self, x):
-        th = float(x[2])
+        th = _angle(x)
         ct, st = math.cos(th), math.sin(th)
         phi = float(self.kf.theta[0])
         cp, sp = math.cos(phi), math.sin(phi)
@@ -253,6 +293,19 @@ class TypeB(Component):
         p = self.vertex
         c = (float(x[0]) + ct * p[0] - st * p[1], float(x[1]) + st * p[0] + ct * p[1])
         return c, (-n[1], n[0])
+
+
+def _contact_wrench(comp, x):
+    """A polygon contact's friction direction: its tangent at the contact point
+    with the moment it has about the pose's reference point, ``(t, (c - r) x t)``."""
+    (cx, cy), (tx, ty) = comp.contact(x)
+    rx, ry = cx - float(x[0]), cy - float(x[1])
+    return np.array([[tx], [ty], [rx * ty - ry * tx]])[:len(x)]   # (x, y): no moment
+
+
+def _angle(x) -> float:
+    """A polygon pose's angle: ``x[2]``, or 0 for a translating polygon's (x, y)."""
+    return float(x[2]) if len(x) > 2 else 0.0
 
 
 class TypeA(Component):
@@ -270,17 +323,20 @@ class TypeA(Component):
         return np.asarray(comp["obstacle_vertex"], float).copy()
 
     def residual(self, x):
-        th = float(x[2])
+        th = _angle(x)
         ct, st = math.cos(th), math.sin(th)
         Rm = np.array([ct * self.n0[0] - st * self.n0[1], st * self.n0[0] + ct * self.n0[1]])
         rel = self.kf.theta - x[:2]
         val = float(Rm @ rel) - self.radius
         # d/dtheta of (R m).rel: (X R m).rel
         dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
-        return val, Rm.copy(), np.array([-Rm[0], -Rm[1], dth])
+        return val, Rm.copy(), np.array([-Rm[0], -Rm[1], dth])[:len(x)]
+
+    def friction_directions(self, x, n):
+        return _contact_wrench(self, x)
 
     def contact(self, x):
-        th = float(x[2])
+        th = _angle(x)
         ct, st = math.cos(th), math.sin(th)
         m = self.n0
         nw = (ct * m[0] - st * m[1], st * m[0] + ct * m[1])

@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 from featuregraph.geometry.constraints import type_b_cotangent
 from featuregraph.geometry.errors import ParameterValueError
 
-from .estimators import _complement
+from .components import complement as _complement
 
 __all__ = ["friction_compensate", "scatter_matrix", "frame_log_likelihood",
            "block_log_likelihood", "estimate_frame", "frame_prior_rate", "alignment_deviation",

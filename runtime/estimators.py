@@ -17,11 +17,13 @@ eq. 6.6-6.10; a node's log-likelihood is the sum over its three models).
   fairly.  The contact force: each normal's push is uniform up to the largest
   force a contact may carry, with a Gaussian tail for pulls (the constraint is
   unilateral; the uniform density is an Occam factor per constraint, so an
-  untouched extra constraint never fits as well as the truth); tangentially a
-  fixed node's static friction is uniform within the friction cone, a sliding
-  node's component along the (tangential) velocity is sliding friction,
-  uniform up to the cone, and the rest is a zero-mean residual (eq. 8.29's
-  compensation); in free space the whole force is noise.
+  untouched extra constraint never fits as well as the truth); tangentially
+  one Coulomb model for every contact: each contact's friction lies in its own
+  tangent directions within ``mu`` times its push - anywhere in that disk
+  (segment in the plane) where the contact point sticks, against its motion
+  where it slides (eq. 8.29's compensation) - and the force is uniform on the
+  sum of the contacts' sets, the rest a zero-mean residual; in free space the
+  whole force is noise.
 * **Velocity** (§9.1.1): *fixed* is ``N(0, sigma_v^2 I)`` with ``sigma_v`` from the
   sensor and the conditioning filter; *moving* is uniform on ``|v_i| <= v_max``.
 * **High frequency** (§7.1): per force channel, an AR(p)-with-mean filter of the
@@ -42,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .components import constraint_components, make_component
+from .components import complement as _complement, constraint_components, make_component
 from .kalman import LOG_2PI, ARFilter, TrendFilter
 
 __all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "theta_excess",
@@ -51,10 +53,6 @@ __all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "theta_exces
 
 #: Noise allowance (in force-noise units) added to the friction cone's radius.
 FRICTION_MARGIN = 3.0
-
-#: Conditioned samples a moving node keeps its last sliding direction while the
-#: measured speed is within the noise (0.1 s at 250 Hz).
-FRICTION_HOLD = 25
 
 #: Prior standard deviation of the high-frequency models' mean and AR
 #: coefficients where the graph's model gives none (its ``mean_std``).
@@ -121,9 +119,8 @@ class NodeEstimator:
 
     __slots__ = ("node_id", "dims", "noise", "components", "null", "fixed", "hf",
                  "hf_kind", "ncons", "_vvar", "use_constraint", "use_velocity",
-                 "stop_llr", "_fsig", "_vmax", "_lam_max", "_last_u", "_u_age",
-                 "_log_vvar", "_iso", "_inv_vvar", "_log_box", "_fref", "_theta_iv",
-                 "_polygon")
+                 "stop_llr", "_fsig", "_vmax", "_lam_max", "_log_vvar", "_inv_vvar",
+                 "_log_box", "_theta_iv")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -161,14 +158,7 @@ class NodeEstimator:
         self._log_vvar = float(np.sum(np.log(self._vvar)))
         self._inv_vvar = 1.0 / self._vvar
         self._log_box = -float(np.sum(np.log(2.0 * self._vmax)))
-        self._iso = bool(np.all(self._fsig == self._fsig[0]))
-        ntr = 3 if dims == 3 else 2
-        self._fref = float(np.sqrt(np.mean(self._fsig[:ntr] ** 2)))
         self.stop_llr = 0.0
-        self._last_u, self._u_age = None, 0
-        # a rotating polygon's friction acts at its contact points (types A, B)
-        self._polygon = bool(self.components) and all(c.kind in ("A", "B")
-                                                      for c in self.components)
         # a rotating polygon's contact exists only on its manifold's theta-intervals
         ivs = next((c.get("theta_intervals") for c in constraint_components(cm)
                     if c.get("theta_intervals")), None)
@@ -213,8 +203,7 @@ class NodeEstimator:
         # unilateral constraint), the tangential part zero up to friction
         d = self.dims
         if self.use_constraint:
-            l_f, q = self._force_terms(f, v if has_v else None, normals,
-                                       x if self._polygon else None)
+            l_f, q = self._force_terms(f, v if has_v else None, normals, x)
             ll += l_f
             z += q[0]
             m += q[1]
@@ -258,26 +247,19 @@ class NodeEstimator:
 
     def _force_terms(self, f, v, normals, x=None):
         """Log-likelihood of the force (scaled by its noise) and its innovation
-        energy and degrees of freedom.
+        energy and degrees of freedom: eq. 8.10-8.11's scaled residuals under
+        Coulomb's law, one model for every contact.
 
         * free space: every component is noise, ``N(0, 1)``;
-        * along each contact normal: the push ``lambda`` is uniform on
+        * along each contact normal: the push ``lambda_i`` is uniform on
           ``[0, L]`` (``L = force_max / sigma_f``), with a Gaussian tail below 0
           (a contact cannot pull) - an Occam factor ``-log L`` per constraint,
           so a hypothesis with an extra, untouched constraint no longer fits as
           well as the truth;
-        * tangentially, at rest: static friction, uniform in ``[-b, b]`` per
-          direction with ``b = mu * push + FRICTION_MARGIN`` (Coulomb's cone for
-          the measured normal push; tails outside); sliding faster than the
-          friction speed: the component along the velocity is friction, uniform
-          in ``[-b, 0]``
-          (eq. 8.29's compensation with the cone's bound), the rest noise; the
-          direction is held for :data:`FRICTION_HOLD` samples while the speed
-          dips into the noise; slower for longer: the whole tangential force is
-          noise.
-
-        A rotating polygon (``x``, the pose, given) has its friction at the
-        contact points instead: see :meth:`_polygon_friction`.
+        * tangentially (:meth:`_friction`): each contact carries friction in its
+          own tangent directions, bounded by Coulomb's ``mu lambda_i`` - a disk
+          (a segment in the plane) where the contact point sticks, the half
+          against its motion where it slides.
         """
         d = self.dims
         sig = self._fsig
@@ -286,138 +268,92 @@ class NodeEstimator:
             q = float(fs @ fs)
             return -0.5 * (d * LOG_2PI + q), (q, d)
         F = self._lam_max
-        mu = self.noise.friction
         ll = 0.0
-        push = 0.0                       # the normals' total push (physical units)
         # a push lambda along the (physical) normal n is lambda * n / sigma here
         Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
         k = Ns.shape[1]
-        scale = np.sqrt(np.einsum("ij,ij->j", Ns, Ns)) if k else np.zeros(0)
-        Lk = F * scale                     # each push's range in noise units
+        pushes = np.zeros(k)
         if k and F > 0:
-            if k == 1:
-                # the common case without arrays
-                sc = float(scale[0])
-                lam1 = float(Ns[:, 0] @ fs) / sc                          # noise units
-                L1 = F * sc
-                ll += -math.log(L1) - 0.5 * min(lam1, 0.0) ** 2 - \
-                    0.5 * max(lam1 - L1, 0.0) ** 2
-                push = max(lam1, 0.0) / sc                               # physical
-                pushes = (push,)
-            elif k <= d:
+            scale = np.sqrt(np.einsum("ij,ij->j", Ns, Ns))
+            Lk = F * scale                 # each push's range in noise units
+            if k <= d:
                 try:
                     lam = np.linalg.solve(Ns.T @ Ns, Ns.T @ fs) * scale
                 except np.linalg.LinAlgError:
                     lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
                 ll += float(np.sum(-np.log(Lk) - 0.5 * np.minimum(lam, 0.0) ** 2 -
                                    0.5 * np.maximum(lam - Lk, 0.0) ** 2))
-                pushes = np.maximum(lam, 0.0) / scale
-                push = float(np.sum(pushes))
+                pushes = np.maximum(lam, 0.0) / scale                 # physical
             else:
                 ll -= float(np.sum(np.log(Lk)))
         if self.ncons >= d or k >= d:
             return ll, (0.0, 0)
         T = _complement(Ns, d) if k else np.eye(d)
-        if x is not None and k and mu > 0 and F > 0:
-            l_t, q = self._polygon_friction(fs, T, pushes, x, v)
-            return ll + l_t, q
-        # Coulomb's cone in noise units: mu times the measured push, plus the noise
-        muL = mu * push / self._fref + FRICTION_MARGIN
-        # the sliding direction: the velocity's tangential part (its normal part
-        # is noise, and would mix the normal push into the friction component)
-        u = None
-        if v is not None:
-            if self._iso or not k:
-                Tp = T                    # the same tangent space in both units
-            else:
-                N = np.array(normals).T
-                Tp = _complement(N, d)
-            vt = Tp @ (Tp.T @ v)
-            speed = math.sqrt(float(vt @ vt))
-            if speed > self.noise.friction_speed:
-                # friction opposes the motion: its direction in noise units
-                us = T @ (T.T @ (vt / sig))
-                nu_ = math.sqrt(float(us @ us))
-                if nu_ > 0:
-                    u = us / nu_
-                    self._last_u, self._u_age = u, 0
-            elif self._last_u is not None and self._u_age < FRICTION_HOLD:
-                # a speed dipping into the noise for a sample or two keeps the
-                # sliding direction (a body that really stopped is caught by the
-                # stop test)
-                u = self._last_u
-                self._u_age += 1
-        if self.fixed:
-            if mu > 0 and F > 0:
-                r = T.T @ fs
-                ll += float(np.sum(-math.log(2.0 * muL) -
-                                   0.5 * np.maximum(np.abs(r) - muL, 0.0) ** 2))
-            return ll, (0.0, 0)
-        if u is not None:
-            fric = float(fs @ u)
-            if mu > 0 and F > 0:
-                ll += -math.log(muL) - 0.5 * max(fric, 0.0) ** 2 - \
-                    0.5 * max(-fric - muL, 0.0) ** 2
-            T = _complement(np.column_stack([Ns, u]) if k else u[:, None], d)
-        if not T.shape[1]:
-            return ll, (0.0, 0)
-        r = T.T @ fs
-        q = float(r @ r)
-        return ll - 0.5 * (T.shape[1] * LOG_2PI + q), (q, T.shape[1])
+        l_t, q = self._friction(fs, T, pushes, normals, x, v)
+        return ll + l_t, q
 
-    def _polygon_friction(self, fs, T, pushes, x, v):
-        """The tangential force of a rotating polygon in contact (noise units).
+    def _friction(self, fs, T, pushes, normals, x, v):
+        """The tangential force in contact (noise units): Coulomb's law per contact.
 
-        Each contact ``i`` can carry friction only along its own tangent
-        ``t_i`` at its contact point ``c_i``: the wrench ``beta_i (t_i,
-        (c_i - r) x t_i)`` with ``|beta_i| <= mu lambda_i`` (Coulomb's cone for
-        its measured push ``lambda_i``).  Projected on the tangent space ``T``
-        of the normals, these give an interval per contact - symmetric when the
-        contact point is at rest (a fixed node, or a body that turns about the
-        contact), one-sided against the contact point's sliding velocity
-        ``v + omega x (c_i - r)`` when it slides faster than the friction
-        speed.  Along the friction direction (one contact: ``T`` is 2-D) or
-        along ``T`` (two contacts: 1-D) the force is uniform on the sum of the
-        intervals (widened by :data:`FRICTION_MARGIN`, Gaussian tails); the
-        rest of ``T`` is noise.  Friction about the pose's reference point
-        alone - what the Cartesian rule would give - would be wrong for a body
-        pivoting on a corner: its contact point barely slides.
+        Contact ``i`` can carry friction ``W_i beta`` along its own tangent
+        directions ``W_i`` (the wrench of its tangent at its contact point: a
+        point, disk or sphere's tangent plane, a polygon vertex's edge
+        direction with the moment about the pose's reference point) with
+        ``|beta| <= b_i = mu lambda_i`` for its measured push ``lambda_i``:
+        anywhere in that ball where the contact point sticks (a fixed node, or
+        a contact point slower than the friction speed: its sliding direction
+        is in the noise), and ``beta = -s b`` for ``s`` in ``[0, 1]`` against
+        its sliding direction otherwise.  Projected on the tangent space ``T``
+        of the normals, the sets add: on a one-dimensional ``T`` each is an
+        interval and the force is uniform on their sum; with one contact and a
+        two-dimensional ``T`` the set is a disk (sticking, uniform on it) or a
+        segment (sliding: uniform along it, the rest of ``T`` noise).  Each
+        bound is widened by :data:`FRICTION_MARGIN` noise units, with unit
+        Gaussian tails outside.
         """
         sig = self._fsig
         mu = self.noise.friction
         r = T.T @ fs
         m = T.shape[1]
-        lo, hi, dirs = 0.0, 0.0, []
-        for comp, lam in zip(self.components, pushes):
-            (cx, cy), (tx, ty) = comp.contact(x)
-            rx, ry = cx - float(x[0]), cy - float(x[1])
-            w = np.array([tx, ty, rx * ty - ry * tx]) / sig
-            a = T.T @ w
+        sets = []
+        for comp, n, lam in zip(self.components, normals, pushes):
+            W = comp.friction_directions(x, n)
+            A = T.T @ (W / sig[:, None])
             b = mu * float(lam)
-            slide = 0.0
+            slide = None
             if v is not None and not self.fixed:
-                s = (float(v[0]) - float(v[2]) * ry) * tx + (float(v[1]) + float(v[2]) * rx) * ty
-                if abs(s) > self.noise.friction_speed:
-                    slide = math.copysign(1.0, s)
-            dirs.append((a, b, slide))
-        if m == 2:
-            # one contact: friction along its projected wrench, noise across it
-            a, b, slide = dirs[0]
-            na = float(np.linalg.norm(a))
+                s = W.T @ v
+                speed = math.sqrt(float(s @ s))
+                if speed > self.noise.friction_speed:
+                    slide = s / speed
+            sets.append((A, b, slide))
+        if m == 1:
+            lo = hi = 0.0
+            for A, b, slide in sets:
+                a = A[0]
+                if slide is None:
+                    l_, h_ = _friction_interval(b * math.sqrt(float(a @ a)), 0.0)
+                else:
+                    l_, h_ = _friction_interval(b * float(a @ slide), 1.0)
+                lo, hi = lo + min(l_, h_), hi + max(l_, h_)
+            return _uniform_ll(float(r[0]), lo, hi), (0.0, 0)
+        (A, b, slide), = sets                    # m == 2: one contact
+        if A.shape[1] == 1 or slide is not None:
+            a = A[:, 0] if slide is None else A @ slide
+            na = math.sqrt(float(a @ a))
             if na <= 1e-12:
                 q = float(r @ r)
-                return -0.5 * (2 * LOG_2PI + q), (q, 2)
+                return -0.5 * (m * LOG_2PI + q), (q, m)
             u = a / na
             ra = float(u @ r)
             ro = r - ra * u
             q = float(ro @ ro)
-            lo, hi = _friction_interval(b * na, slide)
+            lo, hi = _friction_interval(b * na, 0.0 if slide is None else 1.0)
             return _uniform_ll(ra, lo, hi) - 0.5 * (LOG_2PI + q), (q, 1)
-        # two contacts: the one tangent direction carries every contact's friction
-        for a, b, slide in dirs:
-            l_, h_ = _friction_interval(b * float(a[0]), slide)
-            lo, hi = lo + min(l_, h_), hi + max(l_, h_)
-        return _uniform_ll(float(r[0]), lo, hi), (0.0, 0)
+        # sticking on a tangent plane: uniform on the disk of friction
+        R = b * math.sqrt(abs(float(np.linalg.det(A)))) + FRICTION_MARGIN
+        out = max(math.sqrt(float(r @ r)) - R, 0.0)
+        return -math.log(math.pi * R * R) - 0.5 * out * out, (0.0, 0)
 
     def parameters(self):
         """The current estimates of the contact geometry (per component)."""
@@ -482,33 +418,3 @@ def theta_excess(theta, intervals):
             return 0.0
         best = min(best, off - w, two_pi - off)
     return best
-
-
-def _complement(N, d):
-    """Orthonormal basis of the orthogonal complement of the columns of N."""
-    if N.size == 0:
-        return np.eye(d)
-    k = N.shape[1]
-    if k >= d and d in (2, 3):
-        # square or wider: empty unless the columns are degenerate
-        M = N[:, :d]
-        scale = float(np.prod(np.sqrt(np.einsum("ij,ij->j", M, M))))
-        if scale > 0 and abs(float(np.linalg.det(M))) > 1e-9 * scale:
-            return np.zeros((d, 0))
-    if d == 3 and k == 1:
-        n = N[:, 0] / math.sqrt(float(N[:, 0] @ N[:, 0]))
-        a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        t1 = np.cross(n, a)
-        t1 /= math.sqrt(float(t1 @ t1))
-        return np.column_stack([t1, np.cross(n, t1)])
-    if d == 3 and N.shape[1] == 2:
-        c = np.cross(N[:, 0], N[:, 1])
-        L = float(np.linalg.norm(c))
-        if L > 1e-9:
-            return (c / L)[:, None]
-    if d == 2 and N.shape[1] == 1:
-        n = N[:, 0] / float(np.linalg.norm(N[:, 0]))
-        return np.array([[-n[1]], [n[0]]])
-    Q, R = np.linalg.qr(N, mode="complete")
-    rank = int(np.sum(np.abs(np.diag(R[:min(R.shape)]) if R.ndim == 2 else R) > 1e-9))
-    return Q[:, rank:]

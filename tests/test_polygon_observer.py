@@ -217,3 +217,37 @@ def test_global_reset_scores_every_node_before_pruning():
     assert obs.best() == final
     res = obs.run(tr["t"][i0 + 400:], tr["position"][i0 + 400:], tr["force"][i0 + 400:])
     assert next(iter(res[-1][1])) == final
+
+
+def _translating_triangle():
+    """triangle-block with its rotation turned off: a translating polygon, pose (x, y)."""
+    import json
+    from featuregraph.worlds import bundled_world_path
+    doc = json.loads(bundled_world_path("triangle-block").read_text())
+    doc["moving"]["rotation"] = False
+    for block, key in ((doc["start"], "pose"), (doc["start"], "sigma"),
+                       (doc["controller"], "damping")):
+        block[key] = block[key][:2]
+    for a in doc["actions"]:
+        a["force"] = a["force"][:2]
+    for key in ("force_sigma", "position_sigma"):
+        if isinstance(doc["sensor"][key], list):
+            doc["sensor"][key] = doc["sensor"][key][:2]
+    return doc
+
+
+def test_a_translating_polygon_runs_through_the_observer():
+    """A polygon with "rotation": false (pose x, y): its type A/B components are
+    scored at theta = 0 (they read x[2] and raised IndexError before); the
+    observer ends in the contact the simulation ends in."""
+    import featuregraph as fg
+    world = fg.load_world(_translating_triangle())
+    assert world.kind.name == "planar-polygon"
+    graph = fg.compile_graph(world, rollouts=10, chain=0, backprojection_cells=16)
+    action = list(world.actions)[0]
+    trace = fg.simulate(world, [action], seed=1, graph=graph)
+    probs = fg.Observer(graph, action=action).update(trace.t, trace.position, trace.force)
+    assert abs(sum(probs.values()) - 1.0) < 1e-9
+    assert next(iter(probs)) == trace["label"][-1]
+    report = fg.evaluate(graph, 1, actions=[action], seed=0)
+    assert report["accuracy"] > 0.5, report["accuracy"]
