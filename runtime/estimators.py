@@ -334,8 +334,10 @@ class NodeEstimator:
                 if slide is None:
                     l_, h_ = _friction_interval(b * math.sqrt(float(a @ a)), 0.0)
                 else:
-                    l_, h_ = _friction_interval(b * float(a @ slide), 1.0)
-                lo, hi = lo + min(l_, h_), hi + max(l_, h_)
+                    along = float(a @ slide)
+                    l_, h_ = _friction_interval(b * along, math.copysign(1.0, along)
+                                                if along else 0.0)
+                lo, hi = lo + l_, hi + h_
             return _uniform_ll(float(r[0]), lo, hi), (0.0, 0)
         (A, b, slide), = sets                    # m == 2: one contact
         if A.shape[1] == 1 or slide is not None:
@@ -360,16 +362,17 @@ class NodeEstimator:
         return [comp.estimate() for comp in self.components]
 
 
-def _friction_interval(span, slide):
-    """Friction's range along a direction where the cone reaches ``span`` (signed,
-    noise units): ``[-|span|, |span|]`` at rest, the half against the sliding
-    sign ``slide`` otherwise; widened by the noise allowance."""
-    if slide == 0.0:
-        b = abs(span) + FRICTION_MARGIN
-        return -b, b
-    end = -slide * span
-    return (min(end, 0.0) - (FRICTION_MARGIN if end < 0 else 0.0),
-            max(end, 0.0) + (FRICTION_MARGIN if end > 0 else 0.0))
+def _friction_interval(extent, direction):
+    """Friction's range (noise units) along one direction of ``T``: ``extent`` is
+    how far Coulomb's bound reaches along it (``>= 0``); ``direction`` is 0 for
+    a sticking contact (the range is symmetric) or the sign of the sliding
+    direction's component along it (friction lies on the other side).  The far
+    ends are widened by :data:`FRICTION_MARGIN` (so a contact with no push
+    still has a range as wide as the noise, never an empty one)."""
+    reach = abs(extent) + FRICTION_MARGIN
+    if direction == 0.0:
+        return -reach, reach
+    return (-reach, 0.0) if direction > 0 else (0.0, reach)
 
 
 def _uniform_ll(y, lo, hi):
