@@ -16,7 +16,9 @@ import math
 
 import numpy as np
 
+from featuregraph.projection.sensing import simulate_trace
 from featuregraph.runtime.observer import Observer
+from featuregraph.runtime.signals import Conditioner
 
 __all__ = ["evaluate_graph", "plot_trial", "score_trial", "segments"]
 
@@ -132,7 +134,6 @@ def _summarise(parts):
 def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=False,
                    duration=None, progress=None, observer_options=None):
     """Run the trials; returns (report dict, the first trial's data for a picture)."""
-    from featuregraph.projection.sensing import simulate_trace
     doc = graph.document
     names = list(actions) if actions else list(graph.actions)
     opts = dict(observer_options or {})
@@ -182,7 +183,6 @@ def plot_trial(typical, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from featuregraph.runtime.signals import Conditioner
     action, tr, res = typical
     t = tr["t"]
     fig, axes = plt.subplots(4, 1, figsize=(9, 9), dpi=110, sharex=True)

@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
+from featuregraph.projection.forward import wilson_interval
+
 from .models import (ModelTable, constraint_model, contact_hf_model, hf_models,
                      obstacle_sigma_used, velocity_model)
 
@@ -228,7 +230,6 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
                   "probability": 1.0 / outdeg[a]} for a, b in edges]
     stuck, start_per_action, stopping = {}, {}, {}
     if projection is not None and not coarse:
-        from featuregraph.projection.forward import wilson_interval
         ids = set(index)
         for a in names:
             res = projection(a, ids)

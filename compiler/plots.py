@@ -9,8 +9,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from featuregraph.geometry.cspace import compute_cspace  # noqa: E402
 from featuregraph.geometry.errors import InputError, Problem  # noqa: E402
 from featuregraph.geometry.formats import check_output_path  # noqa: E402
+from featuregraph.geometry.planar import slice_arrangement  # noqa: E402
+from featuregraph.geometry.world import world_from_dict  # noqa: E402
+
+from .graph import model_ids  # noqa: E402
+from .graphview import layered_layout, summary_graph  # noqa: E402
+from .htmlview import write_graph_html  # noqa: E402
 
 __all__ = ["plot_cspace", "plot_graph", "plot_backprojection", "picture_suffixes"]
 
@@ -77,7 +84,6 @@ def plot_cspace(world, path, theta=None):
                                       "slice at")])
     if world.dimension == 3:
         return _plot_cspace_3d(world, path)
-    from featuregraph.geometry.planar import slice_arrangement
     if theta is None:
         theta = float(world.start_pose[2]) if world.rotating else 0.0
     fig, ax = plt.subplots(figsize=(7, 6), dpi=120)
@@ -117,8 +123,6 @@ def plot_cspace(world, path, theta=None):
 def _draw_models(world, ax):
     """Colour each manifold by its constraint model and label it with the model id
     the compiler gives it (like thesis Figs 9.6/9.7)."""
-    from featuregraph.compiler.graph import model_ids
-    from featuregraph.geometry.cspace import compute_cspace
     cs = compute_cspace(world)
     ids = model_ids(world, cs)
     order = sorted(set(ids.values()), key=lambda m: int(m[1:]))
@@ -170,7 +174,6 @@ def _finish_planar(world, ax, fig, path, theta):
 def _plot_cspace_3d(world, path):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    from featuregraph.geometry.cspace import compute_cspace
     cs = compute_cspace(world)
     fig = plt.figure(figsize=(8, 6.5), dpi=120)
     ax = fig.add_subplot(projection="3d")
@@ -268,9 +271,7 @@ def plot_graph(graph, path, action=None):
     """
     import networkx as nx
 
-    from .graphview import layered_layout, summary_graph
     if str(path).lower().endswith(".html"):
-        from .htmlview import write_graph_html
         _check_action(graph, action, "plot_graph")
         return write_graph_html(graph, path, action=action)
     _check_picture(path)
@@ -366,7 +367,6 @@ def plot_backprojection(graph, path, action):
 
     from matplotlib.patches import Polygon as MplPolygon
 
-    from featuregraph.geometry.world import world_from_dict
     world = world_from_dict(graph.document["world"])
     parts = [n for n in graph.document["nodes"] if n.get("action") == action
              and n["velocity"] == "moving" and "partition" in n]

@@ -34,6 +34,7 @@ import math
 import numpy as np
 import shapely
 
+from .constraints import stacked_constraints
 from .manifolds import Manifold, assign_ids
 from .planar import (applicability_intervals, body_features, obstacle_features,
                      polygon_inside, rotation, slice_arrangement)
@@ -468,7 +469,6 @@ def _is_curve_point(j):
 
 def _solve_point(world, contacts, where, tol):
     """Refine a multi-contact point by Gauss-Newton on its constraint functions."""
-    from .constraints import stacked_constraints
     x = np.array(where, float)
     for _ in range(30):
         values, cot, _ = stacked_constraints(world, contacts, x)

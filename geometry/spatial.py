@@ -39,6 +39,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon, box
 
+from .constraints import constraint_for
 from .contacts import Contact
 from .manifolds import Manifold, assign_ids
 from .mesh3d import closest_on_triangles, winding_numbers
@@ -1072,7 +1073,6 @@ def _smooth_neighbours(pa, pb, feats, tol):
 
 def _constraint3(world, feats, contact, X):
     """Value and gradient of a contact's constraint (:class:`SpatialConstraint`)."""
-    from .constraints import constraint_for
     con = constraint_for(world, contact)
     u = con.offset_vector(X) if con.kind != "plane" else None
     if u is not None and np.linalg.norm(u) == 0:

@@ -30,7 +30,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from .errors import Problem, WorldError, format_path
-from .formats import read_json_document
+from .formats import read_json_document, schema_problems
 from .kinds import WorldKind, kind_of, kind_problems
 from .tolerances import (MAX_MAGNITUDE, MAX_RATE_HZ, MIN_POSITIVE, RELATIVE_LENGTH_TOL,
                          RELATIVE_MIN_FEATURE, Tolerances)
@@ -276,7 +276,6 @@ def world_from_dict(doc: dict, file: str = "(world)", folder=None) -> World:
     ------
     WorldError
     """
-    from .formats import schema_problems
     problems = schema_problems(doc, "world", file)
     if problems:
         raise WorldError(problems)
@@ -305,7 +304,6 @@ def world_document_problems(doc, file: str, prefix: str = "") -> list:
     -------
     list of Problem
     """
-    from .formats import schema_problems
     problems = schema_problems(doc, "world", file)
     if not problems:
         checker = _Checker(file, None)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from featuregraph.geometry.constraints import type_b_cotangent
 from featuregraph.geometry.errors import ParameterValueError, Problem, ResourceError
 
 from .damper import sample_rollout
@@ -380,7 +381,6 @@ def polygon_contact_block(rng, contacts, n=100, rotation_limit=0.3, step=1.0,
         ``theta`` (n,), ``twist``, ``wrench`` ((n, 3), measured), ``sigma_twist``,
         ``sigma_wrench`` (the noise levels, 0 without ``snr``).
     """
-    from featuregraph.geometry.constraints import type_b_cotangent
     theta = 0.0
     th, tw, wr, Ys = [], [], [], []
     Kinv = np.array([1.0, 1.0, 1.0 / rotational_stiffness])

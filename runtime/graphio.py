@@ -17,6 +17,7 @@ import networkx as nx
 
 from featuregraph.geometry.errors import FormatError, Problem
 from featuregraph.geometry.formats import dumps_document, read_json_document, save_text
+from featuregraph.geometry.world import world_document_problems
 
 from .components import COMPONENTS
 
@@ -275,7 +276,6 @@ def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
     FormatError
         Every problem found, each with its field path.
     """
-    from featuregraph.geometry.world import world_document_problems
     problems = list(world_document_problems(doc["world"], file, prefix="world."))
     bad = []
     g = FeatureGraph(document=doc)

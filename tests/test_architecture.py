@@ -104,3 +104,29 @@ def test_the_cycle_check_sees_function_level_and_relative_imports(tmp_path):
         ["featuregraph.geometry.a", "featuregraph.geometry.b"]]
     (tmp_path / "geometry" / "b.py").write_text("def f():\n    import math\n")
     assert _cycles(import_graph(tmp_path, ("geometry",))) == []
+
+
+def test_the_runtime_api_runs_without_pymunk_or_the_compiler(tmp_path):
+    """An observer ships without pymunk: with pymunk made unimportable, the
+    top-level runtime names load a graph, read a trace and observe it, and
+    neither the compiler nor the projection is imported."""
+    import subprocess
+    import sys
+    code = (
+        "import sys\n"
+        "sys.modules['pymunk'] = None\n"           # import pymunk now raises ImportError
+        "import numpy as np, featuregraph as fg\n"
+        f"g = fg.load_graph({str(tmp_path / 'g.json')!r})\n"
+        "obs = fg.Observer(g)\n"
+        "t = np.arange(40) / 1000.0\n"
+        "p = obs.update(t, np.tile([-0.02, 0.02], (40, 1)), np.zeros((40, 2)))\n"
+        "assert abs(sum(p.values()) - 1) < 1e-9\n"
+        "bad = [m for m in sys.modules if m.startswith(('featuregraph.compiler',\n"
+        "                                              'featuregraph.projection'))]\n"
+        "assert not bad, bad\n"
+        "print('ok')\n")
+    import featuregraph as fg
+    fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0).save(tmp_path / "g.json")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                       text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
