@@ -30,7 +30,7 @@ import shapely
 from featuregraph.projection.forward import wilson_interval
 
 from .models import (ModelTable, constraint_model, contact_hf_model, hf_models,
-                     obstacle_sigma_used, velocity_model)
+                     observer_limits, obstacle_sigma_used, velocity_model)
 
 __all__ = ["build_graph_document", "model_ids", "GRAPH_FORMAT", "GRAPH_VERSION",
            "compiler_version"]
@@ -282,6 +282,7 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
                      "action_edges": "forward projection" if stopping else
                      "not computed for this world" if projection is None else "none",
                      "stopping": stopping},
+        "observer_limits": observer_limits(world),
         "actions": [{"name": a, "force": [float(v) for v in world.actions[a]]} for a in names],
         "manifolds": [m.to_json() for m in cs.manifolds],
         "adjacency": [list(p) for p in cs.adjacency],

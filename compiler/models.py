@@ -32,7 +32,7 @@ import numpy as np
 from .components import (build_component, canonical as _r, obstacle_centroid,
                          obstacle_sigma_used)
 
-__all__ = ["ModelTable", "constraint_model", "velocity_model", "hf_models",
+__all__ = ["ModelTable", "observer_limits", "constraint_model", "velocity_model", "hf_models",
            "sliding_speed_ratio", "contact_hf_model", "CONTACT_VIBRATION",
            "block_log_energy_var",
            "obstacle_centroid", "obstacle_sigma_used", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR",
@@ -239,3 +239,48 @@ class ModelTable:
             self._by_key[key] = mid
             self.models.append({"id": mid, **model})
         return self._by_key[key]
+
+
+def observer_limits(world) -> dict:
+    """The bounds the observer's models use that come from the world, not the
+    sensor: written into the graph (``observer_limits``) so the runtime never
+    re-derives them from the world's shape.
+
+    * ``speed_max``: the moving velocity model's half-widths per pose
+      coordinate, before the runtime's noise allowance - twice the fastest
+      commanded translation on every translational axis (contacts deflect the
+      motion), and on an angle twice the fastest commanded turn or what that
+      translation turns the body at its rim;
+    * ``command_force_max``: three times the largest commanded translational
+      force (a normal's push ranges up to it plus the noise: impacts ring over
+      the command);
+    * ``friction``: Coulomb's coefficient;
+    * ``theta_interval_var``: for a rotating polygon, the variance (radians^2)
+      of its contacts' theta-interval ends from the obstacles' pose error - the
+      angle directly, the translation through the body's rim; ``None`` for
+      kinds without theta-intervals.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> observer_limits(fg.load_world("point-hole"))["translation_dims"]
+    2
+    """
+    kind = world.kind
+    ntr, d = kind.translation_dims, kind.dof
+    speeds = np.array([np.abs(np.asarray(f, float) / world.damping)
+                       for f in world.actions.values()]).reshape(-1, d)
+    v_tr = 2.0 * float(speeds[:, :ntr].max()) if len(speeds) else 0.0
+    vmax = np.full(d, v_tr)
+    rim = kind.rim(world) or 1.0
+    if d > ntr:
+        vmax[ntr:] = max(2.0 * float(speeds[:, ntr:].max()), v_tr / rim)
+    fmax = max((float(np.linalg.norm(np.asarray(f, float)[:ntr]))
+                for f in world.actions.values()), default=0.0)
+    theta_var = None
+    if kind.rotates:
+        osig = np.asarray(obstacle_sigma_used(world), float)
+        theta_var = float(osig[2] ** 2 + (float(np.max(osig[:2])) / rim) ** 2)
+    return {"translation_dims": ntr, "speed_max": [float(v) for v in vmax],
+            "command_force_max": 3.0 * fmax, "friction": float(world.friction),
+            "theta_interval_var": theta_var}

@@ -48,7 +48,6 @@ from .components import complement as _complement, constraint_components, make_c
 from .kalman import LOG_2PI, ARFilter, TrendFilter
 
 __all__ = ["SensorNoise", "NodeEstimator", "constraint_components", "theta_excess",
-           "theta_interval_sigma",
            "HF_PRIOR_STD"]
 
 #: Noise allowance (in force-noise units) added to the friction cone's radius.
@@ -379,33 +378,6 @@ def _uniform_ll(y, lo, hi):
     """Log-density of ``y`` uniform on ``[lo, hi]`` with unit Gaussian tails."""
     return -math.log(max(hi - lo, 1e-12)) - 0.5 * max(lo - y, 0.0) ** 2 - \
         0.5 * max(y - hi, 0.0) ** 2
-
-
-def theta_interval_sigma(world, position_sigma):
-    """Uncertainty (radians) of a rotating polygon's contact theta-interval ends.
-
-    The ends move with the obstacles' pose: their angle directly, their
-    translation through the body's size (a shift ``dx`` moves a clipping event
-    by about ``dx / rim``, ``rim`` the body's largest vertex distance); the
-    measured angle adds its own (conditioned) noise.  0 for every other body
-    (its manifolds have no theta-intervals).
-
-    Parameters
-    ----------
-    world : dict
-        The world document (a graph's ``world``).
-    position_sigma : float or (3,) array
-        The conditioned position noise (the angle's is the third).
-    """
-    moving = world.get("moving", {})
-    if moving.get("shape") != "polygon" or not moving.get("rotation"):
-        return 0.0
-    osig = np.asarray(world.get("obstacle_sigma") or [0.0, 0.0, 0.0], float)
-    verts = np.asarray(moving.get("vertices", [[1.0, 0.0]]), float)
-    rim = float(np.max(np.linalg.norm(verts, axis=1))) or 1.0
-    ps = np.broadcast_to(np.asarray(position_sigma, float), (3,))
-    var = osig[2] ** 2 + (float(np.max(osig[:2])) / rim) ** 2 + float(ps[2]) ** 2
-    return math.sqrt(var) if var > 0 else 1e-9
 
 
 def theta_excess(theta, intervals):

@@ -17,6 +17,7 @@ import networkx as nx
 
 from featuregraph.geometry.errors import FormatError, Problem
 from featuregraph.geometry.formats import dumps_document, read_json_document, save_text
+from featuregraph.geometry.kinds import kind_of
 from featuregraph.geometry.world import world_document_problems
 
 from .components import COMPONENTS
@@ -262,6 +263,22 @@ def _start_problems(doc, node_ids, actions):
     return out
 
 
+def _limits_problems(doc):
+    """``observer_limits`` sized for the embedded world's pose."""
+    lim = doc.get("observer_limits")
+    if lim is None:
+        return []
+    kind = kind_of(doc["world"])
+    out = []
+    if len(lim["speed_max"]) != kind.dof:
+        out.append(("observer_limits.speed_max", f"needs {kind.dof} numbers "
+                    f"({', '.join(kind.position_columns)}), has {len(lim['speed_max'])}"))
+    if lim["translation_dims"] != kind.translation_dims:
+        out.append(("observer_limits.translation_dims", f"the world's body translates in "
+                    f"{kind.translation_dims} dimensions, not {lim['translation_dims']}"))
+    return out
+
+
 def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
     """Build a :class:`FeatureGraph` from a parsed, schema-valid document.
 
@@ -308,6 +325,8 @@ def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
         g.edges.append(Edge(e["source"], e["target"], e["kind"], e["action"],
                             int(e["count"]), float(e["probability"])))
     bad += _start_problems(doc, g.nodes, g.actions)
+    if not problems:
+        bad += _limits_problems(doc)
     for a, per in (doc.get("stuck") or {}).items():
         for nid in per if isinstance(per, dict) else ():
             if nid not in g.nodes:

@@ -41,11 +41,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from featuregraph.geometry.errors import ParameterValueError
+from featuregraph.geometry.errors import FormatError, ParameterValueError, Problem
 from featuregraph.geometry.world import trace_columns
 
 from .changedetect import PageHinkley, VarianceChangeDetector
-from .estimators import NodeEstimator, SensorNoise, theta_interval_sigma
+from .estimators import NodeEstimator, SensorNoise
 from .signals import Conditioner
 
 __all__ = ["Observer", "Path"]
@@ -88,6 +88,32 @@ class Path:
             if idx < k - 1:
                 break
         return self.ll_start
+
+
+def _sensor_noise(graph, nz) -> SensorNoise:
+    """The estimators' noise and bounds: the conditioned sensor noise ``nz`` with
+    the graph's ``observer_limits`` (what the compiler derived from the world:
+    speeds, the largest command, friction, theta-interval uncertainty) widened
+    by that noise."""
+    limits = graph.document.get("observer_limits")
+    if limits is None:
+        raise FormatError([Problem(str(graph.path or "(graph)"), "observer_limits",
+                                   "missing: the graph was compiled by a featuregraph "
+                                   "before 0.2, whose observer derived its bounds from the "
+                                   "world; recompile it")])
+    ntr = int(limits["translation_dims"])
+    vmax = np.asarray(limits["speed_max"], float) + 5.0 * nz["velocity"]
+    force_max = float(limits["command_force_max"]) + 5.0 * float(np.max(nz["force"][:ntr]))
+    theta_var = limits.get("theta_interval_var")
+    theta_sigma = 0.0
+    if theta_var is not None:
+        ps = np.broadcast_to(np.asarray(nz["position"], float), (len(vmax),))
+        var = float(theta_var) + float(ps[ntr]) ** 2
+        theta_sigma = math.sqrt(var) if var > 0 else 1e-9
+    return SensorNoise(nz["position"], nz["force"], nz["velocity"], vmax,
+                       friction_speed=3.0 * float(np.sqrt(np.mean(nz["velocity"][:ntr] ** 2))),
+                       force_max=force_max, friction=float(limits["friction"]),
+                       theta_sigma=theta_sigma)
 
 
 class Observer:
@@ -161,32 +187,7 @@ class Observer:
         psig = np.broadcast_to(np.asarray(sensor["position_sigma"], float), (d,)).copy()
         self.conditioner = Conditioner(sensor["rate_hz"], d, float(np.sqrt(np.mean(fsig ** 2))))
         nz = self.conditioner.noise(psig, fsig)
-        damping = np.asarray(self.world["controller"]["damping"], float)
-        speeds = np.array([np.abs(np.asarray(a["force"], float) / damping)
-                           for a in self.world["actions"]]).reshape(-1, d)
-        ntr = 3 if self.world.get("dimension") == 3 else 2
-        # moving: uniform up to twice the fastest commanded translation on every
-        # translational axis (contacts deflect the motion), and for a rotating
-        # polygon up to twice the fastest commanded turn or what that translation
-        # turns the body at its rim
-        v_tr = 2.0 * float(speeds[:, :ntr].max()) if len(speeds) else 0.0
-        vmax = np.full(d, v_tr)
-        if d > ntr:
-            verts = np.asarray(self.world["moving"].get("vertices", [[1.0, 0.0]]), float)
-            rim = float(np.max(np.linalg.norm(verts, axis=1))) or 1.0
-            vmax[ntr:] = max(2.0 * float(speeds[:, ntr:].max()), v_tr / rim)
-        vmax = vmax + 5.0 * nz["velocity"]
-        fmax = max((float(np.linalg.norm(np.asarray(a["force"], float)[:ntr]))
-                    for a in self.world["actions"]), default=0.0)
-        fr = self.world.get("friction", 0.0)
-        fr = max(fr.values()) if isinstance(fr, dict) else float(fr)
-        # a normal's push: up to three times the largest command (impacts ring over it)
-        self.noise = SensorNoise(nz["position"], nz["force"], nz["velocity"], vmax,
-                                 friction_speed=3.0 * float(np.sqrt(np.mean(
-                                     nz["velocity"][:ntr] ** 2))),
-                                 force_max=3.0 * fmax + 5.0 * float(np.max(nz["force"][:ntr])),
-                                 friction=fr,
-                                 theta_sigma=theta_interval_sigma(self.world, nz["position"]))
+        self.noise = _sensor_noise(graph, nz)
         self.nodes = {n["id"]: n for n in doc["nodes"]}
         self.models = graph.models
         self._succ = {}

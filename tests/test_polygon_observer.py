@@ -8,7 +8,7 @@ import pytest
 import shapely
 
 from featuregraph.runtime.estimators import (FRICTION_MARGIN, NodeEstimator, SensorNoise,
-                                             theta_excess, theta_interval_sigma)
+                                             theta_excess)
 
 
 def _circle_distance(theta, intervals, n=200001):
@@ -37,14 +37,24 @@ def test_theta_excess_is_the_distance_on_the_circle(seed):
     assert theta_excess(0.0, wrap) == pytest.approx(3.0)
 
 
-def test_theta_interval_sigma_from_the_world():
-    world = {"moving": {"shape": "polygon", "rotation": True,
-                        "vertices": [[-0.01, 0.0], [0.01, 0.0], [0.01, 0.04], [-0.01, 0.04]]},
-             "obstacle_sigma": [1e-4, 1e-4, 1e-3]}
-    rim = math.hypot(0.01, 0.04)
-    assert theta_interval_sigma(world, [1e-5, 1e-5, 5e-5]) == pytest.approx(
-        math.sqrt(1e-6 + (1e-4 / rim) ** 2 + 25e-10))
-    assert theta_interval_sigma({"moving": {"shape": "disk"}}, 1e-5) == 0.0
+def test_theta_interval_uncertainty_from_the_world():
+    """The graph's observer_limits carry a rotating polygon's theta-interval
+    variance - the obstacle angle's plus its shift through the body's rim - and
+    the observer adds its conditioned angle noise; a disk has none."""
+    import featuregraph as fg
+    from featuregraph.compiler.models import observer_limits
+    from featuregraph.runtime.observer import _sensor_noise
+    world = fg.load_world("peg-in-hole")
+    osig = world.obstacle_sigma
+    rim = max(math.hypot(*v) for v in world.moving.vertices)
+    lim = observer_limits(world)
+    assert lim["theta_interval_var"] == pytest.approx(osig[2] ** 2 + (max(osig[:2]) / rim) ** 2)
+    graph = fg.compile_graph(world, rollouts=0)
+    nz = {"position": np.array([1e-5, 1e-5, 5e-5]), "force": np.full(3, 0.01),
+          "velocity": np.full(3, 1e-3)}
+    assert _sensor_noise(graph, nz).theta_sigma == pytest.approx(
+        math.sqrt(lim["theta_interval_var"] + 25e-10))
+    assert observer_limits(fg.load_world("gearshift-maze"))["theta_interval_var"] is None
 
 
 def _a_contact_node(theta_intervals):
