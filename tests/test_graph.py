@@ -302,3 +302,24 @@ def test_branching_factor_as_the_contract_defines_it():
     assert st["branching"]["per_action"][a] == {"mean": pytest.approx(3 / n), "max": 2,
                                                 "histogram": {"0": n - 2, "1": 1, "2": 1}}
     assert st["most_branching"][0] == {"node": "free#1|m", "targets": 2}
+
+
+def test_a_graph_without_observer_limits_is_refused_by_the_observer(tmp_path, capsys):
+    """Graphs compiled before the compiler wrote observer_limits still load and
+    inspect, but observing one says to recompile it (exit 2, no output file)."""
+    import featuregraph as fg
+    from featuregraph.geometry.formats import dumps_document
+    graph = fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0)
+    doc = graph.to_dict()
+    doc.pop("observer_limits")
+    old = tmp_path / "old.graph.json"
+    old.write_text(dumps_document(doc))
+    trace = fg.simulate("point-hole", ["down"], seed=0, duration=0.1)
+    trace.save(tmp_path / "t.csv")
+    assert main(["inspect", str(old), "--json"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "o.csv"
+    assert main(["observe", str(old), str(tmp_path / "t.csv"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "observer_limits" in err and "recompile" in err
+    assert not out.exists()
