@@ -12,8 +12,6 @@ final-node correctness, and optionally the same for a *context-free* observer
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from featuregraph.projection.sensing import simulate_trace

@@ -15,7 +15,18 @@ import numpy as np
 
 from ..cones import cone_direction
 
-__all__ = ["WorldKind"]
+__all__ = ["WorldKind", "round_body_problems"]
+
+
+def round_body_problems(doc: dict) -> list:
+    """Fields a point, disk or sphere body must not have: a polygon's
+    ``vertices`` and ``rotation``, and a point's ``radius``."""
+    mv = doc["moving"]
+    out = [(["moving", k], f"only a polygon body has {k!r}")
+           for k in ("vertices", "rotation") if k in mv]
+    if mv["shape"] == "point" and "radius" in mv:
+        out.append((["moving", "radius"], "a point has no radius"))
+    return out
 
 
 class WorldKind:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from ..constraints import planar_constraint
 from ..planar import planar_cspace, point_disk_inside, signed_distance_2d
-from .base import WorldKind
+from .base import WorldKind, round_body_problems
 
 __all__ = ["PlanarPointDisk"]
 
@@ -42,12 +42,7 @@ class PlanarPointDisk(WorldKind):
 
     @classmethod
     def moving_problems(cls, doc):
-        mv = doc["moving"]
-        out = [(["moving", k], f"only a polygon body has {k!r}")
-               for k in ("vertices", "rotation") if k in mv]
-        if mv["shape"] == "point" and "radius" in mv:
-            out.append((["moving", "radius"], "a point has no radius"))
-        return out
+        return round_body_problems(doc)
 
     def component_type(self, world, contact):
         if contact.type == "edge":

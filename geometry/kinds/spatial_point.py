@@ -13,7 +13,7 @@ import numpy as np
 from ..cones import cone_direction_3d
 from ..constraints import spatial_constraint
 from ..spatial import spatial_cspace
-from .base import WorldKind
+from .base import WorldKind, round_body_problems
 
 __all__ = ["SpatialPointSphere"]
 
@@ -34,12 +34,7 @@ class SpatialPointSphere(WorldKind):
 
     @classmethod
     def moving_problems(cls, doc):
-        mv = doc["moving"]
-        out = [(["moving", k], f"only a polygon body has {k!r}")
-               for k in ("vertices", "rotation") if k in mv]
-        if mv["shape"] == "point" and "radius" in mv:
-            out.append((["moving", "radius"], "a point has no radius"))
-        return out
+        return round_body_problems(doc)
 
     def command_in_cone(self, force, half_angle_deg, rng):
         """Uniform over the cone's spherical cap (two draws of ``rng``)."""
