@@ -29,8 +29,8 @@ import shapely
 
 from featuregraph.projection.forward import wilson_interval
 
-from .models import (ModelTable, constraint_model, contact_hf_model, hf_models,
-                     observer_limits, obstacle_sigma_used, velocity_model)
+from .models import (ConstraintBuilder, HFBuilder, ModelTable, VelocityBuilder,
+                     observer_limits, obstacle_sigma_used)
 
 __all__ = ["build_graph_document", "model_ids", "GRAPH_FORMAT", "GRAPH_VERSION",
            "compiler_version"]
@@ -74,17 +74,19 @@ def _initial_distribution(world, cs, seed, samples=2000):
 
 def _model_table(world, cs, curved_pieces=0, actions=None):
     table = ModelTable()
-    defaults = hf_models(world)
-    hf = {k: table.add(v) for k, v in defaults.items()}
-    vel = {k: table.add(velocity_model(world, k)) for k in ("fixed", "moving")}
-    cmodel, hf_contact = {}, {}
     forces = [world.actions[a] for a in (world.actions if actions is None else actions)]
+    hf_builder = HFBuilder(world, forces)
+    hf = {k: table.add(v) for k, v in hf_builder.defaults().items()}
+    velocity = VelocityBuilder(world)
+    vel = {k: table.add(velocity.build(k)) for k in velocity.types}
+    constraint = ConstraintBuilder(world, curved_pieces)
+    cmodel, hf_contact = {}, {}
     for m in cs.manifolds:
-        cm = constraint_model(world, m, curved_pieces)
+        cm = constraint.build(m)
         cmodel[m.id] = table.add(cm)
         if m.contacts and m.dimension > 0:
             # a sliding contact's vibration level from its quasi-static sliding speed
-            h = contact_hf_model(world, cm, forces, defaults["moving-contact"])
+            h = hf_builder.for_contact(cm)
             hf_contact[m.id] = table.add(h) if h is not None else hf["moving-contact"]
     hf["contact"] = hf_contact
     return table, hf, vel, cmodel

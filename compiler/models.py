@@ -1,24 +1,28 @@
-"""Measurement models of feature nodes (thesis §5.1, §7.1-7.3, §8.1-8.3, §9.1-9.2).
+"""Measurement models of feature nodes (thesis §5.1, §7.1-7.3, §8.1-8.3, §9.1-9.2):
+one builder class per model kind, the compiler's side of
+:mod:`featuregraph.runtime.models`.
 
 Every node of a feature graph carries three models, each written once in the
-graph file's ``models`` list and referenced by id:
+graph file's ``models`` list (:class:`ModelTable`) and referenced by id:
 
-* a **constraint** model from the C-space geometry: ``null`` in free space;
-  ``linear`` for line and plane contacts (the normals of the active contacts, the
-  nominal frame ``P_N`` of eq. 8.69 - an orthonormal basis of their span - and its
-  complementary tangent basis); ``polygon`` for type A / type B contacts, with the
-  parameters ``(n, a)`` of eq. 8.39 and the contact's theta-intervals; ``curved``
-  for a disk or sphere on a corner, or a sphere on an edge (centre or axis, and
-  radius), optionally approximated by K linear pieces as the thesis did for its
-  maze (§9.2).  Multi-contact manifolds stack one component per contact.  Prior
-  covariances of the parameters are the world's ``obstacle_sigma`` propagated
-  through each parameter's Jacobian with respect to the obstacle's pose (rotation
-  about the obstacle's centroid).
-* a **velocity** model, ``fixed`` or ``moving`` (§9.1.1).
-* a **high-frequency** model (§7.3): ``stationary``, ``moving-free``,
-  ``moving-contact`` or ``impact`` (trailing edge of an impact, linear decay in the
-  log-energy domain), with defaults derived from the world's ``sensor`` block and
-  marked ``"source": "sensor-defaults"`` so calibrated ones can replace them.
+* a **constraint** model (:class:`ConstraintBuilder`) from the C-space
+  geometry: ``null`` in free space; ``contact`` with one component per contact
+  (:mod:`.components`: lines, planes, corners, circles, spheres, cylinders,
+  type A and B), and for line and plane contacts the nominal frame ``P_N`` of
+  eq. 8.69 - an orthonormal basis of their normals' span - with its tangent
+  basis.  Prior covariances of the parameters are the world's
+  ``obstacle_sigma`` propagated through each parameter's Jacobian with respect
+  to the obstacle's pose;
+* a **velocity** model (:class:`VelocityBuilder`), ``fixed`` or ``moving``
+  (§9.1.1);
+* a **high-frequency** model (:class:`HFBuilder`, §7.3): ``stationary``,
+  ``moving-free``, ``moving-contact`` or ``impact`` (trailing edge of an
+  impact, linear decay in the log-energy domain), with defaults derived from
+  the world's ``sensor`` block and marked ``"source": "sensor-defaults"`` so
+  calibrated ones can replace them.
+
+:func:`observer_limits` writes the bounds the observer's models take from the
+world (speeds, the largest command, friction, theta-interval variance).
 """
 
 from __future__ import annotations
@@ -32,8 +36,8 @@ import numpy as np
 from .components import (build_component, canonical as _r, obstacle_centroid,
                          obstacle_sigma_used)
 
-__all__ = ["ModelTable", "observer_limits", "constraint_model", "velocity_model", "hf_models",
-           "sliding_speed_ratio", "contact_hf_model", "CONTACT_VIBRATION",
+__all__ = ["ModelTable", "observer_limits", "ConstraintBuilder", "VelocityBuilder", "HFBuilder",
+           "sliding_speed_ratio", "CONTACT_VIBRATION",
            "block_log_energy_var",
            "obstacle_centroid", "obstacle_sigma_used", "LOG_ABS_NORMAL_MEAN", "LOG_ABS_NORMAL_VAR",
            "STATIONARY_MEAN_STD", "MOVING_MEAN_STD"]
@@ -52,36 +56,63 @@ CONTACT_VIBRATION = 4.0
 #: Samples averaged per block of the log-energy signal (§7.1).
 HF_BLOCK = 8
 
-def constraint_model(world, manifold, curved_pieces=0) -> dict:
-    """The constraint model of a manifold (free space: the null constraint).
+class ConstraintBuilder:
+    """Builds constraint models (§8.1.1): free space the null constraint; a
+    contact manifold one component per contact (:mod:`.components`, chosen by
+    the contact's type), and for line and plane contacts the nominal frame
+    ``P_N`` of eq. 8.69 with its tangent basis.
 
     Parameters
     ----------
     world : World
-    manifold : Manifold
     curved_pieces : int
         When positive, curved planar contacts (a disk on a corner) also carry
         ``linear_pieces``: that many tangent-line models along the arc.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> build = ConstraintBuilder(world).build
+    >>> [build(m)["type"] for m in cs.manifolds[:1]]
+    ['null']
     """
-    dof = world.dof
-    if not manifold.contacts:
-        return {"kind": "constraint", "type": "null", "dof": dof, "constraints": 0}
-    comps = [build_component(world, c, manifold, curved_pieces) for c in manifold.contacts]
-    out = {"kind": "constraint", "type": "contact", "dof": dof,
-           "constraints": len(manifold.contacts), "components": comps}
-    # the nominal constraint frame P_N (eq. 8.69) for line and plane contacts
-    normals = [np.asarray(cp["normal"], float) for cp in comps if cp["type"] in
-               ("line", "plane")]
-    if normals and len(normals) == len(comps) and not world.rotating:
-        N = np.array(normals)
-        u, sv, vt = np.linalg.svd(N)
-        rank = int(np.sum(sv > 1e-9))
-        basis = vt[:rank]
-        tangent = vt[rank:]
-        out["frame"] = {"P_N": _r(_canonical_basis(basis).T.tolist()),
-                        "tangent": _r(_canonical_basis(tangent).T.tolist())
-                        if len(tangent) else []}
-    return out
+
+    kind = "constraint"
+
+    def __init__(self, world, curved_pieces=0):
+        self.world = world
+        self.curved_pieces = int(curved_pieces)
+
+    def build(self, manifold) -> dict:
+        """The constraint model of one manifold."""
+        world = self.world
+        dof = world.dof
+        if not manifold.contacts:
+            return {"kind": "constraint", "type": "null", "dof": dof, "constraints": 0}
+        comps = [build_component(world, c, manifold, self.curved_pieces)
+                 for c in manifold.contacts]
+        out = {"kind": "constraint", "type": "contact", "dof": dof,
+               "constraints": len(manifold.contacts), "components": comps}
+        frame = _nominal_frame(comps, dof)
+        if frame is not None:
+            out["frame"] = frame
+        return out
+
+
+def _nominal_frame(comps, dof):
+    """``P_N`` (eq. 8.69) and its tangent basis when every component is a
+    line or a plane whose normal spans the pose coordinates, else None."""
+    normals = [np.asarray(cp["normal"], float) for cp in comps
+               if cp["type"] in ("line", "plane")]
+    if not normals or len(normals) != len(comps) or len(normals[0]) != dof:
+        return None
+    u, sv, vt = np.linalg.svd(np.array(normals))
+    rank = int(np.sum(sv > 1e-9))
+    basis, tangent = vt[:rank], vt[rank:]
+    return {"P_N": _r(_canonical_basis(basis).T.tolist()),
+            "tangent": _r(_canonical_basis(tangent).T.tolist()) if len(tangent) else []}
 
 
 def _canonical_basis(B):
@@ -94,53 +125,130 @@ def _canonical_basis(B):
     return B
 
 
-def velocity_model(world, kind) -> dict:
-    """Fixed or moving (§9.1.1).  A fixed node's velocity is zero up to the
-    position noise differenced at the sensor rate."""
-    rate = float(world.sensor["rate_hz"])
-    ps = world.sensor["position_sigma"]
-    ps = [float(ps)] * world.dof if not isinstance(ps, list) else [float(v) for v in ps]
-    if kind == "fixed":
+class VelocityBuilder:
+    """Builds the velocity models (§9.1.1), one per ``type``: ``fixed`` (the
+    velocity is zero up to the position noise differenced at the sensor rate,
+    ``velocity_sigma`` per coordinate) and ``moving`` (uniform; its bounds are
+    the graph's ``observer_limits``).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> VelocityBuilder(fg.load_world("point-hole")).build("moving")
+    {'kind': 'velocity', 'type': 'moving'}
+    """
+
+    kind = "velocity"
+    types = ("fixed", "moving")
+
+    def __init__(self, world):
+        self.world = world
+
+    def build(self, type_) -> dict:
+        """The velocity model of one type."""
+        if type_ not in self.types:
+            raise ValueError(f"unknown velocity model type {type_!r}")
+        return getattr(self, "_" + type_)()
+
+    def _fixed(self):
+        rate = float(self.world.sensor["rate_hz"])
+        ps = self.world.sensor["position_sigma"]
+        ps = [float(ps)] * self.world.dof if not isinstance(ps, list) else \
+            [float(v) for v in ps]
         return {"kind": "velocity", "type": "fixed",
                 "velocity_sigma": _r([math.sqrt(2.0) * s * rate for s in ps])}
-    return {"kind": "velocity", "type": "moving"}
+
+    def _moving(self):
+        return {"kind": "velocity", "type": "moving"}
 
 
-def hf_models(world) -> dict:
-    """The four default high-frequency models (§7.3) from the ``sensor`` block.
+class HFBuilder:
+    """Builds the high-frequency models (§7.1, §7.3) from the world's
+    ``sensor`` block: the four defaults (:meth:`defaults`) and each sliding
+    contact's level from its quasi-static sliding speed (:meth:`for_contact`).
 
     The log-energy signal ``y_h = log |y_d|`` of differenced white force noise of
     standard deviation s has mean ``log(sqrt 2 s) + E log|z|``; after averaging
     blocks of 8 its variance is :func:`block_log_energy_var` (neighbouring
-    differences share a sample, so it is larger than ``Var log|z| / 8``).  Motion multiplies the
-    vibration energy: by 2 in free space and 4 in contact (+log 2, +log 4 in the
-    log domain); an impact's trailing edge starts 3 above the stationary level and
-    decays linearly back over 20 ms at the 250 Hz rate of §7.1.
+    differences share a sample, so it is larger than ``Var log|z| / 8``).  Motion
+    multiplies the vibration energy: by 2 in free space and
+    :data:`CONTACT_VIBRATION` in contact; an impact's trailing edge starts 3
+    above the stationary level and decays linearly back over 20 ms at the
+    250 Hz rate of §7.1.  ``mean_std`` is the prior standard deviation of each
+    model's mean (the observer re-estimates it, §7.3): the stationary level is
+    the sensor's own noise, known to :data:`STATIONARY_MEAN_STD`; the motion
+    levels vary with the speed (eq. 4.40) and the surface,
+    :data:`MOVING_MEAN_STD`.
 
-    ``mean_std`` is the prior standard deviation of each model's mean (the
-    observer re-estimates it, §7.3): the stationary level is the sensor's own
-    noise, known to :data:`STATIONARY_MEAN_STD`; the motion levels vary with
-    the speed (eq. 4.40) and the surface, :data:`MOVING_MEAN_STD`.
+    Parameters
+    ----------
+    world : World
+    forces : list of array_like
+        The commanded forces of the graph's actions (for :meth:`for_contact`).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> sorted(HFBuilder(fg.load_world("point-hole")).defaults())
+    ['impact', 'moving-contact', 'moving-free', 'stationary']
     """
-    fs = world.sensor["force_sigma"]
-    fs = float(np.mean(fs)) if isinstance(fs, list) else float(fs)
-    mu0 = math.log(math.sqrt(2.0) * max(fs, 1e-300)) + LOG_ABS_NORMAL_MEAN
-    var = block_log_energy_var()
-    base = {"kind": "hf", "signal": "log-energy", "rate_hz": 250.0, "ar_order": 1,
-            "source": "sensor-defaults"}
-    decay_samples = 0.020 * 250.0
-    return {
-        "stationary": {**base, "type": "stationary", "mean": _r(mu0), "ar": [0.0],
-                       "noise_var": _r(var), "mean_std": STATIONARY_MEAN_STD},
-        "moving-free": {**base, "type": "moving-free", "mean": _r(mu0 + math.log(2.0)),
-                        "ar": [0.0], "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
-        "moving-contact": {**base, "type": "moving-contact",
-                           "mean": _r(mu0 + math.log(CONTACT_VIBRATION)), "ar": [0.0],
-                           "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
-        "impact": {**base, "type": "impact", "model": "linear-decay",
-                   "mean": _r(mu0 + 3.0), "slope": _r(-3.0 / decay_samples),
-                   "duration_s": 0.020, "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
-    }
+
+    kind = "hf"
+    types = ("stationary", "moving-free", "moving-contact", "impact")
+
+    def __init__(self, world, forces=()):
+        self.world = world
+        self.forces = list(forces)
+        fs = world.sensor["force_sigma"]
+        fs = float(np.mean(fs)) if isinstance(fs, list) else float(fs)
+        self._mu0 = math.log(math.sqrt(2.0) * max(fs, 1e-300)) + LOG_ABS_NORMAL_MEAN
+        self._defaults = None
+
+    def defaults(self) -> dict:
+        """Type -> the world's default model of that type."""
+        if self._defaults is None:
+            mu0, var = self._mu0, block_log_energy_var()
+            base = {"kind": "hf", "signal": "log-energy", "rate_hz": 250.0, "ar_order": 1,
+                    "source": "sensor-defaults"}
+            decay_samples = 0.020 * 250.0
+            self._defaults = {
+                "stationary": {**base, "type": "stationary", "mean": _r(mu0), "ar": [0.0],
+                               "noise_var": _r(var), "mean_std": STATIONARY_MEAN_STD},
+                "moving-free": {**base, "type": "moving-free",
+                                "mean": _r(mu0 + math.log(2.0)), "ar": [0.0],
+                                "noise_var": _r(var), "mean_std": MOVING_MEAN_STD},
+                "moving-contact": {**base, "type": "moving-contact",
+                                   "mean": _r(mu0 + math.log(CONTACT_VIBRATION)),
+                                   "ar": [0.0], "noise_var": _r(var),
+                                   "mean_std": MOVING_MEAN_STD},
+                "impact": {**base, "type": "impact", "model": "linear-decay",
+                           "mean": _r(mu0 + 3.0), "slope": _r(-3.0 / decay_samples),
+                           "duration_s": 0.020, "noise_var": _r(var),
+                           "mean_std": MOVING_MEAN_STD},
+            }
+        return self._defaults
+
+    def for_contact(self, cmodel):
+        """The moving-contact model of one node from its sliding speed.
+
+        The level is ``0.5 log(1 + (g^2 - 1) s^2)`` above the stationary one
+        (the vibration's variance grows with the sliding speed squared, eq.
+        4.40; ``g`` is :data:`CONTACT_VIBRATION`, so ``s = 1`` gives the default
+        ``log g``), with ``s`` the mean of :func:`sliding_speed_ratio` over the
+        commands that press on the node's contacts, and everything else from
+        the default moving-contact model.  None when no command does, or the
+        node's contacts are curved or rotating: the node keeps the default.
+        """
+        ratios = [r for r in (sliding_speed_ratio(self.world, cmodel, f)
+                              for f in self.forces) if r is not None]
+        if not ratios:
+            return None
+        s = float(np.mean(ratios))
+        base = self.defaults()["moving-contact"]
+        mu0 = base["mean"] - math.log(CONTACT_VIBRATION)
+        shift = 0.5 * math.log(1.0 + (CONTACT_VIBRATION ** 2 - 1.0) * s * s)
+        return {**base, "mean": _r(mu0 + shift), "source": "quasi-static sliding speed",
+                "sliding_speed_ratio": _r(s, 6)}
 
 
 def sliding_speed_ratio(world, cmodel, force):
@@ -177,30 +285,6 @@ def sliding_speed_ratio(world, cmodel, force):
     v0 = binv * drive
     slow = max(1.0 - float(world.friction) * float(np.sum(lam)) / d, 0.0)
     return float(np.linalg.norm(v0)) * slow / free_speed
-
-
-def contact_hf_model(world, cmodel, forces, default):
-    """The moving-contact high-frequency model of one node from its sliding speed.
-
-    The level is ``0.5 log(1 + (g^2 - 1) s^2)`` above the stationary one (the
-    vibration's variance grows with the sliding speed squared, eq. 4.40; ``g``
-    is :data:`CONTACT_VIBRATION`, so ``s = 1`` gives the default ``log g``),
-    with ``s`` the mean of :func:`sliding_speed_ratio` over the ``forces`` (the
-    graph's actions) that press on the node's contacts, and everything else
-    from ``default`` (the world's moving-contact model of :func:`hf_models`).
-    None when no command does, or the node's contacts are curved or rotating:
-    the node keeps the default.
-    """
-    ratios = [r for r in (sliding_speed_ratio(world, cmodel, f) for f in forces)
-              if r is not None]
-    if not ratios:
-        return None
-    s = float(np.mean(ratios))
-    base = default
-    mu0 = base["mean"] - math.log(CONTACT_VIBRATION)
-    shift = 0.5 * math.log(1.0 + (CONTACT_VIBRATION ** 2 - 1.0) * s * s)
-    return {**base, "mean": _r(mu0 + shift), "source": "quasi-static sliding speed",
-            "sliding_speed_ratio": _r(s, 6)}
 
 
 @lru_cache(maxsize=None)

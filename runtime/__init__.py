@@ -3,8 +3,12 @@
 * :mod:`.graphio` reads graph files, :mod:`.exports` writes them for other tools;
 * :mod:`.signals` conditions raw force and position samples (§7.1);
 * :mod:`.kalman` square-root Kalman filters for the temporal models (App. A.2);
-* :mod:`.estimators` the per-node constraint, velocity and high-frequency
-  estimators;
+* :mod:`.models` the constraint, velocity and high-frequency models, one class
+  per kind (their residuals, likelihoods and graph-file checks);
+* :mod:`.components` the contact components of a constraint model, one class
+  per ``type``;
+* :mod:`.estimators` a node's estimator: one model of each kind;
+* :mod:`.checks` predicates for graph files' values;
 * :mod:`.changedetect` Page-Hinkley change detection (§6.3.1);
 * :mod:`.observer` the beam Viterbi path search (§6.4);
 * :mod:`.traces` trace files and the observer's CSV output.

@@ -20,7 +20,8 @@ from featuregraph.geometry.formats import dumps_document, read_json_document, sa
 from featuregraph.geometry.kinds import kind_of
 from featuregraph.geometry.world import world_document_problems
 
-from .components import COMPONENTS
+from .checks import is_number as _is_number
+from .models import model_problems
 
 __all__ = ["FeatureGraph", "Node", "Edge", "load_graph", "graph_from_document",
            "graph_statistics", "SUPPORTED_VERSIONS"]
@@ -135,96 +136,6 @@ class FeatureGraph:
                 if n.initial_probability > 0}
 
 
-_HF_TYPES = ("stationary", "moving-free", "moving-contact", "impact")
-
-
-def _is_number(v) -> bool:
-    import math
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _vector_problem(v, n):
-    ok = isinstance(v, list) and all(_is_number(x) for x in v)
-    lengths = n if isinstance(n, tuple) else (n,)
-    if not ok or len(v) not in lengths:
-        return f"must be {' or '.join(map(str, lengths))} numbers"
-    return None
-
-
-def _component_problems(comp, where):
-    """What a constraint component lacks for the estimators (eq. 8.33-8.35)."""
-    t = comp.get("type") if isinstance(comp, dict) else None
-    if t not in COMPONENTS:
-        return [(where + ".type", f"unknown constraint component type {t!r} (known: "
-                 f"{', '.join(COMPONENTS)})")]
-    fields = COMPONENTS[t].fields
-    out = []
-    for key, n in fields.items():
-        if key not in comp:
-            out.append((f"{where}.{key}", f"missing (a {t!r} component needs "
-                        f"{', '.join(fields)})"))
-        elif n is None:
-            if not _is_number(comp[key]):
-                out.append((f"{where}.{key}", "must be a finite number"))
-        else:
-            msg = _vector_problem(comp[key], n)
-            if msg:
-                out.append((f"{where}.{key}", msg))
-    if out:
-        return out
-    nparam = COMPONENTS[t].parameter_count(comp)
-    cov = comp.get("prior_cov")
-    if not (isinstance(cov, list) and len(cov) == nparam and
-            all(isinstance(r, list) and len(r) == nparam and all(_is_number(x) for x in r)
-                for r in cov)):
-        out.append((f"{where}.prior_cov", f"must be a {nparam} x {nparam} matrix of finite "
-                    f"numbers (the prior covariance of the {nparam} parameters; a graph "
-                    "compiled before obstacle_sigma defaulted to exact obstacles has null: "
-                    "recompile it)"))
-    elif any(cov[i][i] < 0 for i in range(nparam)):
-        out.append((f"{where}.prior_cov", "has a negative variance on its diagonal"))
-    return out
-
-
-def _model_problems(m, i):
-    """What a model lacks for the runtime's estimators."""
-    where = f"models[{i}]"
-    kind, t = m.get("kind"), m.get("type")
-    out = []
-    if kind == "constraint":
-        if t == "null":
-            return out
-        comps = m.get("components")
-        if not isinstance(comps, list) or not comps:
-            return [(f"{where}.components", f"a {t!r} constraint model needs a non-empty "
-                     "list of components")]
-        for k, c in enumerate(comps):
-            out += _component_problems(c, f"{where}.components[{k}]")
-    elif kind == "velocity":
-        if t == "fixed":
-            msg = _vector_problem(m.get("velocity_sigma"), (2, 3))
-            if msg or any(x <= 0 for x in m["velocity_sigma"]):
-                out.append((f"{where}.velocity_sigma", "a fixed velocity model needs a "
-                            "positive velocity_sigma per coordinate"))
-        elif t != "moving":
-            out.append((f"{where}.type", f"unknown velocity model {t!r} (fixed or moving)"))
-    elif kind == "hf":
-        if t not in _HF_TYPES:
-            out.append((f"{where}.type", f"unknown high-frequency model {t!r} (known: "
-                        f"{', '.join(_HF_TYPES)})"))
-        if not _is_number(m.get("mean")):
-            out.append((f"{where}.mean", "must be a finite number"))
-        nv = m.get("noise_var")
-        if not (_is_number(nv) and nv > 0):
-            out.append((f"{where}.noise_var", "must be a positive number"))
-        p = m.get("ar_order", 0)
-        ar = m.get("ar", [0.0] * p if isinstance(p, int) else [])
-        if not (isinstance(p, int) and p >= 0 and isinstance(ar, list) and len(ar) == p and
-                all(_is_number(x) for x in ar)):
-            out.append((f"{where}.ar", "needs ar_order finite coefficients"))
-    return out
-
-
 def _start_problems(doc, node_ids, actions):
     """pi(0) and the per-action start distributions: known nodes, some mass."""
     out = []
@@ -300,7 +211,7 @@ def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
         if m["id"] in g.models:
             bad.append((f"models[{i}].id", f"duplicate model id {m['id']!r}"))
         g.models[m["id"]] = m
-        bad += _model_problems(m, i)
+        bad += model_problems(m, f"models[{i}]")
     g.actions = [a["name"] for a in doc["actions"]]
     if len(set(g.actions)) != len(g.actions):
         bad.append(("actions", "duplicate action names"))

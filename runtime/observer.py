@@ -113,7 +113,7 @@ def _sensor_noise(graph, nz) -> SensorNoise:
     return SensorNoise(nz["position"], nz["force"], nz["velocity"], vmax,
                        friction_speed=3.0 * float(np.sqrt(np.mean(nz["velocity"][:ntr] ** 2))),
                        force_max=force_max, friction=float(limits["friction"]),
-                       theta_sigma=theta_sigma)
+                       theta_sigma=theta_sigma, angle_index=ntr)
 
 
 class Observer:
@@ -260,7 +260,7 @@ class Observer:
         est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims,
                             self.model_kinds)
         det = VarianceChangeDetector(self.threshold, self.q)
-        stop = None if est.fixed else PageHinkley(self.threshold)
+        stop = None if est.at_rest else PageHinkley(self.threshold)
         return Path(node, start, ll, est, det, start, ll, stopper=stop, stop_base=start)
 
     def _init_paths(self, dist, start, base_ll):

@@ -114,13 +114,14 @@ def test_rollouts_are_deterministic_and_sample_the_world():
 def test_compiler_sliding_speed_is_the_simulated_one(mu, angle):
     """The compiler's quasi-static sliding speed ratio (the moving-contact HF level's
     input) against the pymunk damper sliding on the same wall (0 inside the cone)."""
-    from featuregraph.compiler.models import constraint_model, sliding_speed_ratio
+    from featuregraph.compiler.models import ConstraintBuilder, sliding_speed_ratio
     from featuregraph.geometry.cspace import compute_cspace
     world = wall_world(mu, angle)
     cs = compute_cspace(world)
     top = next(m for m in cs.manifolds if len(m.contacts) == 1 and m.contacts[0].type == "edge"
                and np.allclose(m.contacts[0].normal, [0.0, 1.0]))
-    ratio = sliding_speed_ratio(world, constraint_model(world, top), world.actions["push"])
+    model = ConstraintBuilder(world).build(top)
+    ratio = sliding_speed_ratio(world, model, world.actions["push"])
     sim = DamperSimulation(world, nominal_sample(world, "push"), dt=1e-3)
     out = sim.run(0.3)
     P = out["poses"]
@@ -129,7 +130,8 @@ def test_compiler_sliding_speed_is_the_simulated_one(mu, angle):
     assert ratio == pytest.approx(abs(v) / (0.2 / B), abs=1e-9)
     # pulled off the wall, the contact is not held: no ratio
     away = wall_world(mu, -30)
-    assert sliding_speed_ratio(away, constraint_model(away, top), away.actions["push"]) is None
+    held = ConstraintBuilder(away).build(top)
+    assert sliding_speed_ratio(away, held, away.actions["push"]) is None
 
 
 def test_sliding_speed_along_an_edge_of_two_planes():

@@ -15,7 +15,7 @@ from geometry_checks import world_doc
 
 from featuregraph.compiler.cli import main
 from featuregraph.compiler.graph import build_graph_document
-from featuregraph.compiler.models import constraint_model, hf_models
+from featuregraph.compiler.models import ConstraintBuilder, HFBuilder
 from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.errors import FormatError
 from featuregraph.geometry.formats import dumps_document, validate_document
@@ -155,7 +155,7 @@ def test_constraint_models_and_prior_covariance():
     world = point_in_box()
     cs = compute_cspace(world)
     m = cs.by_id()["E0.1.0"]
-    model = constraint_model(world, m)
+    model = ConstraintBuilder(world).build(m)
     comp = model["components"][0]
     assert comp["type"] == "line" and model["frame"]["P_N"] == [[0.0], [1.0]]
     assert model["frame"]["tangent"] == [[1.0], [0.0]]
@@ -176,24 +176,24 @@ def test_constraint_models_and_prior_covariance():
     J = np.array([(params(*(h * e)) - params(*(-h * e))) / (2 * h) for e in np.eye(3)]).T
     S = np.diag(np.array(world.obstacle_sigma) ** 2)
     assert np.allclose(cov, J @ S @ J.T, atol=1e-12)
-    corner = constraint_model(world, cs.by_id()["E0.1.0+E0.1.1"])
+    corner = ConstraintBuilder(world).build(cs.by_id()["E0.1.0+E0.1.1"])
     assert corner["constraints"] == 2 and np.allclose(
         np.abs(corner["frame"]["P_N"]), np.eye(2))
-    assert constraint_model(world, cs.by_id()["free#1"])["type"] == "null"
+    assert ConstraintBuilder(world).build(cs.by_id()["free#1"])["type"] == "null"
 
 
 def test_curved_pieces_option_and_hf_defaults():
     world = load_world(bundled_world_paths()["gearshift-maze"])
     cs = compute_cspace(world)
     arc = next(m for m in cs.manifolds if m.geometry["type"] == "arc")
-    model = constraint_model(world, arc, curved_pieces=2)
+    model = ConstraintBuilder(world, curved_pieces=2).build(arc)
     comp = model["components"][0]
     assert comp["type"] == "circle" and len(comp["linear_pieces"]) == 2
     for piece in comp["linear_pieces"]:
         a = 0.5 * sum(piece["angles"])
         x = np.asarray(comp["center"]) + comp["radius"] * np.array([math.cos(a), math.sin(a)])
         assert np.dot(piece["normal"], x) == pytest.approx(piece["offset"], abs=1e-12)
-    hf = hf_models(world)
+    hf = HFBuilder(world).defaults()
     # log|y_d| of differenced white noise: mean log(sqrt2 s) - (gamma + log 2)/2
     s = world.sensor["force_sigma"]
     rng = np.random.default_rng(0)

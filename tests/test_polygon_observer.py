@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import shapely
 
-from featuregraph.runtime.estimators import (FRICTION_MARGIN, NodeEstimator, SensorNoise,
-                                             theta_excess)
+from featuregraph.runtime.estimators import NodeEstimator, SensorNoise
+from featuregraph.runtime.models import FRICTION_MARGIN, theta_excess
 
 
 def _circle_distance(theta, intervals, n=200001):
@@ -88,8 +88,8 @@ def test_outside_its_theta_interval_a_contact_loses_likelihood():
     # on the rotated bottom edge through the reference point); the force is a
     # 1 N push along the normal at each
     xi, xo = np.array([0.0, 0.0, -0.5]), np.array([0.0, 0.0, 0.01])
-    fi = inside.components[0].residual(xi)[2]
-    fo = outside.components[0].residual(xo)[2]
+    fi = inside.constraint.components[0].residual(xi)[2]
+    fo = outside.constraint.components[0].residual(xo)[2]
     li, zi, _ = inside.update(xi, fi, nan, nan)
     lo, zo, _ = outside.update(xo, fo, nan, nan)
     # 0.01 rad outside with sigma 1e-3: 10 sigma, 50 nats and 100 of innovation energy
@@ -108,17 +108,17 @@ def test_friction_acts_at_the_contact_point_of_a_polygon():
     # pose: reference point at (0.02, 0) with theta = 0, so the corner (0, 0) lies on
     # the bottom edge 20 mm to the left of the reference point
     x = np.array([0.02, 0.0, 0.0])
-    c, _, grad = est.components[0].residual(x)
+    c, _, grad = est.constraint.components[0].residual(x)
     assert c == pytest.approx(0.0, abs=1e-15)
     # the constraint's gradient is the unit normal force's wrench at the corner
     np.testing.assert_allclose(grad, [0.0, 1.0, -0.02], atol=1e-12)
-    (cx, cy), (tx, ty) = est.components[0].contact(x)
+    (cx, cy), (tx, ty) = est.constraint.components[0].contact(x)
     assert (cx, cy) == (0.0, 0.0) and abs(tx) == pytest.approx(1.0)
     lam, beta = 1.0, 0.25                     # push 1 N, friction 0.25 N < mu * 1 N
     normal = np.array([0.0, 1.0, -0.02])
     w_fric = np.array([1.0, 0.0, (cx - x[0]) * 0.0 - (cy - x[1]) * 1.0])
     f_ok = lam * normal + beta * w_fric * np.sign(tx)
-    ll_ok, _ = est._force_terms(f_ok, None, [grad], x)
+    ll_ok, _ = est.constraint.force_terms(f_ok, None, [grad], x)
     # by hand: push uniform on [0, F] (Occam), friction uniform on the cone's
     # projection widened by the margin, nothing left across it
     sig = noise.force
@@ -132,7 +132,7 @@ def test_friction_acts_at_the_contact_point_of_a_polygon():
     # the same tangential size as a torque about the reference point: not friction
     f_bad = lam * normal + np.array([0.0, 0.0, np.linalg.norm(beta * w_fric[:2])
                                      * 0.02])
-    ll_bad, _ = est._force_terms(f_bad, None, [grad], x)
+    ll_bad, _ = est.constraint.force_terms(f_bad, None, [grad], x)
     assert ll_bad < ll_ok - 10.0
 
 

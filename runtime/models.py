@@ -1,0 +1,575 @@
+"""The runtime's measurement models: one class per model kind (thesis §6.3,
+§7.1-7.3, §8.1.1, §9.1.1), each chosen from a graph's model by its ``kind``
+and, within the kind, its ``type``.
+
+Each class owns what its model means to the observer: the fields a graph file
+must give (:meth:`problems`, used by :mod:`.graphio`), its prior (from the
+compiler's parameters), its residuals and its log-likelihood terms.  A node's
+estimator (:class:`~featuregraph.runtime.estimators.NodeEstimator`) is one
+instance of each kind; its log-likelihood increment is their sum (eq. 6.6-6.10).
+
+* :class:`ConstraintModel` (§8.1.1): the contact components of
+  :mod:`.components` on the low-passed pose, each normal's push, and one
+  Coulomb friction model for every contact (below);
+* :class:`VelocityModel` (§9.1.1): ``fixed`` (:class:`FixedVelocity`,
+  ``N(0, sigma_v^2 I)``) or ``moving`` (:class:`MovingVelocity`, uniform on
+  ``|v_i| <= v_max``);
+* :class:`HFModel` (§7.1, §7.3): per force channel, an AR(p)-with-mean filter
+  of the log-energy (:class:`ARLevel`) or an impact's trailing edge, the trend
+  ``mu + a n`` (:class:`LinearDecay`).
+
+A new velocity or high-frequency form is one subclass here (registered by its
+``type`` or ``model``) and its builder in :mod:`featuregraph.compiler.models`; a
+new contact type is one class in :mod:`.components` and one builder in
+:mod:`featuregraph.compiler.components`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .checks import is_number, vector_problem
+from .components import (COMPONENTS, complement as _complement, constraint_components,
+                         make_component)
+from .kalman import LOG_2PI, ARFilter, TrendFilter
+
+__all__ = ["ConstraintModel", "VelocityModel", "FixedVelocity", "MovingVelocity",
+           "HFModel", "ARLevel", "LinearDecay", "MODEL_KINDS", "model_problems",
+           "theta_excess", "FRICTION_MARGIN", "HF_PRIOR_STD"]
+
+#: Noise allowance (in force-noise units) added to the friction cone's radius.
+FRICTION_MARGIN = 3.0
+
+#: Prior standard deviation of the high-frequency models' mean and AR
+#: coefficients where the graph's model gives none (its ``mean_std``).
+HF_PRIOR_STD = (0.5, 0.3)
+
+
+# ------------------------------------------------------------------ constraint
+class ConstraintModel:
+    """A node's contact constraint model: positions on its contacts, the force
+    along their normals and Coulomb friction along their tangents.
+
+    Every contact component is a constraint ``c(x; g) = 0`` on the low-passed
+    pose, its parameters estimated recursively (:mod:`.components`), so a
+    contacted object's pose comes out of the estimate (§9.1.3).  Its residuals
+    are scored in units of their noise (positions along the normals, forces
+    along the tangents: eq. 8.10-8.11's scaling), so hypotheses with different
+    numbers of constraints compare fairly.  A rotating polygon's contacts exist
+    only on their theta-intervals: outside, a Gaussian tail in the ends'
+    uncertainty ``noise.theta_sigma``.
+
+    Parameters
+    ----------
+    model : dict
+        The graph's constraint model (``null`` or ``contact``).
+    noise : SensorNoise
+    dims : int
+        Pose coordinates.
+    at_rest : bool
+        The node's velocity model is fixed: every contact sticks.
+
+    Examples
+    --------
+    >>> from featuregraph.runtime.estimators import SensorNoise
+    >>> noise = SensorNoise(1e-4, 0.05, 1e-3, 0.1, 3e-3)
+    >>> free = ConstraintModel({"kind": "constraint", "type": "null"}, noise, 2, False)
+    >>> round(free.update(np.zeros(2), np.zeros(2), None, 0.0, 0.0, 0)[0], 4)
+    -1.8379
+    """
+
+    kind = "constraint"
+    __slots__ = ("components", "null", "ncons", "noise", "dims", "at_rest", "_fsig",
+                 "_lam_max", "_theta_iv")
+
+    def __init__(self, model, noise, dims, at_rest):
+        self.noise, self.dims, self.at_rest = noise, dims, bool(at_rest)
+        self.null = model.get("type") == "null"
+        self.ncons = int(model.get("constraints", 0))
+        pos_var = np.asarray(noise.position, float) ** 2
+        comps = constraint_components(model)
+        self.components = [make_component(c, pos_var) for c in comps]
+        self._fsig = np.broadcast_to(np.asarray(noise.force, float), (dims,)).copy()
+        self._lam_max = float(noise.force_max)
+        ivs = next((c.get("theta_intervals") for c in comps if c.get("theta_intervals")),
+                   None)
+        self._theta_iv = np.asarray(ivs, float).reshape(-1, 2) \
+            if (ivs and noise.theta_sigma > 0) else None
+        if self._theta_iv is not None and np.any(self._theta_iv[:, 1] - self._theta_iv[:, 0]
+                                                 >= 2.0 * math.pi - 1e-12):
+            self._theta_iv = None                  # every angle
+
+    @staticmethod
+    def problems(model, where):
+        """What a constraint model lacks: ``[(field path, message)]``."""
+        t = model.get("type")
+        if t == "null":
+            return []
+        comps = model.get("components")
+        if not isinstance(comps, list) or not comps:
+            return [(f"{where}.components", f"a {t!r} constraint model needs a non-empty "
+                     "list of components")]
+        out = []
+        for k, c in enumerate(comps):
+            out += _component_problems(c, f"{where}.components[{k}]")
+        return out
+
+    def update(self, x, f, v, ll, z, m):
+        """Add this sample's terms to the running ``ll, z, m`` (log-likelihood,
+        squared normalised innovations, their number); ``v`` is None before the
+        conditioner has a velocity."""
+        normals = []
+        for comp in self.components:
+            nu, var, l_, n = comp.update(x)
+            ll += l_
+            z += nu * nu / var
+            m += 1
+            normals.append(n)
+        l_f, q = self.force_terms(f, v, normals, x)
+        ll += l_f
+        z += q[0]
+        m += q[1]
+        if self._theta_iv is not None:
+            # outside the theta-intervals: a Gaussian tail in the ends'
+            # uncertainty (it adds to the innovation energy, not to the degrees
+            # of freedom: inside, the term is exactly zero)
+            e = theta_excess(float(x[self.noise.angle_index]), self._theta_iv) / \
+                self.noise.theta_sigma
+            if e > 0.0:
+                ll -= 0.5 * e * e
+                z += e * e
+        return ll, z, m
+
+    def force_terms(self, f, v, normals, x=None):
+        """Log-likelihood of the force (scaled by its noise) and its innovation
+        energy and degrees of freedom: eq. 8.10-8.11's scaled residuals under
+        Coulomb's law, one model for every contact.
+
+        * free space: every component is noise, ``N(0, 1)``;
+        * along each contact normal: the push ``lambda_i`` is uniform on
+          ``[0, L]`` (``L = force_max / sigma_f``), with a Gaussian tail below 0
+          (a contact cannot pull) - an Occam factor ``-log L`` per constraint,
+          so a hypothesis with an extra, untouched constraint no longer fits as
+          well as the truth;
+        * tangentially (:meth:`friction`): each contact carries friction in its
+          own tangent directions, bounded by Coulomb's ``mu lambda_i`` - a disk
+          (a segment in the plane) where the contact point sticks, the half
+          against its motion where it slides.
+        """
+        d = self.dims
+        sig = self._fsig
+        fs = f / sig                       # unit-variance, independent components
+        if self.null:
+            q = float(fs @ fs)
+            return -0.5 * (d * LOG_2PI + q), (q, d)
+        F = self._lam_max
+        ll = 0.0
+        # a push lambda along the (physical) normal n is lambda * n / sigma here
+        Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
+        k = Ns.shape[1]
+        pushes = np.zeros(k)
+        if k and F > 0:
+            scale = np.sqrt(np.einsum("ij,ij->j", Ns, Ns))
+            Lk = F * scale                 # each push's range in noise units
+            if k <= d:
+                try:
+                    lam = np.linalg.solve(Ns.T @ Ns, Ns.T @ fs) * scale
+                except np.linalg.LinAlgError:
+                    lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
+                ll += float(np.sum(-np.log(Lk) - 0.5 * np.minimum(lam, 0.0) ** 2 -
+                                   0.5 * np.maximum(lam - Lk, 0.0) ** 2))
+                pushes = np.maximum(lam, 0.0) / scale                 # physical
+            else:
+                ll -= float(np.sum(np.log(Lk)))
+        if self.ncons >= d or k >= d:
+            return ll, (0.0, 0)
+        T = _complement(Ns, d) if k else np.eye(d)
+        l_t, q = self.friction(fs, T, pushes, normals, x, v)
+        return ll + l_t, q
+
+    def friction(self, fs, T, pushes, normals, x, v):
+        """The tangential force in contact (noise units): Coulomb's law per contact.
+
+        Contact ``i`` can carry friction ``W_i beta`` along its own tangent
+        directions ``W_i`` (the wrench of its tangent at its contact point: a
+        point, disk or sphere's tangent plane, a polygon vertex's edge
+        direction with the moment about the pose's reference point) with
+        ``|beta| <= b_i = mu lambda_i`` for its measured push ``lambda_i``:
+        anywhere in that ball where the contact point sticks (a fixed node, or
+        a contact point slower than the friction speed: its sliding direction
+        is in the noise), and ``beta = -s b`` for ``s`` in ``[0, 1]`` against
+        its sliding direction otherwise.  Projected on the tangent space ``T``
+        of the normals, the sets add: on a one-dimensional ``T`` each is an
+        interval and the force is uniform on their sum; with one contact and a
+        two-dimensional ``T`` the set is a disk (sticking, uniform on it) or a
+        segment (sliding: uniform along it, the rest of ``T`` noise).  Each
+        bound is widened by :data:`FRICTION_MARGIN` noise units, with unit
+        Gaussian tails outside.
+        """
+        sets = self._friction_sets(T, pushes, normals, x, v)
+        r = T.T @ fs
+        m = T.shape[1]
+        if m == 1:
+            lo = hi = 0.0
+            for A, b, slide in sets:
+                a = A[0]
+                if slide is None:
+                    l_, h_ = _friction_interval(b * math.sqrt(float(a @ a)), 0.0)
+                else:
+                    along = float(a @ slide)
+                    l_, h_ = _friction_interval(b * along, math.copysign(1.0, along)
+                                                if along else 0.0)
+                lo, hi = lo + l_, hi + h_
+            return _uniform_ll(float(r[0]), lo, hi), (0.0, 0)
+        (A, b, slide), = sets                    # m == 2: one contact
+        if A.shape[1] == 1 or slide is not None:
+            a = A[:, 0] if slide is None else A @ slide
+            na = math.sqrt(float(a @ a))
+            if na <= 1e-12:
+                q = float(r @ r)
+                return -0.5 * (m * LOG_2PI + q), (q, m)
+            u = a / na
+            ra = float(u @ r)
+            ro = r - ra * u
+            q = float(ro @ ro)
+            lo, hi = _friction_interval(b * na, 0.0 if slide is None else 1.0)
+            return _uniform_ll(ra, lo, hi) - 0.5 * (LOG_2PI + q), (q, 1)
+        # sticking on a tangent plane: uniform on the disk of friction
+        R = b * math.sqrt(abs(float(np.linalg.det(A)))) + FRICTION_MARGIN
+        out = max(math.sqrt(float(r @ r)) - R, 0.0)
+        return -math.log(math.pi * R * R) - 0.5 * out * out, (0.0, 0)
+
+    def _friction_sets(self, T, pushes, normals, x, v):
+        """Per contact: its tangent directions on ``T`` (noise units), Coulomb's
+        bound ``mu lambda_i`` and its sliding direction (None: sticking)."""
+        sig = self._fsig
+        mu = self.noise.friction
+        sets = []
+        for comp, n, lam in zip(self.components, normals, pushes):
+            W = comp.friction_directions(x, n)
+            A = T.T @ (W / sig[:, None])
+            slide = None
+            if v is not None and not self.at_rest:
+                s = W.T @ v
+                speed = math.sqrt(float(s @ s))
+                if speed > self.noise.friction_speed:
+                    slide = s / speed
+            sets.append((A, mu * float(lam), slide))
+        return sets
+
+    def parameters(self):
+        """The current estimates of the contact geometry (per component)."""
+        return [comp.estimate() for comp in self.components]
+
+
+def _component_problems(comp, where):
+    """What a constraint component lacks for its estimator (eq. 8.33-8.35)."""
+    t = comp.get("type") if isinstance(comp, dict) else None
+    if t not in COMPONENTS:
+        return [(where + ".type", f"unknown constraint component type {t!r} (known: "
+                 f"{', '.join(COMPONENTS)})")]
+    fields = COMPONENTS[t].fields
+    out = []
+    for key, n in fields.items():
+        if key not in comp:
+            out.append((f"{where}.{key}", f"missing (a {t!r} component needs "
+                        f"{', '.join(fields)})"))
+        elif n is None:
+            if not is_number(comp[key]):
+                out.append((f"{where}.{key}", "must be a finite number"))
+        else:
+            msg = vector_problem(comp[key], n)
+            if msg:
+                out.append((f"{where}.{key}", msg))
+    if out:
+        return out
+    nparam = COMPONENTS[t].parameter_count(comp)
+    cov = comp.get("prior_cov")
+    if not (isinstance(cov, list) and len(cov) == nparam and
+            all(isinstance(r, list) and len(r) == nparam and all(is_number(x) for x in r)
+                for r in cov)):
+        out.append((f"{where}.prior_cov", f"must be a {nparam} x {nparam} matrix of finite "
+                    f"numbers (the prior covariance of the {nparam} parameters; a graph "
+                    "compiled before obstacle_sigma defaulted to exact obstacles has null: "
+                    "recompile it)"))
+    elif any(cov[i][i] < 0 for i in range(nparam)):
+        out.append((f"{where}.prior_cov", "has a negative variance on its diagonal"))
+    return out
+
+
+def _friction_interval(extent, direction):
+    """Friction's range (noise units) along one direction of ``T``: ``extent`` is
+    how far Coulomb's bound reaches along it (``>= 0``); ``direction`` is 0 for
+    a sticking contact (the range is symmetric) or the sign of the sliding
+    direction's component along it (friction lies on the other side).  The far
+    ends are widened by :data:`FRICTION_MARGIN` (so a contact with no push
+    still has a range as wide as the noise, never an empty one)."""
+    reach = abs(extent) + FRICTION_MARGIN
+    if direction == 0.0:
+        return -reach, reach
+    return (-reach, 0.0) if direction > 0 else (0.0, reach)
+
+
+def _uniform_ll(y, lo, hi):
+    """Log-density of ``y`` uniform on ``[lo, hi]`` with unit Gaussian tails."""
+    return -math.log(max(hi - lo, 1e-12)) - 0.5 * max(lo - y, 0.0) ** 2 - \
+        0.5 * max(y - hi, 0.0) ** 2
+
+
+def theta_excess(theta, intervals):
+    """How far (radians) ``theta`` lies outside the union of ``intervals``
+    (``(k, 2)`` array of ``[lo, hi]`` in ``[-pi, pi]``), on the circle; 0 inside.
+
+    Examples
+    --------
+    >>> round(float(theta_excess(0.5, np.array([[-0.2, 0.2]]))), 12)
+    0.3
+    """
+    two_pi = 2.0 * math.pi
+    best = math.inf
+    for lo, hi in intervals:
+        # the angle's offset from lo, in [0, 2 pi): inside when it is within the width
+        off = (theta - lo) % two_pi
+        w = hi - lo
+        if off <= w:
+            return 0.0
+        best = min(best, off - w, two_pi - off)
+    return best
+
+
+# -------------------------------------------------------------------- velocity
+class VelocityModel:
+    """A node's velocity model (§9.1.1), its form chosen by the model's ``type``
+    (:meth:`of`).  Subclasses register themselves by ``type``.
+
+    :attr:`stop_llr` is, after each :meth:`update`, the log-likelihood ratio
+    of the fixed model to this one at the sample (0 for a fixed node): the
+    uniform moving model has no innovations, so a body coming to rest shows
+    only in this ratio.
+
+    Examples
+    --------
+    >>> from featuregraph.runtime.estimators import SensorNoise
+    >>> noise = SensorNoise(1e-4, 0.05, 1e-3, 0.1, 3e-3)
+    >>> vm = VelocityModel.of({"kind": "velocity", "type": "moving"}, noise, 2)
+    >>> vm.at_rest, round(vm.update(np.zeros(2), 0.0, 0.0, 0)[0], 4)
+    (False, 3.2189)
+    >>> round(vm.stop_llr, 3)
+    8.759
+    """
+
+    kind = "velocity"
+    type = None
+    #: The node does not move (its contacts stick; no stop detector).
+    at_rest = False
+    TYPES: dict = {}
+    __slots__ = ("stop_llr", "_vvar", "_log_vvar", "_inv_vvar", "_dims")
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        if cls.type is not None:
+            VelocityModel.TYPES[cls.type] = cls
+
+    def __init__(self, model, noise, dims):
+        self._dims = dims
+        self._vvar = np.broadcast_to(np.asarray(noise.velocity, float), (dims,)) ** 2
+        self._log_vvar = float(np.sum(np.log(self._vvar)))
+        self._inv_vvar = 1.0 / self._vvar
+        self.stop_llr = 0.0
+
+    @classmethod
+    def of(cls, model, noise, dims):
+        """The velocity model of a graph's model dict."""
+        return cls.TYPES[model.get("type")](model, noise, dims)
+
+    @classmethod
+    def problems(cls, model, where):
+        """What a velocity model lacks: ``[(field path, message)]``."""
+        t = model.get("type")
+        if t not in cls.TYPES:
+            return [(f"{where}.type", f"unknown velocity model {t!r} (known: "
+                     f"{', '.join(cls.TYPES)})")]
+        return cls.TYPES[t].field_problems(model, where)
+
+    @staticmethod
+    def field_problems(model, where):
+        return []
+
+    def _gaussian(self, q):
+        """Log-density of the zero-mean Gaussian with ``q = v' S^-1 v``."""
+        return -0.5 * (self._dims * LOG_2PI + self._log_vvar + q)
+
+    def update(self, v, ll, z, m):
+        """Add this velocity sample's terms to the running ``ll, z, m``."""
+        raise NotImplementedError
+
+
+class FixedVelocity(VelocityModel):
+    """``type: fixed``: the velocity is zero up to the conditioned noise,
+    ``N(0, sigma_v^2 I)``."""
+
+    type = "fixed"
+    at_rest = True
+    __slots__ = ()
+
+    @staticmethod
+    def field_problems(model, where):
+        sig = model.get("velocity_sigma")
+        if vector_problem(sig, (2, 3)) or any(x <= 0 for x in sig):
+            return [(f"{where}.velocity_sigma", "a fixed velocity model needs a "
+                     "positive velocity_sigma per coordinate")]
+        return []
+
+    def update(self, v, ll, z, m):
+        q = float((v * v) @ self._inv_vvar)
+        self.stop_llr = 0.0
+        return ll + self._gaussian(q), z + q, m + self._dims
+
+
+class MovingVelocity(VelocityModel):
+    """``type: moving``: uniform on the box ``|v_i| <= v_max`` (the
+    observer's ``noise.v_max``), with Gaussian tails outside it."""
+
+    type = "moving"
+    __slots__ = ("_vmax", "_log_box")
+
+    def __init__(self, model, noise, dims):
+        super().__init__(model, noise, dims)
+        self._vmax = np.broadcast_to(np.asarray(noise.v_max, float), (dims,)).copy()
+        self._log_box = -float(np.sum(np.log(2.0 * self._vmax)))
+
+    def update(self, v, ll, z, m):
+        q = float((v * v) @ self._inv_vvar)
+        lm = self._log_box
+        excess = np.abs(v) - self._vmax
+        if excess.max() > 0:
+            lm -= 0.5 * float((excess.clip(0) ** 2) @ self._inv_vvar)
+        self.stop_llr = self._gaussian(q) - lm
+        return ll + lm, z, m
+
+
+# -------------------------------------------------------------- high frequency
+class HFModel:
+    """A node's high-frequency model (§7.1, §7.3): one filter per force channel
+    on the log-energy signal, its form chosen by the model's ``model`` field
+    (:meth:`of`; absent: the AR level).  Subclasses register by ``model``.
+
+    Examples
+    --------
+    >>> hm = {"kind": "hf", "type": "stationary", "mean": -3.0, "ar_order": 1,
+    ...       "ar": [0.0], "noise_var": 0.3, "mean_std": 0.1}
+    >>> h = HFModel.of(hm, 2)
+    >>> type(h).__name__, len(h.filters)
+    ('ARLevel', 2)
+    """
+
+    kind = "hf"
+    form = None
+    #: The model types a graph may give (the compiler's defaults, §7.3).
+    TYPES = ("stationary", "moving-free", "moving-contact", "impact")
+    FORMS: dict = {}
+    __slots__ = ("filters",)
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        if cls.form is not None:
+            HFModel.FORMS[cls.form] = cls
+
+    def __init__(self, model, channels):
+        self.filters = [self._filter(model) for _ in range(channels)]
+
+    @classmethod
+    def of(cls, model, channels):
+        """The high-frequency model of a graph's model dict, ``channels`` filters."""
+        return cls.FORMS[model.get("model", ARLevel.form)](model, channels)
+
+    @classmethod
+    def problems(cls, model, where):
+        """What a high-frequency model lacks: ``[(field path, message)]``."""
+        out = []
+        t = model.get("type")
+        if t not in cls.TYPES:
+            out.append((f"{where}.type", f"unknown high-frequency model {t!r} (known: "
+                        f"{', '.join(cls.TYPES)})"))
+        form = model.get("model", ARLevel.form)
+        if form not in cls.FORMS:
+            out.append((f"{where}.model", f"unknown high-frequency form {form!r} (known: "
+                        f"{', '.join(cls.FORMS)})"))
+        if not is_number(model.get("mean")):
+            out.append((f"{where}.mean", "must be a finite number"))
+        nv = model.get("noise_var")
+        if not (is_number(nv) and nv > 0):
+            out.append((f"{where}.noise_var", "must be a positive number"))
+        p = model.get("ar_order", 0)
+        ar = model.get("ar", [0.0] * p if isinstance(p, int) else [])
+        if not (isinstance(p, int) and p >= 0 and isinstance(ar, list) and len(ar) == p and
+                all(is_number(x) for x in ar)):
+            out.append((f"{where}.ar", "needs ar_order finite coefficients"))
+        return out
+
+    @staticmethod
+    def _filter(model):
+        raise NotImplementedError
+
+    def update(self, hf, ll, z, m):
+        """Add one high-frequency sample per channel (NaN: none this sample)."""
+        for k, filt in enumerate(self.filters):
+            y = hf[k]
+            if not math.isfinite(y):
+                continue
+            out = filt.update(y)
+            if out is None:
+                continue
+            nu, var, l_ = out
+            ll += l_
+            z += nu * nu / var
+            m += 1
+        return ll, z, m
+
+
+class ARLevel(HFModel):
+    """An AR(p)-with-mean filter, ``y(n) = mu + sum_i a_i y(n-i) + nu(n)``,
+    with the model's mean and coefficients as the prior (``mean_std``)."""
+
+    form = "ar"
+    __slots__ = ()
+
+    @staticmethod
+    def _filter(hm):
+        p = int(hm.get("ar_order", 0))
+        theta = [hm["mean"] * (1.0 - sum(hm.get("ar", [0.0] * p)))] + \
+            list(hm.get("ar", [0.0] * p))
+        S = np.diag([hm.get("mean_std", HF_PRIOR_STD[0])] + [HF_PRIOR_STD[1]] * p)
+        return ARFilter(p, theta, S, hm["noise_var"])
+
+
+class LinearDecay(HFModel):
+    """An impact's trailing edge, ``mu + a n`` (linear decay in the log-energy
+    domain, §7.3), the slope's prior a tenth of the model's."""
+
+    form = "linear-decay"
+    __slots__ = ()
+
+    @staticmethod
+    def _filter(hm):
+        S = np.diag([hm.get("mean_std", HF_PRIOR_STD[0]),
+                     0.1 * abs(hm.get("slope", 0.1)) + 1e-3])
+        return TrendFilter([hm["mean"], hm.get("slope", 0.0)], S, hm["noise_var"])
+
+
+#: Model kind -> its class.
+MODEL_KINDS = {cls.kind: cls for cls in (ConstraintModel, VelocityModel, HFModel)}
+
+
+def model_problems(model, where):
+    """What one of a graph's models lacks for the runtime, by its ``kind``.
+
+    Examples
+    --------
+    >>> model_problems({"kind": "velocity", "type": "parked"}, "models[3]")
+    [('models[3].type', "unknown velocity model 'parked' (known: fixed, moving)")]
+    """
+    cls = MODEL_KINDS.get(model.get("kind"))
+    return [] if cls is None else cls.problems(model, where)
