@@ -265,7 +265,7 @@ def sliding_speed_ratio(world, cmodel, force):
     """
     comps = cmodel.get("components", [])
     ntr = world.kind.translation_dims
-    if not comps or world.rotating or len(comps) >= ntr or \
+    if not comps or len(comps) >= ntr or \
             any(c["type"] not in ("line", "plane") for c in comps):
         return None
     F = np.asarray(force, float)[:ntr]

@@ -82,10 +82,11 @@ def plot_cspace(world, path, theta=None):
             raise InputError([Problem("plot_cspace()", "theta", f"{world.source} is not a "
                                       "rotating polygon world: its C-space has no theta to "
                                       "slice at")])
-    if world.dimension == 3:
-        return _plot_cspace_3d(world, path)
-    if theta is None:
-        theta = float(world.start_pose[2]) if world.rotating else 0.0
+    return _CSPACE_PICTURES[world.kind.cspace_picture](world, path, theta)
+
+
+def _planar_axes(world):
+    """A figure with the world's obstacles (holes white)."""
     fig, ax = plt.subplots(figsize=(7, 6), dpi=120)
     for ob in world.obstacles:
         for k, ring in enumerate(ob.rings):
@@ -93,9 +94,21 @@ def plot_cspace(world, path, theta=None):
             ax.fill(r[:, 0], r[:, 1], color="#bbbbbb" if k == 0 else "white", zorder=1,
                     lw=0)
             ax.plot(r[:, 0], r[:, 1], color="#777777", lw=0.8, zorder=2)
-    if not world.rotating:
-        _draw_models(world, ax)
-        return _finish_planar(world, ax, fig, path, theta)
+    return fig, ax
+
+
+def _plot_cspace_planar(world, path, theta=None):
+    """A translating body: the C-space's manifolds coloured by their models."""
+    fig, ax = _planar_axes(world)
+    _draw_models(world, ax)
+    return _finish_planar(world, ax, fig, path, None)
+
+
+def _plot_cspace_slice(world, path, theta=None):
+    """A rotating polygon: the exact slice of its C-space at ``theta`` (default:
+    the start pose's angle)."""
+    theta = float(world.start_pose[2]) if theta is None else theta
+    fig, ax = _planar_axes(world)
     arr = slice_arrangement(world, theta=theta)
     for face in arr.faces[1:]:
         xs, ys = face.polygon.exterior.xy
@@ -161,7 +174,7 @@ def _finish_planar(world, ax, fig, path, theta):
     ax.plot([sp[0]], [sp[1]], "*", color="#ff7f0e", ms=11, zorder=6, label="start")
     ax.set_aspect("equal")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
-    what = f" at theta = {theta:.3f} rad" if world.moving.shape == "polygon" else ""
+    what = "" if theta is None else f" at theta = {theta:.3f} rad"
     ax.set_title(f"{world.name}: C-space slice{what} (reference point of the body)",
                  fontsize=9)
     ax.set_xlabel("x")
@@ -171,7 +184,7 @@ def _finish_planar(world, ax, fig, path, theta):
     plt.close(fig)
 
 
-def _plot_cspace_3d(world, path):
+def _plot_cspace_3d(world, path, theta=None):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     cs = compute_cspace(world)
@@ -224,6 +237,10 @@ def _plot_cspace_3d(world, path):
     fig.savefig(path)
     plt.close(fig)
 
+
+#: ``world.kind.cspace_picture`` -> what ``plot cspace`` draws.
+_CSPACE_PICTURES = {"planar": _plot_cspace_planar, "slice": _plot_cspace_slice,
+                    "spatial": _plot_cspace_3d}
 
 _HF_LETTER = {"stationary": "S", "moving-free": "MF", "moving-contact": "MC", "impact": "I"}
 

@@ -355,13 +355,7 @@ def slice_arrangement(world, features=None, theta: float = 0.0, body=None, progr
     """
     features = obstacle_features(world) if features is None else features
     tol = world.tol.length
-    if world.moving.shape in ("point", "disk"):
-        cands = point_disk_candidates(features, world.moving.radius)
-        inside = point_disk_inside(world, 10 * tol)
-    else:
-        body = body_features(world.moving.vertices) if body is None else body
-        cands = polygon_candidates(features, body, theta)
-        inside = polygon_inside(world, theta, 10 * tol)
+    cands, inside = world.kind.slice_problem(world, features, theta, body, 10 * tol)
     return arrange(cands, inside, tol, progress=progress)
 
 

@@ -27,6 +27,9 @@ MIN_POSITIVE : float
     its square or reciprocal is not representable.
 MAX_RATE_HZ : float
     Highest sensor rate accepted.
+RELATIVE_POINT_RADIUS : float
+    A point body is simulated as a disk of this radius (times the scale)
+    among obstacles shrunk by it, so that it cannot tunnel through a corner.
 ARC_SEGMENTS_PER_RADIAN : int
     Chords per radian when an exact arc must be turned into a polyline (only
     for polygonising free-space faces and for pictures; manifolds stay exact).
@@ -41,6 +44,7 @@ __all__ = [
     "RELATIVE_SAMPLE_TOL",
     "ANGLE_TOL",
     "ARC_SEGMENTS_PER_RADIAN",
+    "RELATIVE_POINT_RADIUS",
     "RELATIVE_MIN_FEATURE",
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
@@ -52,6 +56,7 @@ RELATIVE_LENGTH_TOL = 1e-9
 RELATIVE_SAMPLE_TOL = 1e-7
 ANGLE_TOL = 1e-9
 ARC_SEGMENTS_PER_RADIAN = 64
+RELATIVE_POINT_RADIUS = 0.005
 RELATIVE_MIN_FEATURE = 1e-6
 MAX_MAGNITUDE = 1e9
 MIN_POSITIVE = 1e-100

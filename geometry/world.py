@@ -548,7 +548,7 @@ class _Checker:
             self.bad(path, message)
         kind = kind_of(doc) if not self.problems else None
         body_vertices = None
-        if shape == "polygon":
+        if kind is not None and kind.body_ring:
             ring = self.ring(mv["vertices"], ["moving", "vertices"])
             if ring is not None:
                 poly = self.polygon([ring], lambda k: ["moving", "vertices"])
@@ -567,7 +567,7 @@ class _Checker:
             if ob["name"] in names:
                 self.bad(p + ["name"], f"duplicate obstacle name {ob['name']!r}")
             names.add(ob["name"])
-            built = self.obstacle2d(ob, p) if dim == 2 else self.obstacle3d(ob, p)
+            built = getattr(self, "obstacle_" + kind.obstacle_form)(ob, p)
             if built is not None:
                 obstacles.append(built)
 
@@ -614,7 +614,7 @@ class _Checker:
             self.start_collision(world)
         return world
 
-    def obstacle2d(self, ob, p):
+    def obstacle_polygon(self, ob, p):
         for key in ("box", "faces", "mesh"):
             if key in ob:
                 self.bad(p + [key], f"{key!r} is a 3-D obstacle field; this world has "
@@ -630,7 +630,7 @@ class _Checker:
             return None
         return Obstacle2D(name=ob["name"], rings=rings, polygon=poly)
 
-    def obstacle3d(self, ob, p):
+    def obstacle_polyhedron(self, ob, p):
         if "holes" in ob:
             self.bad(p + ["holes"], "'holes' is a planar obstacle field; this world has "
                      "dimension 3")

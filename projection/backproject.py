@@ -35,8 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 
-from .damper import (POINT_RADIUS, DamperSimulation, RolloutSample, rollout_duration,
-                     trajectory)
+from .damper import DamperSimulation, RolloutSample, rollout_duration, trajectory
 from .labels import Labeller
 
 __all__ = ["FreePartition", "backproject_action", "c_obstacles", "cone_rays",
@@ -74,24 +73,9 @@ def cone_rays(world, action, rays=None):
 
 
 def c_obstacles(world):
-    """The union of the C-obstacles of a planar translating body (shapely)."""
-    polys = [ob.polygon for ob in world.obstacles]
-    shape = world.moving.shape
-    if shape == "point":
-        return shapely.union_all(polys)
-    if shape == "disk":
-        return shapely.union_all([p.buffer(world.moving.radius, quad_segs=32) for p in polys])
-    body = shapely.Polygon(-np.asarray(world.moving.vertices, float))
-    btri = [np.asarray(t.exterior.coords)[:-1] for t in
-            shapely.get_parts(shapely.constrained_delaunay_triangles(body))]
-    pieces = []
-    for p in polys:
-        for t in shapely.get_parts(shapely.constrained_delaunay_triangles(p)):
-            a = np.asarray(t.exterior.coords)[:-1]
-            for b in btri:
-                pts = (a[:, None, :] + b[None, :, :]).reshape(-1, 2)
-                pieces.append(shapely.MultiPoint(pts).convex_hull)
-    return shapely.union_all(pieces)
+    """The union of the C-obstacles of a planar translating body (shapely): the
+    world kind's (:meth:`~featuregraph.geometry.kinds.WorldKind.c_obstacles`)."""
+    return world.kind.c_obstacles(world)
 
 
 @dataclass
@@ -243,8 +227,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     zero = np.zeros((len(world.obstacles), 3))
     hmin = min([h_box] + [math.sqrt(p.area / (cells * cells / 3.0)) for p in parts])
     hb = 0.5 * hmin                                # boundary bucket size
-    size = world.moving.radius or POINT_RADIUS * world.scale
-    step0 = 0.1 * size                             # the damper's step (see DamperSimulation)
+    step0 = 0.1 * world.kind.outline(world).size   # the damper's step (DamperSimulation)
     memo = [dict() for _ in dirs]
     busy = [set() for _ in dirs]
     duration = rollout_duration(world, action)      # the cone's rays share the command's speed

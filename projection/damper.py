@@ -38,11 +38,7 @@ from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
            "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
-           "POINT_RADIUS", "rollout_duration"]
-
-#: A point robot is simulated as a disk of this radius (fraction of the world's
-#: scale) among obstacles shrunk by it.
-POINT_RADIUS = 0.005
+           "rollout_duration"]
 
 
 @dataclass(frozen=True)
@@ -104,7 +100,7 @@ class DamperSimulation:
 
     def __init__(self, world, sample: RolloutSample, dt=None):
         import pymunk
-        if world.dimension != 2:
+        if world.kind.engine != "planar":
             raise GeometryError("DamperSimulation is planar; 3-D worlds use the "
                                 "quasi-static integrator")
         b = np.asarray(world.damping, float)
@@ -112,17 +108,15 @@ class DamperSimulation:
             raise GeometryError(f"{world.source}: controller.damping: a planar damper "
                                 "body needs equal x and y damping (pymunk has one mass)")
         self.world = world
+        self._dof = world.dof
         self.sample = sample
         vd = sample.force / b
         speed = float(np.linalg.norm(vd[:2])) or 1e-300
         # a point is simulated as a disk of radius rho among obstacles shrunk by rho
         # (the same C-space up to rounded convex corners), so that it cannot tunnel
-        self.rho = POINT_RADIUS * world.scale if world.moving.shape == "point" else 0.0
-        size = world.moving.radius if world.moving.radius > 0 else self.rho
-        if world.moving.shape == "polygon":
-            size = 0.1 * float(np.min(np.linalg.norm(np.asarray(world.moving.vertices) -
-                                                     np.mean(world.moving.vertices, 0),
-                                                     axis=1)))
+        outline = world.kind.outline(world)
+        self.rho = outline.sim_radius
+        size = outline.size
         # the damper is exact per step, so the step is set by collision detection
         # alone: at most a tenth of the body's size per step
         self.dt = float(dt) if dt is not None else 0.1 * size / speed
@@ -133,16 +127,16 @@ class DamperSimulation:
         space.collision_slop = 1e-6 * world.scale
         space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
         mass = b[0] * self.dt
-        rotating = world.rotating
+        rotating = world.kind.rotates
         moment = b[2] * self.dt if rotating else float("inf")
         body = pymunk.Body(mass, moment)
         body.position = (float(sample.start[0]), float(sample.start[1]))
         if rotating:
             body.angle = float(sample.start[2])
-        if world.moving.shape == "polygon":
-            shape = pymunk.Poly(body, [tuple(v) for v in np.asarray(world.moving.vertices)])
+        if outline.vertices is not None:
+            shape = pymunk.Poly(body, [tuple(v) for v in outline.vertices])
         else:
-            shape = pymunk.Circle(body, world.moving.radius or self.rho)
+            shape = pymunk.Circle(body, outline.radius or self.rho)
         shape.friction = 1.0
         space.add(body, shape)
         self.obstacle_rings = []
@@ -170,9 +164,7 @@ class DamperSimulation:
                     seg.friction = float(world.friction)
                     space.add(seg)
         allpts = np.vstack([r for rings in self.obstacle_rings for r in rings])
-        margin = 2.0 * (world.moving.radius + self.rho) + 1e-3 * world.scale
-        if world.moving.shape == "polygon":
-            margin += float(np.max(np.linalg.norm(np.asarray(world.moving.vertices), axis=1)))
+        margin = 2.0 * (outline.radius + self.rho) + 1e-3 * world.scale + outline.reach
         self.bounds = (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
         self.space, self.body, self.shape = space, body, shape
         self.moment = moment
@@ -186,14 +178,12 @@ class DamperSimulation:
         vd = self.force / b
         self.v_d = vd
         self.space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
-        self.torque = (self.moment * vd[2] / self.dt) if self.world.rotating else 0.0
+        self.torque = (self.moment * vd[2] / self.dt) if self.world.kind.rotates else 0.0
 
     def pose(self) -> np.ndarray:
         """The body's pose: (x, y) or (x, y, theta)."""
         p = self.body.position
-        if self.world.rotating:
-            return np.array([p.x, p.y, self.body.angle])
-        return np.array([p.x, p.y])
+        return np.array((p.x, p.y, self.body.angle)[:self._dof])
 
     def in_contact(self) -> bool:
         """Whether pymunk reports any contact on the body after the last step."""
@@ -213,9 +203,7 @@ class DamperSimulation:
 
     def velocity(self) -> np.ndarray:
         v = self.body.velocity
-        if self.world.rotating:
-            return np.array([v.x, v.y, self.body.angular_velocity])
-        return np.array([v.x, v.y])
+        return np.array((v.x, v.y, self.body.angular_velocity)[:self._dof])
 
     def contact_force(self) -> np.ndarray:
         """Generalized contact force of the last step: ``B v - F`` (eq. 4.36)."""

@@ -48,9 +48,10 @@ class Labeller:
         self.contact = [m for m in manifolds if m.contacts]
         # a polygon body's vertex order (rotation keeps it): the sign that turns
         # (dy, -dx) of its edges into outward normals
+        self.outline = world.kind.outline(world)
         self._body_sign = 1.0
-        if world.moving.shape == "polygon":
-            b = np.asarray(world.moving.vertices, float)
+        if self.outline.vertices is not None:
+            b = np.asarray(self.outline.vertices, float)
             area2 = float(np.sum(b[:, 0] * np.roll(b[:, 1], -1) - np.roll(b[:, 0], -1) * b[:, 1]))
             self._body_sign = 1.0 if area2 > 0 else -1.0
 
@@ -95,46 +96,55 @@ class Labeller:
 
     def touching(self, rings, pose):
         """Contact keys at ``pose`` against the rollout's obstacle rings (vectorised)."""
-        w = self.world
-        tol = self.tol
         tab = self._tables(rings)
+        if self.outline.vertices is None:
+            return self._round_keys(tab, pose)
+        return self._polygon_keys(tab, pose)
+
+    def _round_keys(self, tab, pose):
+        """A point or disk: on an edge's interior (a point: the closed edge), on
+        a convex corner's arc (a point: at the corner, that corner alone)."""
+        tol = self.tol
         keys = set()
-        if w.moving.shape in ("point", "disk"):
-            x = np.asarray(pose[:2], float)
-            r = w.moving.radius
-            rel = x - tab["A"]
-            t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
-            dist = np.einsum("ij,ij->i", rel, tab["N"])
+        x = np.asarray(pose[:2], float)
+        r = self.outline.radius
+        rel = x - tab["A"]
+        t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
+        dist = np.einsum("ij,ij->i", rel, tab["N"])
+        if r > 0:
+            hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+        else:
+            # a point robot sits exactly on the ends of the edges at a corner:
+            # the edges are closed (within the tolerance)
+            slack = tol / np.sqrt(np.einsum("ij,ij->i", tab["D"], tab["D"]))
+            hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
+        keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
+        if len(tab["V"]):
+            u = x - tab["V"]
+            du = np.linalg.norm(u, axis=1)
             if r > 0:
-                hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+                hit = (np.abs(du - r) < tol) & \
+                    (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
+                    (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
             else:
-                # a point robot sits exactly on the ends of the edges at a corner:
-                # the edges are closed (within the tolerance)
-                slack = tol / np.sqrt(np.einsum("ij,ij->i", tab["D"], tab["D"]))
-                hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
-            keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
-            if len(tab["V"]):
-                u = x - tab["V"]
-                du = np.linalg.norm(u, axis=1)
-                if r > 0:
-                    hit = (np.abs(du - r) < tol) & \
-                        (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
-                        (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
-                else:
-                    # a point on a convex corner is in the corner's manifold alone
-                    # (within ``vertex_tol``: a simulated point is a small disk that
-                    # rolls round the corner)
-                    hit = du < max(tol, self.vertex_tol or 0.0)
-                for j in np.nonzero(hit)[0]:
-                    keys.add(tab["vkeys"][j])
-                    if r == 0:
-                        keys -= set(tab["vedges"][j])
-            return keys
-        # polygons: type B (moving vertex on an obstacle edge), type A (obstacle
-        # corner on a moving edge), interiors of the features only
-        th = pose[2] if w.rotating else 0.0
+                # a point on a convex corner is in the corner's manifold alone
+                # (within ``vertex_tol``: a simulated point is a small disk that
+                # rolls round the corner)
+                hit = du < max(tol, self.vertex_tol or 0.0)
+            for j in np.nonzero(hit)[0]:
+                keys.add(tab["vkeys"][j])
+                if r == 0:
+                    keys -= set(tab["vedges"][j])
+        return keys
+
+    def _polygon_keys(self, tab, pose):
+        """A polygon: type B (moving vertex on an obstacle edge), type A (obstacle
+        corner on a moving edge), interiors of the features only."""
+        tol = self.tol
+        keys = set()
+        th = self.world.kind.body_angle(pose)
         c, s = math.cos(th), math.sin(th)
-        body = np.asarray(w.moving.vertices) @ np.array([[c, s], [-s, c]]) + pose[:2]
+        body = self.outline.vertices @ np.array([[c, s], [-s, c]]) + pose[:2]
         A, D = tab["A"], tab["D"]
         rel = body[None, :, :] - A[:, None, :]                       # (E, nb, 2)
         dd = np.einsum("ij,ij->i", D, D)[:, None]

@@ -38,8 +38,7 @@ import numpy as np
 from featuregraph.geometry.errors import GeometryError
 from featuregraph.geometry.mesh3d import closest_on_triangles
 from featuregraph.geometry.spatial import feature_contact, spatial_features
-
-from .damper import POINT_RADIUS
+from featuregraph.geometry.tolerances import RELATIVE_POINT_RADIUS
 
 __all__ = ["QuasiStaticSimulation", "REST_GAP", "PGS_ITERATIONS", "STEP_FRACTION"]
 
@@ -79,7 +78,7 @@ class QuasiStaticSimulation:
         and the commanded force.
     dt : float, optional
         Contact step (seconds); default: the time to move ``STEP_FRACTION`` of
-        the radius (for a point robot, of ``POINT_RADIUS`` times the scale) at the
+        the radius (for a point robot, of ``RELATIVE_POINT_RADIUS`` times the scale) at the
         commanded speed.
     features : SpatialFeatures, optional
         The world's nominal features (computed when not given; share them
@@ -90,7 +89,7 @@ class QuasiStaticSimulation:
     """
 
     def __init__(self, world, sample, dt=None, features=None, fixed_step=False):
-        if world.dimension != 3:
+        if world.kind.engine != "spatial":
             raise GeometryError("QuasiStaticSimulation is spatial; planar worlds use "
                                 "DamperSimulation")
         self.world, self.sample = world, sample
@@ -102,7 +101,7 @@ class QuasiStaticSimulation:
         self.force = np.asarray(sample.force, float)[:3]
         self.v_d = self.force * self.w
         self.speed = float(np.linalg.norm(self.v_d))
-        size = self.r if self.r > 0 else POINT_RADIUS * world.scale
+        size = self.r if self.r > 0 else RELATIVE_POINT_RADIUS * world.scale
         self.step_length = STEP_FRACTION * size
         self.dt = float(dt) if dt is not None else \
             (self.step_length / self.speed if self.speed > 0 else 1.0)

@@ -130,3 +130,44 @@ def test_the_runtime_api_runs_without_pymunk_or_the_compiler(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                        text=True)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def _kind_tests(source):
+    """``(line, text)`` of every comparison that tests a world's dimension or its
+    moving body's shape (``world.dimension == 3``, ``w.moving.shape in (...)``,
+    ``doc["dimension"] != 2``)."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.Compare):
+            continue
+        for side in [node.left, *node.comparators]:
+            text = ast.unparse(side)
+            if isinstance(side, ast.Attribute) and (
+                    (side.attr == "shape" and text.endswith("moving.shape")) or
+                    (side.attr == "dimension" and
+                     ast.unparse(side.value).split(".")[-1] in ("world", "w"))):
+                out.append((node.lineno, ast.unparse(node)))
+            elif isinstance(side, ast.Subscript) and \
+                    ast.unparse(side.slice) in ("'dimension'", '"dimension"'):
+                out.append((node.lineno, ast.unparse(node)))
+    return out
+
+
+def test_only_the_kind_modules_test_a_worlds_dimension_or_shape():
+    """A world kind is one object in one module: code elsewhere asks
+    ``world.kind`` instead of comparing the dimension or the body's shape."""
+    found = []
+    for mod, path in _module_files().items():
+        if mod.startswith("featuregraph.geometry.kinds"):
+            continue
+        found += [f"{mod}:{line}: {text}"
+                  for line, text in _kind_tests(path.read_text(encoding="utf-8"))]
+    assert not found, "kind tests outside geometry/kinds:\n" + "\n".join(found)
+
+
+def test_the_kind_test_check_sees_each_form():
+    src = ("if world.dimension == 3: pass\n"
+           "x = 1 if self.world.moving.shape in ('point', 'disk') else 2\n"
+           "ok = doc['dimension'] != 2\n"
+           "fine = m.dimension == 0 and world.kind.rotates\n")
+    assert sorted(line for line, _ in _kind_tests(src)) == [1, 2, 3]

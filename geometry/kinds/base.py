@@ -11,11 +11,41 @@ rolls it out.  Code outside the kind modules asks the world's kind
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..cones import cone_direction
 
-__all__ = ["WorldKind", "round_body_problems"]
+__all__ = ["WorldKind", "BodyOutline", "round_body_problems"]
+
+
+@dataclass(frozen=True)
+class BodyOutline:
+    """A planar body as a physics engine and a labeller see it.
+
+    Attributes
+    ----------
+    vertices : numpy.ndarray or None
+        The polygon in the body frame, ``(n, 2)`` in file order; None for a
+        point or disk.
+    radius : float
+        A disk's radius (0 for a point or a polygon).
+    sim_radius : float
+        The radius a point is simulated with (obstacles shrunk by it;
+        :data:`~featuregraph.geometry.tolerances.RELATIVE_POINT_RADIUS`), 0
+        otherwise.
+    size : float
+        The body's size for the simulation step (a tenth of it per step).
+    reach : float
+        The polygon's farthest vertex from the reference point (0 otherwise).
+    """
+
+    vertices: object
+    radius: float
+    sim_radius: float
+    size: float
+    reach: float
 
 
 def round_body_problems(doc: dict) -> list:
@@ -49,6 +79,14 @@ class WorldKind:
     engine : str
         The simulation engine family of :mod:`featuregraph.projection.engines`
         (``"planar"``: pymunk; ``"spatial"``: the quasi-static damper).
+    obstacle_form : str
+        How the world's obstacles are given: ``"polygon"`` (rings in the
+        plane) or ``"polyhedron"`` (boxes and meshes in space).
+    body_ring : bool
+        The body is a polygon given by its ``vertices`` (checked as a ring).
+    cspace_picture : str
+        Which picture ``plot cspace`` draws: ``"planar"`` (the arrangement),
+        ``"slice"`` (a rotating body's slice at one angle) or ``"spatial"``.
     """
 
     name = "abstract"
@@ -58,6 +96,9 @@ class WorldKind:
     rotates = False
     backprojects = False
     shapes: tuple = ()
+    obstacle_form = "polygon"
+    body_ring = False
+    cspace_picture = "planar"
     engine = ""
 
     # ----------------------------------------------------------- identity
@@ -114,6 +155,25 @@ class WorldKind:
     def body_points(self, world):
         """Points of the body (body frame) that bound it, for the world's scale."""
         return None
+
+    def body_angle(self, pose) -> float:
+        """The body's orientation at ``pose`` (radians; 0 for kinds that do not
+        turn)."""
+        return 0.0
+
+    def outline(self, world) -> BodyOutline:
+        """The body for a planar engine (:class:`BodyOutline`)."""
+        raise NotImplementedError(f"the {self.name} kind has no planar outline")
+
+    def slice_problem(self, world, features, theta, body, tol):
+        """``(candidates, inside)`` of the exact C-obstacle boundary of a planar
+        world at orientation ``theta`` (:func:`~featuregraph.geometry.planar.
+        slice_arrangement`): the candidate curves and the inside test at ``tol``."""
+        raise NotImplementedError(f"the {self.name} kind has no planar slice")
+
+    def c_obstacles(self, world):
+        """The union of the C-obstacles of a planar translating body (shapely)."""
+        raise NotImplementedError(f"the {self.name} kind has no planar C-obstacles")
 
     # ----------------------------------------------------------- geometry
     def cspace(self, world, progress=None, **options):

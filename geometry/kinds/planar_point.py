@@ -8,9 +8,13 @@ arc around each convex corner (a point for a point robot), arranged exactly
 
 from __future__ import annotations
 
+import shapely
+
 from ..constraints import planar_constraint
-from ..planar import planar_cspace, point_disk_inside, signed_distance_2d
-from .base import WorldKind, round_body_problems
+from ..planar import (planar_cspace, point_disk_candidates, point_disk_inside,
+                      signed_distance_2d)
+from ..tolerances import RELATIVE_POINT_RADIUS
+from .base import BodyOutline, WorldKind, round_body_problems
 
 __all__ = ["PlanarPointDisk"]
 
@@ -63,3 +67,19 @@ class PlanarPointDisk(WorldKind):
 
     def free_inside(self, world, tol):
         return point_disk_inside(world, tol)
+
+    def outline(self, world):
+        r = float(world.moving.radius)
+        rho = RELATIVE_POINT_RADIUS * world.scale if world.moving.shape == "point" else 0.0
+        return BodyOutline(vertices=None, radius=r, sim_radius=rho,
+                           size=r if r > 0 else rho, reach=0.0)
+
+    def slice_problem(self, world, features, theta, body, tol):
+        return (point_disk_candidates(features, world.moving.radius),
+                point_disk_inside(world, tol))
+
+    def c_obstacles(self, world):
+        polys = [ob.polygon for ob in world.obstacles]
+        if world.moving.radius > 0:
+            polys = [p.buffer(world.moving.radius, quad_segs=32) for p in polys]
+        return shapely.union_all(polys)

@@ -8,10 +8,12 @@ eq. 8.35) at theta = 0, arranged exactly (:mod:`..planar`).
 from __future__ import annotations
 
 import numpy as np
+import shapely
 
 from ..constraints import planar_constraint
-from ..planar import place_polygon, planar_cspace, polygon_inside
-from .base import WorldKind
+from ..planar import (body_features, place_polygon, planar_cspace, polygon_candidates,
+                      polygon_inside)
+from .base import BodyOutline, WorldKind
 from .planar_point import planar_start_problems
 
 __all__ = ["PlanarPolygon", "polygon_start_problems"]
@@ -41,6 +43,7 @@ class PlanarPolygon(WorldKind):
     backprojects = True
     shapes = ("polygon",)
     engine = "planar"
+    body_ring = True
 
     @classmethod
     def matches(cls, doc):
@@ -73,3 +76,29 @@ class PlanarPolygon(WorldKind):
 
     def free_inside(self, world, tol):
         return polygon_inside(world, 0.0, tol)
+
+    def outline(self, world):
+        V = np.asarray(world.moving.vertices)
+        size = 0.1 * float(np.min(np.linalg.norm(V - np.mean(world.moving.vertices, 0),
+                                                 axis=1)))
+        return BodyOutline(vertices=V, radius=0.0, sim_radius=0.0, size=size,
+                           reach=float(np.max(np.linalg.norm(V, axis=1))))
+
+    def slice_problem(self, world, features, theta, body, tol):
+        body = body_features(world.moving.vertices) if body is None else body
+        return polygon_candidates(features, body, theta), polygon_inside(world, theta, tol)
+
+    def c_obstacles(self, world):
+        """The Minkowski sums obstacle (+) (-body), as the union of the convex
+        hulls of their triangles' pairwise sums."""
+        body = shapely.Polygon(-np.asarray(world.moving.vertices, float))
+        btri = [np.asarray(t.exterior.coords)[:-1] for t in
+                shapely.get_parts(shapely.constrained_delaunay_triangles(body))]
+        pieces = []
+        for ob in world.obstacles:
+            for t in shapely.get_parts(shapely.constrained_delaunay_triangles(ob.polygon)):
+                a = np.asarray(t.exterior.coords)[:-1]
+                for b in btri:
+                    pts = (a[:, None, :] + b[None, :, :]).reshape(-1, 2)
+                    pieces.append(shapely.MultiPoint(pts).convex_hull)
+        return shapely.union_all(pieces)

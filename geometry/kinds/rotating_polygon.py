@@ -23,12 +23,16 @@ class RotatingPolygon(PlanarPolygon):
     force_columns = ("fx", "fy", "tau")
     rotates = True
     backprojects = False
+    cspace_picture = "slice"
 
     @classmethod
     def matches(cls, doc):
         mv = doc["moving"]
         return doc["dimension"] == 2 and mv["shape"] == "polygon" and \
             bool(mv.get("rotation", False))
+
+    def body_angle(self, pose):
+        return float(pose[2])
 
     def body_speed(self, world, v):
         """The translation's speed plus the turn's at the rim (turning is motion)."""

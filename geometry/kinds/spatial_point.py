@@ -27,6 +27,8 @@ class SpatialPointSphere(WorldKind):
     force_columns = ("fx", "fy", "fz")
     shapes = ("point", "sphere")
     engine = "spatial"
+    obstacle_form = "polyhedron"
+    cspace_picture = "spatial"
 
     @classmethod
     def matches(cls, doc):
