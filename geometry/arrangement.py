@@ -33,7 +33,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point
 
-from .tolerances import ANGLE_TOL, ARC_SEGMENTS_PER_RADIAN
+from .tolerances import ANGLE_TOL, ARC_SEGMENTS_PER_RADIAN, PROBE, SLACK
 
 #: Two pieces meeting within this angle (radians) continue each other smoothly.
 SMOOTH_ANGLE_TOL = ANGLE_TOL
@@ -348,7 +348,7 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
         Length tolerance (coincidence).
     free_offset : float, optional
         Distance from a piece to the probe point on its free side (defaults
-        to ``1000 * tol``).
+        to ``PROBE * tol``).
     progress : callable, optional
         ``progress(done, total)`` while the candidates are split at their
         intersections (the quadratic step), about a hundred calls.
@@ -357,7 +357,7 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
     -------
     BoundaryArrangement
     """
-    free_offset = 1000.0 * tol if free_offset is None else free_offset
+    free_offset = PROBE * tol if free_offset is None else free_offset
     cands = [c for c in candidates if c.kind == "point" or c.length() > tol]
     n = len(cands)
     # 1. split parameters
@@ -416,7 +416,7 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
     groups = _DSU(len(subs))
     if subs:
         mid_arr = np.array([g[2] for g in geo])
-        mlab = _cluster_points(mid_arr, 10 * tol)
+        mlab = _cluster_points(mid_arr, SLACK * tol)
         by = {}
         for k, lab in enumerate(mlab):
             by.setdefault(lab, []).append(k)
@@ -428,10 +428,10 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
                     if ca.kind != cb.kind or not _same_carrier(ca, cb, tol):
                         continue
                     ga, gb = geo[a], geo[b]
-                    same = (np.hypot(*(ga[0] - gb[0])) <= 10 * tol and
-                            np.hypot(*(ga[1] - gb[1])) <= 10 * tol) or \
-                           (np.hypot(*(ga[0] - gb[1])) <= 10 * tol and
-                            np.hypot(*(ga[1] - gb[0])) <= 10 * tol)
+                    same = (np.hypot(*(ga[0] - gb[0])) <= SLACK * tol and
+                            np.hypot(*(ga[1] - gb[1])) <= SLACK * tol) or \
+                           (np.hypot(*(ga[0] - gb[1])) <= SLACK * tol and
+                            np.hypot(*(ga[1] - gb[0])) <= SLACK * tol)
                     if same:
                         groups.union(a, b)
     merged = {}
@@ -447,7 +447,7 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
     for rep, _, _ in atoms:
         a, b, _ = geo[rep]
         end_pts.extend([a, b])
-    labels = _cluster_points(np.array(end_pts), 10 * tol) if end_pts else np.zeros(0, int)
+    labels = _cluster_points(np.array(end_pts), SLACK * tol) if end_pts else np.zeros(0, int)
     incident = {}
     for k in range(len(atoms)):
         if cands[subs[atoms[k][0]][0]].kind == "point":
@@ -487,7 +487,7 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
     # 5. junctions (point pieces that are not a lone convex corner are dropped)
     pieces = _drop_hidden_points(pieces, tol)
     end_pts, owners = _piece_ends(pieces)
-    labels = _cluster_points(np.array(end_pts), 10 * tol) if end_pts else np.zeros(0, int)
+    labels = _cluster_points(np.array(end_pts), SLACK * tol) if end_pts else np.zeros(0, int)
     jmap = {}
     for lab, (k, e), pt in zip(labels, owners, end_pts):
         jmap.setdefault(lab, []).append((k, e, pt))
@@ -541,10 +541,10 @@ def _same_carrier(c1, c2, tol):
         if abs(d1[0] * d2[1] - d1[1] * d2[0]) > SMOOTH_ANGLE_TOL:
             return False
         off = c2.a - c1.a
-        return abs(d1[0] * off[1] - d1[1] * off[0]) <= 10 * tol
+        return abs(d1[0] * off[1] - d1[1] * off[0]) <= SLACK * tol
     if c1.kind == "arc":
-        return np.hypot(*(c1.a - c2.a)) <= 10 * tol and abs(c1.radius - c2.radius) <= 10 * tol
-    return np.hypot(*(c1.a - c2.a)) <= 10 * tol
+        return np.hypot(*(c1.a - c2.a)) <= SLACK * tol and abs(c1.radius - c2.radius) <= SLACK * tol
+    return np.hypot(*(c1.a - c2.a)) <= SLACK * tol
 
 
 def _piece_ends(pieces):
@@ -565,7 +565,7 @@ def _drop_hidden_points(pieces, tol):
     end_pts, owners = _piece_ends(pieces)
     if not end_pts:
         return pieces
-    labels = _cluster_points(np.array(end_pts), 10 * tol)
+    labels = _cluster_points(np.array(end_pts), SLACK * tol)
     at = {}
     for lab, (k, _) in zip(labels, owners):
         at.setdefault(lab, []).append(k)

@@ -34,6 +34,7 @@ from shapely.ops import unary_union
 from .arrangement import Curve, arrange
 from .contacts import Contact
 from .manifolds import Manifold, assign_ids, clean_float
+from .tolerances import SLACK
 
 __all__ = [
     "RingFeatures",
@@ -355,7 +356,7 @@ def slice_arrangement(world, features=None, theta: float = 0.0, body=None, progr
     """
     features = obstacle_features(world) if features is None else features
     tol = world.tol.length
-    cands, inside = world.kind.slice_problem(world, features, theta, body, 10 * tol)
+    cands, inside = world.kind.slice_problem(world, features, theta, body, SLACK * tol)
     return arrange(cands, inside, tol, progress=progress)
 
 

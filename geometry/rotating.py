@@ -38,6 +38,7 @@ from .constraints import stacked_constraints
 from .manifolds import Manifold, assign_ids
 from .planar import (applicability_intervals, body_features, obstacle_features,
                      polygon_inside, rotation, slice_arrangement)
+from .tolerances import CONVERGED, MATCH, NEAR, PROBE, SLACK
 
 __all__ = ["rotating_cspace", "critical_thetas", "DEFAULT_BASE_STEP", "DEFAULT_MIN_GAP"]
 
@@ -245,7 +246,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
 
     def inside_at(th):
         if th not in inside_cache:
-            inside_cache[th] = polygon_inside(world, th, 10 * tol)
+            inside_cache[th] = polygon_inside(world, th, SLACK * tol)
         return inside_cache[th]
 
     dsu = _DSU()
@@ -339,7 +340,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
         for side, other in ((si, sj), (sj, si)):
             s = seq[side]
             for pi_, p in enumerate(s.arr.pieces):
-                if p.curve.kind != "segment" or p.curve.length() > 1e4 * tol:
+                if p.curve.kind != "segment" or p.curve.length() > NEAR * tol:
                     continue
                 ends = [s.arr.junctions[e] for e in p.ends]
                 if any(e.kind != "corner" for e in ends):
@@ -355,7 +356,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
                           if _is_curve_point(s.arr.junctions[e])]
                 for ji, j in enumerate(seq[other].arr.junctions):
                     if _is_curve_point(j) and j.contacts <= contacts and \
-                            np.hypot(*(j.point - pt)) < 1e5 * tol:
+                            np.hypot(*(j.point - pt)) < MATCH * tol:
                         roots.append(dsu.find(("c", other, ji)))
                 extra.append((tuple(sorted(contacts)), (float(pt[0]), float(pt[1]),
                                                        float(_wrap(th))), roots))
@@ -369,11 +370,11 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
             for sk in ((si - 1) % n, (si + 1) % n):
                 for jj, k in enumerate(seq[sk].arr.junctions):
                     if _is_curve_point(k) and k.contacts <= j.contacts and \
-                            np.hypot(*(k.point - j.point)) < 1e5 * tol:
+                            np.hypot(*(k.point - j.point)) < MATCH * tol:
                         roots.append(dsu.find(("c", sk, jj)))
             extra.append((tuple(sorted(j.contacts)),
                           (float(j.point[0]), float(j.point[1]), float(s.theta)), roots))
-    extra = _merge_points(extra, 1e5 * tol)
+    extra = _merge_points(extra, MATCH * tol)
     # critical slices: flush pieces (2 contacts) and corners with >= 3 contacts
     for c, cs_ in crit_slices:
         near = [si for si, s in enumerate(seq) if abs(_wrap(s.theta - c)) <= 2 * CRITICAL_OFFSET]
@@ -385,7 +386,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
             for si in near:
                 for pj, q in enumerate(seq[si].arr.pieces):
                     if q.contacts <= p.contacts and _segments_close(p.curve, q.curve,
-                                                                    1e4 * tol):
+                                                                    NEAR * tol):
                         roots.append(dsu.find(("p", si, pj)))
             a, b = p.curve.endpoints()
             flush_idx[pi_] = ("flush", float(c), pi_)
@@ -400,7 +401,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
             for si in near:
                 for jj, k in enumerate(seq[si].arr.junctions):
                     if _is_curve_point(k) and k.contacts <= j.contacts and \
-                            np.hypot(*(k.point - j.point)) < 1e4 * tol:
+                            np.hypot(*(k.point - j.point)) < NEAR * tol:
                         roots.append(dsu.find(("c", si, jj)))
             linked_flush = [flush_idx[pk] for pk, _ in j.pieces if pk in flush_idx]
             extra.append((tuple(sorted(j.contacts)),
@@ -411,7 +412,7 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
     extra = [(contacts, where if isinstance(where, dict) else
               _solve_point(world, contacts, where, tol), roots)
              for contacts, where, roots in extra]
-    extra = _merge_points(extra, 1e3 * tol)
+    extra = _merge_points(extra, PROBE * tol)
     # assemble
     recs = []
     for contacts, dim, skey, geo, ths, root in manifolds_raw:
@@ -474,7 +475,7 @@ def _solve_point(world, contacts, where, tol):
         values, cot, _ = stacked_constraints(world, contacts, x)
         step, *_ = np.linalg.lstsq(cot, -values, rcond=None)
         x = x + step
-        if np.linalg.norm(step[:2]) < 1e-3 * tol and abs(step[2]) < 1e-14:
+        if np.linalg.norm(step[:2]) < CONVERGED * tol and abs(step[2]) < 1e-14:
             break
     x[2] = _wrap(x[2])
     return (float(x[0]), float(x[1]), float(x[2]))
@@ -521,7 +522,7 @@ def _link(dsu, a, b, si, sj, extents, tol, scale, gap, inside_at=None):
             if ea[0] <= eb[1] + slack and eb[0] <= ea[1] + slack:
                 dsu.union(("p", si, pi_), ("p", sj, pj))
     # corners with the same contacts that stay close (nearest match)
-    bound = 10.0 * scale * gap + 1e4 * tol
+    bound = 10.0 * scale * gap + NEAR * tol
     cb = {}
     for ji, j in enumerate(b.arr.junctions):
         if _is_curve_point(j):

@@ -43,6 +43,7 @@ from .constraints import constraint_for
 from .contacts import Contact
 from .manifolds import Manifold, assign_ids
 from .mesh3d import closest_on_triangles, winding_numbers
+from .tolerances import MATCH, NEAR, PROBE, SLACK, SOLVE
 
 __all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CELLS",
            "MAX_CELLS", "feature_contact"]
@@ -291,7 +292,7 @@ class _Field:
             self.meshes = list(feats.meshes)
         else:
             # only triangles and obstacles that can come within r of the box matter
-            m = self.r * 1.01 + 1e-9 * world.scale
+            m = self.r * 1.01 + world.tol.length
             sel = np.all(tlo <= hi + m, axis=1) & np.all(thi >= lo - m, axis=1)
             if self.exclude_facets:
                 sel &= ~np.isin(feats.tri_facet, list(self.exclude_facets))
@@ -653,7 +654,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     feats = spatial_features(world)
     field_ = _Field(world, feats)
     tol = world.tol.length
-    eps = 10 * tol
+    eps = SLACK * tol
     patches = [_face_patch(f, r, feats) for f in feats.facets]
     if r > 0:
         patches += [_edge_patch(e, r, feats) for e in feats.edges if e.convex]
@@ -661,7 +662,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
                                 if c.convex) if p is not None]
     else:
         for p in patches:
-            p.probe = 1e3 * tol
+            p.probe = PROBE * tol
     parts = []  # (patch, polygon, cell)
     local_fields = []
     for k, patch in enumerate(patches):
@@ -691,7 +692,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
             # the other obstacle, not its edge, is nearest)
             X = patch.probe3d(mids)
             nearest = local_fields[pi_].nearest_features(
-                X, exclude={patch.contact.key} | set(patch.own), slack=10 * tol,
+                X, exclude={patch.contact.key} | set(patch.own), slack=SLACK * tol,
                 reach=2 * h)
             for k in range(len(mids)):
                 if on_dom[k]:
@@ -743,7 +744,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         for ci, cv in enumerate(curves):
             if cv[0] != pair:
                 continue
-            if _polyline_distance(cv[1], pts3) < 4 * parts[pi_][2] + 1e3 * tol:
+            if _polyline_distance(cv[1], pts3) < 4 * parts[pi_][2] + PROBE * tol:
                 cv[2].add(pi_)
                 curve_of_chain[ch] = ci
                 # the two patches' chains of one curve may be cut differently
@@ -769,7 +770,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
                 if fe.convex and fk <= pt[0]:
                     pt[0] = (pt[0] - fk) | {fe.contact}
             pt[1] = _meet_point(pt[0], pt[1])
-            real = all(_feature_distance(feats, c, pt[1]) < 1e3 * tol for c in pt[0])
+            real = all(_feature_distance(feats, c, pt[1]) < PROBE * tol for c in pt[0])
             if real and len(pt[0]) >= 2:
                 genuine.append(pt)
             continue
@@ -778,9 +779,9 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         probe = pt[1]
         if r == 0:  # test just off the surfaces, along the mean of their normals
             nsum = np.sum(grads, axis=0)
-            probe = pt[1] + 1e3 * tol * nsum / max(np.linalg.norm(nsum), 1e-300)
-        real = all(abs(_feature_distance(feats, c, pt[1]) - r) < 1e3 * tol for c in pt[0]) \
-            and field_.value(probe)[0] >= -1e3 * tol
+            probe = pt[1] + PROBE * tol * nsum / max(np.linalg.norm(nsum), 1e-300)
+        real = all(abs(_feature_distance(feats, c, pt[1]) - r) < PROBE * tol for c in pt[0]) \
+            and field_.value(probe)[0] >= -PROBE * tol
         if np.linalg.matrix_rank(grads, tol=1e-6) >= 3 and real and \
                 not _has_incident_pair(feats, pt[0]):
             genuine.append(pt)
@@ -792,7 +793,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     merged = []
     for pt in genuine:
         for q in merged:
-            if q[0] == pt[0] and np.linalg.norm(q[1] - pt[1]) < 1e5 * tol:
+            if q[0] == pt[0] and np.linalg.norm(q[1] - pt[1]) < MATCH * tol:
                 q[2] |= pt[2]
                 break
         else:
@@ -868,7 +869,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         for pj, (patch, poly, h) in enumerate(parts):
             if patch.contact in pair and pj not in pset:
                 X = patch.to3d(np.asarray(poly.exterior.coords))
-                if _polyline_distance(X, pts3) < 1e3 * tol + 4 * h:
+                if _polyline_distance(X, pts3) < PROBE * tol + 4 * h:
                     link(curve_rec[ci], part_rec[pj])
     for k, (cset, pt, cis) in enumerate(points):
         for ci in cis:
@@ -882,16 +883,16 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         for pj, (patch, poly, h) in enumerate(parts):
             if patch.contact.key in face_keys:
                 X = patch.to3d(np.asarray(poly.exterior.coords))
-                if _polyline_distance(seg, X) < 1e3 * tol + 2 * h:
+                if _polyline_distance(seg, X) < PROBE * tol + 2 * h:
                     link(line_rec[li], part_rec[pj])
         for k, (cset, pt, _) in enumerate(points):
-            if min(np.linalg.norm(pt - a), np.linalg.norm(pt - b)) < 1e3 * tol:
+            if min(np.linalg.norm(pt - a), np.linalg.norm(pt - b)) < PROBE * tol:
                 link(line_rec[li], point_rec[k])
     if r == 0:
         for k, (cset, pt, _) in enumerate(points):
             for ci, (pair, pts3, pset, closed) in enumerate(curves):
                 if min(np.linalg.norm(pts3[0] - pt), np.linalg.norm(pts3[-1] - pt)) < \
-                        1e3 * tol + 4 * max(parts[q][2] for q in pset):
+                        PROBE * tol + 4 * max(parts[q][2] for q in pset):
                     link(point_rec[k], curve_rec[ci])
     # smooth junctions between patches (a face and the cylinder of its edge, ...)
     for pa in range(len(parts)):
@@ -917,7 +918,7 @@ def _snap_curve_ends(curves, points, parts, tol):
     for pair, P, pset, closed in curves:
         if closed or not points:
             continue
-        reach = 4 * max(parts[q][2] for q in pset) + 1e3 * tol
+        reach = 4 * max(parts[q][2] for q in pset) + PROBE * tol
         cands = [pos for cset, pos, _ in points if pair <= cset]
         for end, other in ((0, -1), (-1, 0)):
             if not cands:
@@ -937,7 +938,7 @@ def _point_robot_features(world, feats, field_, tol, samples=256):
     just off the surface, along the bisector of the face normals, is outside
     every obstacle; its ends are found by bisection.
     """
-    delta = 1e3 * tol
+    delta = PROBE * tol
     lines = []
     for fe in feats.edges:
         n1 = feats.facets[fe.facets[0]].normal
@@ -965,7 +966,7 @@ def _point_robot_features(world, feats, field_, tol, samples=256):
                 j += 1
             lo = ts[k] if k == 0 else _bisect_t(inside, ts[k - 1], ts[k])
             hi = ts[j] if j == samples else _bisect_t(inside, ts[j + 1], ts[j])
-            if (hi - lo) * np.linalg.norm(d) > 10 * tol:
+            if (hi - lo) * np.linalg.norm(d) > SLACK * tol:
                 lines.append((contacts, (fe.pa + lo * d, fe.pa + hi * d), face_keys))
             k = j + 1
     corners = []
@@ -1068,7 +1069,7 @@ def _smooth_neighbours(pa, pb, feats, tol):
     X1 = p1.to3d(np.asarray(poly1.exterior.coords))
     X2 = p2.to3d(np.asarray(poly2.exterior.coords))
     d = np.min(np.linalg.norm(X1[:, None, :] - X2[None, ::max(1, len(X2) // 64), :], axis=2))
-    return d < 1e3 * tol + 2 * max(h1, h2)
+    return d < PROBE * tol + 2 * max(h1, h2)
 
 
 def _constraint3(world, feats, contact, X):
@@ -1169,12 +1170,12 @@ def _project_pair(world, feats, contacts, P, tol, field=None):
                 break
             step = np.linalg.pinv(J) @ (-np.array(vals))
             X = X + step
-            if np.linalg.norm(step) < 1e-15 * world.scale:
+            if np.linalg.norm(step) < world.tol.newton_step:
                 break
         # a correction larger than the contour's own error means the label is
         # ambiguous there (a face giving way to its own edge): keep the point
-        if np.all(np.isfinite(X)) and np.linalg.norm(X - out[k]) < 1e4 * tol and \
-                (field is None or field.value(X)[0] >= -100 * tol):
+        if np.all(np.isfinite(X)) and np.linalg.norm(X - out[k]) < NEAR * tol and \
+                (field is None or field.value(X)[0] >= -SOLVE * tol):
             out[k] = X
     return out
 
@@ -1191,7 +1192,7 @@ def _solve3(world, feats, contacts, X0):
         if np.linalg.norm(step) > 0.1 * world.scale:
             return np.array(X0, float)
         X = X + step
-        if np.linalg.norm(step) < 1e-14 * world.scale:
+        if np.linalg.norm(step) < world.tol.newton_step:
             break
     return X
 
@@ -1209,8 +1210,8 @@ def _free_components(world, field_, parts, target_cells=48):
     """
     from scipy import ndimage
     r = world.moving.radius
-    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0) - 2 * r - 1e-3 * world.scale
-    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0) + 2 * r + 1e-3 * world.scale
+    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0) - 2 * r - world.tol.margin
+    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0) + 2 * r + world.tol.margin
     h = float(np.max(hi - lo)) / target_cells
     axes = [np.arange(lo[k] + h / 2, hi[k], h) for k in range(3)]
     G = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)

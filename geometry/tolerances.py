@@ -27,6 +27,40 @@ MIN_POSITIVE : float
     its square or reciprocal is not representable.
 MAX_RATE_HZ : float
     Highest sensor rate accepted.
+RELATIVE_LABEL_TOL : float
+    A simulated body within ``RELATIVE_LABEL_TOL * scale`` of a contact is
+    labelled in it (rollouts are integrated, not exact).
+RELATIVE_MARGIN : float
+    Slack added to bounding boxes and reach tests (``* scale``).
+RELATIVE_COLLISION_SLOP : float
+    pymunk's allowed overlap of shapes (``* scale``).
+RELATIVE_ROUNDING : float
+    The rounding of a coordinate of the world's size (``* scale``): below it a
+    quantity is zero (an area's square root, a ray's hit parameter, a change
+    of an iterate).
+RELATIVE_NEWTON_STEP : float
+    A Newton correction shorter than ``RELATIVE_NEWTON_STEP * scale`` has
+    converged.
+
+The solvers also widen the coincidence tolerance ``length`` by named factors
+(never by local numbers), loosest last:
+
+SLACK : float
+    Inside and overlap tests, clustering of computed intersections and
+    same-carrier checks: a few roundings of ``length``.
+SOLVE : float
+    A point solved onto a surface is still on it.
+PROBE : float
+    Offsets that probe which side of a boundary a point is on, and points
+    found by different solvers (Newton from different starts) being one.
+NEAR : float
+    Features of neighbouring slices or samples being one feature, and the
+    short pieces that vanish between them.
+MATCH : float
+    The loosest: a critical event's point matched to a sampled slice's corner.
+CONVERGED : float
+    A Newton step of a slice point shorter than ``CONVERGED * length`` has
+    converged.
 RELATIVE_POINT_RADIUS : float
     A point body is simulated as a disk of this radius (times the scale)
     among obstacles shrunk by it, so that it cannot tunnel through a corner.
@@ -45,6 +79,17 @@ __all__ = [
     "ANGLE_TOL",
     "ARC_SEGMENTS_PER_RADIAN",
     "RELATIVE_POINT_RADIUS",
+    "RELATIVE_LABEL_TOL",
+    "RELATIVE_MARGIN",
+    "RELATIVE_COLLISION_SLOP",
+    "RELATIVE_ROUNDING",
+    "RELATIVE_NEWTON_STEP",
+    "SLACK",
+    "SOLVE",
+    "PROBE",
+    "NEAR",
+    "MATCH",
+    "CONVERGED",
     "RELATIVE_MIN_FEATURE",
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
@@ -57,6 +102,17 @@ RELATIVE_SAMPLE_TOL = 1e-7
 ANGLE_TOL = 1e-9
 ARC_SEGMENTS_PER_RADIAN = 64
 RELATIVE_POINT_RADIUS = 0.005
+RELATIVE_LABEL_TOL = 1e-4
+RELATIVE_MARGIN = 1e-3
+RELATIVE_COLLISION_SLOP = 1e-6
+RELATIVE_ROUNDING = 1e-12
+RELATIVE_NEWTON_STEP = 1e-15
+SLACK = 10
+SOLVE = 100
+PROBE = 1e3
+NEAR = 1e4
+MATCH = 1e5
+CONVERGED = 1e-3
 RELATIVE_MIN_FEATURE = 1e-6
 MAX_MAGNITUDE = 1e9
 MIN_POSITIVE = 1e-100
@@ -80,6 +136,16 @@ class Tolerances:
         Tolerance for independent checks of sampled points.
     angle : float
         Parallelism tolerance in radians.
+    slack, probe : float
+        ``SLACK`` and ``PROBE`` times ``length``.
+    label, margin, collision_slop, rounding, newton_step : float
+        The ``RELATIVE_*`` ones times the scale.
+
+    Examples
+    --------
+    >>> t = Tolerances(2.0)
+    >>> t.length, t.label
+    (2e-09, 0.0002)
     """
 
     scale: float
@@ -95,3 +161,31 @@ class Tolerances:
     @property
     def angle(self) -> float:
         return ANGLE_TOL
+
+    @property
+    def slack(self) -> float:
+        return SLACK * self.length
+
+    @property
+    def probe(self) -> float:
+        return PROBE * self.length
+
+    @property
+    def label(self) -> float:
+        return RELATIVE_LABEL_TOL * self.scale
+
+    @property
+    def margin(self) -> float:
+        return RELATIVE_MARGIN * self.scale
+
+    @property
+    def collision_slop(self) -> float:
+        return RELATIVE_COLLISION_SLOP * self.scale
+
+    @property
+    def rounding(self) -> float:
+        return RELATIVE_ROUNDING * self.scale
+
+    @property
+    def newton_step(self) -> float:
+        return RELATIVE_NEWTON_STEP * self.scale

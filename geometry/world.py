@@ -33,7 +33,7 @@ from .errors import Problem, WorldError, format_path
 from .formats import read_json_document, schema_problems
 from .kinds import WorldKind, kind_of, kind_problems
 from .tolerances import (MAX_MAGNITUDE, MAX_RATE_HZ, MIN_POSITIVE, RELATIVE_LENGTH_TOL,
-                         RELATIVE_MIN_FEATURE, Tolerances)
+                         RELATIVE_MIN_FEATURE, RELATIVE_ROUNDING, Tolerances)
 
 __all__ = [
     "BOX_FACES",
@@ -416,7 +416,7 @@ class _Checker:
             return None
         area = np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
         scale = float(np.linalg.norm(v.max(0) - v.min(0)))
-        for i in np.nonzero(area <= (1e-12 * scale) ** 2)[0]:
+        for i in np.nonzero(area <= (RELATIVE_ROUNDING * scale) ** 2)[0]:
             self.bad(path + ["faces", int(i)], "degenerate triangle (zero area)")
             ok = False
         if not ok:

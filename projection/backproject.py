@@ -196,7 +196,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     h_box = float(max(hi - lo)) / cells
     # boundary segments of the free parts; those on the box are escapes
     segA, segB, esc = [], [], []
-    eps = 1e-9 * world.scale
+    eps = world.tol.length
     for part in parts:
         for ring in (part.exterior, *part.interiors):
             c = np.asarray(ring.coords)
@@ -223,7 +223,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
         owner.append(mid)
 
     dirs, forces = cone_rays(world, action, rays)
-    lab = Labeller(world, cs.manifolds, 1e-4 * world.scale)
+    lab = Labeller(world, cs.manifolds, world.tol.label)
     zero = np.zeros((len(world.obstacles), 3))
     hmin = min([h_box] + [math.sqrt(p.area / (cells * cells / 3.0)) for p in parts])
     hb = 0.5 * hmin                                # boundary bucket size
@@ -249,8 +249,8 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
         sample = RolloutSample(np.asarray(hit_point, float) - d * back, zero, forces[k])
         sim = DamperSimulation(world, sample)
         step = float(np.linalg.norm(sim.v_d[:2])) * sim.dt
-        lab.tol = max(1e-4 * world.scale, step)
-        lab.gap_tol = 1e-4 * world.scale
+        lab.tol = max(world.tol.label, step)
+        lab.gap_tol = world.tol.label
         lab.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
         labels, keys = [], []                 # persistent contact states, their buckets
         passed = []                           # every bucket passed in contact, its state
@@ -322,7 +322,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
             continue
         sets = [set() for _ in range(len(P))]
         for k, d in enumerate(dirs):
-            T, J = _first_hits(P, d, A, B, 1e-12 * world.scale)
+            T, J = _first_hits(P, d, A, B, world.tol.rounding)
             for n in np.argsort(T, kind="stable")[::-1]:
                 # farthest first: a long ray's rollout covers the cells nearer ones hit
                 if J[n] < 0 or ESC[J[n]]:

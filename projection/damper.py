@@ -124,7 +124,7 @@ class DamperSimulation:
         space = pymunk.Space()
         space.damping = 0.0
         space.iterations = 30
-        space.collision_slop = 1e-6 * world.scale
+        space.collision_slop = world.tol.collision_slop
         space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
         mass = b[0] * self.dt
         rotating = world.kind.rotates
@@ -164,7 +164,7 @@ class DamperSimulation:
                     seg.friction = float(world.friction)
                     space.add(seg)
         allpts = np.vstack([r for rings in self.obstacle_rings for r in rings])
-        margin = 2.0 * (outline.radius + self.rho) + 1e-3 * world.scale + outline.reach
+        margin = 2.0 * (outline.radius + self.rho) + world.tol.margin + outline.reach
         self.bounds = (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
         self.space, self.body, self.shape = space, body, shape
         self.moment = moment

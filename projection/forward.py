@@ -271,7 +271,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
     manifolds = cs.manifolds
     tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
     duration = rollout_duration(world, action)
-    tol = 1e-4 * world.scale
+    tol = world.tol.label
     root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
     children = root.spawn(int(rollouts))
     done, rule, rests = 0, "cap", []
@@ -329,7 +329,7 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
     manifolds = cs.manifolds
     tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
     duration = rollout_duration(world, action)
-    tol = 1e-4 * world.scale
+    tol = world.tol.label
     names = sorted(world.actions)
     items, chained = [], {}
     for prev in sorted(rests, key=list(world.actions).index):

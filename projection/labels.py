@@ -44,7 +44,7 @@ class Labeller:
         self.free_default = next(m.id for m in manifolds if m.is_free)
         osig = np.zeros(3) if world.obstacle_sigma is None else np.asarray(world.obstacle_sigma)
         self.free_reach = 5.0 * (float(np.hypot(osig[0], osig[1])) +
-                                 float(osig[2]) * world.scale) + 1e-3 * world.scale
+                                 float(osig[2]) * world.scale) + world.tol.margin
         self.contact = [m for m in manifolds if m.contacts]
         # a polygon body's vertex order (rotation keeps it): the sign that turns
         # (dy, -dx) of its edges into outward normals

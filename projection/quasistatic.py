@@ -170,7 +170,7 @@ class QuasiStaticSimulation:
             g = float(gaps[j])
             if key in out and out[key][2] <= g:
                 continue
-            if d[j] > 1e-9 * self.world.scale:
+            if d[j] > self.world.tol.length:
                 # the closest point, recomputed from the region's own geometry
                 n = self._normal(t, int(region[j]))
             else:

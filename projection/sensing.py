@@ -187,7 +187,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     forces[0] = first.force
     rate = float(world.sensor["rate_hz"])
     dt = 1.0 / rate
-    tol = 1e-4 * world.scale
+    tol = world.tol.label
     engine = engine_for(world)
     lab = engine.labeller(world, cs.manifolds, tol)
     sim = engine.simulation(world, first, lab, dt=dt, fixed_step=True)
