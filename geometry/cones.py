@@ -21,6 +21,13 @@ def cone_direction(force, half_angle_deg, u):
         The controller's cone half-angle.
     u : float
         A uniform draw in [0, 1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = cone_direction(np.array([1.0, 0.0]), 30.0, 0.5)     # the middle of the cone
+    >>> np.round(f, 12).tolist()
+    [1.0, 0.0]
     """
     f = np.asarray(force, float).copy()
     a = math.radians(half_angle_deg) * (2.0 * u - 1.0)
@@ -42,6 +49,13 @@ def cone_direction_3d(force, half_angle_deg, u1, u2):
     u1, u2 : float
         Uniform draws in [0, 1): ``cos`` of the polar angle is uniform on
         ``[cos a, 1]`` (equal areas of the cap), the azimuth uniform.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = cone_direction_3d(np.array([0.0, 0.0, -2.0]), 10.0, 0.3, 0.8)
+    >>> round(float(np.linalg.norm(f)), 12), bool(f[2] < -1.9)
+    (2.0, True)
     """
     f = np.asarray(force, float).copy()
     mag = float(np.linalg.norm(f[:3]))

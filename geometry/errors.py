@@ -30,12 +30,28 @@ __all__ = [
 
 
 class FeatureGraphError(Exception):
-    """Base class of every exception featuregraph raises on purpose."""
+    """Base class of every exception featuregraph raises on purpose.
+
+    Examples
+    --------
+    >>> issubclass(InputError, FeatureGraphError), issubclass(GeometryError, FeatureGraphError)
+    (True, True)
+    """
 
 
 class FeatureGraphWarning(UserWarning):
     """Something worth knowing that does not stop the work (a request capped at
-    what the machine has, a trace's rate off the graph's)."""
+    what the machine has, a trace's rate off the graph's).
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     warnings.warn("workers capped at 2", FeatureGraphWarning)
+    >>> caught[0].category.__name__
+    'FeatureGraphWarning'
+    """
 
 
 def format_path(parts) -> str:
@@ -78,6 +94,11 @@ class Problem:
         ``"(root)"`` / ``"(file)"``.
     message : str
         What is wrong, in words.
+
+    Examples
+    --------
+    >>> str(Problem("w.json", "actions[0].force", "needs 2 numbers"))
+    'w.json: actions[0].force: needs 2 numbers'
     """
 
     file: str
@@ -95,6 +116,12 @@ class InputError(FeatureGraphError, ValueError):
     ----------
     problems : list of Problem
         Every problem found (never empty).
+
+    Examples
+    --------
+    >>> err = InputError([Problem("w.json", "name", "missing")])
+    >>> isinstance(err, ValueError), err.problems[0].path
+    (True, 'name')
     """
 
     def __init__(self, problems):
@@ -105,25 +132,64 @@ class InputError(FeatureGraphError, ValueError):
 
 
 class WorldError(InputError):
-    """A world file is unreadable or invalid."""
+    """A world file is unreadable or invalid.
+
+    Examples
+    --------
+    >>> try:
+    ...     raise WorldError([Problem("w.json", "dimension", "must be 2 or 3")])
+    ... except ValueError as e:
+    ...     print(e)
+    w.json: dimension: must be 2 or 3
+    """
 
 
 class FormatError(InputError):
-    """A cspace/graph/trace file does not match its format."""
+    """A cspace/graph/trace file does not match its format.
+
+    Examples
+    --------
+    >>> issubclass(FormatError, InputError)
+    True
+    """
 
 
 class ResourceError(InputError):
     """The work asked for would not fit (memory) or not end (time): refused
-    before it starts, with the estimate in the message."""
+    before it starts, with the estimate in the message.
+
+    Examples
+    --------
+    >>> issubclass(ResourceError, InputError)
+    True
+    """
 
 
 class GeometryError(FeatureGraphError, ValueError):
-    """A geometric computation met a case it cannot resolve (degenerate input)."""
+    """A geometric computation met a case it cannot resolve (degenerate input).
+
+    Examples
+    --------
+    >>> isinstance(GeometryError("degenerate edge"), ValueError)
+    True
+    """
 
 
 class ParameterTypeError(FeatureGraphError, TypeError):
-    """An API function was called with an argument of the wrong type."""
+    """An API function was called with an argument of the wrong type.
+
+    Examples
+    --------
+    >>> isinstance(ParameterTypeError("seed must be an int"), TypeError)
+    True
+    """
 
 
 class ParameterValueError(FeatureGraphError, ValueError):
-    """An API function was called with an argument of the right type but a bad value."""
+    """An API function was called with an argument of the right type but a bad value.
+
+    Examples
+    --------
+    >>> isinstance(ParameterValueError("threshold must be positive"), ValueError)
+    True
+    """

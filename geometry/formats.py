@@ -93,6 +93,14 @@ def schema_problems(document, schema_name: str, file: str) -> list[Problem]:
     list of Problem
         Empty when the document is valid.  One problem per leaf error; for
         ``oneOf``/``anyOf`` failures the most specific sub-error is reported.
+
+    Examples
+    --------
+    >>> problems = schema_problems({"format": "featuregraph-graph"}, "graph", "g.json")
+    >>> print(problems[0])
+    g.json: (root): 'actions' is a required property
+    >>> print(problems[-1])
+    g.json: format: 'featuregraph.graph' was expected
     """
     schema = load_schema(schema_name)
     validator = jsonschema.Draft202012Validator(schema)
@@ -119,6 +127,19 @@ def read_text_file(path, file: str, error_class=FormatError) -> str:
 
     Raises ``error_class`` with one problem saying why it cannot be read: no
     such file, a folder given for a file, no permission, not UTF-8, too large.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "note.txt")
+    >>> with open(path, "w", encoding="utf-8-sig") as fh:
+    ...     _ = fh.write("hello")
+    >>> read_text_file(path, "note.txt")
+    'hello'
+    >>> read_text_file(path + ".missing", "x.txt")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.FormatError: x.txt: (file): no such file
     """
     p = Path(path)
     if p.is_dir():
@@ -167,6 +188,17 @@ def read_json_document(path, schema_name: str, expected_format: str | None = Non
     ------
     InputError
         With one problem per defect.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "g.json")
+    >>> with open(path, "w") as fh:
+    ...     _ = fh.write('{"format": "featuregraph-cspace"}')
+    >>> read_json_document(path, "graph", expected_format="featuregraph-graph")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.FormatError: ...g.json: format: ...
     """
     file = display_name or str(path)
     text = read_text_file(path, file, error_class)
@@ -215,6 +247,13 @@ def validate_document(document, schema_name: str, file: str = "(document)"):
     """Raise :class:`FormatError` if ``document`` violates a shipped schema.
 
     Used on every write (and by the tests on every written file).
+
+    Examples
+    --------
+    >>> validate_document({"format": "featuregraph-graph"}, "graph", "g.json")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.FormatError: g.json: (root): 'actions' is a required property...
     """
     problems = schema_problems(document, schema_name, file)
     if problems:
@@ -226,7 +265,18 @@ _SCALAR_LIST = re.compile(r"\[\s+([^\[\]{}]*?)\s+\]")
 
 def dumps_document(document) -> str:
     """Serialise deterministically: key order as built, ``repr`` floats, lists
-    of scalars on one line."""
+    of scalars on one line.
+
+    Examples
+    --------
+    >>> print(dumps_document({"a": [1.5, 2], "b": {"c": None}}), end="")
+    {
+     "a": [1.5, 2],
+     "b": {
+      "c": null
+     }
+    }
+    """
     text = json.dumps(document, indent=1, allow_nan=False)
     text = _SCALAR_LIST.sub(lambda m: "[" + re.sub(r"\s*\n\s*", " ", m.group(1)) + "]", text)
     return text + "\n"
@@ -237,6 +287,14 @@ def write_text_atomic(path, text: str) -> None:
 
     No partial file is ever left behind: either the complete new content is in
     place or the old state is untouched.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "out.json")
+    >>> write_text_atomic(path, "{}")
+    >>> open(path).read(), sorted(os.listdir(os.path.dirname(path)))
+    ('{}', ['out.json'])
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
@@ -308,7 +366,17 @@ def check_output_path(path, suffixes=None, what: str = "output") -> None:
 
 def save_text(path, text: str, suffixes=None, what: str = "output") -> None:
     """Check ``path`` (:func:`check_output_path`), then write ``text`` atomically;
-    ``None`` or ``"-"`` writes to standard output."""
+    ``None`` or ``"-"`` writes to standard output.
+
+    Examples
+    --------
+    >>> save_text("-", "to standard output")
+    to standard output
+    >>> save_text("/no/such/folder/out.json", "{}")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.FormatError: /no/such/folder/out.json: (file): ...
+    """
     check_output_path(path, suffixes, what)
     if path is None or str(path) == "-":
         sys.stdout.write(text)

@@ -19,7 +19,14 @@ __all__ = ["Manifold", "CSpace", "assign_ids", "clean_float"]
 
 
 def clean_float(v) -> float:
-    """``float(v)`` with negative zero made positive (stable JSON)."""
+    """``float(v)`` with negative zero made positive (stable JSON).
+
+    Examples
+    --------
+    >>> import math
+    >>> math.copysign(1.0, clean_float(-0.0)), clean_float(2)
+    (1.0, 2.0)
+    """
     v = float(v)
     return 0.0 if v == 0 else v
 
@@ -41,6 +48,13 @@ class Manifold:
         Where the manifold is (segment, arc, point, region, surface, ...).
     theta_intervals : list of [lo, hi] or None
         Rotating polygons only: where the manifold is non-empty (radians).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> m = fg.compute_cspace(fg.load_world("point-hole")).manifolds[0]
+    >>> m.is_free, m.dimension
+    (True, 2)
     """
 
     id: str
@@ -79,6 +93,13 @@ class CSpace:
         Sorted pairs of manifold ids, each pair sorted.
     stats : dict
         Counts and timings (not part of the contract).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> cs = fg.compute_cspace(fg.load_world("point-hole"))
+    >>> cs.by_id()[cs.manifolds[0].id] is cs.manifolds[0]
+    True
     """
 
     world: object
@@ -140,6 +161,14 @@ def assign_ids(records):
     -------
     list of str
         Ids in the order of ``records``.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as C
+    >>> e, v = C(key="E0.0.1"), C(key="V0.0.2")
+    >>> assign_ids([((), 2, 0, None), ((e,), 1, 1, None), ((e,), 1, 0, None),
+    ...             ((v, e), 0, 0, None)])
+    ['free#0', 'E0.0.1#1', 'E0.0.1#0', 'E0.0.1+V0.0.2']
     """
     groups = {}
     for idx, (contacts, dim, skey, _) in enumerate(records):

@@ -30,6 +30,14 @@ def closest_on_triangles(P, A, B, C):
         Euclidean distances.
     region : (N, M) int array
         Where the closest point lies, as an index into :data:`REGION_NAMES`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A, B, C = np.array([[0., 0, 0]]), np.array([[1., 0, 0]]), np.array([[0., 1, 0]])
+    >>> dist, region = closest_on_triangles(np.array([[0.2, 0.2, 0.5], [2., 0, 0]]), A, B, C)
+    >>> np.round(dist[:, 0], 12).tolist(), [REGION_NAMES[r] for r in region[:, 0]]
+    ([0.5, 1.0], ['face', 'vertex1'])
     """
     P = np.asarray(P, float)[:, None, :]
     A, B, C = (np.asarray(X, float)[None, :, :] for X in (A, B, C))
@@ -85,6 +93,14 @@ def winding_numbers(P, vertices, faces):
     """Generalised winding number of a closed, outward-wound triangle mesh at ``P``.
 
     About 1 inside, 0 outside (Van Oosterom-Strackee solid angles).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> V = np.array([[0., 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    >>> F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    >>> np.round(winding_numbers(np.array([[0.1, 0.1, 0.1], [2., 2, 2]]), V, F), 9).tolist()
+    [1.0, 0.0]
     """
     P = np.asarray(P, float)
     tri = np.asarray(vertices, float)[np.asarray(faces)]

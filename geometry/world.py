@@ -60,7 +60,14 @@ BOX_FACES = np.array([
 
 
 def rpy_matrix(rpy) -> np.ndarray:
-    """Rotation matrix ``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` for ``rpy`` in radians."""
+    """Rotation matrix ``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` for ``rpy`` in radians.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(rpy_matrix([0.0, 0.0, np.pi / 2]) @ [1.0, 0.0, 0.0], 12).tolist()
+    [0.0, 1.0, 0.0]
+    """
     r, p, y = (float(v) for v in rpy)
     cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
                               math.cos(y), math.sin(y))
@@ -83,6 +90,13 @@ class MovingBody:
         Polygon vertices in the body frame, shape ``(n, 2)``, file order.
     rotation : bool
         Whether a polygon body may rotate (C-space is then (x, y, theta)).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> body = fg.load_world("peg-in-hole").moving
+    >>> body.shape, body.rotation, len(body.vertices) >= 3
+    ('polygon', True, True)
     """
 
     shape: str
@@ -103,6 +117,13 @@ class Obstacle2D:
         ``(n, 2)`` in file order (any orientation).
     polygon : shapely.Polygon
         The same region as a shapely polygon.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> ob = fg.load_world("point-hole").obstacles[0]
+    >>> ob.name, len(ob.rings), round(ob.polygon.area, 6)
+    ('block-with-hole', 1, 0.0029)
     """
 
     name: str
@@ -132,6 +153,15 @@ class Obstacle3D:
         ``(n, 3)`` world coordinates, index convention in the module docstring.
     faces : numpy.ndarray
         ``(m, 3)`` triangles wound outward.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.worlds import bundled_world_paths
+    >>> spatial = [n for n in bundled_world_paths() if fg.load_world(n).dimension == 3]
+    >>> ob = fg.load_world(spatial[0]).obstacles[0]
+    >>> ob.vertices.shape[1], ob.faces.shape[1]
+    (3, 3)
     """
 
     name: str
@@ -181,6 +211,13 @@ class World:
     kind : WorldKind
         What the body is and how it moves (:mod:`.kinds`): it decides the
         pose's coordinates, the C-space solver and the constraint equations.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> w = fg.load_world("point-hole")
+    >>> w.dof, w.kind.name, sorted(w.actions)[:2]
+    (2, 'planar-point', ['down', 'down-right'])
     """
 
     name: str
@@ -251,6 +288,16 @@ def load_world(path, display_name: str | None = None) -> World:
     ------
     WorldError
         Listing every problem found, each with its field path.
+
+    Examples
+    --------
+    >>> from featuregraph.worlds import bundled_world_path
+    >>> load_world(bundled_world_path("point-hole")).name
+    'point-hole'
+    >>> load_world("no-such-file.json")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.WorldError: no-such-file.json: (file): no such file
     """
     path = Path(path)
     file = display_name or str(path)
@@ -275,6 +322,24 @@ def world_from_dict(doc: dict, file: str = "(world)", folder=None) -> World:
     Raises
     ------
     WorldError
+
+    Examples
+    --------
+    >>> doc = {"format": "featuregraph.world", "version": 1, "name": "table",
+    ...        "dimension": 2, "moving": {"shape": "disk", "radius": 0.01},
+    ...        "obstacles": [{"name": "table", "vertices": [[-1, -0.1], [1, -0.1],
+    ...                                                   [1, 0], [-1, 0]]}],
+    ...        "start": {"pose": [0, 0.05], "sigma": [0.001, 0.001]}, "friction": 0.2,
+    ...        "controller": {"type": "generalized-damper", "damping": [10, 10],
+    ...                       "cone_half_angle_deg": 10},
+    ...        "actions": [{"name": "down", "force": [0, -1]}],
+    ...        "sensor": {"rate_hz": 1000, "force_sigma": 0.02, "position_sigma": 2e-5}}
+    >>> world_from_dict(doc).moving.radius
+    0.01
+    >>> world_from_dict({**doc, "dimension": 3})
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.WorldError: (world): ...
     """
     problems = schema_problems(doc, "world", file)
     if problems:
@@ -303,6 +368,22 @@ def world_document_problems(doc, file: str, prefix: str = "") -> list:
     Returns
     -------
     list of Problem
+
+    Examples
+    --------
+    >>> doc = {"format": "featuregraph.world", "version": 1, "name": "table",
+    ...        "dimension": 2, "moving": {"shape": "disk", "radius": 0.01},
+    ...        "obstacles": [{"name": "table", "vertices": [[-1, -0.1], [1, -0.1],
+    ...                                                   [1, 0], [-1, 0]]}],
+    ...        "start": {"pose": [0, 0.05], "sigma": [0.001, 0.001]}, "friction": 0.2,
+    ...        "controller": {"type": "generalized-damper", "damping": [10, 10],
+    ...                       "cone_half_angle_deg": 10},
+    ...        "actions": [{"name": "down", "force": [0, -1]}],
+    ...        "sensor": {"rate_hz": 1000, "force_sigma": 0.02, "position_sigma": 2e-5}}
+    >>> world_document_problems(doc, "w.json")
+    []
+    >>> [str(p) for p in world_document_problems({**doc, "sensor": {}}, "w.json")][0]
+    "w.json: sensor: 'force_sigma' is a required property"
     """
     problems = schema_problems(doc, "world", file)
     if not problems:

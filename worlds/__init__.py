@@ -70,7 +70,13 @@ def load_world(path_or_name) -> World:
 
 
 def bundled_world_paths() -> dict:
-    """Map bundled world name -> path of its JSON file, sorted by name."""
+    """Map bundled world name -> path of its JSON file, sorted by name.
+
+    Examples
+    --------
+    >>> "gearshift-maze" in bundled_world_paths()
+    True
+    """
     root = resources.files(__name__)
     out = {}
     for entry in root.iterdir():
@@ -80,12 +86,27 @@ def bundled_world_paths() -> dict:
 
 
 def bundled_world_path(name: str):
-    """Path of the bundled world ``name``, or ``None`` if there is none."""
+    """Path of the bundled world ``name``, or ``None`` if there is none.
+
+    Examples
+    --------
+    >>> bundled_world_path("point-hole").name
+    'point-hole.json'
+    >>> bundled_world_path("no-such-world") is None
+    True
+    """
     return bundled_world_paths().get(name)
 
 
 def describe_bundled() -> list:
-    """``(name, dimension, first sentence of the description)`` per bundled world."""
+    """``(name, dimension, first sentence of the description)`` per bundled world.
+
+    Examples
+    --------
+    >>> name, dimension, description = describe_bundled()[0]
+    >>> name, dimension
+    ('gearshift-maze', 2)
+    """
     rows = []
     for name, path in bundled_world_paths().items():
         doc = json.loads(path.read_text(encoding="utf-8"))
