@@ -43,7 +43,14 @@ X_MATRIX = np.array([[0.0, -1.0], [1.0, 0.0]])
 def type_b_cotangent(phi, p, theta):
     """Eq. 8.36: the type B cotangent ``Y_B(x) = [n; n^T X R(theta) p]`` of a moving
     vertex ``p`` (body frame) on a fixed edge with normal ``n = (cos phi, sin phi)``:
-    the wrench of a unit normal force (force, moment about the reference point)."""
+    the wrench of a unit normal force (force, moment about the reference point).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(type_b_cotangent(0.3, np.array([0.01, 0.0]), 0.1), 6).tolist()
+    [0.955336, 0.29552, 0.001987]
+    """
     n = np.array([np.cos(phi), np.sin(phi)])
     return np.array([n[0], n[1], float(n @ X_MATRIX @ rotation(theta) @ np.asarray(p, float))])
 
@@ -68,6 +75,15 @@ class ContactConstraint:
         Body-frame moving vertex (B) or obstacle vertex (A, corner).
     radius : float
         Disk radius (0 otherwise).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> top = constraint_for(world, cs.by_id()["E0.0.2"].contacts[0])    # the block's top
+    >>> top.kind, top.value(np.array([0.0, 0.001])), top.cotangent(np.array([0.0, 0.001])).tolist()
+    ('line', 0.001, [0.0, 1.0])
     """
 
     contact: object
@@ -150,6 +166,15 @@ class SpatialConstraint:
     b : numpy.ndarray or float
         Plane offset, or the line's unit direction.
     radius : float
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("guarded-corner")
+    >>> face = fg.compute_cspace(world).by_id()["F0.0"].contacts[0]
+    >>> c = spatial_constraint(world, face)
+    >>> c.kind, c.cotangent(np.zeros(3)).tolist()
+    ('plane', [-1.0, 0.0, 0.0])
     """
 
     contact: object
@@ -201,12 +226,29 @@ def constraint_for(world, contact):
     ContactConstraint or SpatialConstraint
         Planar contacts (types ``edge``, ``vertex``, ``A``, ``B``) in a planar
         world, spatial ones (``face``, ``edge``, ``vertex``) in a 3-D world.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> constraint_for(world, cs.by_id()["V0.0.0"].contacts[0]).kind
+    'corner'
     """
     return world.kind.constraint(world, contact)
 
 
 def spatial_constraint(world, contact) -> SpatialConstraint:
-    """The constraint of a 3-D point or sphere's contact (face, edge, corner)."""
+    """The constraint of a 3-D point or sphere's contact (face, edge, corner).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("guarded-corner")
+    >>> face = fg.compute_cspace(world).by_id()["F0.0"].contacts[0]
+    >>> round(float(spatial_constraint(world, face).value(np.array([0.0, 0.0, 0.03]))), 6)
+    -0.125
+    """
     r = world.moving.radius
     if contact.type == "face":
         return SpatialConstraint(contact, "plane", np.asarray(contact.normal, float),
@@ -221,7 +263,17 @@ def spatial_constraint(world, contact) -> SpatialConstraint:
 
 def planar_constraint(world, contact, rotating: bool) -> ContactConstraint:
     """The constraint of a planar contact: a point or disk's line and corner
-    contacts, a polygon's type B and A (in (x, y, theta) when ``rotating``)."""
+    contacts, a polygon's type B and A (in (x, y, theta) when ``rotating``).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> wall = planar_constraint(world, cs.by_id()["E0.0.3"].contacts[0], rotating=False)
+    >>> wall.dof, wall.kind
+    (2, 'line')
+    """
     if contact.type == "edge":
         return ContactConstraint(contact, "line", False, np.asarray(contact.normal, float),
                                  float(contact.offset), None, world.moving.radius)
@@ -249,6 +301,16 @@ def stacked_constraints(world, contacts, x):
     cotangents : numpy.ndarray, shape (k, dof)
     tangent : numpy.ndarray, shape (dof, dof - rank)
         Orthonormal basis of the null space of the cotangents.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> corner = cs.by_id()["E0.0.3+E0.0.4"].contacts
+    >>> values, cotangents, tangents = stacked_constraints(world, corner, np.array([0.005, -0.01]))
+    >>> values.round(12).tolist(), tangents.shape
+    ([0.0, 0.0], (2, 0))
     """
     cons = [constraint_for(world, c) for c in contacts]
     values = np.array([c.value(x) for c in cons])

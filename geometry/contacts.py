@@ -48,6 +48,13 @@ class Contact:
     extra : tuple
         Further ``(name, value)`` pairs written to JSON (e.g. a 3-D edge's
         end points).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> c = fg.compute_cspace(fg.load_world("point-hole")).by_id()["E0.0.2"].contacts[0]
+    >>> c.key, c.type, c.obstacle, [float(v) for v in c.normal]
+    ('E0.0.2', 'edge', 0, [0.0, 1.0])
     """
 
     key: str

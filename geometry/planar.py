@@ -59,20 +59,43 @@ _X = np.array([[0.0, -1.0], [1.0, 0.0]])  # the cross-product matrix X of eq. 8.
 
 
 def rotation(theta: float) -> np.ndarray:
-    """Planar rotation R(theta), eq. 8.30."""
+    """Planar rotation R(theta), eq. 8.30.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(rotation(np.pi / 2), 12).tolist()
+    [[0.0, -1.0], [1.0, 0.0]]
+    """
     c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s], [s, c]])
 
 
 def place_polygon(vertices, x, y, theta=0.0) -> np.ndarray:
-    """World coordinates ``R(theta) v + (x, y)`` of body-frame vertices (eq. 8.30)."""
+    """World coordinates ``R(theta) v + (x, y)`` of body-frame vertices (eq. 8.30).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> place_polygon([[0, 0], [1, 0], [0, 1]], 2.0, 1.0, np.pi / 2).round(12).tolist()
+    [[2.0, 1.0], [2.0, 2.0], [1.0, 1.0]]
+    """
     c, s = math.cos(theta), math.sin(theta)
     v = np.asarray(vertices, float)
     return v @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
 
 def signed_distance_2d(polygon, x, y) -> float:
-    """Signed distance from (x, y) to a shapely polygon: negative inside."""
+    """Signed distance from (x, y) to a shapely polygon: negative inside.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> hole = world.obstacles[0].polygon
+    >>> round(signed_distance_2d(hole, 0.0, 0.02), 6), round(signed_distance_2d(hole, 0.0, -0.02), 6)
+    (0.020616, -0.01)
+    """
     pt = shapely.Point(x, y)
     d = polygon.boundary.distance(pt)
     return -d if polygon.contains(pt) else d
@@ -101,6 +124,14 @@ class RingFeatures:
         touch alone).
     reflex : numpy.ndarray of bool
         Vertex ``j`` is reflex (a concave corner of the obstacle).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> ring = obstacle_features(world)[0].rings[0]
+    >>> len(ring.vertices), int(ring.convex.sum()), int(ring.reflex.sum())
+    (8, 6, 2)
     """
 
     vertices: np.ndarray
@@ -112,7 +143,16 @@ class RingFeatures:
 
 @dataclass(frozen=True)
 class ObstacleFeatures:
-    """Features of one planar obstacle: one :class:`RingFeatures` per ring."""
+    """Features of one planar obstacle: one :class:`RingFeatures` per ring.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> feats = obstacle_features(world)[0]
+    >>> feats.index, len(feats.rings)
+    (0, 1)
+    """
 
     index: int
     rings: list
@@ -131,7 +171,15 @@ def _ring_features(v, interior_left: bool, angle_tol=1e-12):
 
 
 def obstacle_features(world) -> list:
-    """Features of every obstacle of a planar world."""
+    """Features of every obstacle of a planar world.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> [len(f.rings) for f in obstacle_features(world)]
+    [1]
+    """
     out = []
     for i, ob in enumerate(world.obstacles):
         rings = []
@@ -155,6 +203,12 @@ class BodyFeatures:
         Outward unit normal of body edge ``k`` and ``normals[k] . v = offsets[k]``.
     convex : numpy.ndarray of bool
         Convex body vertices (only these can touch an obstacle edge alone).
+
+    Examples
+    --------
+    >>> body = body_features([[0, 0], [0.02, 0], [0, 0.01]])
+    >>> len(body.vertices), body.normals.shape
+    (3, (3, 2))
     """
 
     vertices: np.ndarray
@@ -164,7 +218,14 @@ class BodyFeatures:
 
 
 def body_features(vertices) -> BodyFeatures:
-    """Features of a moving polygon given its body-frame vertices."""
+    """Features of a moving polygon given its body-frame vertices.
+
+    Examples
+    --------
+    >>> body = body_features([[0, 0], [0.02, 0], [0, 0.01]])
+    >>> bool(body.convex.all())
+    True
+    """
     v = np.asarray(vertices, float)
     rf = _ring_features(v, _signed_area(v) > 0)
     return BodyFeatures(v, rf.normals, rf.offsets, rf.convex)
@@ -180,6 +241,14 @@ def point_disk_candidates(features, radius: float) -> list:
     list of Curve
         One offset segment per obstacle edge, one arc (or point) per convex
         obstacle vertex, each carrying its single contact.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cands = point_disk_candidates(obstacle_features(world), 0.0)
+    >>> len(cands), sorted({c.kind for c in cands})
+    (14, ['point', 'segment'])
     """
     out = []
     for of in features:
@@ -233,6 +302,14 @@ def polygon_candidates(features, body: BodyFeatures, theta: float, angle_tol=1e-
     list of Curve
         Segments in the (x, y) slice; a type B segment is ``e - R p``, a type A
         segment is ``q - R k``.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> body = body_features([[0, 0], [0.02, 0], [0, 0.01]])
+    >>> len(polygon_candidates(obstacle_features(world), body, 0.0))
+    21
     """
     R = rotation(theta)
     w = body.vertices @ R.T
@@ -291,6 +368,14 @@ def point_disk_inside(world, pen_tol: float):
     -------
     callable
         ``f(points (N, 2)) -> bool (N,)``.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> inside = point_disk_inside(world, world.tol.length)
+    >>> inside(np.array([[0.0, -0.02], [0.0, 0.02]])).tolist()
+    [True, False]
     """
     union = _union(world)
     boundary = union.boundary
@@ -316,6 +401,14 @@ def polygon_inside(world, theta: float, pen_tol: float):
     -------
     callable
         ``f(points (N, 2)) -> bool (N,)``.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> peg = fg.load_world("peg-in-hole")
+    >>> inside = polygon_inside(peg, 0.0, peg.tol.length)
+    >>> inside(np.array([peg.start_pose[:2]])).tolist()
+    [False]
     """
     union = _union(world)
     body = shapely.Polygon(world.moving.vertices).buffer(-pen_tol, join_style="mitre")
@@ -353,6 +446,14 @@ def slice_arrangement(world, features=None, theta: float = 0.0, body=None, progr
     Returns
     -------
     BoundaryArrangement
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> arr = slice_arrangement(world)
+    >>> len(arr.pieces), len(arr.junctions)
+    (14, 8)
     """
     features = obstacle_features(world) if features is None else features
     tol = world.tol.length
@@ -408,6 +509,13 @@ def applicability_intervals(world, features=None) -> dict:
     dict
         Contact key -> sorted list of ``[lo, hi]`` in [-pi, pi] (an arc through
         +-pi is split in two).  Contacts that never apply are absent.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> intervals = applicability_intervals(fg.load_world("peg-in-hole"))
+    >>> [round(v, 6) for v in intervals["B0.0.0/v0"][0]]
+    [-3.141593, -1.570796]
     """
     features = obstacle_features(world) if features is None else features
     body = body_features(world.moving.vertices)
@@ -464,6 +572,14 @@ def manifolds_from_arrangement(arr):
     Returns
     -------
     (list of Manifold, list of (str, str))
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> manifolds, adjacency = manifolds_from_arrangement(slice_arrangement(world))
+    >>> len(manifolds), manifolds[0].id
+    (17, 'free#0')
     """
     records = []   # (contacts, dim, sort key, geometry)
     face_rec, piece_rec, corner_rec = {}, {}, {}
@@ -514,5 +630,13 @@ def planar_cspace(world, progress=None):
     Returns
     -------
     (list of Manifold, list of (str, str))
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> manifolds, adjacency = planar_cspace(world)
+    >>> sorted({m.dimension for m in manifolds})
+    [0, 1, 2]
     """
     return manifolds_from_arrangement(slice_arrangement(world, progress=progress))
