@@ -66,6 +66,16 @@ class Curve:
         edge contacts that meet there.  The point is a contact of its own only
         where exactly those two edges meet it; elsewhere (the corner lies on
         another obstacle's boundary) it is dropped.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> seg = Curve("segment", np.array([0.0, 0.0]), np.array([3.0, 4.0]))
+    >>> seg.length(), seg.at(0.5).tolist()
+    (5.0, [1.5, 2.0])
+    >>> arc = Curve("arc", np.zeros(2), radius=1.0, angle0=0.0, sweep=np.pi / 2)
+    >>> round(arc.length(), 6), np.round(arc.at(1.0), 12).tolist()
+    (1.570796, [0.0, 1.0])
     """
 
     kind: str
@@ -163,7 +173,16 @@ class Curve:
 
 @dataclass
 class Piece:
-    """A maximal piece of the C-obstacle boundary with one contact set."""
+    """A maximal piece of the C-obstacle boundary with one contact set.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.geometry.planar import slice_arrangement
+    >>> piece = slice_arrangement(fg.load_world("point-hole")).pieces[0]
+    >>> piece.curve.kind, sorted(c.key for c in piece.contacts)
+    ('segment', ['E0.0.0'])
+    """
 
     curve: Curve
     contacts: frozenset
@@ -177,7 +196,17 @@ class Piece:
 
 @dataclass
 class Junction:
-    """A point where boundary pieces meet."""
+    """A point where boundary pieces meet.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.geometry.planar import slice_arrangement
+    >>> arr = slice_arrangement(fg.load_world("point-hole"))
+    >>> corner = next(j for j in arr.junctions if j.kind == "corner")
+    >>> len(corner.pieces), sorted(c.key for c in corner.contacts)     # the hole's floor
+    (2, ['E0.0.4', 'E0.0.5'])
+    """
 
     point: np.ndarray
     pieces: list            # (piece index, end 0/1) pairs
@@ -187,7 +216,16 @@ class Junction:
 
 @dataclass
 class FreeFace:
-    """A free-space component of the slice."""
+    """A free-space component of the slice.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.geometry.planar import slice_arrangement
+    >>> face = slice_arrangement(fg.load_world("point-hole")).faces[0]
+    >>> face.bounded, face.area                          # the unbounded outside
+    (False, None)
+    """
 
     bounded: bool
     representative: np.ndarray
@@ -197,7 +235,16 @@ class FreeFace:
 
 @dataclass
 class BoundaryArrangement:
-    """Result of :func:`arrange`."""
+    """Result of :func:`arrange`.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.geometry.planar import slice_arrangement
+    >>> arr = slice_arrangement(fg.load_world("point-hole"))
+    >>> len(arr.pieces), len(arr.junctions), len(arr.faces)
+    (14, 8, 1)
+    """
 
     pieces: list
     junctions: list
@@ -356,6 +403,17 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
     Returns
     -------
     BoundaryArrangement
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.geometry.planar import (obstacle_features, point_disk_candidates,
+    ...                                          point_disk_inside)
+    >>> world = fg.load_world("point-hole")
+    >>> cands = point_disk_candidates(obstacle_features(world), 0.0)
+    >>> arr = arrange(cands, point_disk_inside(world, 10 * world.tol.length), world.tol.length)
+    >>> len(arr.pieces)
+    14
     """
     free_offset = PROBE * tol if free_offset is None else free_offset
     cands = [c for c in candidates if c.kind == "point" or c.length() > tol]

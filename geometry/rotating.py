@@ -65,6 +65,13 @@ def critical_thetas(world, features=None) -> list:
     (two type B contacts on one edge), and where the line through two convex
     obstacle vertices is parallel to a body edge (two type A contacts on one
     edge).  Two-contact manifolds at isolated theta happen only here.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> thetas = critical_thetas(fg.load_world("triangle-block"))
+    >>> len(thetas), round(thetas[0], 6)
+    (36, -3.141593)
     """
     features = obstacle_features(world) if features is None else features
     body = body_features(world.moving.vertices)
@@ -187,6 +194,13 @@ def rotating_cspace(world, progress=None, base_step=DEFAULT_BASE_STEP,
     Returns
     -------
     (list of Manifold, list of (str, str))
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> manifolds, adjacency = rotating_cspace(fg.load_world("triangle-block"))
+    >>> len(manifolds), sorted({m.dimension for m in manifolds})
+    (121, [0, 1, 2, 3])
     """
     features = obstacle_features(world)
     body = body_features(world.moving.vertices)

@@ -63,6 +63,29 @@ def _f(v):
 
 @dataclass
 class Facet:
+    """A flat face of an obstacle: its coplanar triangles, outward plane
+    ``normal . x = offset``, an in-plane frame (``origin``, ``e1``, ``e2``) and
+    its outline in that frame; ``contact`` is its face contact.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world({
+    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
+    ...     "moving": {"shape": "point"},
+    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
+    ...                                             "size": [0.2, 0.2, 0.02]}}],
+    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
+    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
+    ...                    "cone_half_angle_deg": 3},
+    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
+    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> facet = spatial_features(world).facets[0]
+    >>> facet.normal.round(12).tolist() in ([1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0],
+    ...                                      [0, 0, 1], [0, 0, -1])
+    True
+    """
+
     obstacle: int
     index: int              # smallest triangle index of the facet
     tris: list
@@ -77,6 +100,28 @@ class Facet:
 
 @dataclass
 class FeatureEdge:
+    """An edge between two facets that are not coplanar (mesh vertices ``a``,
+    ``b`` at ``pa``, ``pb``); ``convex`` when the solid's angle there is below
+    pi (a fingertip can rest on it).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world({
+    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
+    ...     "moving": {"shape": "point"},
+    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
+    ...                                             "size": [0.2, 0.2, 0.02]}}],
+    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
+    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
+    ...                    "cone_half_angle_deg": 3},
+    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
+    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> edge = spatial_features(world).edges[0]
+    >>> bool(edge.convex)
+    True
+    """
+
     obstacle: int
     index: int
     a: int
@@ -90,6 +135,26 @@ class FeatureEdge:
 
 @dataclass
 class Corner:
+    """A mesh vertex where feature edges meet, with its facets and edges;
+    ``convex`` when the solid is convex there.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world({
+    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
+    ...     "moving": {"shape": "point"},
+    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
+    ...                                             "size": [0.2, 0.2, 0.02]}}],
+    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
+    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
+    ...                    "cone_half_angle_deg": 3},
+    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
+    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> len(spatial_features(world).corners)
+    8
+    """
+
     obstacle: int
     vertex: int
     point: np.ndarray
@@ -101,7 +166,25 @@ class Corner:
 
 @dataclass
 class SpatialFeatures:
-    """Facets, feature edges and corners of every obstacle, plus lookup tables."""
+    """Facets, feature edges and corners of every obstacle, plus lookup tables.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world({
+    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
+    ...     "moving": {"shape": "point"},
+    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
+    ...                                             "size": [0.2, 0.2, 0.02]}}],
+    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
+    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
+    ...                    "cone_half_angle_deg": 3},
+    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
+    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> feats = spatial_features(world)
+    >>> len(feats.facets), len(feats.edges), len(feats.corners)
+    (6, 12, 8)
+    """
 
     facets: list = field(default_factory=list)      # all obstacles
     edges: list = field(default_factory=list)
@@ -157,7 +240,24 @@ def _loops(edges):
 
 
 def spatial_features(world) -> SpatialFeatures:
-    """Read facets, feature edges and corners of every obstacle of a 3-D world."""
+    """Read facets, feature edges and corners of every obstacle of a 3-D world.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world({
+    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
+    ...     "moving": {"shape": "point"},
+    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
+    ...                                             "size": [0.2, 0.2, 0.02]}}],
+    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
+    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
+    ...                    "cone_half_angle_deg": 3},
+    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
+    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> len(spatial_features(world).tri_A)              # two triangles per box face
+    12
+    """
     import trimesh
     feats = SpatialFeatures()
     A, B, C, tf, to, tv = [], [], [], [], [], []
@@ -383,6 +483,28 @@ def feature_contact(feats, t, region):
         The facet, feature edge or corner (a triangle edge or vertex inside a
         flat facet or along a straight feature edge belongs to that facet or
         edge).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world({
+    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
+    ...     "moving": {"shape": "point"},
+    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
+    ...                                             "size": [0.2, 0.2, 0.02]}}],
+    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
+    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
+    ...                    "cone_half_angle_deg": 3},
+    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
+    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> from featuregraph.geometry.mesh3d import closest_on_triangles
+    >>> feats = spatial_features(world)
+    >>> dist, region = closest_on_triangles(np.array([[0.0, 0.0, 0.01]]), feats.tri_A,
+    ...                                     feats.tri_B, feats.tri_C)
+    >>> t = int(np.argmin(dist[0]))
+    >>> c = feature_contact(feats, t, region[0, t])
+    >>> c.type, c.normal
+    ('face', (0.0, 0.0, 1.0))
     """
     oi = int(feats.tri_obstacle[t])
     verts = feats.tri_verts[t]
@@ -649,6 +771,23 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     Returns
     -------
     (list of Manifold, list of (str, str))
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world({
+    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
+    ...     "moving": {"shape": "point"},
+    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
+    ...                                             "size": [0.2, 0.2, 0.02]}}],
+    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
+    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
+    ...                    "cone_half_angle_deg": 3},
+    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
+    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> manifolds, adjacency = spatial_cspace(world)
+    >>> len(manifolds), sorted({m.dimension for m in manifolds})
+    (27, [0, 1, 2, 3])
     """
     r = world.moving.radius
     feats = spatial_features(world)
