@@ -26,6 +26,15 @@ class ProgressBar:
         What the bar counts (``"rollouts push-left"``).
     unit : str
         The unit of ``done`` (``"rollout"``).
+
+    Examples
+    --------
+    >>> bar = ProgressBar("rollouts", unit="rollout")   # draws on standard error
+    >>> bar(0, 10)
+    >>> bar(4, 8, widest=0.5)                      # the work turned out shorter
+    >>> bar.bar.n, bar.bar.total
+    (4, 8)
+    >>> bar.close()
     """
 
     def __init__(self, desc: str, unit: str = "it"):

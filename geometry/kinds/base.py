@@ -39,6 +39,13 @@ class BodyOutline:
         The body's size for the simulation step (a tenth of it per step).
     reach : float
         The polygon's farthest vertex from the reference point (0 otherwise).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> o = fg.load_world("point-hole").kind.outline(fg.load_world("point-hole"))
+    >>> o.vertices is None, o.radius, o.sim_radius > 0
+    (True, 0.0, True)
     """
 
     vertices: object
@@ -50,7 +57,13 @@ class BodyOutline:
 
 def round_body_problems(doc: dict) -> list:
     """Fields a point, disk or sphere body must not have: a polygon's
-    ``vertices`` and ``rotation``, and a point's ``radius``."""
+    ``vertices`` and ``rotation``, and a point's ``radius``.
+
+    Examples
+    --------
+    >>> round_body_problems({"moving": {"shape": "point", "radius": 0.01}})
+    [(['moving', 'radius'], 'a point has no radius')]
+    """
     mv = doc["moving"]
     out = [(["moving", k], f"only a polygon body has {k!r}")
            for k in ("vertices", "rotation") if k in mv]
@@ -87,6 +100,13 @@ class WorldKind:
     cspace_picture : str
         Which picture ``plot cspace`` draws: ``"planar"`` (the arrangement),
         ``"slice"`` (a rotating body's slice at one angle) or ``"spatial"``.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> kind = fg.load_world("peg-in-hole").kind
+    >>> kind.name, kind.position_columns, kind.engine, kind.backprojects
+    ('rotating-polygon', ('x', 'y', 'theta'), 'planar', False)
     """
 
     name = "abstract"

@@ -30,7 +30,15 @@ def planar_start_problems(world, tol, inside):
 
 
 class PlanarPointDisk(WorldKind):
-    """``{"shape": "point"}`` or ``{"shape": "disk", "radius": r}`` in 2-D."""
+    """``{"shape": "point"}`` or ``{"shape": "disk", "radius": r}`` in 2-D.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> world.kind.component_type(world, fg.compute_cspace(world).by_id()["V0.0.0"].contacts[0])
+    'point'
+    """
 
     name = "planar-point"
     dimension = 2

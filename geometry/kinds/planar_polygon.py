@@ -21,7 +21,15 @@ __all__ = ["PlanarPolygon", "polygon_start_problems"]
 
 def polygon_start_problems(world, tol, theta):
     """Start problems of a polygon body placed at the start pose and ``theta``:
-    the body shrunk by ``tol`` must not meet an obstacle."""
+    the body shrunk by ``tol`` must not meet an obstacle.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> peg = fg.load_world("peg-in-hole")
+    >>> polygon_start_problems(peg, peg.tol.length, float(peg.start_pose[2]))
+    []
+    """
     from shapely.geometry import Polygon
     x, y = world.start_pose[:2]
     shrunk = Polygon(place_polygon(world.moving.vertices, x, y, theta)).buffer(-tol)
@@ -34,7 +42,16 @@ def polygon_start_problems(world, tol, theta):
 
 
 class PlanarPolygon(WorldKind):
-    """``{"shape": "polygon", "vertices": [...]}`` in 2-D, without rotation."""
+    """``{"shape": "polygon", "vertices": [...]}`` in 2-D, without rotation.
+
+    Examples
+    --------
+    >>> from featuregraph.geometry.kinds import kind_of
+    >>> kind = kind_of({"dimension": 2, "moving": {"shape": "polygon",
+    ...                                            "vertices": [[0, 0], [1, 0], [0, 1]]}})
+    >>> kind.name, kind.dof, kind.rotates
+    ('planar-polygon', 2, False)
+    """
 
     name = "planar-polygon"
     dimension = 2

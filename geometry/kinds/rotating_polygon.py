@@ -16,7 +16,15 @@ __all__ = ["RotatingPolygon"]
 
 
 class RotatingPolygon(PlanarPolygon):
-    """``{"shape": "polygon", "vertices": [...], "rotation": true}`` in 2-D."""
+    """``{"shape": "polygon", "vertices": [...], "rotation": true}`` in 2-D.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("triangle-block")
+    >>> world.kind.body_angle(np.array([0.0, 0.1, 0.25])), world.kind.force_columns
+    (0.25, ('fx', 'fy', 'tau'))
+    """
 
     name = "rotating-polygon"
     position_columns = ("x", "y", "theta")

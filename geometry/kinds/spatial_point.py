@@ -19,7 +19,15 @@ __all__ = ["SpatialPointSphere"]
 
 
 class SpatialPointSphere(WorldKind):
-    """``{"shape": "point"}`` or ``{"shape": "sphere", "radius": r}`` in 3-D."""
+    """``{"shape": "point"}`` or ``{"shape": "sphere", "radius": r}`` in 3-D.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> kind = fg.load_world("guarded-corner").kind
+    >>> kind.name, kind.position_columns, kind.engine
+    ('spatial-point', ('x', 'y', 'z'), 'spatial')
+    """
 
     name = "spatial-point"
     dimension = 3
