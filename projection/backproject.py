@@ -43,7 +43,15 @@ __all__ = ["FreePartition", "backproject_action", "c_obstacles", "cone_rays",
 
 
 def supports_backprojection(world) -> bool:
-    """Back-projection partitions are computed for planar translating bodies."""
+    """Back-projection partitions are computed for planar translating bodies.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> supports_backprojection(world), supports_backprojection(fg.load_world("peg-in-hole"))
+    (True, False)
+    """
     return world.kind.backprojects
 
 
@@ -55,6 +63,14 @@ def cone_rays(world, action, rays=None):
     rays : int, optional
         Number of directions (odd, the axis included); default one per 5
         degrees of the cone's width, at least 3.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> dirs, forces = cone_rays(world, "down", 3)               # across the 10 degree cone
+    >>> dirs.round(6).tolist()
+    [[-0.173648, -0.984808], [0.0, -1.0], [0.173648, -0.984808]]
     """
     F = np.asarray(world.actions[action], float)
     alpha = math.radians(world.cone_half_angle_deg)
@@ -74,7 +90,15 @@ def cone_rays(world, action, rays=None):
 
 def c_obstacles(world):
     """The union of the C-obstacles of a planar translating body (shapely): the
-    world kind's (:meth:`~featuregraph.geometry.kinds.WorldKind.c_obstacles`)."""
+    world kind's (:meth:`~featuregraph.geometry.kinds.WorldKind.c_obstacles`).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> round(c_obstacles(world).area, 8)                      # a point: the block itself
+    0.0029
+    """
     return world.kind.c_obstacles(world)
 
 
@@ -92,6 +116,15 @@ class FreePartition:
         outside the part).
     sets : list of frozenset
         The index set (reachable contact manifolds) of each partition.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> part = backproject_action(world, cs, "down", cells=16)["free#0"]
+    >>> sorted(sorted(s) for s in part.sets)[:3]
+    [[], ['E0.0.1', 'E0.0.2', 'V0.0.2'], ['E0.0.2']]
     """
 
     action: str
@@ -180,6 +213,15 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     -------
     dict
         Free manifold id -> :class:`FreePartition` (components with grid cells).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> parts = backproject_action(world, cs, "down", cells=16)
+    >>> list(parts), len(parts["free#0"].sets)
+    (['free#0'], 5)
     """
     free = [m for m in cs.manifolds if m.is_free]
     cob = c_obstacles(world)

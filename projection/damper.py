@@ -53,6 +53,14 @@ class RolloutSample:
         ``(n_obstacles, 3)``: (dx, dy, dtheta) of each obstacle about its centroid.
     force : numpy.ndarray
         The commanded generalized force with its direction drawn in the cone.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> s = sample_rollout(world, "down", 1)
+    >>> s.start.shape, s.obstacle_offsets.shape, round(float(np.linalg.norm(s.force)), 12)
+    ((2,), (1, 3), 1.0)
     """
 
     start: np.ndarray
@@ -69,6 +77,14 @@ def sample_rollout(world, action, seed) -> RolloutSample:
     action : str
     seed : int or numpy.random.SeedSequence
         The rollout's own seed (spawned by the caller from the compile seed).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> a, b = sample_rollout(world, "down", 7), sample_rollout(world, "down", 7)
+    >>> bool(np.all(a.start == b.start)), bool(np.all(a.start == sample_rollout(world, "down", 8).start))
+    (True, False)
     """
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     rng = np.random.default_rng(ss)
@@ -80,7 +96,16 @@ def sample_rollout(world, action, seed) -> RolloutSample:
 
 
 def nominal_sample(world, action):
-    """The rollout with no draws: the nominal start and obstacles, the command itself."""
+    """The rollout with no draws: the nominal start and obstacles, the command itself.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> s = nominal_sample(world, "down")
+    >>> s.start.tolist(), s.force.tolist(), bool(np.all(s.obstacle_offsets == 0))
+    ([-0.02, 0.02], [0.0, -1.0], True)
+    """
     return RolloutSample(world.start_pose.copy(), np.zeros((len(world.obstacles), 3)),
                          np.asarray(world.actions[action], float))
 
@@ -96,6 +121,17 @@ class DamperSimulation:
     dt : float, optional
         Step (seconds); default: the time to move a tenth of the body's size (the
         radius; for a point, its simulation radius) at the commanded speed.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> sim = DamperSimulation(world, nominal_sample(world, "down"))
+    >>> sim.pose().tolist()
+    [-0.02, 0.02]
+    >>> _ = sim.step(100)
+    >>> bool(sim.pose()[1] < 0.02), sim.in_contact()
+    (True, False)
     """
 
     def __init__(self, world, sample: RolloutSample, dt=None):
@@ -251,6 +287,15 @@ def trajectory(sim, duration, rest_time=0.05, speed_tol=1e-6, min_rest_steps=1):
         pose, translational speed (0 at the start) and whether the body has
         now been at rest for ``rest_time``; the last item yielded has
         ``at_rest`` true when the run ended at rest.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> steps = list(trajectory(DamperSimulation(world, nominal_sample(world, "down")), 1.0))
+    >>> step, t, pose, speed, resting = steps[-1]                # on the block's top
+    >>> abs(round(float(pose[1]), 4)), resting
+    (0.0, True)
     """
     vref = speed_tol * float(np.linalg.norm(sim.world.kind.translation(sim.v_d)) or 1.0)
     yield 0, 0.0, sim.pose(), 0.0, False
@@ -282,6 +327,14 @@ def run_simulation(sim, duration, rest_time=0.05):
     dict
         ``poses`` (steps+1, dof), ``forces`` (steps, dof), ``times`` (steps+1),
         ``stuck`` (bool): the body came to rest before the duration ended.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> out = run_simulation(DamperSimulation(world, nominal_sample(world, "down")), 1.0)
+    >>> out["stuck"], out["poses"].shape[1], len(out["times"]) == len(out["poses"])
+    (True, 2, True)
     """
     poses, forces, times, stuck = [], [], [], False
     for k, t, pose, _, at_rest in trajectory(sim, duration, rest_time):
@@ -296,7 +349,15 @@ def run_simulation(sim, duration, rest_time=0.05):
 
 def rollout_duration(world, action) -> float:
     """Seconds a rollout of ``action`` may run: three scale lengths at the
-    commanded speed."""
+    commanded speed.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> round(rollout_duration(world, "down"), 6)              # three scales at 0.1 m/s
+    3.354102
+    """
     speed = float(np.linalg.norm(world.kind.translation(world.actions[action] /
                                                         world.damping))) or 1e-300
     return 3.0 * world.scale / speed

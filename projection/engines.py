@@ -29,7 +29,16 @@ __all__ = ["PlanarEngine", "SpatialEngine", "ENGINES", "engine_for", "make_label
 
 
 class PlanarEngine:
-    """pymunk's generalized damper and the planar labeller."""
+    """pymunk's generalized damper and the planar labeller.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> from featuregraph.projection.damper import nominal_sample
+    >>> type(PlanarEngine.simulation(world, nominal_sample(world, "down"))).__name__
+    'DamperSimulation'
+    """
 
     name = "planar"
 
@@ -56,7 +65,16 @@ class PlanarEngine:
 
 
 class SpatialEngine:
-    """The quasi-static damper among polyhedra and the spatial labeller."""
+    """The quasi-static damper among polyhedra and the spatial labeller.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.projection.damper import nominal_sample
+    >>> world = fg.load_world("guarded-corner")
+    >>> type(SpatialEngine.simulation(world, nominal_sample(world, "down"))).__name__
+    'QuasiStaticSimulation'
+    """
 
     name = "spatial"
 
@@ -99,5 +117,14 @@ def engine_for(world):
 
 def make_labeller(world, manifolds, tol):
     """The labeller of a world's engine (:class:`~.labels.Labeller` in the plane,
-    :class:`~.labels.SpatialLabeller` in space)."""
+    :class:`~.labels.SpatialLabeller` in space).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> type(make_labeller(world, cs.manifolds, world.tol.label)).__name__
+    'Labeller'
+    """
     return engine_for(world).labeller(world, manifolds, tol)

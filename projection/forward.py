@@ -40,7 +40,13 @@ __all__ = ["project_action", "wilson_interval", "run_rollout", "make_simulation"
 
 
 def wilson_interval(k, n, z=1.959963984540054):
-    """95 % Wilson score interval of a binomial proportion k / n."""
+    """95 % Wilson score interval of a binomial proportion k / n.
+
+    Examples
+    --------
+    >>> [round(v, 4) for v in wilson_interval(5, 10)]
+    [0.2366, 0.7634]
+    """
     if n == 0:
         return (0.0, 1.0)
     p = k / n
@@ -51,7 +57,17 @@ def wilson_interval(k, n, z=1.959963984540054):
 
 
 def make_simulation(world, sample, labeller=None):
-    """The simulation for a world's kind (:func:`.engines.engine_for`)."""
+    """The simulation for a world's kind (:func:`.engines.engine_for`).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> from featuregraph.projection.damper import nominal_sample
+    >>> type(make_simulation(world, nominal_sample(world, "down"))).__name__
+    'DamperSimulation'
+    """
     return engine_for(world).simulation(world, sample, labeller)
 
 
@@ -87,6 +103,16 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
         The pose at which each state began.
     final : numpy.ndarray
         The last pose.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> states, rested, entries, final = run_rollout(world, cs.manifolds, "down", 3, 3.0, 3,
+    ...                                              world.tol.label)
+    >>> states[:3], rested
+    ([('free#0', 'f'), ('free#0', 'm'), ('E0.0.6', 'f')], True)
     """
     sample = sample if sample is not None else sample_rollout(world, action, seed)
     lab = labeller if labeller is not None else make_labeller(world, manifolds, tol)
@@ -190,6 +216,17 @@ class Tally:
     node_of : callable, optional
         ``node_of(manifold, velocity, entry_pose) -> node id``; default: the
         manifold's fixed or moving twin.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> tally = Tally({m.id: m.dimension for m in cs.manifolds},
+    ...               {"free#0|f", "free#0|m", "E0.0.2|f"})
+    >>> tally.add(([("free#0", "m"), ("E0.0.2", "f")], True, [None, None], None))
+    >>> dict(tally.edges)
+    {('free#0|m', 'E0.0.2|f'): 1}
     """
 
     def __init__(self, dims, graph_nodes, node_of=None):
@@ -267,6 +304,15 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
         ``stuck`` {node: n}, ``visits`` {node: n}, ``start`` {node: n},
         ``rollouts`` used, the stopping ``rule`` outcome, and ``rests``: the
         (seed, final pose) of every rollout that came to rest, in seed order.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> out = project_action(world, cs, set(), "down", seed=0, rollouts=10, batch=10)
+    >>> out["rollouts"], list(out["edges"].items())
+    (10, [(('free#0|f', 'E0.0.6|f'), 10)])
     """
     manifolds = cs.manifolds
     tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
@@ -325,6 +371,16 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
     -------
     dict
         The :class:`Tally` counts (no ``start``), and ``chained`` {previous: n}.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> down = project_action(world, cs, set(), "down", seed=0, rollouts=10, batch=10)
+    >>> out = project_chained(world, cs, set(), "right", {"down": down["rests"]}, seed=0)
+    >>> out["chained"], sorted(out["edges"])[:2]
+    ({'down': 10}, [('E0.0.6|f', 'V0.0.6|f'), ('E0.0.6|f', 'free#0|f')])
     """
     manifolds = cs.manifolds
     tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
@@ -393,6 +449,16 @@ class ForwardProjection:
     -----
     Call it as ``projection(action, node_ids)``; the first call projects every
     action (chaining needs them all) and later calls return the stored results.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> fp = ForwardProjection(world, cs, seed=1, rollouts=10, chain=0, actions=["down"])
+    >>> out = fp.run(set())
+    >>> out["down"]["rollouts"], sorted(fp.partitions["down"])      # back-projected components
+    (10, ['free#0'])
     """
 
     def __init__(self, world, cs, seed=0, rollouts=100, chain=20, workers=1, executor=None,

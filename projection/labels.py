@@ -23,7 +23,18 @@ __all__ = ["Labeller", "SpatialLabeller"]
 
 
 class Labeller:
-    """Map a pose of a rollout to a manifold id of the nominal C-space."""
+    """Map a pose of a rollout to a manifold id of the nominal C-space.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> lab = Labeller(world, cs.manifolds, world.tol.label)
+    >>> rings = [ob.rings for ob in world.obstacles]
+    >>> lab.label(rings, np.array([0.0, -0.01])), lab.label(rings, np.array([0.02, 0.0]))
+    ('E0.0.4', 'E0.0.2')
+    """
 
     def __init__(self, world, manifolds, tol):
         self.world = world
@@ -224,6 +235,14 @@ class SpatialLabeller:
     face, merely near its border).  The manifold is the nominal one with exactly
     that contact set (the nearest of its pieces), else the nearest manifold that
     shares most contacts.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("guarded-corner")
+    >>> lab = SpatialLabeller(world, fg.compute_cspace(world).manifolds, world.tol.label)
+    >>> lab.label(np.zeros((3, 3)), np.array([0.0, 0.0, 0.005]))          # on the table
+    'F0.10'
     """
 
     def __init__(self, world, manifolds, tol, features=None):

@@ -45,6 +45,12 @@ def worker_pool(workers: int):
 
     On a normal exit the pool is shut down after its work; on an exception
     its queued work is cancelled and its processes are terminated.
+
+    Examples
+    --------
+    >>> with worker_pool(1) as executor:                 # one worker: run in this process
+    ...     executor is None
+    True
     """
     if workers < 2:
         yield None

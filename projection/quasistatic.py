@@ -86,6 +86,15 @@ class QuasiStaticSimulation:
     fixed_step : bool
         Always step ``dt`` (a simulated sensor samples at its rate), never the
         long free-flight step.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.projection.damper import nominal_sample, run_simulation
+    >>> world = fg.load_world("guarded-corner")
+    >>> out = run_simulation(QuasiStaticSimulation(world, nominal_sample(world, "down")), 3.0)
+    >>> out["stuck"], round(float(out["poses"][-1][2]), 4)      # resting on the table
+    (True, 0.005)
     """
 
     def __init__(self, world, sample, dt=None, features=None, fixed_step=False):
