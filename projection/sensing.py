@@ -51,6 +51,12 @@ class SensorModel:
         default 4 matches the compiler's moving-contact model (+log 4).
     free_vibration : float
         The same in free motion (the default 2 matches +log 2).
+
+    Examples
+    --------
+    >>> s = SensorModel()
+    >>> s.natural_hz, s.contact_vibration > s.free_vibration
+    (80.0, True)
     """
 
     natural_hz: float = 80.0
@@ -166,6 +172,15 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     dict
         ``t``, ``position`` (n, d), ``force`` (n, d), ``action`` and ``label``
         lists, ``true_force`` (the contact force before the sensor).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> trace = simulate_trace(world, fg.compute_cspace(world), [("down", 0.0)], seed=3,
+    ...                        duration=0.5)
+    >>> trace["position"].shape, trace["label"][0], trace["label"][-1]     # lands on the top
+    ((500, 2), 'free', 'E0.0.6')
     """
     if not actions or actions[0][1] != 0.0:
         raise ParameterValueError("simulate_trace: the first action starts at 0")
@@ -288,7 +303,15 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
 
 
 def random_frame(rng, d=3):
-    """A uniformly random rotation of R^d (d = 2 or 3) from a numpy Generator."""
+    """A uniformly random rotation of R^d (d = 2 or 3) from a numpy Generator.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> R = random_frame(np.random.default_rng(0), 3)
+    >>> bool(np.allclose(R.T @ R, np.eye(3))), round(float(np.linalg.det(R)), 12)
+    (True, 1.0)
+    """
     if d == 2:
         a = rng.uniform(0.0, 2.0 * math.pi)
         return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
@@ -324,6 +347,13 @@ def constraint_block(rng, k, n=25, d=3, position_sigma=1e-5, force_sigma=0.0026,
     dict
         ``position``, ``force`` (measured, (n, d)), ``velocity`` (the true motion
         per sample), ``normals`` ((d, k)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> block = constraint_block(np.random.default_rng(0), 1, n=25)      # one flat contact
+    >>> block["position"].shape, block["normals"].shape
+    ((25, 3), (3, 1))
     """
     if not 0 <= k <= d:
         raise ParameterValueError(f"constraint_block: k must be in 0..{d}")
@@ -380,6 +410,14 @@ def polygon_contact_block(rng, contacts, n=100, rotation_limit=0.3, step=1.0,
     dict
         ``theta`` (n,), ``twist``, ``wrench`` ((n, 3), measured), ``sigma_twist``,
         ``sigma_wrench`` (the noise levels, 0 without ``snr``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> block = polygon_contact_block(np.random.default_rng(0), [(0.0, np.array([0.01, 0.0]))],
+    ...                               n=50)
+    >>> block["wrench"].shape, block["sigma_wrench"]
+    ((50, 3), 0.0)
     """
     theta = 0.0
     th, tw, wr, Ys = [], [], [], []
