@@ -51,6 +51,12 @@ class PageHinkley:
     last_zero : int
         Sample index (0-based since the restart) of the last time the statistic
         was zero, -1 before any sample.
+
+    Examples
+    --------
+    >>> ph = PageHinkley(3.0)
+    >>> [ph.update(x) for x in (0.5, -1.0, 1.0, 1.5, 1.0)]     # alarms once the sum passes 3
+    [False, False, False, False, True]
     """
 
     __slots__ = ("threshold", "statistic", "n", "last_zero")
@@ -90,12 +96,24 @@ class PageHinkley:
 
 
 def variance_increment(z, m, q):
-    """Xi of eq. 6.14 for a covariance change by ``q``: ``z = nu^T V^-1 nu``."""
+    """Xi of eq. 6.14 for a covariance change by ``q``: ``z = nu^T V^-1 nu``.
+
+    Examples
+    --------
+    >>> round(variance_increment(1.0, 1, 2.0), 6)     # a unit innovation favours no change
+    -0.096574
+    """
     return 0.5 * (-m * math.log(q) + (1.0 - 1.0 / q) * z)
 
 
 def mean_increment(y, mu0, delta, sigma):
-    """Xi for a change of mean ``mu0 -> mu0 + delta`` of a Gaussian of std ``sigma``."""
+    """Xi for a change of mean ``mu0 -> mu0 + delta`` of a Gaussian of std ``sigma``.
+
+    Examples
+    --------
+    >>> mean_increment(1.0, 0.0, 1.0, 1.0)            # halfway between the two means: 0.5
+    0.5
+    """
     return (delta / (sigma * sigma)) * (y - mu0 - 0.5 * delta)
 
 
@@ -109,6 +127,14 @@ class VarianceChangeDetector:
         ``T^2``.
     q : float
         Size of the covariance change (> 1).
+
+    Examples
+    --------
+    >>> det = VarianceChangeDetector(8.0, 2.0)
+    >>> any(det.update(1.0, 1) for _ in range(200))           # innovations as expected
+    False
+    >>> any(det.update(25.0, 1) for _ in range(5))            # five 5-sigma innovations
+    True
     """
 
     __slots__ = ("up", "down", "q", "log_q")
@@ -168,6 +194,14 @@ def cusum_arl(pdf_increment, threshold, cells=600, support=None):
     -------
     float
         The expected number of samples until the first alarm, from S = 0.
+
+    Examples
+    --------
+    >>> from scipy.stats import norm
+    >>> short = cusum_arl(lambda x: norm.cdf(x, 0.5, 1.0), 4.0)     # after a change
+    >>> long_ = cusum_arl(lambda x: norm.cdf(x, -0.5, 1.0), 4.0)    # before it
+    >>> round(short, 1), round(long_)
+    (8.4, 334)
     """
     h = float(threshold)
     w = h / cells
@@ -185,10 +219,22 @@ def cusum_arl(pdf_increment, threshold, cells=600, support=None):
 
 
 def wald_delay(threshold, beta1):
-    """Wald's approximation of the mean delay (§6.3.1): ``(e^-T2 + T2 - 1) / beta1``."""
+    """Wald's approximation of the mean delay (§6.3.1): ``(e^-T2 + T2 - 1) / beta1``.
+
+    Examples
+    --------
+    >>> round(wald_delay(8.0, 0.5), 3)
+    14.001
+    """
     return (math.exp(-threshold) + threshold - 1.0) / beta1
 
 
 def wald_false_alarm_time(threshold, beta0):
-    """Wald's approximation of the mean time to a false alarm: ``|e^T2 - T2 - 1| / beta0``."""
+    """Wald's approximation of the mean time to a false alarm: ``|e^T2 - T2 - 1| / beta0``.
+
+    Examples
+    --------
+    >>> round(wald_false_alarm_time(8.0, 0.5))
+    5944
+    """
     return abs(math.exp(threshold) - threshold - 1.0) / beta0

@@ -43,7 +43,14 @@ __all__ = ["friction_compensate", "scatter_matrix", "frame_log_likelihood",
 
 
 def friction_compensate(force, velocity, min_speed=0.0):
-    """Eq. 8.29: remove each force's component along its velocity."""
+    """Eq. 8.29: remove each force's component along its velocity.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> friction_compensate(np.array([[1.0, 1.0, 0.0]]), np.array([[1.0, 0.0, 0.0]])).tolist()
+    [[0.0, 1.0, 0.0]]
+    """
     F = np.asarray(force, float).copy()
     V = np.asarray(velocity, float)
     s = np.linalg.norm(V, axis=1)
@@ -68,6 +75,16 @@ def scatter_matrix(X, W, sigma_x, sigma_w, velocity=None, friction=True):
     The compensated component is no measurement any more: it is given the noise
     level (unit variance in scaled units) instead of an exact zero, which would
     reward every frame with a force residual along the motion.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
+    >>> X += 1e-5 * rng.standard_normal((200, 3))
+    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
+    >>> scatter_matrix(X, W, 1e-5, 0.003, friction=False).shape     # positions and forces
+    (6, 6)
     """
     X = np.asarray(X, float)
     W = np.asarray(W, float)
@@ -108,6 +125,19 @@ def block_log_likelihood(Xs, Ws, Vs, R, k, friction=True, min_speed=0.0):
         are not compensated: at rest static friction has no direction, and a
         measured velocity's noise would pick one at random (the observer's
         ``friction_speed`` gate).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
+    >>> X += 1e-5 * rng.standard_normal((200, 3))
+    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
+    >>> Xs, Ws = (X - X.mean(0)) / 1e-5, W / 0.003
+    >>> up, side = np.eye(3)[:, [2, 0, 1]], np.eye(3)
+    >>> bool(block_log_likelihood(Xs, Ws, None, up, 1, friction=False) >
+    ...      block_log_likelihood(Xs, Ws, None, side, 1, friction=False))
+    True
     """
     n, d = Xs.shape
     N, T = R[:, :k], R[:, k:]
@@ -132,7 +162,20 @@ def block_log_likelihood(Xs, Ws, Vs, R, k, friction=True, min_speed=0.0):
 
 
 def frame_log_likelihood(I, R, k):
-    """``l / n`` for the frame ``R = [N, T]`` (columns) with ``k`` normals."""
+    """``l / n`` for the frame ``R = [N, T]`` (columns) with ``k`` normals.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
+    >>> X += 1e-5 * rng.standard_normal((200, 3))
+    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
+    >>> I = scatter_matrix(X, W, 1e-5, 0.003, friction=False)
+    >>> up, side = np.eye(3)[:, [2, 0, 1]], np.eye(3)
+    >>> bool(frame_log_likelihood(I, up, 1) > frame_log_likelihood(I, side, 1))
+    True
+    """
     d = R.shape[0]
     N, T = R[:, :k], R[:, k:]
     P = np.zeros((2 * d, d))
@@ -147,13 +190,26 @@ def frame_log_likelihood(I, R, k):
 
 def frame_prior_rate(prior_angle_deg):
     """``a`` of eq. 8.70 from the prior standard deviation of the frame's alignment
-    error: ``a = 2/3 / (1 - cos(dtheta))``."""
+    error: ``a = 2/3 / (1 - cos(dtheta))``.
+
+    Examples
+    --------
+    >>> round(frame_prior_rate(15.0), 3)
+    19.565
+    """
     return (2.0 / 3.0) / (1.0 - math.cos(math.radians(prior_angle_deg)))
 
 
 def alignment_deviation(R, k, N_nominal):
     """Eq. 8.69: ``d - sum svd(P^T P_N)``, the misalignment of the frame ``R``
-    (``k`` normals) from the nominal normals (0 when aligned, up to ``d``)."""
+    (``k`` normals) from the nominal normals (0 when aligned, up to ``d``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> alignment_deviation(np.eye(3), 1, np.array([[1.0], [0.0], [0.0]]))     # aligned
+    0.0
+    """
     d = R.shape[0]
     Nn = np.asarray(N_nominal, float).reshape(d, k)
     Tn = _complement(Nn, d)
@@ -199,6 +255,17 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
     normals : (d, k) array
     log_likelihood : float
         ``l_k`` of the block (eq. 8.22).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
+    >>> X += 1e-5 * rng.standard_normal((200, 3))
+    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
+    >>> N, ll = estimate_frame(X, W, 1, 1e-5, 0.003, friction=False)
+    >>> np.round(np.abs(N.ravel()), 3).tolist()
+    [0.0, 0.0, 1.0]
     """
     X = np.asarray(X, float)
     n, d = X.shape
@@ -266,6 +333,17 @@ def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True,
     k : int
     scores : list of float
         ``l_k`` for k = 0..d.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
+    >>> X += 1e-5 * rng.standard_normal((200, 3))
+    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
+    >>> k, lls = degree_of_constraint(X, W, 1e-5, 0.003, friction=False)
+    >>> k, len(lls)
+    (1, 4)
     """
     d = np.asarray(X).shape[1]
     scores = [estimate_frame(X, W, k, sigma_x, sigma_w, velocity, friction,
@@ -276,7 +354,15 @@ def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True,
 
 def frame_angle_error(N_est, N_true):
     """Misalignment of two k-frames in degrees: from the smallest singular value
-    of ``N_est^T N_true`` (the direction cosines, §8.1.1.2)."""
+    of ``N_est^T N_true`` (the direction cosines, §8.1.1.2).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tilted = np.array([[np.sin(0.01)], [0.0], [np.cos(0.01)]])
+    >>> round(frame_angle_error(tilted, np.array([[0.0], [0.0], [1.0]])), 4)     # 0.01 rad
+    0.573
+    """
     N_est = np.asarray(N_est, float)
     N_true = np.asarray(N_true, float)
     if N_est.shape[1] == 0:
@@ -296,7 +382,15 @@ def _rot(theta):
 
 def bb_tangent(contacts, theta):
     """Eq. 8.49-8.50: the tangent of two type B contacts ``[(phi, p), (phi2, q)]``,
-    ``J(x) = Y_n(x) x Y_m(x)`` (depends on theta only)."""
+    ``J(x) = Y_n(x) x Y_m(x)`` (depends on theta only).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> J = bb_tangent([(0.3, np.array([0.01, 0.02])), (1.5, np.array([-0.01, 0.0]))], 0.1)
+    >>> np.round(J, 4).tolist()
+    [0.0147, 0.0082, 0.932]
+    """
     (f1, p1), (f2, p2) = contacts
     return np.cross(type_b_cotangent(f1, p1, theta), type_b_cotangent(f2, p2, theta))
 
@@ -325,6 +419,17 @@ def estimate_type_b(theta, twist, wrench, sigma_twist, sigma_wrench):
     phi : float
     p : (2,) array
         The contact vertex in the body frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from featuregraph.projection.sensing import polygon_contact_block
+    >>> b = polygon_contact_block(np.random.default_rng(0), [(0.3, np.array([0.01, 0.02]))],
+    ...                           n=100, snr=100)
+    >>> phi, p = estimate_type_b(b["theta"], b["twist"], b["wrench"], b["sigma_twist"],
+    ...                          b["sigma_wrench"])
+    >>> round(phi, 3), np.round(p, 3).tolist()
+    (0.3, [0.01, 0.02])
     """
     th = np.asarray(theta, float)
     T = np.asarray(twist, float)
@@ -369,6 +474,15 @@ def estimate_bb_tableau(theta, twist, wrench, sigma_twist, sigma_wrench):
     ``J_T(3,3) = 1`` its minimum is one linear solve (the unit-norm
     normalisation, the smallest eigenvector, weights the entries by their
     scale and was biased at moderate noise).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from featuregraph.projection.sensing import polygon_contact_block
+    >>> contacts = [(0.3, np.array([0.01, 0.02])), (1.5, np.array([-0.01, 0.0]))]
+    >>> b = polygon_contact_block(np.random.default_rng(0), contacts, n=100)
+    >>> estimate_bb_tableau(b["theta"], b["twist"], b["wrench"], 1e-3, 1e-3).shape
+    (3, 3)
     """
     th = np.asarray(theta, float)
     T = np.asarray(twist, float)

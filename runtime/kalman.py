@@ -50,6 +50,15 @@ class SqrtKalman:
     adapt_noise : bool
         Re-estimate the noise variance from the innovations (eq. A.38) instead of
         keeping the prior's.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> kf = SqrtKalman([0.0, 0.0], np.eye(2), 0.01)       # y = a + b s, exactly
+    >>> for i in range(50):
+    ...     _ = kf.update(np.array([1.0, i / 50]), 2.0 + 0.5 * i / 50)
+    >>> np.round(kf.theta, 2).tolist()
+    [2.0, 0.5]
     """
 
     __slots__ = ("theta", "S", "noise_var", "adapt_noise", "n", "_v_sum")
@@ -130,6 +139,17 @@ class ARFilter:
     -----
     The thesis's orthogonal-regressor variant (eq. A.40-A.42) is not
     implemented: its priors came from training data this project does not have.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ar = ARFilter(1, [0.0, 0.0], np.diag([1.0, 0.3]), 0.1)
+    >>> rng = np.random.default_rng(0)
+    >>> for _ in range(200):
+    ...     _ = ar.update(-3.0 + 0.3 * rng.standard_normal())
+    >>> c, a = ar.kf.theta
+    >>> round(float(c / (1 - a)), 1)              # the level's mean
+    -3.0
     """
 
     __slots__ = ("order", "kf", "past")
@@ -166,7 +186,17 @@ class ARFilter:
 
 
 class TrendFilter:
-    """The impact trailing edge ``y(n) = mu + a n + nu(n)`` on the log-energy (§7.1)."""
+    """The impact trailing edge ``y(n) = mu + a n + nu(n)`` on the log-energy (§7.1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tf = TrendFilter([0.0, 0.0], np.diag([1.0, 1.0]), 0.01)
+    >>> for n in range(30):
+    ...     _ = tf.update(3.0 - 0.1 * n)              # an impact's decaying edge
+    >>> np.round(tf.kf.theta, 2).tolist()
+    [3.0, -0.1]
+    """
 
     __slots__ = ("kf", "n")
 
