@@ -41,7 +41,15 @@ def _rotated(n0, phi):
 
 
 def complement(N, d):
-    """Orthonormal basis of the orthogonal complement of the columns of N."""
+    """Orthonormal basis of the orthogonal complement of the columns of N.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> T = complement(np.array([[0.0], [0.0], [1.0]]), 3)       # the plane's tangents
+    >>> T.shape, np.round(np.abs(T.T @ [0.0, 0.0, 1.0]), 12).tolist()
+    ((3, 2), [0.0, 0.0])
+    """
     if N.size == 0:
         return np.eye(d)
     k = N.shape[1]
@@ -82,6 +90,15 @@ class Component:
         a graph file must give it (class attribute).
     n_params : int or None
         Size of ``g`` and of ``prior_cov`` (``None``: the centre's length).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> c = make_component({"type": "circle", "center": [0.0, 0.0], "radius": 0.01,
+    ...                     "prior_cov": [[1e-8, 0.0], [0.0, 1e-8]]}, 1e-10)
+    >>> value, var, gradient = c.residual(np.array([0.0, 0.012]))
+    >>> round(value, 12), np.round(gradient, 12).tolist()          # 2 mm outside the circle
+    (0.002, [0.0, 1.0])
     """
 
     type = ""
@@ -363,5 +380,13 @@ def make_component(comp, pos_var) -> Component:
 
 
 def constraint_components(model):
-    """The estimable components of a constraint model (empty for null)."""
+    """The estimable components of a constraint model (empty for null).
+
+    Examples
+    --------
+    >>> constraint_components({"type": "null"})
+    []
+    >>> [c["type"] for c in constraint_components({"components": [{"type": "line"}]})]
+    ['line']
+    """
     return [c for c in model.get("components", []) if c["type"] in COMPONENTS]

@@ -42,6 +42,13 @@ class SensorNoise:
     angle_index : int
         The pose coordinate the theta-intervals are of (the first after the
         translations; default the last).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> obs = fg.Observer(fg.compile_graph("point-hole", rollouts=0, seed=1))
+    >>> obs.noise.friction, obs.noise.force_max > 0
+    (0.2, True)
     """
 
     position: object

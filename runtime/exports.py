@@ -36,7 +36,15 @@ def _dot_id(s):
 
 def export_graph(graph, fmt: str) -> str:
     """Text of ``graph`` (a :class:`~featuregraph.runtime.graphio.FeatureGraph`) in
-    ``fmt``: ``graphml``, ``dot`` or ``node-link``."""
+    ``fmt``: ``graphml``, ``dot`` or ``node-link``.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> export_graph(graph, "dot").splitlines()[0]
+    'digraph "point-hole" {'
+    """
     g = _flat(graph)
     if fmt == "graphml":
         buf = io.BytesIO()

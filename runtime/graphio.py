@@ -31,7 +31,16 @@ SUPPORTED_VERSIONS = (1,)
 
 @dataclass(frozen=True)
 class Node:
-    """A feature node: its id, kind, velocity, model ids and contacts."""
+    """A feature node: its id, kind, velocity, model ids and contacts.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> node = graph.nodes["free#0|f"]
+    >>> node.kind, node.velocity, node.initial_probability
+    ('free', 'fixed', 1.0)
+    """
 
     id: str
     kind: str
@@ -44,7 +53,16 @@ class Node:
 
 @dataclass(frozen=True)
 class Edge:
-    """A path or action edge."""
+    """A path or action edge.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> edge = graph.edges[0]
+    >>> edge.source, edge.target, edge.kind
+    ('free#0|f', 'free#0|m', 'path')
+    """
 
     source: str
     target: str
@@ -203,6 +221,14 @@ def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
     ------
     FormatError
         Every problem found, each with its field path.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> again = graph_from_document(graph.to_dict())
+    >>> sorted(again.nodes) == sorted(graph.nodes)
+    True
     """
     problems = list(world_document_problems(doc["world"], file, prefix="world."))
     bad = []
@@ -332,6 +358,14 @@ def graph_statistics(graph: FeatureGraph, action: str | None = None) -> dict:
         counts by kind, ambiguity groups, the ten most branching nodes, and the
         size of the set reachable along all edges from pi(0) and from the nodes
         where each action's rollouts began.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> stats = graph_statistics(graph)
+    >>> stats["nodes"], stats["nodes_by_kind"]["free"]
+    (56, 2)
     """
     by_kind = {}
     for n in graph.nodes.values():

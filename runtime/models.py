@@ -408,7 +408,19 @@ class VelocityModel:
 
 class FixedVelocity(VelocityModel):
     """``type: fixed``: the velocity is zero up to the conditioned noise,
-    ``N(0, sigma_v^2 I)``."""
+    ``N(0, sigma_v^2 I)``.
+
+    Examples
+    --------
+    >>> from featuregraph.runtime.estimators import SensorNoise
+    >>> noise = SensorNoise(1e-4, 0.05, 1e-3, 0.1, 3e-3)
+    >>> import numpy as np
+    >>> vm = VelocityModel.of({"kind": "velocity", "type": "fixed"}, noise, 2)
+    >>> ll_still, _, _ = vm.update(np.zeros(2), 0.0, 0.0, 0)
+    >>> ll_moving, _, _ = vm.update(np.array([0.01, 0.0]), 0.0, 0.0, 0)
+    >>> bool(ll_still > ll_moving), vm.at_rest
+    (True, True)
+    """
 
     type = "fixed"
     at_rest = True
@@ -430,7 +442,19 @@ class FixedVelocity(VelocityModel):
 
 class MovingVelocity(VelocityModel):
     """``type: moving``: uniform on the box ``|v_i| <= v_max`` (the
-    observer's ``noise.v_max``), with Gaussian tails outside it."""
+    observer's ``noise.v_max``), with Gaussian tails outside it.
+
+    Examples
+    --------
+    >>> from featuregraph.runtime.estimators import SensorNoise
+    >>> noise = SensorNoise(1e-4, 0.05, 1e-3, 0.1, 3e-3)
+    >>> import numpy as np
+    >>> vm = VelocityModel.of({"kind": "velocity", "type": "moving"}, noise, 2)
+    >>> a = vm.update(np.array([0.05, 0.0]), 0.0, 0.0, 0)[0]      # inside the box
+    >>> b = vm.update(np.array([0.0, -0.02]), 0.0, 0.0, 0)[0]
+    >>> a == b
+    True
+    """
 
     type = "moving"
     __slots__ = ("_vmax", "_log_box")
@@ -531,7 +555,17 @@ class HFModel:
 
 class ARLevel(HFModel):
     """An AR(p)-with-mean filter, ``y(n) = mu + sum_i a_i y(n-i) + nu(n)``,
-    with the model's mean and coefficients as the prior (``mean_std``)."""
+    with the model's mean and coefficients as the prior (``mean_std``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> h = HFModel.of({"kind": "hf", "type": "stationary", "mean": -3.0, "ar_order": 1,
+    ...                 "ar": [0.0], "noise_var": 0.3}, 1)
+    >>> ll, z, m = h.update(np.array([-3.0]), 0.0, 0.0, 0)    # at its mean: one innovation
+    >>> m, round(z, 6)
+    (1, 0.0)
+    """
 
     form = "ar"
     __slots__ = ()
@@ -547,7 +581,15 @@ class ARLevel(HFModel):
 
 class LinearDecay(HFModel):
     """An impact's trailing edge, ``mu + a n`` (linear decay in the log-energy
-    domain, §7.3), the slope's prior a tenth of the model's."""
+    domain, §7.3), the slope's prior a tenth of the model's.
+
+    Examples
+    --------
+    >>> h = HFModel.of({"kind": "hf", "type": "impact", "model": "linear-decay", "mean": 0.0,
+    ...                 "slope": -0.6, "noise_var": 0.3}, 2)
+    >>> type(h).__name__, len(h.filters)
+    ('LinearDecay', 2)
+    """
 
     form = "linear-decay"
     __slots__ = ()

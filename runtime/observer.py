@@ -64,6 +64,15 @@ class Path:
         Path log-likelihood up to the last sample.
     history : collections.deque
         ``(sample index, ll after it)`` since the earliest possible change time.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> obs = Observer(graph)
+    >>> path = obs.paths[0]
+    >>> path.node, path.start
+    ('free#0|f', 0)
     """
 
     node: str
@@ -150,6 +159,16 @@ class Observer:
         never prune: the exact Viterbi search over the lattice of feature
         instances (§6.1, Fig 6.2) that change detection approximates (for checks
         on small cases; the number of paths grows with nodes x samples).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> trace = fg.simulate(fg.load_world("point-hole"), ["down"], seed=3)
+    >>> obs = Observer(graph)
+    >>> p = obs.update(trace.t, trace.position, trace.force)     # a block, or one sample
+    >>> sorted(p)                            # the two halves of the block's top: one line
+    ['E0.0.2|f', 'E0.0.6|f']
     """
 
     def __init__(self, graph, action=None, p_prune=0.999, gap=20.0, threshold=8.0, q=2.0,

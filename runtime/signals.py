@@ -60,6 +60,14 @@ class ConditionedSamples:
         The block-averaged log-energy per force channel.
     index : (n,) int array
         Raw sample index.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = Conditioner(1000.0, 2, 0.02).process(np.arange(100) / 1000.0, np.zeros((100, 2)),
+    ...                                            np.zeros((100, 2)))
+    >>> out.t.shape, out.velocity.shape, out.hf.shape
+    ((25,), (25, 2), (25, 2))
     """
 
     t: np.ndarray
@@ -84,6 +92,16 @@ class Conditioner:
         Position (= force) components.
     force_sigma : float
         The sensor's force noise (for the log floor).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> t = np.arange(1000) / 1000.0
+    >>> cond = Conditioner(1000.0, 2, 0.02)
+    >>> out = cond.process(t, np.tile([0.0, 0.01], (1000, 1)), 0.02 * rng.standard_normal((1000, 2)))
+    >>> cond.output_rate_hz, out.position.shape          # filtered and decimated 4:1
+    (250.0, (250, 2))
     """
 
     def __init__(self, rate_hz, dims, force_sigma):

@@ -341,6 +341,15 @@ def observe_trace(graph, trace: Trace, action=None, progress=None, **options):
     -------
     list of (float, dict)
         Per conditioned sample: its time and the node probabilities.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> trace = fg.simulate(fg.load_world("point-hole"), ["down"], seed=3)
+    >>> rows = observe_trace(graph, trace)
+    >>> len(rows), len(trace.t) // 4                      # one row per conditioned sample
+    (125, 125)
     """
     first = trace.action[0] if trace.action else action
     obs = Observer(graph, action=first, **options)
@@ -350,7 +359,16 @@ def observe_trace(graph, trace: Trace, action=None, progress=None, **options):
 
 def format_output(results) -> str:
     """The observer's CSV: ``t``, ``map`` and a probability column per node that
-    ever had probability (in order of first appearance)."""
+    ever had probability (in order of first appearance).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> trace = fg.simulate(fg.load_world("point-hole"), ["down"], seed=3)
+    >>> format_output(observe_trace(graph, trace)).splitlines()[0]
+    't,map,free#0|f,free#0|m,E0.0.2|m,E0.0.6|m,E0.0.2|f,E0.0.6|f'
+    """
     order = []
     seen = set()
     for _, probs in results:
