@@ -245,7 +245,14 @@ def _verb(sub, name, func, help_text):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (exposed for documentation and tests)."""
+    """The argument parser (exposed for documentation and tests).
+
+    Examples
+    --------
+    >>> args = build_parser().parse_args(["compile", "point-hole", "--seed", "3"])
+    >>> args.world, args.seed
+    ('point-hole', 3)
+    """
     p = _Parser(prog="featuregraph", formatter_class=_Help,
                 description="Contact feature graphs from world geometry, and the observer "
                             "that consumes them (Eberman 1995). WORLD is a world file or a "

@@ -24,7 +24,13 @@ _X = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
 def canonical(v, digits=12):
-    """Round for canonical comparison and output (drops -0.0)."""
+    """Round for canonical comparison and output (drops -0.0).
+
+    Examples
+    --------
+    >>> canonical(-0.0), canonical(0.1 + 0.2), canonical([1 / 3, -0.0])
+    (0.0, 0.3, [0.333333333333, 0.0])
+    """
     if isinstance(v, (list, tuple, np.ndarray)):
         return [canonical(x, digits) for x in v]
     v = float(v)
@@ -35,7 +41,14 @@ def canonical(v, digits=12):
 
 
 def obstacle_centroid(world, index) -> np.ndarray:
-    """Centre the obstacle's pose error rotates about: its area (volume) centroid."""
+    """Centre the obstacle's pose error rotates about: its area (volume) centroid.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> obstacle_centroid(fg.load_world("point-hole"), 0).round(6).tolist()
+    [-0.0, -0.015345]
+    """
     return world.obstacles[index].centroid()
 
 
@@ -48,7 +61,14 @@ def _pose_cov(world):
 
 def obstacle_sigma_used(world) -> list:
     """The obstacle pose sigma the models are built with: the world's
-    ``obstacle_sigma``, or zeros (exact obstacles) when the world has none."""
+    ``obstacle_sigma``, or zeros (exact obstacles) when the world has none.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> obstacle_sigma_used(fg.load_world("point-hole"))
+    [0.0002, 0.0002, 0.002]
+    """
     s = world.obstacle_sigma
     return [0.0] * 3 if s is None else [float(v) for v in s]
 
@@ -71,7 +91,18 @@ def _linear_pieces(center, radius, a0, a1, k):
 
 
 class ComponentBuilder:
-    """Writes one component type's dict from a contact (subclasses per type)."""
+    """Writes one component type's dict from a contact (subclasses per type).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> from featuregraph.compiler.models import ConstraintBuilder
+    >>> comp = ConstraintBuilder(world).build(cs.by_id()["E0.0.2"])["components"][0]
+    >>> comp["type"], comp["normal"], comp["offset"]
+    ('line', [0.0, 1.0], 0.0)
+    """
 
     type = ""
 

@@ -30,7 +30,15 @@ MIN_SEGMENT_S = 0.04
 
 def segments(labels, times, kinds, min_s=MIN_SEGMENT_S):
     """The sequence of non-impact nodes a label stream stays in for at least
-    ``min_s`` seconds, repeats collapsed (the feature sequence of §9.1)."""
+    ``min_s`` seconds, repeats collapsed (the feature sequence of §9.1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> kinds = {"a": "free", "hit": "impact", "b": "contact"}
+    >>> segments(["a", "a", "hit", "b", "b", "b"], np.arange(6) * 0.05, kinds)
+    ['a', 'b']
+    """
     out, start = [], 0
     for i in range(1, len(labels) + 1):
         if i == len(labels) or labels[i] != labels[start]:
@@ -73,6 +81,22 @@ def score_trial(graph_doc, tr, res):
     by node kind, the detection delay of each true change, whether the final
     node is right, and the true and observed feature sequences
     (:func:`segments`) with whether they agree.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> from featuregraph.projection.sensing import simulate_trace
+    >>> graph = fg.compile_graph(world, rollouts=0, seed=1)
+    >>> tr = simulate_trace(world, cs, [("down", 0.0)], seed=3, duration=0.5,
+    ...                     graph_doc=graph.document)
+    >>> res = fg.Observer(graph, action="down").run(tr["t"], tr["position"], tr["force"])
+    >>> score = score_trial(graph.document, tr, res)
+    >>> score["samples"], score["correct"], score["correct_models"]
+    (125, 46, 113)
+    >>> score["true_sequence"], score["observed_sequence"]   # two halves of one line
+    (['free#0|m', 'E0.0.6|f'], ['free#0|m', 'E0.0.2|f'])
     """
     kinds, sig, mod = _node_tables(graph_doc)
     times = np.array([t for t, _ in res])
@@ -131,7 +155,18 @@ def _summarise(parts):
 
 def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=False,
                    duration=None, progress=None, observer_options=None):
-    """Run the trials; returns (report dict, the first trial's data for a picture)."""
+    """Run the trials; returns (report dict, the first trial's data for a picture).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> graph = fg.compile_graph(world, rollouts=0, seed=1)
+    >>> report, typical = evaluate_graph(graph, world, cs, 1, actions=["down"], duration=0.5)
+    >>> report["trials"], 0.0 <= report["accuracy"] <= 1.0
+    (1, True)
+    """
     doc = graph.document
     names = list(actions) if actions else list(graph.actions)
     opts = dict(observer_options or {})
@@ -176,7 +211,21 @@ def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=
 
 def plot_trial(typical, path):
     """A trial in the layout of thesis Fig 9.1: position, force, log-energy and node
-    probabilities against time, the true node's changes marked."""
+    probabilities against time, the true node's changes marked.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> import os, tempfile
+    >>> graph = fg.compile_graph(world, rollouts=0, seed=1)
+    >>> _, typical = evaluate_graph(graph, world, cs, 1, actions=["down"], duration=0.5)
+    >>> path = os.path.join(tempfile.mkdtemp(), "trial.png")
+    >>> plot_trial(typical, path)
+    >>> os.path.getsize(path) > 10000
+    True
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -40,7 +40,14 @@ GRAPH_VERSION = 1
 
 
 def compiler_version() -> str:
-    """The installed featuregraph version (recorded in every graph file)."""
+    """The installed featuregraph version (recorded in every graph file).
+
+    Examples
+    --------
+    >>> import featuregraph
+    >>> compiler_version() == featuregraph.__version__
+    True
+    """
     from importlib.metadata import PackageNotFoundError, version
     try:
         return version("featuregraph")
@@ -93,7 +100,17 @@ def _model_table(world, cs, curved_pieces=0, actions=None):
 
 
 def model_ids(world, cs, curved_pieces=0) -> dict:
-    """Manifold id -> the constraint model id the compiled graph gives it."""
+    """Manifold id -> the constraint model id the compiled graph gives it.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> ids = model_ids(world, cs)
+    >>> ids["free#0"], ids["E0.0.0"]
+    ('C0', 'C1')
+    """
     return _model_table(world, cs, curved_pieces)[3]
 
 
@@ -153,6 +170,15 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
     Returns
     -------
     dict
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cs = fg.compute_cspace(world)
+    >>> doc = build_graph_document(world, cs, seed=1)
+    >>> doc["format"], len(doc["nodes"])
+    ('featuregraph.graph', 56)
     """
     names = list(world.actions) if actions is None else list(actions)
     table, hf, vel, cmodel = _model_table(world, cs, curved_pieces, names)

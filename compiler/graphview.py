@@ -55,6 +55,14 @@ class Group:
     dimension : int
     start : float
         Start probability of its members (pi(0) and the per-action starts).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> group = summary_graph(graph.to_dict()).nodes["free#0"]["group"]
+    >>> group.kind, group.members
+    ('free', ['free#0|f', 'free#0|m'])
     """
 
     key: str
@@ -68,7 +76,13 @@ class Group:
 def group_of(node: dict) -> str:
     """The group key of a graph node (document dict): its manifold, the
     manifold and action for a back-projection partition, and for an impact node
-    the manifold it impacts."""
+    the manifold it impacts.
+
+    Examples
+    --------
+    >>> group_of({"id": "E0.0.1|m", "kind": "contact", "manifold": "E0.0.1"})
+    'E0.0.1'
+    """
     if node.get("action") is not None and node["kind"] == "free":
         return f"{node['manifold']} · {node['action']}"
     return node["manifold"] or node["id"]
@@ -175,6 +189,14 @@ def layered_layout(s: nx.DiGraph) -> dict:
     dict
         Group key -> (column, row), rows centred on 0; the groups no edge
         reaches from the start in a last column.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> layout = layered_layout(summary_graph(graph.to_dict()))
+    >>> layout["free#0"]                           # the start: column 0
+    (0, 0.0)
     """
     start = [k for k, d in s.nodes(data=True) if d["group"].start > 0] or list(s)[:1]
     layer = {k: 0 for k in start}

@@ -212,5 +212,16 @@ def graph_page(graph, action=None) -> str:
 
 
 def write_graph_html(graph, path, action=None) -> None:
-    """Write :func:`graph_page` to ``path`` atomically."""
+    """Write :func:`graph_page` to ``path`` atomically.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "graph.html")
+    >>> write_graph_html(graph, path)
+    >>> open(path, encoding="utf-8").read(15)
+    '<!DOCTYPE html>'
+    """
     save_text(path, graph_page(graph, action), {".html", ".htm"}, "page")

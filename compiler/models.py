@@ -262,6 +262,14 @@ def sliding_speed_ratio(world, cmodel, force):
     |F + N lambda|)`` (zero inside the cone: the body sticks).  Returns
     ``|v| / |B^-1 F|``, or None when the model has curved or rotating contacts,
     is fully constrained, or the command does not press on every contact.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> cm = ConstraintBuilder(world).build(fg.compute_cspace(world).by_id()["E0.0.2"])
+    >>> round(sliding_speed_ratio(world, cm, np.array([1.0, -1.0])), 6)     # mu = 0.2
+    0.565685
     """
     comps = cmodel.get("components", [])
     ntr = world.kind.translation_dims
@@ -305,7 +313,16 @@ def block_log_energy_var(block=HF_BLOCK, samples=1 << 21, seed=20261212) -> floa
 
 class ModelTable:
     """Identical models are stored once; ids are ``C0, C1 ...`` (constraint),
-    ``V0 ...`` (velocity), ``H0 ...`` (high frequency) in order of first use."""
+    ``V0 ...`` (velocity), ``H0 ...`` (high frequency) in order of first use.
+
+    Examples
+    --------
+    >>> table = ModelTable()
+    >>> table.add({"kind": "velocity", "type": "moving"}), table.add({"kind": "hf", "type": "x"})
+    ('V0', 'H0')
+    >>> table.add({"kind": "velocity", "type": "moving"}), len(table.models)     # stored once
+    ('V0', 2)
+    """
 
     _prefix = {"constraint": "C", "velocity": "V", "hf": "H"}
 

@@ -23,7 +23,13 @@ __all__ = ["plot_cspace", "plot_graph", "plot_backprojection", "picture_suffixes
 
 
 def picture_suffixes() -> set:
-    """File endings matplotlib can write (``.png``, ``.svg``, ``.pdf``, ...)."""
+    """File endings matplotlib can write (``.png``, ``.svg``, ``.pdf``, ...).
+
+    Examples
+    --------
+    >>> {".png", ".svg", ".pdf"} <= picture_suffixes()
+    True
+    """
     from matplotlib.figure import Figure
     return {"." + k for k in Figure().canvas.get_supported_filetypes()}
 
@@ -371,6 +377,17 @@ def plot_backprojection(graph, path, action):
     InputError
         An unwritable path, an unknown action, or a graph without partitions
         for it.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import featuregraph as fg
+    >>> graph = fg.compile_graph("point-hole", rollouts=10, chain=0, actions=["down"],
+    ...                          backprojection_cells=16, seed=1)
+    >>> path = os.path.join(tempfile.mkdtemp(), "down.png")
+    >>> plot_backprojection(graph, path, "down")
+    >>> os.path.getsize(path) > 10000
+    True
     """
     import math
 

@@ -2,12 +2,14 @@
 
 Every module of the installed package is imported by its ``featuregraph.``
 name and its docstring examples run with :mod:`doctest` (one test per
-module); the top-level API names of the contract each carry a numpydoc
-``Examples`` section.
+module); every public function and class (the names of a module's
+``__all__`` it defines) and the top-level API names of the contract each
+carry a numpydoc ``Examples`` section.
 """
 
 import doctest
 import importlib
+import inspect
 import os
 import pkgutil
 
@@ -52,6 +54,16 @@ def test_top_level_api_has_examples(name):
     if isinstance(obj, type) and "Examples" not in doc:   # a class: its main method
         doc = (getattr(obj, "update", None) or obj.__init__).__doc__ or ""
     assert "Examples\n" in doc and ">>>" in doc, f"fg.{name} has no runnable example"
+
+
+@pytest.mark.parametrize("name", _modules())
+def test_every_public_function_and_class_has_an_example(name):
+    module = importlib.import_module(name)
+    bare = [n for n in getattr(module, "__all__", [])
+            if (inspect.isfunction(getattr(module, n)) or inspect.isclass(getattr(module, n)))
+            and getattr(module, n).__module__ == name
+            and ">>>" not in (inspect.getdoc(getattr(module, n)) or "")]
+    assert not bare, f"{name}: no runnable example in the docstring of {bare}"
 
 
 def test_every_name_in_all_is_defined():
