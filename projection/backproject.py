@@ -36,7 +36,7 @@ import numpy as np
 import shapely
 
 from .damper import DamperSimulation, RolloutSample, rollout_duration, trajectory
-from .labels import Labeller
+from .labels import Labeller, labelled_steps
 
 __all__ = ["FreePartition", "backproject_action", "c_obstacles", "cone_rays",
            "supports_backprojection"]
@@ -277,6 +277,19 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
     def bucket(p):
         return (int(math.floor(p[0] / hb)), int(math.floor(p[1] / hb)))
 
+    shared = []
+
+    def simulation(sample):
+        """One pymunk space for every boundary rollout (the nominal obstacles),
+        restarted per rollout: the same rollouts as new simulations, bit for
+        bit, without rebuilding the segments (a rollout is done with it before
+        the next begins: the recursion below starts after its loop)."""
+        if shared:
+            shared[0].restart(sample)
+        else:
+            shared.append(DamperSimulation(world, sample))
+        return shared[0]
+
     def reach_from(k, hit_point, back, depth=0):
         """Reach set of a rollout that meets the boundary at ``hit_point``."""
         key = bucket(hit_point)
@@ -289,7 +302,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
         busy[k].add(key)
         d = dirs[k]
         sample = RolloutSample(np.asarray(hit_point, float) - d * back, zero, forces[k])
-        sim = DamperSimulation(world, sample)
+        sim = simulation(sample)
         step = float(np.linalg.norm(sim.v_d[:2])) * sim.dt
         lab.tol = max(world.tol.label, step)
         lab.gap_tol = world.tol.label
@@ -300,10 +313,10 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
         cand, run, cand_pose = None, 0, None
         # a damper's velocity depends on its position only: once still, still for
         # good, so a few still steps are a rest here
-        for i, _, pose, _, at_rest in trajectory(sim, duration, rest_time=0.0,
-                                                 speed_tol=1e-3, min_rest_steps=persist):
-            mid = lab.label(sim.label_obstacles, pose) if i == 0 or sim.in_contact() \
-                else "free"
+        steps = trajectory(sim, duration, rest_time=0.0, speed_tol=1e-3,
+                           min_rest_steps=persist)
+        for i, _, pose, _, at_rest, _, escaped, touch in labelled_steps(steps, sim, lab):
+            mid = "free" if touch is None else lab.manifold_of(touch, pose)
             if mid == cand:
                 run += 1
             else:
@@ -324,7 +337,7 @@ def backproject_action(world, cs, action, cells=64, rays=None, min_cells=4,
                     break
                 if not passed or passed[-1][0] != kk:
                     passed.append((kk, len(labels) - 1))
-            if at_rest or sim.escaped():
+            if at_rest or escaped:
                 break
         cont = known
         if exit_pose is not None:

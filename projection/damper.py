@@ -145,27 +145,61 @@ class DamperSimulation:
                                 "body needs equal x and y damping (pymunk has one mass)")
         self.world = world
         self._dof = world.dof
-        self.sample = sample
-        vd = sample.force / b
-        speed = float(np.linalg.norm(vd[:2])) or 1e-300
+        self._b = b
         # a point is simulated as a disk of radius rho among obstacles shrunk by rho
         # (the same C-space up to rounded convex corners), so that it cannot tunnel
-        outline = world.kind.outline(world)
-        self.rho = outline.sim_radius
-        size = outline.size
-        # the damper is exact per step, so the step is set by collision detection
-        # alone: at most a tenth of the body's size per step
-        self.dt = float(dt) if dt is not None else 0.1 * size / speed
-        self.v_d = vd
+        self._outline = world.kind.outline(world)
+        self.rho = self._outline.sim_radius
         space = pymunk.Space()
         space.damping = 0.0
         space.iterations = 30
         space.collision_slop = world.tol.collision_slop
-        space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
-        mass = b[0] * self.dt
+        self.space, self.body, self.shape = space, None, None
+        self._place(sample, dt)
+        self._build_obstacles(np.array(sample.obstacle_offsets, float))
+
+    def restart(self, sample: RolloutSample, dt=None):
+        """Begin another rollout of ``sample`` in this space: a new body at its
+        start with its command, the obstacles kept (``sample`` must have this
+        simulation's obstacle offsets).  The rollout is the one a new
+        :class:`DamperSimulation` of ``sample`` makes, without rebuilding the
+        obstacles' segments.
+
+        Examples
+        --------
+        >>> import numpy as np, featuregraph as fg
+        >>> world = fg.load_world("point-hole")
+        >>> first = nominal_sample(world, "down")
+        >>> second = RolloutSample(np.array([0.0, 0.02]), first.obstacle_offsets, first.force)
+        >>> sim = DamperSimulation(world, first)
+        >>> _ = sim.step(500)
+        >>> sim.restart(second)
+        >>> fresh = DamperSimulation(world, second)
+        >>> _, _ = sim.step(800), fresh.step(800)
+        >>> sim.pose().tolist() == fresh.pose().tolist()       # bit for bit
+        True
+        """
+        if not np.array_equal(np.asarray(sample.obstacle_offsets, float), self._offsets):
+            raise GeometryError("DamperSimulation.restart: the sample's obstacle offsets "
+                                "differ from this simulation's (make a new one)")
+        self.space.remove(self.body, self.shape)
+        self._place(sample, dt)
+
+    def _place(self, sample, dt):
+        """The body at ``sample``'s start under its command; the step ``dt``
+        (default a tenth of the body's size at the commanded speed: the damper
+        is exact per step, so the step is set by collision detection alone)."""
+        import pymunk
+        world, b, outline = self.world, self._b, self._outline
+        self.sample = sample
+        vd = sample.force / b
+        speed = float(np.linalg.norm(vd[:2])) or 1e-300
+        self.dt = float(dt) if dt is not None else 0.1 * outline.size / speed
+        self.v_d = vd
+        self.space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
         rotating = world.kind.rotates
         moment = b[2] * self.dt if rotating else float("inf")
-        body = pymunk.Body(mass, moment)
+        body = pymunk.Body(b[0] * self.dt, moment)
         body.position = (float(sample.start[0]), float(sample.start[1]))
         if rotating:
             body.angle = float(sample.start[2])
@@ -174,11 +208,21 @@ class DamperSimulation:
         else:
             shape = pymunk.Circle(body, outline.radius or self.rho)
         shape.friction = 1.0
-        space.add(body, shape)
+        self.space.add(body, shape)
+        self.body, self.shape, self.moment = body, shape, moment
+        self.force = np.asarray(sample.force, float).copy()
+        self.torque = (moment * vd[2] / self.dt) if rotating else 0.0
+
+    def _build_obstacles(self, offsets):
+        """The obstacles moved by their sampled pose errors, as pymunk segment
+        chains (shrunk by a point's simulation radius), and the escape box."""
+        import pymunk
+        world, space, outline = self.world, self.space, self._outline
+        self._offsets = offsets
         self.obstacle_rings = []
         for i, ob in enumerate(world.obstacles):
             c = np.asarray(ob.polygon.centroid.coords[0])
-            dx, dy, dth = sample.obstacle_offsets[i]
+            dx, dy, dth = offsets[i]
             R = np.array([[math.cos(dth), -math.sin(dth)], [math.sin(dth), math.cos(dth)]])
             rings = [(np.asarray(ring, float) - c) @ R.T + c + [dx, dy] for ring in ob.rings]
             self.obstacle_rings.append(rings)
@@ -202,10 +246,6 @@ class DamperSimulation:
         allpts = np.vstack([r for rings in self.obstacle_rings for r in rings])
         margin = 2.0 * (outline.radius + self.rho) + world.tol.margin + outline.reach
         self.bounds = (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
-        self.space, self.body, self.shape = space, body, shape
-        self.moment = moment
-        self.force = np.asarray(sample.force, float).copy()
-        self.torque = (moment * vd[2] / self.dt) if rotating else 0.0
 
     def set_force(self, force):
         """Command another generalized force from now on (a new action)."""

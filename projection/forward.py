@@ -33,6 +33,7 @@ import shapely
 from .backproject import backproject_action, supports_backprojection
 from .damper import RolloutSample, rollout_duration, sample_rollout, trajectory
 from .engines import engine_for, make_labeller
+from .labels import labelled_steps
 from .pool import worker_pool
 
 __all__ = ["project_action", "wilson_interval", "run_rollout", "make_simulation",
@@ -123,16 +124,16 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
     current, candidate, run, cand_pose = None, None, 0, None
     free_label = None
     stuck = False
-    for k, _, pose, speed, at_rest in trajectory(
-            sim, duration, rest_time=0.05, speed_tol=1e-3,
-            min_rest_steps=max(persist, int(math.ceil(0.05 / sim.dt)))):
-        if k and not sim.in_contact():
+    steps = trajectory(sim, duration, rest_time=0.05, speed_tol=1e-3,
+                       min_rest_steps=max(persist, int(math.ceil(0.05 / sim.dt))))
+    for k, _, pose, speed, at_rest, contact, escaped, keys in labelled_steps(steps, sim, lab):
+        if keys is None:
             # no contact force: free space, whatever the label tolerance says (a
             # body leaving a corner at a grazing angle stays within it a while);
             # and free space cannot change component without a contact
-            mid = free_label or lab.label(sim.label_obstacles, pose, touching=False)
+            mid = free_label or lab.manifold_of((), pose)
         else:
-            mid = lab.label(sim.label_obstacles, pose)
+            mid = lab.manifold_of(keys, pose)
         free_label = mid if mid.startswith("free") else None
         state = (mid, "f" if speed < vref else "m")
         if state == candidate:
@@ -146,7 +147,7 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
         if at_rest:
             stuck = True
             break
-        if k and free_label is not None and sim.escaped():
+        if k and free_label is not None and escaped:
             break
     if candidate is not None and candidate != current:
         states.append(candidate)     # the last state counts however short

@@ -19,7 +19,58 @@ import shapely
 from featuregraph.geometry.mesh3d import closest_on_triangles
 from featuregraph.geometry.spatial import feature_contact, spatial_features
 
-__all__ = ["Labeller", "SpatialLabeller"]
+__all__ = ["Labeller", "SpatialLabeller", "labelled_steps"]
+
+
+def labelled_steps(steps, sim, labeller, first=8, most=64):
+    """The steps of a rollout with their contact data, labelled in blocks.
+
+    ``steps`` is the rollout's :func:`~featuregraph.projection.damper.trajectory`
+    (``(k, t, pose, speed, at_rest)`` tuples, stepping ``sim`` as it goes).
+    Each is yielded with three more items: whether ``sim`` reported a contact
+    after it, whether the body had escaped (out of every obstacle's reach, so
+    never in contact), and the contact keys at its pose (``labeller.touching``;
+    computed for the first step and every step in contact, else None).  The
+    keys of a block of steps are computed at once (vectorised over the block,
+    the same numbers as one pose at a time); blocks grow from ``first`` to
+    ``most`` steps and end early at an escape, so a consumer that stops
+    early has stepped the simulation at most one block ahead.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.projection.damper import DamperSimulation, nominal_sample, trajectory
+    >>> world = fg.load_world("point-hole")
+    >>> lab = Labeller(world, fg.compute_cspace(world).manifolds, 1e-3)
+    >>> sim = DamperSimulation(world, nominal_sample(world, "down"))
+    >>> out = list(labelled_steps(trajectory(sim, 1.0), sim, lab))
+    >>> k, t, pose, speed, at_rest, contact, escaped, keys = out[-1]
+    >>> at_rest, contact, sorted(keys)                   # resting on the block's top
+    (True, True, ['E0.0.6'])
+    """
+    size = int(first)
+    block = []
+    it = iter(steps)
+    while True:
+        block.clear()
+        for item in it:
+            contact = sim.in_contact()
+            escaped = not contact and sim.escaped()
+            block.append((item, contact, escaped))
+            if len(block) >= size or escaped:
+                break
+        if not block:
+            return
+        want = [j for j, (item, contact, _) in enumerate(block) if contact or item[0] == 0]
+        keys = [None] * len(block)
+        if want:
+            found = labeller.touching_many(sim.label_obstacles,
+                                           [block[j][0][2] for j in want])
+            for j, kset in zip(want, found):
+                keys[j] = kset
+        for (item, contact, escaped), kset in zip(block, keys):
+            yield (*item, contact, escaped, kset)
+        size = min(2 * size, int(most))
 
 
 class Labeller:
@@ -111,6 +162,49 @@ class Labeller:
         if self.outline.vertices is None:
             return self._round_keys(tab, pose)
         return self._polygon_keys(tab, pose)
+
+    def touching_many(self, rings, poses):
+        """:meth:`touching` at each of ``poses``, vectorised over them (the same
+        arithmetic, so the same keys)."""
+        tab = self._tables(rings)
+        if self.outline.vertices is None:
+            return self._round_keys_many(tab, np.asarray(poses, float))
+        return [self._polygon_keys(tab, p) for p in poses]
+
+    def _round_keys_many(self, tab, poses):
+        """:meth:`_round_keys` for a block of poses ``(S, dof)``."""
+        tol = self.tol
+        x = poses[:, None, :2]
+        r = self.outline.radius
+        D = tab["D"]
+        dd = np.einsum("ij,ij->i", D, D)
+        rel = x - tab["A"][None, :, :]                              # (S, E, 2)
+        t = np.einsum("sij,ij->si", rel, D) / dd
+        dist = np.einsum("sij,ij->si", rel, tab["N"])
+        if r > 0:
+            hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+        else:
+            slack = tol / np.sqrt(dd)
+            hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
+        keys = [set() for _ in range(len(poses))]
+        ekeys = tab["ekeys"]
+        for s_, j in zip(*np.nonzero(hit)):
+            keys[s_].add(ekeys[j])
+        if len(tab["V"]):
+            u = x - tab["V"][None, :, :]
+            du = np.linalg.norm(u, axis=2)
+            if r > 0:
+                vhit = (np.abs(du - r) < tol) & \
+                    (np.einsum("sij,ij->si", u, tab["D0"]) > 0) & \
+                    (np.einsum("sij,ij->si", u, tab["D1"]) < 0)
+            else:
+                vhit = du < max(tol, self.vertex_tol or 0.0)
+            vkeys, vedges = tab["vkeys"], tab["vedges"]
+            for s_, j in zip(*np.nonzero(vhit)):
+                keys[s_].add(vkeys[j])
+                if r == 0:
+                    keys[s_] -= set(vedges[j])
+        return keys
 
     def _round_keys(self, tab, pose):
         """A point or disk: on an edge's interior (a point: the closed edge), on
@@ -278,6 +372,10 @@ class SpatialLabeller:
         keys = {feature_contact(self.feats, int(t), int(region[0, t])).key
                 for t in np.nonzero(d[0] - self.r < self.tol)[0]}
         return {k for k in keys if not (self.owners.get(k, set()) & keys)}
+
+    def touching_many(self, offsets, poses):
+        """:meth:`touching` at each of ``poses``."""
+        return [self.touching(offsets, p) for p in poses]
 
     def label(self, offsets, pose, touching=True):
         """The manifold id at ``pose`` (see :meth:`Labeller.label`)."""
