@@ -43,7 +43,7 @@ from scipy.spatial.transform import Rotation
 
 from featuregraph.projection.sensing import constraint_block, random_frame
 from featuregraph.runtime.constraint_mle import estimate_frame, scatter_matrix
-from featuregraph.runtime.estimators import _complement
+from featuregraph.runtime.components import complement as _complement
 
 SX, SW = 1e-5, 0.0026
 D = 3
