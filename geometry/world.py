@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -250,9 +251,10 @@ class World:
         """True for a rotating planar polygon (C-space is (x, y, theta))."""
         return self.kind.rotates
 
-    @property
+    @cached_property
     def scale(self) -> float:
-        """Diagonal of the bounding box of obstacles, body and start pose."""
+        """Diagonal of the bounding box of obstacles, body and start pose
+        (computed once: the world is immutable)."""
         pts = [np.atleast_2d(self.start_pose[: self.dimension])]
         for ob in self.obstacles:
             pts.append(ob.points)
@@ -262,7 +264,7 @@ class World:
         diag = float(np.linalg.norm(allp.max(axis=0) - allp.min(axis=0)))
         return max(diag, 4.0 * self.moving.radius, 1e-12)
 
-    @property
+    @cached_property
     def tol(self) -> Tolerances:
         """Absolute tolerances for this world."""
         return Tolerances(self.scale)

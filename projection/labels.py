@@ -108,6 +108,7 @@ class Labeller:
         self.free_reach = 5.0 * (float(np.hypot(osig[0], osig[1])) +
                                  float(osig[2]) * world.scale) + world.tol.margin
         self.contact = [m for m in manifolds if m.contacts]
+        self._boxes = {}
         # a polygon body's vertex order (rotation keeps it): the sign that turns
         # (dy, -dx) of its edges into outward normals
         self.outline = world.kind.outline(world)
@@ -169,7 +170,7 @@ class Labeller:
         tab = self._tables(rings)
         if self.outline.vertices is None:
             return self._round_keys_many(tab, np.asarray(poses, float))
-        return [self._polygon_keys(tab, p) for p in poses]
+        return self._polygon_keys_many(tab, np.asarray(poses, float))
 
     def _round_keys_many(self, tab, poses):
         """:meth:`_round_keys` for a block of poses ``(S, dof)``."""
@@ -271,6 +272,35 @@ class Labeller:
             keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
         return keys
 
+    def _polygon_keys_many(self, tab, poses):
+        """:meth:`_polygon_keys` for a block of poses ``(S, dof)`` (the body
+        placed by one batched matrix product, as ``@`` places it per pose)."""
+        tol = self.tol
+        angles = [self.world.kind.body_angle(p) for p in poses]
+        R = np.array([[[math.cos(th), math.sin(th)], [-math.sin(th), math.cos(th)]]
+                      for th in angles])
+        body = np.matmul(self.outline.vertices, R) + poses[:, None, :2]     # (S, nb, 2)
+        A, D = tab["A"], tab["D"]
+        rel = body[:, None, :, :] - A[None, :, None, :]                   # (S, E, nb, 2)
+        dd = np.einsum("ij,ij->i", D, D)[:, None]
+        t = np.einsum("sijk,ik->sij", rel, D) / dd
+        gtol = tol if self.gap_tol is None else min(self.gap_tol, tol)
+        gap = np.einsum("sijk,ik->sij", rel, tab["N"])
+        keys = [set() for _ in range(len(poses))]
+        ekeys = tab["ekeys"]
+        for s_, e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < gtol) & (gap > -tol))):
+            keys[s_].add("B" + ekeys[e][1:] + f"/v{p}")
+        DE = np.roll(body, -1, axis=1) - body
+        relq = A[None, :, None, :] - body[:, None, :, :]
+        tq = np.einsum("sijk,sjk->sij", relq, DE) / \
+            np.einsum("sjk,sjk->sj", DE, DE)[:, None, :]
+        nb_out = (self._body_sign * np.stack([DE[..., 1], -DE[..., 0]], -1) /
+                  np.linalg.norm(DE, axis=2)[..., None])
+        gapq = np.einsum("sijk,sjk->sij", relq, nb_out)
+        for s_, q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < gtol) & (gapq > -tol))):
+            keys[s_].add("A" + ekeys[q][1:] + f"/e{e}")
+        return keys
+
     def label(self, rings, pose, touching=True):
         """The manifold id at ``pose``; with ``touching`` false, the free
         component only (the simulation reports no contact)."""
@@ -295,7 +325,49 @@ class Labeller:
         if cands and len(cands) == 1:
             return cands[0].id
         pool = cands if cands else self.contact
-        return min(pool, key=lambda m: (_distance(m.geometry, x), m.id)).id
+        return self._nearest(pool, x)
+
+    def _nearest(self, pool, x):
+        """``min(pool, key=(distance to x, id))``, exactly, with the distances of
+        manifolds whose bounding box is already farther than the best skipped."""
+        if len(pool) <= 4:
+            return min(pool, key=lambda m: (_distance(m.geometry, x), m.id)).id
+        boxes = self._boxes.get(id(pool))
+        if boxes is None or boxes[0] is not pool:
+            boxes = (pool, *_bounding_boxes(pool))
+            self._boxes[id(pool)] = boxes
+        _, lo, hi = boxes
+        gap = np.maximum(np.maximum(lo - x, x - hi), 0.0)
+        lower = np.sqrt(np.einsum("ij,ij->i", gap, gap))          # inf without a box
+        best = None
+        for i in np.argsort(lower, kind="stable"):
+            if best is not None and lower[i] > best[0] + self.world.tol.length:
+                break
+            cand = (_distance(pool[i].geometry, x), pool[i].id)
+            if best is None or cand < best:
+                best = cand
+        return best[1]
+
+
+def _bounding_boxes(pool):
+    """Per manifold the ``(x, y)`` box of the geometry :func:`_distance` measures
+    (an arc's whole circle; an infinite box where it measures nothing)."""
+    lo = np.full((len(pool), 2), np.inf)
+    hi = np.full((len(pool), 2), -np.inf)
+    for i, m in enumerate(pool):
+        geo = m.geometry
+        t = geo.get("type")
+        if t == "segment":
+            pts = np.array([geo["start"][:2], geo["end"][:2]], float)
+        elif t == "arc":
+            c, r = np.asarray(geo["center"][:2], float), float(geo["radius"])
+            pts = np.array([c - r, c + r])
+        elif t == "point":
+            pts = np.array([geo["point"][:2]], float)
+        else:
+            continue
+        lo[i], hi[i] = pts.min(axis=0), pts.max(axis=0)
+    return lo, hi
 
 
 def _distance(geo, x):
@@ -367,15 +439,20 @@ class SpatialLabeller:
 
     def touching(self, offsets, pose):
         """Contact keys at ``pose`` against the rollout's translated obstacles."""
-        A, B, C = self._tables(offsets)
-        d, region = closest_on_triangles(np.asarray(pose, float)[None, :3], A, B, C)
-        keys = {feature_contact(self.feats, int(t), int(region[0, t])).key
-                for t in np.nonzero(d[0] - self.r < self.tol)[0]}
-        return {k for k in keys if not (self.owners.get(k, set()) & keys)}
+        return self.touching_many(offsets, [pose])[0]
 
     def touching_many(self, offsets, poses):
-        """:meth:`touching` at each of ``poses``."""
-        return [self.touching(offsets, p) for p in poses]
+        """:meth:`touching` at each of ``poses``: one distance computation for
+        the block (point by point the same numbers)."""
+        A, B, C = self._tables(offsets)
+        P = np.asarray(poses, float).reshape(len(poses), -1)[:, :3]
+        d, region = closest_on_triangles(P, A, B, C)
+        out = []
+        for s_ in range(len(P)):
+            keys = {feature_contact(self.feats, int(t), int(region[s_, t])).key
+                    for t in np.nonzero(d[s_] - self.r < self.tol)[0]}
+            out.append({k for k in keys if not (self.owners.get(k, set()) & keys)})
+        return out
 
     def label(self, offsets, pose, touching=True):
         """The manifold id at ``pose`` (see :meth:`Labeller.label`)."""
