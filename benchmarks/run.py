@@ -26,6 +26,14 @@ Keys:
   simulate_realtime_factor   simulated trace seconds / wall time of ``simulate`` (the
                              virtual fingertip with graph labels) per world: the maze's
                              a8 (pymunk) and the guarded corner's combined (quasi-static)
+  compile_speedup_vs_8f34057 the gear-shift maze compiled at the defaults on one worker
+                             by commit 8f34057 (installed from git into its own venv,
+                             see benchmarks/baseline.py) / by this code, side by side
+                             (goal >= 4; skipped with --quick)
+  observer_p99_update_ms     per-sample latency of the streaming ``update`` on the
+                             peg-in-hole graph, one sample per call: mean, p99, worst
+                             (goal p99 <= 1 ms, worst <= 10 ms)
+  goals                      each key's goal (issue 14)
   total_seconds              wall time of the whole run (--quick: goal < 120)
 Ratios are measured within one run; compare them, not seconds.
 """
@@ -202,6 +210,35 @@ def _simulate_rates(quick):
     return out
 
 
+GOALS = {
+    "projection_overhead_ratio": "<= 1.5",
+    "compile_speedup_vs_8f34057": ">= 4",
+    "worker_scaling_2v1": ">= 1.8 (full maze compile)",
+    "quasistatic_steps_per_s": ">= 14400 (4x the 3600 of 8f34057)",
+    "observer_realtime_factor": ">= 20 on every bundled graph",
+    "observer_p99_update_ms": "p99 <= 1 ms, worst <= 10 ms",
+    "observe_peak_memory_mb": "<= 200 on a 1e6-row trace",
+    "cspace_ngon_doubling_ratio": "<= 2 per doubling up to 1e5",
+}
+
+
+def _observer_latency(quick):
+    """Per-call latency of ``Observer.update`` with one raw sample per call."""
+    import featuregraph as fg
+    world = fg.load_world("peg-in-hole")
+    graph = fg.compile_graph(world, rollouts=20 if quick else 100, seed=0)
+    trace = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph)
+    obs = fg.Observer(graph, action=graph.actions[0])
+    n = min(len(trace.t), 2000 if quick else 20000)
+    lat = np.empty(n)
+    for i in range(n):
+        t0 = time.perf_counter()
+        obs.update(trace.t[i], trace.position[i], trace.force[i])
+        lat[i] = time.perf_counter() - t0
+    return {"nodes": len(graph.nodes), "samples": n, "mean": float(lat.mean() * 1e3),
+            "p99": float(np.percentile(lat, 99) * 1e3), "worst": float(lat.max() * 1e3)}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -221,6 +258,10 @@ def main(argv=None):
         times[w] = time.perf_counter() - t0
     out["worker_scaling_2v1"] = times[1] / times[2]
     out["quasistatic_steps_per_s"] = _quasistatic_rate(5 if args.quick else 20)
+    out["observer_p99_update_ms"] = _observer_latency(args.quick)
+    if not args.quick:
+        from baseline import compare
+        out["compile_speedup_vs_8f34057"] = compare("8f34057", "gearshift-maze")
     out.update(_observer_benchmarks(args.quick))
     out.update(_ph_vs_river())
     out["simulate_realtime_factor"] = _simulate_rates(args.quick)
@@ -245,6 +286,7 @@ def main(argv=None):
             "action_edges": sum(e["kind"] == "action" for e in doc["edges"]),
             "free_partitions": sum(1 for nd in doc["nodes"] if nd.get("action")) // 2,
             "seconds": t2 - t0}
+    out["goals"] = GOALS
     out["total_seconds"] = time.perf_counter() - start
     print(json.dumps(out, indent=1))
 

@@ -1,0 +1,94 @@
+"""Side-by-side compile timing of this code and an older commit of it.
+
+The older commit is exported from this repository's git history
+(``git archive``) and installed into its own virtual environment, once, under
+``$FEATUREGRAPH_BENCH_CACHE`` (default ``~/.cache/featuregraph-bench``); both
+versions then compile the same bundled world with the same arguments, each in
+its own process, alternating, timed inside the process around the CLI's
+``main`` (so neither start-up nor imports are counted).
+
+Usage: python benchmarks/baseline.py [--commit 8f34057] [--world gearshift-maze]
+       [--repeat 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+__all__ = ["baseline_python", "time_compile", "compare"]
+
+REPO = Path(__file__).resolve().parents[1]
+
+_DRIVER = """
+import json, os, sys, tempfile, time
+from featuregraph.compiler.cli import main
+out = os.path.join(tempfile.mkdtemp(), "g.json")
+argv = ["compile", sys.argv[1], "--workers", "1", "--quiet", "-o", out] + sys.argv[2:]
+t0 = time.perf_counter()
+rc = main(argv)
+seconds = time.perf_counter() - t0
+print(json.dumps({"rc": rc, "seconds": seconds, "bytes": os.path.getsize(out)}))
+"""
+
+
+def baseline_python(commit: str) -> Path:
+    """The Python of a virtual environment with ``commit`` installed (made once)."""
+    cache = Path(os.environ.get("FEATUREGRAPH_BENCH_CACHE",
+                                Path.home() / ".cache" / "featuregraph-bench"))
+    full = subprocess.run(["git", "-C", str(REPO), "rev-parse", commit], check=True,
+                          capture_output=True, text=True).stdout.strip()
+    home = cache / full[:12]
+    python = home / "venv" / "bin" / "python"
+    if (home / "ready").exists():
+        return python
+    home.mkdir(parents=True, exist_ok=True)
+    src = home / "src"
+    with tempfile.TemporaryFile() as fh:
+        subprocess.run(["git", "-C", str(REPO), "archive", full], check=True, stdout=fh)
+        fh.seek(0)
+        with tarfile.open(fileobj=fh) as tar:
+            tar.extractall(src, filter="data")
+    subprocess.run([sys.executable, "-m", "venv", str(home / "venv")], check=True)
+    subprocess.run([str(python), "-m", "pip", "install", "--quiet", str(src)], check=True)
+    (home / "ready").write_text(full + "\n")
+    return python
+
+
+def time_compile(python, world: str, extra=()) -> dict:
+    """One compile of ``world`` by the featuregraph that ``python`` imports."""
+    env = dict(os.environ, PYTHONPATH="")
+    r = subprocess.run([str(python), "-c", _DRIVER, world, *extra], capture_output=True,
+                       text=True, env=env, cwd=tempfile.gettempdir(), check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def compare(commit="8f34057", world="gearshift-maze", repeat=1, extra=()) -> dict:
+    """Best-of-``repeat`` compile seconds of ``commit`` and of this code, run
+    alternately, and their ratio (old / new: the speed-up)."""
+    old_py = baseline_python(commit)
+    old, new = [], []
+    for _ in range(int(repeat)):
+        old.append(time_compile(old_py, world, extra)["seconds"])
+        new.append(time_compile(sys.executable, world, extra)["seconds"])
+    return {"world": world, "baseline": commit, "baseline_seconds": min(old),
+            "seconds": min(new), "speedup": min(old) / min(new)}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--commit", default="8f34057")
+    ap.add_argument("--world", default="gearshift-maze")
+    ap.add_argument("--repeat", type=int, default=1)
+    args = ap.parse_args(argv)
+    print(json.dumps(compare(args.commit, args.world, args.repeat), indent=1))
+
+
+if __name__ == "__main__":
+    main()
