@@ -158,22 +158,21 @@ class Labeller:
         return tab
 
     def touching(self, rings, pose):
-        """Contact keys at ``pose`` against the rollout's obstacle rings (vectorised)."""
-        tab = self._tables(rings)
-        if self.outline.vertices is None:
-            return self._round_keys(tab, pose)
-        return self._polygon_keys(tab, pose)
+        """Contact keys at ``pose`` against the rollout's obstacle rings."""
+        return self.touching_many(rings, [pose])[0]
 
     def touching_many(self, rings, poses):
-        """:meth:`touching` at each of ``poses``, vectorised over them (the same
-        arithmetic, so the same keys)."""
+        """:meth:`touching` at each of ``poses``, vectorised over them (each
+        pose's numbers are the ones it gets alone)."""
         tab = self._tables(rings)
         if self.outline.vertices is None:
             return self._round_keys_many(tab, np.asarray(poses, float))
         return self._polygon_keys_many(tab, np.asarray(poses, float))
 
     def _round_keys_many(self, tab, poses):
-        """:meth:`_round_keys` for a block of poses ``(S, dof)``."""
+        """A point or disk at each of ``poses`` ``(S, dof)``: on an edge's
+        interior (a point: the closed edge), on a convex corner's arc (a point:
+        at the corner, that corner alone)."""
         tol = self.tol
         x = poses[:, None, :2]
         r = self.outline.radius
@@ -207,74 +206,12 @@ class Labeller:
                     keys[s_] -= set(vedges[j])
         return keys
 
-    def _round_keys(self, tab, pose):
-        """A point or disk: on an edge's interior (a point: the closed edge), on
-        a convex corner's arc (a point: at the corner, that corner alone)."""
-        tol = self.tol
-        keys = set()
-        x = np.asarray(pose[:2], float)
-        r = self.outline.radius
-        rel = x - tab["A"]
-        t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
-        dist = np.einsum("ij,ij->i", rel, tab["N"])
-        if r > 0:
-            hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
-        else:
-            # a point robot sits exactly on the ends of the edges at a corner:
-            # the edges are closed (within the tolerance)
-            slack = tol / np.sqrt(np.einsum("ij,ij->i", tab["D"], tab["D"]))
-            hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
-        keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
-        if len(tab["V"]):
-            u = x - tab["V"]
-            du = np.linalg.norm(u, axis=1)
-            if r > 0:
-                hit = (np.abs(du - r) < tol) & \
-                    (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
-                    (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
-            else:
-                # a point on a convex corner is in the corner's manifold alone
-                # (within ``vertex_tol``: a simulated point is a small disk that
-                # rolls round the corner)
-                hit = du < max(tol, self.vertex_tol or 0.0)
-            for j in np.nonzero(hit)[0]:
-                keys.add(tab["vkeys"][j])
-                if r == 0:
-                    keys -= set(tab["vedges"][j])
-        return keys
-
-    def _polygon_keys(self, tab, pose):
-        """A polygon: type B (moving vertex on an obstacle edge), type A (obstacle
-        corner on a moving edge), interiors of the features only."""
-        tol = self.tol
-        keys = set()
-        th = self.world.kind.body_angle(pose)
-        c, s = math.cos(th), math.sin(th)
-        body = self.outline.vertices @ np.array([[c, s], [-s, c]]) + pose[:2]
-        A, D = tab["A"], tab["D"]
-        rel = body[None, :, :] - A[:, None, :]                       # (E, nb, 2)
-        dd = np.einsum("ij,ij->i", D, D)[:, None]
-        t = np.einsum("ijk,ik->ij", rel, D) / dd
-        gtol = tol if self.gap_tol is None else min(self.gap_tol, tol)
-        # signed gaps: positive outside the obstacle (along its edge's outward
-        # normal) / outside the body (along the moving edge's outward normal)
-        gap = np.einsum("ijk,ik->ij", rel, tab["N"])
-        for e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < gtol) & (gap > -tol))):
-            keys.add("B" + tab["ekeys"][e][1:] + f"/v{p}")
-        E0 = body
-        DE = np.roll(body, -1, axis=0) - body
-        relq = A[:, None, :] - E0[None, :, :]                        # (V, nb, 2)
-        tq = np.einsum("ijk,jk->ij", relq, DE) / np.einsum("jk,jk->j", DE, DE)[None, :]
-        nb_out = (self._body_sign * np.stack([DE[:, 1], -DE[:, 0]], 1) /
-                  np.linalg.norm(DE, axis=1)[:, None])
-        gapq = np.einsum("ijk,jk->ij", relq, nb_out)
-        for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < gtol) & (gapq > -tol))):
-            keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
-        return keys
-
     def _polygon_keys_many(self, tab, poses):
-        """:meth:`_polygon_keys` for a block of poses ``(S, dof)`` (the body
-        placed by one batched matrix product, as ``@`` places it per pose)."""
+        """A polygon at each of ``poses`` ``(S, dof)``: type B (a moving vertex
+        on an obstacle edge), type A (an obstacle corner on a moving edge),
+        interiors of the features only; signed gaps are positive outside the
+        obstacle / the body.  The body is placed by one batched matrix product
+        (the bits of ``@`` per pose)."""
         tol = self.tol
         angles = [self.world.kind.body_angle(p) for p in poses]
         R = np.array([[[math.cos(th), math.sin(th)], [-math.sin(th), math.cos(th)]]

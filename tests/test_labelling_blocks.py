@@ -1,15 +1,20 @@
 """The fast paths of rollout labelling give exactly what the slow ones give:
-a restarted pymunk space rolls out as a new one, block labels equal pose-by-pose
-labels, and the pruned nearest-manifold search equals the full minimum (each
-checked against the straightforward computation, bit for bit)."""
+a restarted pymunk space rolls out as a new one, block labels equal the
+pose-by-pose labeller they replaced (kept here as the reference), and the pruned
+nearest-manifold search equals the full minimum (each checked against the
+straightforward computation, bit for bit)."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
+from geometry_checks import world_doc
+
 from featuregraph.geometry.cspace import compute_cspace
-from featuregraph.geometry.world import load_world
+from featuregraph.geometry.world import load_world, world_from_dict
 from featuregraph.projection.damper import (DamperSimulation, RolloutSample, sample_rollout,
                                             trajectory)
 from featuregraph.projection.labels import Labeller, SpatialLabeller, _distance, labelled_steps
@@ -17,12 +22,100 @@ from featuregraph.worlds import bundled_world_paths
 
 __all__: list = []
 
-PLANAR = ["gearshift-maze", "point-hole", "planar-assembly", "peg-in-hole", "triangle-block"]
+PLANAR = ["gearshift-maze", "point-hole", "planar-assembly", "peg-in-hole", "triangle-block",
+          "translating-polygon"]
+
+# a kind no bundled world has: a polygon that translates, among two touching blocks
+_SLIDER = world_doc({"shape": "polygon", "rotation": False,
+                     "vertices": [[0, 0], [0.02, 0], [0.01, 0.015]]},
+                    [{"name": "floor", "vertices": [[-0.2, -0.1], [0.2, -0.1], [0.2, 0.0],
+                                                    [-0.2, 0.0]]},
+                     {"name": "step", "vertices": [[0.05, 0.0], [0.2, 0.0], [0.2, 0.03],
+                                                   [0.05, 0.03]]}],
+                    [-0.05, 0.02])
+_SLIDER["actions"] = [{"name": "down-right", "force": [0.6, -1.0]},
+                      {"name": "right", "force": [1.0, -0.2]}]
 
 
 def _world(name):
-    w = load_world(bundled_world_paths()[name])
+    w = world_from_dict(_SLIDER) if name == "translating-polygon" else \
+        load_world(bundled_world_paths()[name])
     return w, compute_cspace(w)
+
+
+def _reference_round(lab, tab, pose):
+    """A point or disk: on an edge's interior (a point: the closed edge), on
+    a convex corner's arc (a point: at the corner, that corner alone)."""
+    tol = lab.tol
+    keys = set()
+    x = np.asarray(pose[:2], float)
+    r = lab.outline.radius
+    rel = x - tab["A"]
+    t = np.einsum("ij,ij->i", rel, tab["D"]) / np.einsum("ij,ij->i", tab["D"], tab["D"])
+    dist = np.einsum("ij,ij->i", rel, tab["N"])
+    if r > 0:
+        hit = (np.abs(dist - r) < tol) & (t > 0) & (t < 1)
+    else:
+        # a point robot sits exactly on the ends of the edges at a corner:
+        # the edges are closed (within the tolerance)
+        slack = tol / np.sqrt(np.einsum("ij,ij->i", tab["D"], tab["D"]))
+        hit = (np.abs(dist) < tol) & (t > -slack) & (t < 1 + slack)
+    keys.update(tab["ekeys"][j] for j in np.nonzero(hit)[0])
+    if len(tab["V"]):
+        u = x - tab["V"]
+        du = np.linalg.norm(u, axis=1)
+        if r > 0:
+            hit = (np.abs(du - r) < tol) & \
+                (np.einsum("ij,ij->i", u, tab["D0"]) > 0) & \
+                (np.einsum("ij,ij->i", u, tab["D1"]) < 0)
+        else:
+            # a point on a convex corner is in the corner's manifold alone
+            # (within ``vertex_tol``: a simulated point is a small disk that
+            # rolls round the corner)
+            hit = du < max(tol, lab.vertex_tol or 0.0)
+        for j in np.nonzero(hit)[0]:
+            keys.add(tab["vkeys"][j])
+            if r == 0:
+                keys -= set(tab["vedges"][j])
+    return keys
+
+def _reference_polygon(lab, tab, pose):
+    """A polygon: type B (moving vertex on an obstacle edge), type A (obstacle
+    corner on a moving edge), interiors of the features only."""
+    tol = lab.tol
+    keys = set()
+    th = lab.world.kind.body_angle(pose)
+    c, s = math.cos(th), math.sin(th)
+    body = lab.outline.vertices @ np.array([[c, s], [-s, c]]) + pose[:2]
+    A, D = tab["A"], tab["D"]
+    rel = body[None, :, :] - A[:, None, :]                       # (E, nb, 2)
+    dd = np.einsum("ij,ij->i", D, D)[:, None]
+    t = np.einsum("ijk,ik->ij", rel, D) / dd
+    gtol = tol if lab.gap_tol is None else min(lab.gap_tol, tol)
+    # signed gaps: positive outside the obstacle (along its edge's outward
+    # normal) / outside the body (along the moving edge's outward normal)
+    gap = np.einsum("ijk,ik->ij", rel, tab["N"])
+    for e, p in zip(*np.nonzero((t > 0) & (t < 1) & (gap < gtol) & (gap > -tol))):
+        keys.add("B" + tab["ekeys"][e][1:] + f"/v{p}")
+    E0 = body
+    DE = np.roll(body, -1, axis=0) - body
+    relq = A[:, None, :] - E0[None, :, :]                        # (V, nb, 2)
+    tq = np.einsum("ijk,jk->ij", relq, DE) / np.einsum("jk,jk->j", DE, DE)[None, :]
+    nb_out = (lab._body_sign * np.stack([DE[:, 1], -DE[:, 0]], 1) /
+              np.linalg.norm(DE, axis=1)[:, None])
+    gapq = np.einsum("ijk,jk->ij", relq, nb_out)
+    for q, e in zip(*np.nonzero((tq > 0) & (tq < 1) & (gapq < gtol) & (gapq > -tol))):
+        keys.add("A" + tab["ekeys"][q][1:] + f"/e{e}")
+    return keys
+
+
+
+def _reference(lab, rings, pose):
+    """What the labeller gave one pose at a time before blocks."""
+    tab = lab._tables(rings)
+    if lab.outline.vertices is None:
+        return _reference_round(lab, tab, pose)
+    return _reference_polygon(lab, tab, pose)
 
 
 @pytest.mark.parametrize("name", PLANAR)
@@ -54,7 +147,7 @@ def test_restart_refuses_other_obstacle_offsets():
 
 
 @pytest.mark.parametrize("name", PLANAR)
-def test_block_labels_equal_pose_by_pose_labels(name):
+def test_block_labels_equal_the_pose_by_pose_labeller(name):
     w, cs = _world(name)
     lab = Labeller(w, cs.manifolds, w.tol.label)
     touched = 0
@@ -68,7 +161,7 @@ def test_block_labels_equal_pose_by_pose_labels(name):
         for i in range(0, len(poses), 64):
             block = poses[i:i + 64]
             for p, keys in zip(block, lab.touching_many(rings, block)):
-                assert keys == lab.touching(rings, p)
+                assert keys == _reference(lab, rings, p) == lab.touching(rings, p)
                 touched += bool(keys)
     assert touched > 0                    # the rollouts did touch something
 
