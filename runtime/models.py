@@ -27,6 +27,7 @@ new contact type is one class in :mod:`.components` and one builder in
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 
 import numpy as np
 
@@ -340,7 +341,7 @@ def theta_excess(theta, intervals):
 
 
 # -------------------------------------------------------------------- velocity
-class VelocityModel:
+class VelocityModel(ABC):
     """A node's velocity model (§9.1.1), its form chosen by the model's ``type``
     (:meth:`of`).  Subclasses register themselves by ``type``.
 
@@ -397,13 +398,15 @@ class VelocityModel:
     def field_problems(model, where):
         return []
 
-    def _gaussian(self, q):
-        """Log-density of the zero-mean Gaussian with ``q = v' S^-1 v``."""
-        return -0.5 * (self._dims * LOG_2PI + self._log_vvar + q)
+    def _gaussian(self, v):
+        """``(log-density, q)`` of ``v`` under the zero-mean Gaussian of the
+        conditioned velocity noise, ``q = v' S^-1 v``."""
+        q = float((v * v) @ self._inv_vvar)
+        return -0.5 * (self._dims * LOG_2PI + self._log_vvar + q), q
 
+    @abstractmethod
     def update(self, v, ll, z, m):
         """Add this velocity sample's terms to the running ``ll, z, m``."""
-        raise NotImplementedError
 
 
 class FixedVelocity(VelocityModel):
@@ -435,9 +438,9 @@ class FixedVelocity(VelocityModel):
         return []
 
     def update(self, v, ll, z, m):
-        q = float((v * v) @ self._inv_vvar)
+        l_, q = self._gaussian(v)
         self.stop_llr = 0.0
-        return ll + self._gaussian(q), z + q, m + self._dims
+        return ll + l_, z + q, m + self._dims
 
 
 class MovingVelocity(VelocityModel):
@@ -465,17 +468,16 @@ class MovingVelocity(VelocityModel):
         self._log_box = -float(np.sum(np.log(2.0 * self._vmax)))
 
     def update(self, v, ll, z, m):
-        q = float((v * v) @ self._inv_vvar)
         lm = self._log_box
         excess = np.abs(v) - self._vmax
         if excess.max() > 0:
             lm -= 0.5 * float((excess.clip(0) ** 2) @ self._inv_vvar)
-        self.stop_llr = self._gaussian(q) - lm
+        self.stop_llr = self._gaussian(v)[0] - lm
         return ll + lm, z, m
 
 
 # -------------------------------------------------------------- high frequency
-class HFModel:
+class HFModel(ABC):
     """A node's high-frequency model (§7.1, §7.3): one filter per force channel
     on the log-energy signal, its form chosen by the model's ``model`` field
     (:meth:`of`; absent: the AR level).  Subclasses register by ``model``.
@@ -534,8 +536,9 @@ class HFModel:
         return out
 
     @staticmethod
+    @abstractmethod
     def _filter(model):
-        raise NotImplementedError
+        """One channel's filter of the model's form."""
 
     def update(self, hf, ll, z, m):
         """Add one high-frequency sample per channel (NaN: none this sample)."""

@@ -15,13 +15,13 @@ A new kind is one module with a :class:`~.base.WorldKind` subclass, added to
 from __future__ import annotations
 
 from ..errors import ParameterValueError
-from .base import WorldKind
+from .base import PlanarKind, WorldKind
 from .planar_point import PlanarPointDisk
 from .planar_polygon import PlanarPolygon
 from .rotating_polygon import RotatingPolygon
 from .spatial_point import SpatialPointSphere
 
-__all__ = ["WorldKind", "KINDS", "kind_of", "kind_problems", "PlanarPointDisk", "PlanarPolygon",
+__all__ = ["WorldKind", "PlanarKind", "KINDS", "kind_of", "kind_problems", "PlanarPointDisk", "PlanarPolygon",
            "RotatingPolygon", "SpatialPointSphere"]
 
 #: Every kind, tried in order.

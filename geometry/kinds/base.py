@@ -11,13 +11,14 @@ rolls it out.  Code outside the kind modules asks the world's kind
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..cones import cone_direction
 
-__all__ = ["WorldKind", "BodyOutline", "round_body_problems"]
+__all__ = ["WorldKind", "PlanarKind", "BodyOutline", "round_body_problems"]
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,7 @@ def round_body_problems(doc: dict) -> list:
     return out
 
 
-class WorldKind:
+class WorldKind(ABC):
     """Base class of the world kinds (one subclass per kind, one module each).
 
     Attributes
@@ -123,9 +124,9 @@ class WorldKind:
 
     # ----------------------------------------------------------- identity
     @classmethod
+    @abstractmethod
     def matches(cls, doc: dict) -> bool:
         """Whether a (schema-valid) world document is of this kind."""
-        raise NotImplementedError
 
     @classmethod
     def moving_problems(cls, doc: dict) -> list:
@@ -181,33 +182,19 @@ class WorldKind:
         turn)."""
         return 0.0
 
-    def outline(self, world) -> BodyOutline:
-        """The body for a planar engine (:class:`BodyOutline`)."""
-        raise NotImplementedError(f"the {self.name} kind has no planar outline")
-
-    def slice_problem(self, world, features, theta, body, tol):
-        """``(candidates, inside)`` of the exact C-obstacle boundary of a planar
-        world at orientation ``theta`` (:func:`~featuregraph.geometry.planar.
-        slice_arrangement`): the candidate curves and the inside test at ``tol``."""
-        raise NotImplementedError(f"the {self.name} kind has no planar slice")
-
-    def c_obstacles(self, world):
-        """The union of the C-obstacles of a planar translating body (shapely)."""
-        raise NotImplementedError(f"the {self.name} kind has no planar C-obstacles")
-
     # ----------------------------------------------------------- geometry
+    @abstractmethod
     def cspace(self, world, progress=None, **options):
         """``(manifolds, adjacency)`` of the world's C-space."""
-        raise NotImplementedError
 
+    @abstractmethod
     def constraint(self, world, contact):
         """The constraint equations of one contact (:mod:`..constraints`)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def component_type(self, world, contact) -> str:
         """The constraint component type of one contact (``line``, ``circle``,
         ``point``, ``plane``, ``cylinder``, ``sphere``, ``B``, ``A``)."""
-        raise NotImplementedError
 
     def point_jacobian(self, point, centroid) -> np.ndarray:
         """How a point of an obstacle moves with the obstacle's pose error: the
@@ -224,3 +211,35 @@ class WorldKind:
         exact (x, y) slice, or ``None`` when the kind has none (pi(0) is then
         put on the unbounded free component)."""
         return None
+
+
+class PlanarKind(WorldKind):
+    """A kind whose body moves in the plane among polygons: what the planar
+    engine (pymunk) and labeller, the exact slices and back-projection need of
+    it, beyond :class:`WorldKind`.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> isinstance(fg.load_world("point-hole").kind, PlanarKind)
+    True
+    >>> isinstance(fg.load_world("guarded-corner").kind, PlanarKind)
+    False
+    """
+
+    dimension = 2
+    engine = "planar"
+
+    @abstractmethod
+    def outline(self, world) -> BodyOutline:
+        """The body for the planar engine (:class:`BodyOutline`)."""
+
+    @abstractmethod
+    def slice_problem(self, world, features, theta, body, tol):
+        """``(candidates, inside)`` of the exact C-obstacle boundary of a planar
+        world at orientation ``theta`` (:func:`~featuregraph.geometry.planar.
+        slice_arrangement`): the candidate curves and the inside test at ``tol``."""
+
+    @abstractmethod
+    def c_obstacles(self, world):
+        """The union of the C-obstacles of a planar translating body (shapely)."""

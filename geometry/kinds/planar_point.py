@@ -14,7 +14,7 @@ from ..constraints import planar_constraint
 from ..planar import (planar_cspace, point_disk_candidates, point_disk_inside,
                       signed_distance_2d)
 from ..tolerances import RELATIVE_POINT_RADIUS
-from .base import BodyOutline, WorldKind, round_body_problems
+from .base import BodyOutline, PlanarKind, round_body_problems
 
 __all__ = ["PlanarPointDisk"]
 
@@ -29,7 +29,7 @@ def planar_start_problems(world, tol, inside):
     return out
 
 
-class PlanarPointDisk(WorldKind):
+class PlanarPointDisk(PlanarKind):
     """``{"shape": "point"}`` or ``{"shape": "disk", "radius": r}`` in 2-D.
 
     Examples
@@ -41,12 +41,10 @@ class PlanarPointDisk(WorldKind):
     """
 
     name = "planar-point"
-    dimension = 2
     position_columns = ("x", "y")
     force_columns = ("fx", "fy")
     backprojects = True
     shapes = ("point", "disk")
-    engine = "planar"
 
     @classmethod
     def matches(cls, doc):

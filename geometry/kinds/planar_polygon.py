@@ -13,7 +13,7 @@ import shapely
 from ..constraints import planar_constraint
 from ..planar import (body_features, place_polygon, planar_cspace, polygon_candidates,
                       polygon_inside)
-from .base import BodyOutline, WorldKind
+from .base import BodyOutline, PlanarKind
 from .planar_point import planar_start_problems
 
 __all__ = ["PlanarPolygon", "polygon_start_problems"]
@@ -41,7 +41,7 @@ def polygon_start_problems(world, tol, theta):
             for path, msg in planar_start_problems(world, tol, overlaps)]
 
 
-class PlanarPolygon(WorldKind):
+class PlanarPolygon(PlanarKind):
     """``{"shape": "polygon", "vertices": [...]}`` in 2-D, without rotation.
 
     Examples
@@ -54,12 +54,10 @@ class PlanarPolygon(WorldKind):
     """
 
     name = "planar-polygon"
-    dimension = 2
     position_columns = ("x", "y")
     force_columns = ("fx", "fy")
     backprojects = True
     shapes = ("polygon",)
-    engine = "planar"
     body_ring = True
 
     @classmethod
