@@ -70,16 +70,7 @@ class Facet:
     Examples
     --------
     >>> import numpy as np, featuregraph as fg
-    >>> world = fg.load_world({
-    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
-    ...     "moving": {"shape": "point"},
-    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
-    ...                                             "size": [0.2, 0.2, 0.02]}}],
-    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
-    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
-    ...                    "cone_half_angle_deg": 3},
-    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
-    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> world = fg.load_world("guarded-corner")            # a table and two walls
     >>> facet = spatial_features(world).facets[0]
     >>> facet.normal.round(12).tolist() in ([1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0],
     ...                                      [0, 0, 1], [0, 0, -1])
@@ -107,16 +98,7 @@ class FeatureEdge:
     Examples
     --------
     >>> import numpy as np, featuregraph as fg
-    >>> world = fg.load_world({
-    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
-    ...     "moving": {"shape": "point"},
-    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
-    ...                                             "size": [0.2, 0.2, 0.02]}}],
-    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
-    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
-    ...                    "cone_half_angle_deg": 3},
-    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
-    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> world = fg.load_world("guarded-corner")            # a table and two walls
     >>> edge = spatial_features(world).edges[0]
     >>> bool(edge.convex)
     True
@@ -141,18 +123,9 @@ class Corner:
     Examples
     --------
     >>> import numpy as np, featuregraph as fg
-    >>> world = fg.load_world({
-    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
-    ...     "moving": {"shape": "point"},
-    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
-    ...                                             "size": [0.2, 0.2, 0.02]}}],
-    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
-    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
-    ...                    "cone_half_angle_deg": 3},
-    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
-    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
-    >>> len(spatial_features(world).corners)
-    8
+    >>> world = fg.load_world("guarded-corner")            # a table and two walls
+    >>> len(spatial_features(world).corners)           # 8 per box
+    24
     """
 
     obstacle: int
@@ -171,19 +144,10 @@ class SpatialFeatures:
     Examples
     --------
     >>> import numpy as np, featuregraph as fg
-    >>> world = fg.load_world({
-    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
-    ...     "moving": {"shape": "point"},
-    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
-    ...                                             "size": [0.2, 0.2, 0.02]}}],
-    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
-    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
-    ...                    "cone_half_angle_deg": 3},
-    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
-    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> world = fg.load_world("guarded-corner")            # a table and two walls
     >>> feats = spatial_features(world)
     >>> len(feats.facets), len(feats.edges), len(feats.corners)
-    (6, 12, 8)
+    (18, 36, 24)
     """
 
     facets: list = field(default_factory=list)      # all obstacles
@@ -245,18 +209,9 @@ def spatial_features(world) -> SpatialFeatures:
     Examples
     --------
     >>> import numpy as np, featuregraph as fg
-    >>> world = fg.load_world({
-    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
-    ...     "moving": {"shape": "point"},
-    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
-    ...                                             "size": [0.2, 0.2, 0.02]}}],
-    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
-    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
-    ...                    "cone_half_angle_deg": 3},
-    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
-    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> world = fg.load_world("guarded-corner")            # a table and two walls
     >>> len(spatial_features(world).tri_A)              # two triangles per box face
-    12
+    36
     """
     import trimesh
     feats = SpatialFeatures()
@@ -487,16 +442,7 @@ def feature_contact(feats, t, region):
     Examples
     --------
     >>> import numpy as np, featuregraph as fg
-    >>> world = fg.load_world({
-    ...     "format": "featuregraph.world", "version": 1, "name": "table", "dimension": 3,
-    ...     "moving": {"shape": "point"},
-    ...     "obstacles": [{"name": "table", "box": {"center": [0, 0, -0.01],
-    ...                                             "size": [0.2, 0.2, 0.02]}}],
-    ...     "start": {"pose": [0, 0, 0.03], "sigma": [0.002, 0.002, 0.002]}, "friction": 0.2,
-    ...     "controller": {"type": "generalized-damper", "damping": [20, 20, 20],
-    ...                    "cone_half_angle_deg": 3},
-    ...     "actions": [{"name": "down", "force": [0, 0, -0.2]}],
-    ...     "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}})
+    >>> world = fg.load_world("guarded-corner")            # a table and two walls
     >>> from featuregraph.geometry.mesh3d import closest_on_triangles
     >>> feats = spatial_features(world)
     >>> dist, region = closest_on_triangles(np.array([[0.0, 0.0, 0.01]]), feats.tri_A,

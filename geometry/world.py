@@ -327,17 +327,11 @@ def world_from_dict(doc: dict, file: str = "(world)", folder=None) -> World:
 
     Examples
     --------
-    >>> doc = {"format": "featuregraph.world", "version": 1, "name": "table",
-    ...        "dimension": 2, "moving": {"shape": "disk", "radius": 0.01},
-    ...        "obstacles": [{"name": "table", "vertices": [[-1, -0.1], [1, -0.1],
-    ...                                                   [1, 0], [-1, 0]]}],
-    ...        "start": {"pose": [0, 0.05], "sigma": [0.001, 0.001]}, "friction": 0.2,
-    ...        "controller": {"type": "generalized-damper", "damping": [10, 10],
-    ...                       "cone_half_angle_deg": 10},
-    ...        "actions": [{"name": "down", "force": [0, -1]}],
-    ...        "sensor": {"rate_hz": 1000, "force_sigma": 0.02, "position_sigma": 2e-5}}
-    >>> world_from_dict(doc).moving.radius
-    0.01
+    >>> import json
+    >>> from featuregraph.worlds import bundled_world_path
+    >>> doc = json.loads(bundled_world_path("point-hole").read_text())
+    >>> world_from_dict(doc).moving.shape
+    'point'
     >>> world_from_dict({**doc, "dimension": 3})
     Traceback (most recent call last):
     ...
@@ -373,15 +367,9 @@ def world_document_problems(doc, file: str, prefix: str = "") -> list:
 
     Examples
     --------
-    >>> doc = {"format": "featuregraph.world", "version": 1, "name": "table",
-    ...        "dimension": 2, "moving": {"shape": "disk", "radius": 0.01},
-    ...        "obstacles": [{"name": "table", "vertices": [[-1, -0.1], [1, -0.1],
-    ...                                                   [1, 0], [-1, 0]]}],
-    ...        "start": {"pose": [0, 0.05], "sigma": [0.001, 0.001]}, "friction": 0.2,
-    ...        "controller": {"type": "generalized-damper", "damping": [10, 10],
-    ...                       "cone_half_angle_deg": 10},
-    ...        "actions": [{"name": "down", "force": [0, -1]}],
-    ...        "sensor": {"rate_hz": 1000, "force_sigma": 0.02, "position_sigma": 2e-5}}
+    >>> import json
+    >>> from featuregraph.worlds import bundled_world_path
+    >>> doc = json.loads(bundled_world_path("point-hole").read_text())
     >>> world_document_problems(doc, "w.json")
     []
     >>> [str(p) for p in world_document_problems({**doc, "sensor": {}}, "w.json")][0]

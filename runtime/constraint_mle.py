@@ -79,11 +79,11 @@ def scatter_matrix(X, W, sigma_x, sigma_w, velocity=None, friction=True):
     Examples
     --------
     >>> import numpy as np
-    >>> rng = np.random.default_rng(0)
-    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
-    >>> X += 1e-5 * rng.standard_normal((200, 3))
-    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
-    >>> scatter_matrix(X, W, 1e-5, 0.003, friction=False).shape     # positions and forces
+    >>> from featuregraph.projection.sensing import constraint_block
+    >>> b = constraint_block(np.random.default_rng(0), 1, n=200, friction=0.0,
+    ...                      frame=np.eye(3))                     # on the plane x = 0
+    >>> X, W = b["position"], b["force"]
+    >>> scatter_matrix(X, W, 1e-5, 0.0026, friction=False).shape     # positions and forces
     (6, 6)
     """
     X = np.asarray(X, float)
@@ -129,12 +129,12 @@ def block_log_likelihood(Xs, Ws, Vs, R, k, friction=True, min_speed=0.0):
     Examples
     --------
     >>> import numpy as np
-    >>> rng = np.random.default_rng(0)
-    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
-    >>> X += 1e-5 * rng.standard_normal((200, 3))
-    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
-    >>> Xs, Ws = (X - X.mean(0)) / 1e-5, W / 0.003
-    >>> up, side = np.eye(3)[:, [2, 0, 1]], np.eye(3)
+    >>> from featuregraph.projection.sensing import constraint_block
+    >>> b = constraint_block(np.random.default_rng(0), 1, n=200, friction=0.0,
+    ...                      frame=np.eye(3))                     # on the plane x = 0
+    >>> X, W = b["position"], b["force"]
+    >>> Xs, Ws = (X - X.mean(0)) / 1e-5, W / 0.0026
+    >>> up, side = np.eye(3), np.eye(3)[:, [1, 2, 0]]
     >>> bool(block_log_likelihood(Xs, Ws, None, up, 1, friction=False) >
     ...      block_log_likelihood(Xs, Ws, None, side, 1, friction=False))
     True
@@ -167,12 +167,12 @@ def frame_log_likelihood(I, R, k):
     Examples
     --------
     >>> import numpy as np
-    >>> rng = np.random.default_rng(0)
-    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
-    >>> X += 1e-5 * rng.standard_normal((200, 3))
-    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
-    >>> I = scatter_matrix(X, W, 1e-5, 0.003, friction=False)
-    >>> up, side = np.eye(3)[:, [2, 0, 1]], np.eye(3)
+    >>> from featuregraph.projection.sensing import constraint_block
+    >>> b = constraint_block(np.random.default_rng(0), 1, n=200, friction=0.0,
+    ...                      frame=np.eye(3))                     # on the plane x = 0
+    >>> X, W = b["position"], b["force"]
+    >>> I = scatter_matrix(X, W, 1e-5, 0.0026, friction=False)
+    >>> up, side = np.eye(3), np.eye(3)[:, [1, 2, 0]]
     >>> bool(frame_log_likelihood(I, up, 1) > frame_log_likelihood(I, side, 1))
     True
     """
@@ -259,13 +259,13 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
     Examples
     --------
     >>> import numpy as np
-    >>> rng = np.random.default_rng(0)
-    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
-    >>> X += 1e-5 * rng.standard_normal((200, 3))
-    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
-    >>> N, ll = estimate_frame(X, W, 1, 1e-5, 0.003, friction=False)
-    >>> np.round(np.abs(N.ravel()), 3).tolist()
-    [0.0, 0.0, 1.0]
+    >>> from featuregraph.projection.sensing import constraint_block
+    >>> b = constraint_block(np.random.default_rng(0), 1, n=200, friction=0.0,
+    ...                      frame=np.eye(3))                     # on the plane x = 0
+    >>> X, W = b["position"], b["force"]
+    >>> N, ll = estimate_frame(X, W, 1, 1e-5, 0.0026, friction=False)
+    >>> np.round(np.abs(N.ravel()), 2).tolist()
+    [1.0, 0.0, 0.0]
     """
     X = np.asarray(X, float)
     n, d = X.shape
@@ -337,11 +337,11 @@ def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True,
     Examples
     --------
     >>> import numpy as np
-    >>> rng = np.random.default_rng(0)
-    >>> X = np.c_[rng.uniform(-0.01, 0.01, (200, 2)), np.zeros(200)]   # on the plane z = 0
-    >>> X += 1e-5 * rng.standard_normal((200, 3))
-    >>> W = np.c_[np.zeros((200, 2)), np.full(200, -0.2)] + 0.003 * rng.standard_normal((200, 3))
-    >>> k, lls = degree_of_constraint(X, W, 1e-5, 0.003, friction=False)
+    >>> from featuregraph.projection.sensing import constraint_block
+    >>> b = constraint_block(np.random.default_rng(0), 1, n=200, friction=0.0,
+    ...                      frame=np.eye(3))                     # on the plane x = 0
+    >>> X, W = b["position"], b["force"]
+    >>> k, lls = degree_of_constraint(X, W, 1e-5, 0.0026, friction=False)
     >>> k, len(lls)
     (1, 4)
     """
