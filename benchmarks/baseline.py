@@ -22,19 +22,18 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-__all__ = ["baseline_python", "time_compile", "compare"]
+__all__ = ["baseline_python", "run_cli", "time_compile", "compare"]
 
 REPO = Path(__file__).resolve().parents[1]
 
 _DRIVER = """
-import json, os, sys, tempfile, time
+import json, resource, sys, time
 from featuregraph.compiler.cli import main
-out = os.path.join(tempfile.mkdtemp(), "g.json")
-argv = ["compile", sys.argv[1], "--workers", "1", "--quiet", "-o", out] + sys.argv[2:]
 t0 = time.perf_counter()
-rc = main(argv)
+rc = main(sys.argv[1:])
 seconds = time.perf_counter() - t0
-print(json.dumps({"rc": rc, "seconds": seconds, "bytes": os.path.getsize(out)}))
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+print(json.dumps({"rc": rc, "seconds": seconds, "peak_mb": peak}))
 """
 
 
@@ -61,34 +60,24 @@ def baseline_python(commit: str) -> Path:
     return python
 
 
-def time_compile(python, world: str, extra=()) -> dict:
-    """One compile of ``world`` by the featuregraph that ``python`` imports."""
+def run_cli(python, argv) -> dict:
+    """``featuregraph ARGV`` in a new process of ``python``, timed inside it around
+    the CLI's ``main``: ``{"rc", "seconds", "peak_mb"}`` (the process's peak
+    resident memory)."""
     env = dict(os.environ, PYTHONPATH="")
-    r = subprocess.run([str(python), "-c", _DRIVER, world, *extra], capture_output=True,
+    r = subprocess.run([str(python), "-c", _DRIVER, *map(str, argv)], capture_output=True,
                        text=True, env=env, cwd=tempfile.gettempdir(), check=True)
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def compare(commit="8f34057", world="gearshift-maze", repeat=1, extra=()) -> dict:
-    """Best-of-``repeat`` compile seconds of ``commit`` and of this code, run
-    alternately, and their ratio (old / new: the speed-up)."""
-    old_py = baseline_python(commit)
-    old, new = [], []
-    for _ in range(int(repeat)):
-        old.append(time_compile(old_py, world, extra)["seconds"])
-        new.append(time_compile(sys.executable, world, extra)["seconds"])
-    return {"world": world, "baseline": commit, "baseline_seconds": min(old),
-            "seconds": min(new), "speedup": min(old) / min(new)}
+def time_compile(python, world: str, extra=()) -> dict:
+    """One compile of ``world`` on one worker by the featuregraph that ``python``
+    imports."""
+    with tempfile.TemporaryDirectory() as folder:
+        out = os.path.join(folder, "g.json")
+        r = run_cli(python, ["compile", world, "--workers", "1", "--quiet", "-o", out,
+                             *extra])
+        r["bytes"] = os.path.getsize(out)
+    return r
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--commit", default="8f34057")
-    ap.add_argument("--world", default="gearshift-maze")
-    ap.add_argument("--repeat", type=int, default=1)
-    args = ap.parse_args(argv)
-    print(json.dumps(compare(args.commit, args.world, args.repeat), indent=1))
-
-
-if __name__ == "__main__":
-    main()

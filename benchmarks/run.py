@@ -13,7 +13,9 @@ Keys:
                              action edges, free-space partitions, wall time
   cspace                     per world: manifolds and wall time
   quasistatic_steps_per_s    steps per second of the spatial quasi-static damper
-                             (guarded-corner, the combined command)
+                             (guarded-corner, the combined command), the world's
+                             features shared by the rollouts as the projection does;
+                             ..._with_setup: each rollout builds them (8f34057's way)
   observer_realtime_factor   trace duration / wall time of the observer on the compiled
                              gear-shift maze graph, 1 kHz raw, one core (goal >= 20); the
                              trace is a pymunk damper rollout of action a8 with the
@@ -33,6 +35,17 @@ Keys:
   observer_p99_update_ms     per-sample latency of the streaming ``update`` on the
                              peg-in-hole graph, one sample per call: mean, p99, worst
                              (goal p99 <= 1 ms, worst <= 10 ms)
+  observe_peak_memory_mb     peak resident memory of ``featuregraph observe`` (its own
+                             process) on a 1e6-row maze trace CSV (2e5 with --quick),
+                             this code and (not --quick) commit 8f34057 side by side
+                             (goal <= 200 MB)
+  cspace_ngon                ``featuregraph cspace`` seconds for a point among a regular
+                             n-gon, n = 100 ... 102 400 doubling (--quick: to 3 200), and
+                             commit 8f34057's up to 12 800 (not --quick)
+  cspace_ngon_doubling_ratio the largest t(2n) / t(n) from n = 400 on (goal <= 2)
+  observer_realtime_by_world trace seconds / observer wall seconds per bundled world's
+                             graph (defaults; --quick: 10 rollouts) on a simulated trace
+                             of its first action, and their minimum (goal >= 20 each)
   goals                      each key's goal (issue 14)
   total_seconds              wall time of the whole run (--quick: goal < 120)
 Ratios are measured within one run; compare them, not seconds.
@@ -89,15 +102,24 @@ def _projector(world, cs, n, chain, cells):
 
 
 def _quasistatic_rate(n):
+    """Steps per second of the spatial damper on the guarded corner's combined
+    command: as the projection runs it (the world's features shared by every
+    rollout) and with each rollout's set-up counted (how 8f34057 was measured)."""
+    from featuregraph.geometry.spatial import spatial_features
     from featuregraph.projection.quasistatic import QuasiStaticSimulation
     world = load_world(bundled_world_paths()["guarded-corner"])
-    steps, t0 = 0, time.perf_counter()
-    for s in np.random.SeedSequence(3).spawn(n):
-        sim = QuasiStaticSimulation(world, sample_rollout(world, "combined", s))
-        for _ in range(200):
-            sim.step()
-            steps += 1
-    return steps / (time.perf_counter() - t0)
+    out = {}
+    for key, shared in (("steps_per_s", True), ("steps_per_s_with_setup", False)):
+        feats = spatial_features(world) if shared else None
+        steps, t0 = 0, time.perf_counter()
+        for s in np.random.SeedSequence(3).spawn(n):
+            sim = QuasiStaticSimulation(world, sample_rollout(world, "combined", s),
+                                        features=feats)
+            for _ in range(200):
+                sim.step()
+                steps += 1
+        out[key] = steps / (time.perf_counter() - t0)
+    return out
 
 
 def _maze_trace(world, seconds=None, seed=0):
@@ -169,6 +191,94 @@ def _observer_benchmarks(quick):
     marks["end"] = rss_mb()
     out["observer_rss_growth_mb"] = marks["end"] - marks["start"]
     out["observer_long_trace_samples"] = n
+    out["observe_peak_memory_mb"] = _observe_memory(doc, quick)
+    return out
+
+
+def _ngon_world_file(folder, n):
+    """A point among one regular n-gon (radius 50 mm): point-hole's world with
+    the block replaced."""
+    import math
+    doc = json.loads(bundled_world_paths()["point-hole"].read_text())
+    a = 2 * math.pi * np.arange(n) / n
+    doc["obstacles"] = [{"name": "ngon", "vertices": [[0.05 * math.cos(x),
+                                                      0.05 * math.sin(x) - 0.05]
+                                                     for x in a]}]
+    doc["start"]["pose"] = [0.0, 0.02]
+    path = folder / f"ngon{n}.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def _cspace_ngon(quick):
+    """cspace seconds per n (this code; 8f34057 too unless quick) and the largest
+    ratio per doubling from n = 400 on."""
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from baseline import baseline_python, run_cli
+    sizes = [100 * 2 ** k for k in range(6 if quick else 11)]
+    old_py = None if quick else baseline_python("8f34057")
+    out = {"n": sizes, "seconds": [], "baseline_8f34057_seconds": []}
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        for n in sizes:
+            path = _ngon_world_file(folder, n)
+            res = folder / "cs.json"
+            out["seconds"].append(run_cli(sys.executable, ["cspace", path, "-o", res,
+                                                           "--quiet"])["seconds"])
+            if old_py is not None and n <= 12800:
+                out["baseline_8f34057_seconds"].append(
+                    run_cli(old_py, ["cspace", path, "-o", res, "--quiet"])["seconds"])
+    t = out["seconds"]
+    ratios = [t[k + 1] / t[k] for k in range(len(t) - 1) if sizes[k] >= 400]
+    return out, max(ratios)
+
+
+def _observe_memory(graph_doc, quick):
+    """Peak RSS of ``featuregraph observe`` on a long maze trace, in its own process."""
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from baseline import baseline_python, run_cli
+    from featuregraph.geometry.formats import dumps_document
+    from featuregraph.runtime.traces import Trace
+    rows = 200_000 if quick else 1_000_000
+    world = load_world(bundled_world_paths()["gearshift-maze"])
+    t, P, F = _maze_trace(world, seconds=rows / 1000.0, seed=1)
+    out = {"rows": rows}
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        (folder / "g.json").write_text(dumps_document(graph_doc))
+        Trace(t[:rows], P[:rows], F[:rows], None, None).save(folder / "t.csv")
+        argv = ["observe", folder / "g.json", folder / "t.csv", "-o", folder / "o.csv",
+                "--quiet", "--action", "a8"]
+        r = run_cli(sys.executable, argv)
+        out.update(peak_mb=r["peak_mb"], seconds=r["seconds"])
+        if not quick:
+            r = run_cli(baseline_python("8f34057"), argv)
+            out.update(baseline_8f34057_peak_mb=r["peak_mb"],
+                       baseline_8f34057_seconds=r["seconds"])
+    return out
+
+
+def _observer_realtime_by_world(quick):
+    """Trace seconds / observer seconds on each bundled world's graph."""
+    import featuregraph as fg
+    from featuregraph.runtime.traces import observe_trace
+    out = {}
+    for name in bundled_world_paths():
+        world = fg.load_world(name)
+        graph = fg.compile_graph(world, seed=0, **({"rollouts": 10} if quick else {}))
+        trace = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph)
+        t0 = time.perf_counter()
+        observe_trace(graph, trace)
+        wall = time.perf_counter() - t0
+        out[name] = {"nodes": len(graph.nodes), "trace_seconds": float(trace.t[-1]),
+                     "realtime_factor": float(trace.t[-1] / wall)}
+    out["min"] = min(v["realtime_factor"] for v in out.values())
     return out
 
 
@@ -216,6 +326,7 @@ GOALS = {
     "worker_scaling_2v1": ">= 1.8 (full maze compile)",
     "quasistatic_steps_per_s": ">= 14400 (4x the 3600 of 8f34057)",
     "observer_realtime_factor": ">= 20 on every bundled graph",
+    "observer_realtime_by_world": "min >= 20",
     "observer_p99_update_ms": "p99 <= 1 ms, worst <= 10 ms",
     "observe_peak_memory_mb": "<= 200 on a 1e6-row trace",
     "cspace_ngon_doubling_ratio": "<= 2 per doubling up to 1e5",
@@ -257,12 +368,16 @@ def main(argv=None):
         project_action(maze, cs, ids, "a7", seed=2, rollouts=2 * n, batch=2 * n, workers=w)
         times[w] = time.perf_counter() - t0
     out["worker_scaling_2v1"] = times[1] / times[2]
-    out["quasistatic_steps_per_s"] = _quasistatic_rate(5 if args.quick else 20)
+    qs = _quasistatic_rate(5 if args.quick else 20)
+    out["quasistatic_steps_per_s"] = qs["steps_per_s"]
+    out["quasistatic_steps_per_s_with_setup"] = qs["steps_per_s_with_setup"]
     out["observer_p99_update_ms"] = _observer_latency(args.quick)
     if not args.quick:
         from baseline import compare
         out["compile_speedup_vs_8f34057"] = compare("8f34057", "gearshift-maze")
     out.update(_observer_benchmarks(args.quick))
+    out["observer_realtime_by_world"] = _observer_realtime_by_world(args.quick)
+    out["cspace_ngon"], out["cspace_ngon_doubling_ratio"] = _cspace_ngon(args.quick)
     out.update(_ph_vs_river())
     out["simulate_realtime_factor"] = _simulate_rates(args.quick)
     out["compile"] = {}

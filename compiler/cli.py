@@ -178,26 +178,24 @@ def cmd_evaluate(args):
 
 
 def cmd_observe(args):
-    from featuregraph.runtime.traces import format_output, observe_trace
+    from featuregraph.runtime.observed import observe_file
     check_output_path(args.output)
     graph = _graph(args.graph)
     if args.action is not None and args.action not in graph.actions:
         raise InputError([Problem("--action", "(argument)", f"no action named "
                                   f"{args.action!r} (the graph has "
                                   f"{', '.join(graph.actions)})")])
-    trace = featuregraph.read_trace(args.trace, graph, display_name=args.trace)
-    for note in trace.notes:
+
+    def warn(note):
         sys.stderr.write(f"featuregraph: warning: {args.trace}: {note}\n")
+
     with progress_bar(not args.quiet, "observe", "sample") as prog:
-        results = observe_trace(graph, trace, action=args.action, progress=prog,
-                                transition_prior=args.transition_prior)
-    save_text(args.output, format_output(results))
-    final = results[-1][1] if results else {}
-    best = next(iter(final), None)
-    changes = sum(1 for (_, a), (_, b) in zip(results, results[1:])
-                  if next(iter(a), None) != next(iter(b), None))
-    _say(args, f"{args.trace}: {len(results)} conditioned samples, {changes} changes of the "
-               f"most probable node, last {best} (p = {final.get(best, 0.0):.3f})")
+        found = observe_file(graph, args.trace, args.output, action=args.action,
+                             display_name=args.trace, progress=prog, warn=warn,
+                             transition_prior=args.transition_prior)
+    best = next(iter(found.last), None)
+    _say(args, f"{args.trace}: {found.samples} conditioned samples, {found.changes} changes "
+               f"of the most probable node, last {best} (p = {found.last.get(best, 0.0):.3f})")
     return 0
 
 

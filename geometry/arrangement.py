@@ -378,6 +378,36 @@ def _cluster_points(pts, tol):
     return labels
 
 
+def _overlapping_pairs(lo, hi, keep, tol):
+    """Index pairs ``(i, j)``, ``i < j``, both ``keep``, whose boxes ``[lo, hi]``
+    overlap within ``tol`` (``lo[j] <= hi[i] + tol`` and ``hi[j] >= lo[i] - tol``
+    on both axes), sorted: a sweep along x proposes the pairs (each box meets only
+    the boxes that start before it ends, with twice the tolerance, so that no
+    rounding loses a pair), the test decides them, not all n^2 pairs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lo = np.array([[0.0, 0.0], [0.5, 0.5], [2.0, 0.0]])
+    >>> _overlapping_pairs(lo, lo + 1.0, np.ones(3, bool), 0.0).tolist()
+    [[0, 1]]
+    """
+    idx = np.nonzero(keep)[0]
+    if len(idx) < 2:
+        return np.zeros((0, 2), int)
+    order = idx[np.argsort(lo[idx, 0], kind="stable")]
+    end = np.searchsorted(lo[order, 0], hi[order, 0] + 2.0 * tol, side="right")
+    count = np.maximum(end - np.arange(len(order)) - 1, 0)
+    a = np.repeat(np.arange(len(order)), count)
+    first = np.cumsum(count) - count
+    b = a + 1 + (np.arange(len(a)) - first[a])
+    i = np.minimum(order[a], order[b])
+    j = np.maximum(order[a], order[b])
+    ok = np.all(lo[j] <= hi[i] + tol, axis=1) & np.all(hi[j] >= lo[i] - tol, axis=1)
+    pairs = np.stack([i[ok], j[ok]], axis=1)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
 # ----------------------------------------------------------------------------- main entry
 
 def arrange(candidates, inside, tol, free_offset=None, progress=None) -> BoundaryArrangement:
@@ -422,19 +452,16 @@ def arrange(candidates, inside, tol, free_offset=None, progress=None) -> Boundar
     splits = [[0.0, 1.0] for _ in range(n)]
     lo = np.array([c.bbox()[0] for c in cands]) if n else np.zeros((0, 2))
     hi = np.array([c.bbox()[1] for c in cands]) if n else np.zeros((0, 2))
+    curve = np.array([c.kind != "point" for c in cands], bool)
+    pairs = _overlapping_pairs(lo, hi, curve, tol)
+    starts = np.searchsorted(pairs[:, 0], np.arange(n + 1))
     every = max(1, n // 100)
     for i in range(n):
         if progress is not None and i % every == 0:
             progress(i, n)
         ci = cands[i]
-        if ci.kind == "point":
-            continue
-        overlap = np.nonzero(np.all(lo[i + 1:] <= hi[i] + tol, axis=1)
-                             & np.all(hi[i + 1:] >= lo[i] - tol, axis=1))[0] + i + 1
-        for j in overlap:
+        for j in pairs[starts[i]:starts[i + 1], 1]:
             cj = cands[j]
-            if cj.kind == "point":
-                continue
             for p in _intersections(ci, cj, tol):
                 splits[i].append(ci.param(p))
                 splits[j].append(cj.param(p))

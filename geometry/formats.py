@@ -25,12 +25,14 @@ from .errors import FormatError, Problem, format_path
 __all__ = [
     "MAX_INPUT_BYTES",
     "MAX_JSON_DEPTH",
+    "check_input_file",
     "read_text_file",
     "load_schema",
     "schema_problems",
     "read_json_document",
     "validate_document",
     "dumps_document",
+    "atomic_output",
     "write_text_atomic",
     "check_output_path",
     "save_text",
@@ -122,6 +124,36 @@ def _walk_nonfinite(node, path, file, out):
             _walk_nonfinite(v, path + [i], file, out)
 
 
+def check_input_file(path, file: str, error_class=FormatError) -> Path:
+    """``path`` as a :class:`~pathlib.Path` after checking it names a readable-sized
+    file: raises ``error_class`` with one problem otherwise (no such file, a
+    folder, larger than :data:`MAX_INPUT_BYTES`).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> check_input_file(tempfile.mkdtemp(), "data")
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.FormatError: data: (file): is a folder, not a file
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise error_class([Problem(file, "(file)", "is a folder, not a file")])
+    if not p.exists():
+        raise error_class([Problem(file, "(file)", "no such file")])
+    try:
+        size = p.stat().st_size
+    except OSError as exc:
+        raise error_class([Problem(file, "(file)",
+                                   f"cannot read: {exc.strerror or exc}")]) from None
+    if size > MAX_INPUT_BYTES:
+        raise error_class([Problem(file, "(file)", f"{size / 2**20:.0f} MiB is larger "
+                                   f"than the {MAX_INPUT_BYTES / 2**20:.0f} MiB this "
+                                   "reader accepts")])
+    return p
+
+
 def read_text_file(path, file: str, error_class=FormatError) -> str:
     """The text of a UTF-8 file (a leading byte-order mark dropped).
 
@@ -141,17 +173,8 @@ def read_text_file(path, file: str, error_class=FormatError) -> str:
     ...
     featuregraph.geometry.errors.FormatError: x.txt: (file): no such file
     """
-    p = Path(path)
-    if p.is_dir():
-        raise error_class([Problem(file, "(file)", "is a folder, not a file")])
-    if not p.exists():
-        raise error_class([Problem(file, "(file)", "no such file")])
+    p = check_input_file(path, file, error_class)
     try:
-        size = p.stat().st_size
-        if size > MAX_INPUT_BYTES:
-            raise error_class([Problem(file, "(file)", f"{size / 2**20:.0f} MiB is larger "
-                                       f"than the {MAX_INPUT_BYTES / 2**20:.0f} MiB this "
-                                       "reader accepts")])
         return p.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         raise error_class([Problem(file, "(file)", f"not UTF-8 text (byte {exc.start} is "
@@ -282,6 +305,37 @@ def dumps_document(document) -> str:
     return text + "\n"
 
 
+@contextlib.contextmanager
+def atomic_output(path):
+    """A text file handle whose content replaces ``path`` when the block ends
+    (temp file in the same folder + rename); on an exception (Ctrl-C too) the
+    temp file is removed and ``path`` is untouched.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "rows.csv")
+    >>> with atomic_output(path) as fh:
+    ...     _ = fh.write("t\\n0.0\\n")
+    >>> open(path).read().split()
+    ['t', '0.0']
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                               dir=str(path.parent) if str(path.parent) else ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            yield fh
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; give the usual mode
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
 def write_text_atomic(path, text: str) -> None:
     """Write ``text`` to ``path`` atomically (temp file + rename).
 
@@ -296,20 +350,8 @@ def write_text_atomic(path, text: str) -> None:
     >>> open(path).read(), sorted(os.listdir(os.path.dirname(path)))
     ('{}', ['out.json'])
     """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                               dir=str(path.parent) if str(path.parent) else ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)   # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_output(path) as fh:
+        fh.write(text)
 
 
 def check_output_path(path, suffixes=None, what: str = "output") -> None:

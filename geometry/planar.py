@@ -37,6 +37,7 @@ from .manifolds import Manifold, assign_ids, clean_float
 from .tolerances import SLACK
 
 __all__ = [
+    "boundary_distance",
     "RingFeatures",
     "ObstacleFeatures",
     "BodyFeatures",
@@ -361,6 +362,35 @@ def _union(world):
     return u
 
 
+def boundary_distance(region):
+    """``f(points (N, 2)) -> (N,)``: the distance from each point to the boundary
+    of the shapely ``region`` (infinite where it has none), from an R-tree of the
+    boundary's segments: the same numbers as shapely's distance to the whole
+    boundary, in O(log n) a point instead of O(n).
+
+    Examples
+    --------
+    >>> import numpy as np, shapely
+    >>> f = boundary_distance(shapely.box(0.0, 0.0, 1.0, 1.0))
+    >>> f(np.array([[0.5, 0.25], [2.0, 0.5]])).tolist()
+    [0.25, 1.0]
+    """
+    segs = [np.stack([c[:-1], c[1:]], axis=1) for c in
+            (shapely.get_coordinates(p) for p in shapely.get_parts(region.boundary))
+            if len(c) > 1]
+    tree = shapely.STRtree(shapely.linestrings(np.concatenate(segs))) if segs else None
+
+    def distance(pts):
+        out = np.full(len(pts), np.inf)
+        if tree is not None and len(pts):
+            (which, _), d = tree.query_nearest(shapely.points(pts), return_distance=True,
+                                               all_matches=False)
+            out[which] = d
+        return out
+
+    return distance
+
+
 def point_disk_inside(world, pen_tol: float):
     """Inside test for a point or disk: signed distance to the obstacles < r - tol.
 
@@ -378,15 +408,14 @@ def point_disk_inside(world, pen_tol: float):
     [True, False]
     """
     union = _union(world)
-    boundary = union.boundary
-    shapely.prepare(boundary)
+    distance = boundary_distance(union)
     r = world.moving.radius
 
     def inside(pts):
         pts = np.asarray(pts, float)
         if len(pts) == 0:
             return np.zeros(0, bool)
-        d = shapely.distance(boundary, shapely.points(pts))
+        d = distance(pts)
         sd = np.where(shapely.contains_xy(union, pts[:, 0], pts[:, 1]), -d, d)
         return sd < r - pen_tol
 

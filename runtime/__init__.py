@@ -11,7 +11,11 @@
 * :mod:`.checks` predicates for graph files' values;
 * :mod:`.changedetect` Page-Hinkley change detection (§6.3.1);
 * :mod:`.observer` the beam Viterbi path search (§6.4);
-* :mod:`.traces` trace files and the observer's CSV output.
+* :mod:`.tracefile` the :class:`~.tracefile.Trace` and its CSV file, checked and
+  read in blocks;
+* :mod:`.observed` the observer's CSV output, written as the observer runs, and
+  ``observe_file`` (a trace file streamed through the observer);
+* :mod:`.traces` reading a whole trace and observing it in memory.
 
 It never imports ``featuregraph.compiler`` or ``featuregraph.projection``, so an
 observer ships without pymunk.

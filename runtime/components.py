@@ -40,6 +40,14 @@ def _rotated(n0, phi):
     return np.array([c * n0[0] - s * n0[1], s * n0[0] + c * n0[1]])
 
 
+def _cross(a, b):
+    """``numpy.cross`` of two 3-vectors (the same products and differences, so the
+    same bits) without its axis handling: this runs on every sample."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def complement(N, d):
     """Orthonormal basis of the orthogonal complement of the columns of N.
 
@@ -62,11 +70,11 @@ def complement(N, d):
     if d == 3 and k == 1:
         n = N[:, 0] / math.sqrt(float(N[:, 0] @ N[:, 0]))
         a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        t1 = np.cross(n, a)
+        t1 = _cross(n, a)
         t1 /= math.sqrt(float(t1 @ t1))
-        return np.column_stack([t1, np.cross(n, t1)])
+        return np.column_stack([t1, _cross(n, t1)])
     if d == 3 and N.shape[1] == 2:
-        c = np.cross(N[:, 0], N[:, 1])
+        c = _cross(N[:, 0], N[:, 1])
         L = float(np.linalg.norm(c))
         if L > 1e-9:
             return (c / L)[:, None]

@@ -103,7 +103,7 @@ class SqrtKalman:
         alpha = nu / F
         self.theta = self.theta + Sphi * (alpha / F)
         g = 1.0 / (var + F * math.sqrt(self.noise_var))
-        self.S = S - g * np.outer(Sphi, phi)
+        self.S = S - g * (Sphi[:, None] * phi[None, :])      # np.outer's products
         ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
         self.n += 1
         if self.adapt_noise:

@@ -344,6 +344,38 @@ class Observer:
             self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
         return self.node_probabilities()
 
+    def feed(self, t, position, force, actions=None):
+        """Feed raw samples; yields ``(t, node probabilities)`` for each conditioned
+        sample they complete (a generator: the caller need keep no rows).
+
+        Parameters
+        ----------
+        t : array_like, shape (n,)
+        position, force : array_like, shape (n, d)
+        actions : sequence of str, optional
+            The action in force at each of these raw samples (switches the edges).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import featuregraph as fg
+        >>> g = fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0)
+        >>> obs = fg.Observer(g, action="down")
+        >>> t = np.arange(8) / 1000.0
+        >>> rows = list(obs.feed(t, np.tile([-0.02, 0.02], (8, 1)), np.zeros((8, 2))))
+        >>> [round(r[0], 3) for r in rows]                    # every fourth raw sample
+        [0.003, 0.007]
+        """
+        start = self.conditioner.samples_seen
+        cs = self.conditioner.process(t, position, force)
+        for k in range(len(cs)):
+            if actions is not None:
+                a = actions[int(cs.index[k]) - start]
+                if a != self.action:
+                    self.set_action(a)
+            yield float(cs.t[k]), self.step(cs.position[k], cs.force[k], cs.velocity[k],
+                                            cs.hf[k])
+
     def run(self, t, position, force, actions=None, progress=None, chunk=1 << 14):
         """Feed a whole trace; returns ``[(t, node probabilities)]`` per conditioned
         sample.
@@ -364,17 +396,11 @@ class Observer:
         out = []
         for i in range(0, n, chunk):
             j = min(n, i + chunk)
-            cs = self.conditioner.process(t[i:j], position[i:j], force[i:j])
-            for k in range(len(cs)):
-                if actions is not None:
-                    a = actions[int(cs.index[k])]
-                    if a != self.action:
-                        self.set_action(a)
-                out.append((float(cs.t[k]), self.step(cs.position[k], cs.force[k],
-                                                      cs.velocity[k], cs.hf[k])))
-                if progress is not None and k % 1000 == 999:
-                    progress(int(cs.index[k]) + 1, n)
-        if progress is not None:
+            out.extend(self.feed(t[i:j], position[i:j], force[i:j],
+                                 None if actions is None else actions[i:j]))
+            if progress is not None:
+                progress(j, n)
+        if progress is not None and n == 0:
             progress(n, n)
         return out
 

@@ -30,7 +30,7 @@ from scipy import signal
 from featuregraph.geometry.errors import ParameterValueError
 
 __all__ = ["Conditioner", "ConditionedSamples", "DECIMATION", "CORNER_FRACTION",
-           "HF_BLOCK", "LOG_FLOOR", "VELOCITY_SPAN"]
+           "HF_BLOCK", "LOG_FLOOR", "VELOCITY_SPAN", "SMALL_BLOCK", "sosfilt_rows"]
 
 #: Decimation of the constraint/velocity signals (4:1, §7.1).
 DECIMATION = 4
@@ -43,6 +43,43 @@ HF_BLOCK = 8
 #: ``|y_d|`` below this many force sigmas is clipped before the log (an exactly
 #: repeated sample would give minus infinity).
 LOG_FLOOR = 1e-3
+
+
+#: Blocks up to this many raw samples are filtered by :func:`sosfilt_rows` (scipy's
+#: per-call overhead is ~0.15 ms; a streaming caller feeds one sample at a time).
+SMALL_BLOCK = 32
+
+
+def sosfilt_rows(sos, X, zi):
+    """``scipy.signal.sosfilt(sos, X, axis=0, zi=zi)`` for a few rows, in Python
+    floats: the direct-form-II-transposed recursion of scipy's own loop, the same
+    operations in the same order, so the same numbers, without scipy's per-call
+    checks and reshapes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy import signal
+    >>> sos = signal.butter(2, 0.125, output="sos")
+    >>> X = np.random.default_rng(0).standard_normal((5, 3))
+    >>> zi = np.zeros((1, 2, 3))
+    >>> y, z = sosfilt_rows(sos, X, zi)
+    >>> y2, z2 = signal.sosfilt(sos, X, axis=0, zi=zi)
+    >>> bool(np.array_equal(y, y2) and np.array_equal(z, z2))
+    True
+    """
+    sections = [(b0, b1, b2, a1, a2) for b0, b1, b2, _, a1, a2 in np.asarray(sos).tolist()]
+    rows = np.asarray(X, float).tolist()
+    state = np.asarray(zi, float).tolist()          # (sections, 2, channels)
+    for row in rows:
+        for j, x in enumerate(row):
+            for (b0, b1, b2, a1, a2), (z0, z1) in zip(sections, state):
+                y = b0 * x + z0[j]
+                z0[j] = b1 * x - a1 * y + z1[j]
+                z1[j] = b2 * x - a2 * y
+                x = y
+            row[j] = x
+    return np.array(rows, float).reshape(np.shape(X)), np.array(state, float)
 
 
 @dataclass
@@ -120,6 +157,11 @@ class Conditioner:
         self._recent = deque(maxlen=VELOCITY_SPAN)  # last decimated (t, position)
 
     @property
+    def samples_seen(self) -> int:
+        """Raw samples processed so far."""
+        return self._count
+
+    @property
     def output_rate_hz(self) -> float:
         return self.rate_hz / DECIMATION
 
@@ -135,8 +177,10 @@ class Conditioner:
             self._zi_x = zi[:, :, None] * X[0][None, None, :]
             self._zi_f = zi[:, :, None] * Fr[0][None, None, :]
             self._last_f = Fr[0].copy()
-        Xl, self._zi_x = signal.sosfilt(self.sos, X, axis=0, zi=self._zi_x)
-        Fl, self._zi_f = signal.sosfilt(self.sos, Fr, axis=0, zi=self._zi_f)
+        filt = sosfilt_rows if n <= SMALL_BLOCK else \
+            (lambda sos, x, zi: signal.sosfilt(sos, x, axis=0, zi=zi))
+        Xl, self._zi_x = filt(self.sos, X, self._zi_x)
+        Fl, self._zi_f = filt(self.sos, Fr, self._zi_f)
         # high frequency: log |f(n) - f(n-1)|, the first sample's difference is 0
         prev = np.vstack([self._last_f[None, :], Fr[:-1]])
         yd = np.abs(Fr - prev)

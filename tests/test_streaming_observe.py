@@ -1,0 +1,244 @@
+"""``observe`` streams: the trace file is read in blocks and the output spooled,
+with the same bytes as the in-memory path, the same problems reported, memory
+flat in the trace's length, and nothing left behind when a run fails or is
+interrupted."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tracemalloc
+
+import numpy as np
+import pytest
+
+import featuregraph as fg
+from featuregraph.compiler.cli import main
+from featuregraph.geometry.errors import FormatError
+from featuregraph.runtime.observed import ProbabilityWriter, observe_file
+from featuregraph.runtime.tracefile import BLOCK_ROWS, MAX_PROBLEMS, TraceFile
+from featuregraph.runtime.traces import Trace, format_output, observe_trace, read_trace
+
+
+#: Rows per block in these tests (the result does not depend on it).
+BLOCK = 1000
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return fg.compile_graph("point-hole", rollouts=0, seed=1)
+
+
+@pytest.fixture(scope="module")
+def long_trace(graph, tmp_path_factory):
+    """Simulated runs of different actions, one after the other (the body jumps
+    back to the start between them: global resets), 5 600 rows: many blocks of
+    :data:`BLOCK` rows, the action switching inside blocks."""
+    world = fg.load_world("point-hole")
+    parts, t0 = [], 0.0
+    for seed, action in enumerate(["down", "right", "down-right", "left"] * 4):
+        tr = fg.simulate(world, [action], seed=seed, graph=graph, duration=0.7)
+        parts.append((tr.t + t0, tr))
+        t0 += tr.t[-1] + 1e-3
+    t = np.concatenate([p[0] for p in parts])
+    trace = Trace(t, np.vstack([p[1].position for p in parts]),
+                  np.vstack([p[1].force for p in parts]),
+                  [a for p in parts for a in p[1].action], None)
+    path = tmp_path_factory.mktemp("long") / "long.csv"
+    trace.save(path)
+    return path, trace
+
+
+def _old_format(results):
+    """The output CSV as the in-memory writer built it before streaming (the
+    reference: column order of first appearance, csv quoting)."""
+    order, seen = [], set()
+    for _, probs in results:
+        for nid in probs:
+            if nid not in seen:
+                seen.add(nid)
+                order.append(nid)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["t", "map", *order])
+    for t, probs in results:
+        w.writerow([repr(t), next(iter(probs), ""),
+                    *(format(probs.get(nid, 0.0), ".6g") for nid in order)])
+    return buf.getvalue()
+
+
+def test_streamed_output_is_byte_identical_to_the_in_memory_run(graph, long_trace, tmp_path):
+    path, trace = long_trace
+    assert len(trace) > 5 * BLOCK and len(set(trace.action)) == 4
+    out = tmp_path / "out.csv"
+    summary = observe_file(graph, path, out, block_rows=BLOCK)
+    results = observe_trace(graph, read_trace(path, graph))
+    text = out.read_text()
+    assert text == _old_format(results) == format_output(results)
+    maps = [r[1] for r in list(csv.reader(io.StringIO(text)))[1:]]
+    assert summary.samples == len(results) == len(maps)
+    assert summary.changes == sum(a != b for a, b in zip(maps, maps[1:])) > 0
+    assert summary.last == results[-1][1]
+
+
+def test_writer_quotes_awkward_node_ids_as_the_csv_module_does():
+    rows = [(0.003, {'a,b': 0.5, 'say "hi"': 0.5}), (0.007, {}),
+            (0.011, {"line\nbreak": 0.9, "a,b": 0.1}), (0.015, {"": 1.0})]
+    w = ProbabilityWriter(io.StringIO())
+    for t, probs in rows:
+        w.add(t, probs)
+    out = io.StringIO()
+    w.finish(out)
+    assert out.getvalue() == _old_format(rows)
+    back = list(csv.reader(io.StringIO(out.getvalue())))
+    assert back[0][2:] == ["a,b", 'say "hi"', "line\nbreak", ""]
+    assert [r[1] for r in back[1:]] == ["a,b", "", "line\nbreak", ""]
+
+
+def _peaks(path, graph):
+    """Peak Python allocations of the checking pass and of the blocks pass."""
+    tf = TraceFile(path, graph)
+    tracemalloc.start()
+    try:
+        rows = tf.scan()
+        _, scan_peak = tracemalloc.get_traced_memory()
+        tracemalloc.reset_peak()
+        for block in tf.blocks(BLOCK):
+            assert len(block) <= BLOCK
+        _, blocks_peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return rows, scan_peak, blocks_peak
+
+
+def test_reading_memory_is_flat_in_the_trace_length(graph, tmp_path):
+    """The checking pass keeps 8 bytes a row (the times); the blocks pass one
+    block at a time: doubling the file leaves both peaks nearly where they were."""
+    peaks = {}
+    for n in (4 * BLOCK_ROWS, 8 * BLOCK_ROWS):
+        path = tmp_path / f"rest{n}.csv"
+        _write_rows(path, _rows(n))
+        rows, scan_peak, blocks_peak = _peaks(path, graph)
+        assert rows == n
+        peaks[n] = scan_peak, blocks_peak
+    (s1, b1), (s2, b2) = peaks.values()
+    assert s2 < 1.1 * s1 and b2 < 1.1 * b1
+    assert s2 - s1 < 2 * 8 * 4 * BLOCK_ROWS         # the times of the extra rows
+    assert b2 < 2e3 * BLOCK                         # about 1 kB per parsed row
+
+
+def test_blocks_equal_the_whole_read(long_trace, graph):
+    path, trace = long_trace
+    got = list(TraceFile(path, graph).blocks(5000))
+    assert [len(b) for b in got[:-1]] == [5000] * (len(got) - 1)
+    assert np.array_equal(np.concatenate([b.t for b in got]), trace.t)
+    assert np.array_equal(np.vstack([b.force for b in got]), trace.force)
+    assert [a for b in got for a in b.action] == trace.action
+
+
+def _write_rows(path, rows):
+    path.write_text("t,x,y,fx,fy,action\n" + "".join(rows))
+
+
+def _rows(n, start=0):
+    return [f"{(start + i) / 1000.0!r},-0.02,0.02,0.0,0.0,down\n" for i in range(n)]
+
+
+def test_a_problem_deep_in_the_file_is_found_before_any_output(graph, tmp_path):
+    rows = _rows(3 * BLOCK_ROWS)
+    k = 2 * BLOCK_ROWS + 17
+    rows[k] = rows[k].replace("-0.02", "minus", 1)
+    path = tmp_path / "deep.csv"
+    _write_rows(path, rows)
+    out = tmp_path / "o.csv"
+    with pytest.raises(FormatError) as exc:
+        observe_file(graph, path, out)
+    assert f"line {k + 2}, column x: not a number: 'minus'" in str(exc.value)
+    assert sorted(os.listdir(tmp_path)) == ["deep.csv"]
+
+
+def test_problems_stop_after_the_limit(graph, tmp_path):
+    rows = [r.replace("down", "fly") for r in _rows(200)]
+    path = tmp_path / "fly.csv"
+    _write_rows(path, rows)
+    with pytest.raises(FormatError) as exc:
+        TraceFile(path, graph).scan()
+    probs = exc.value.problems
+    assert len(probs) == MAX_PROBLEMS + 2
+    assert probs[-1].message == "too many problems; stopped here"
+    assert all("unknown action 'fly'" in p.message for p in probs[:-1])
+
+
+def test_rows_of_the_wrong_width_and_bad_cells_in_one_block(graph, tmp_path):
+    rows = _rows(10)
+    rows[3] = "0.003,-0.02,0.02,0.0\n"
+    rows[5] = "0.005,-0.02,inf,0.0,0.0,down\n"
+    rows[7] = "0.001,-0.02,0.02,0.0,0.0,down\n"
+    path = tmp_path / "mixed.csv"
+    _write_rows(path, rows)
+    with pytest.raises(FormatError) as exc:
+        read_trace(path, graph)
+    where = [p.path for p in exc.value.problems]
+    assert where == ["line 5", "line 7, column y", "line 9, column t"]
+
+
+def test_interrupt_leaves_nothing(graph, long_trace, tmp_path):
+    path, _ = long_trace
+    out = tmp_path / "o.csv"
+    calls = []
+
+    def progress(done, total):
+        calls.append(done)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        observe_file(graph, path, out, progress=progress, block_rows=BLOCK)
+    assert os.listdir(tmp_path) == []
+
+
+def test_cli_streams_to_standard_output(graph, long_trace, tmp_path, capsys):
+    path, _ = long_trace
+    gpath = tmp_path / "g.json"
+    graph.save(gpath)
+    assert main(["observe", str(gpath), str(path), "-o", "-"]) == 0
+    cap = capsys.readouterr()
+    results = observe_trace(graph, read_trace(path, graph))
+    assert cap.out == format_output(results)
+    assert f"{len(results)} conditioned samples" in cap.err.splitlines()[-1]
+
+
+def test_small_blocks_filter_to_the_same_bits_as_scipy():
+    """The Python recursion for short blocks against scipy's sosfilt, on signals
+    spanning nine decades, fed 1 to 33 rows at a time."""
+    from scipy import signal
+
+    from featuregraph.runtime.signals import SMALL_BLOCK, sosfilt_rows
+    rng = np.random.default_rng(4)
+    for order in (2, 3, 6):
+        sos = signal.butter(order, 0.125, output="sos")
+        X = rng.standard_normal((3000, 3)) * 10.0 ** rng.uniform(-6, 3, (3000, 3))
+        zi = signal.sosfilt_zi(sos)[:, :, None] * X[0][None, None, :]
+        want, want_z = signal.sosfilt(sos, X, axis=0, zi=zi)
+        got, z, i = [], zi, 0
+        while i < len(X):
+            k = int(rng.integers(1, SMALL_BLOCK + 2))
+            y, z = sosfilt_rows(sos, X[i:i + k], z)
+            got.append(y)
+            i += k
+        assert np.array_equal(np.vstack(got), want) and np.array_equal(z, want_z)
+
+
+def test_one_sample_a_call_conditions_as_one_block():
+    from featuregraph.runtime.signals import Conditioner
+    rng = np.random.default_rng(5)
+    t = np.arange(4000) / 1000.0
+    P = 1e-3 * rng.standard_normal((4000, 3)).cumsum(axis=0)
+    F = rng.standard_normal((4000, 3))
+    whole = Conditioner(1000.0, 3, 0.02).process(t, P, F)
+    one = Conditioner(1000.0, 3, 0.02)
+    parts = [one.process(t[i], P[i], F[i]) for i in range(len(t))]
+    for name in ("t", "position", "force", "velocity", "hf", "index"):
+        got = np.concatenate([getattr(p, name) for p in parts if len(p)])
+        assert np.array_equal(got, getattr(whole, name), equal_nan=True), name
