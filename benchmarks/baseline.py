@@ -32,7 +32,13 @@ from featuregraph.compiler.cli import main
 t0 = time.perf_counter()
 rc = main(sys.argv[1:])
 seconds = time.perf_counter() - t0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+# the peak of this program's own memory: VmHWM starts afresh at exec, while
+# ru_maxrss keeps the forking parent's peak across it
+try:
+    with open("/proc/self/status") as fh:
+        peak = next(int(ln.split()[1]) for ln in fh if ln.startswith("VmHWM:")) / 1024.0
+except (OSError, StopIteration):
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 print(json.dumps({"rc": rc, "seconds": seconds, "peak_mb": peak}))
 """
 
@@ -63,7 +69,7 @@ def baseline_python(commit: str) -> Path:
 def run_cli(python, argv) -> dict:
     """``featuregraph ARGV`` in a new process of ``python``, timed inside it around
     the CLI's ``main``: ``{"rc", "seconds", "peak_mb"}`` (the process's peak
-    resident memory)."""
+    resident memory, ``VmHWM``)."""
     env = dict(os.environ, PYTHONPATH="")
     r = subprocess.run([str(python), "-c", _DRIVER, *map(str, argv)], capture_output=True,
                        text=True, env=env, cwd=tempfile.gettempdir(), check=True)
