@@ -87,3 +87,26 @@ def time_compile(python, world: str, extra=()) -> dict:
     return r
 
 
+def compare(commit="8f34057", world="gearshift-maze", repeat=1, extra=()) -> dict:
+    """Best-of-``repeat`` compile seconds of ``commit`` and of this code, run
+    alternately, and their ratio (old / new: the speed-up)."""
+    old_py = baseline_python(commit)
+    old, new = [], []
+    for _ in range(int(repeat)):
+        old.append(time_compile(old_py, world, extra)["seconds"])
+        new.append(time_compile(sys.executable, world, extra)["seconds"])
+    return {"world": world, "baseline": commit, "baseline_seconds": min(old),
+            "seconds": min(new), "speedup": min(old) / min(new)}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--commit", default="8f34057")
+    ap.add_argument("--world", default="gearshift-maze")
+    ap.add_argument("--repeat", type=int, default=1)
+    args = ap.parse_args(argv)
+    print(json.dumps(compare(args.commit, args.world, args.repeat), indent=1))
+
+
+if __name__ == "__main__":
+    main()
