@@ -22,7 +22,7 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-__all__ = ["baseline_python", "run_cli", "time_compile", "compare"]
+__all__ = ["baseline_python", "run_cli", "quasistatic_rate", "time_compile", "compare"]
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -74,6 +74,41 @@ def run_cli(python, argv) -> dict:
     r = subprocess.run([str(python), "-c", _DRIVER, *map(str, argv)], capture_output=True,
                        text=True, env=env, cwd=tempfile.gettempdir(), check=True)
     return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+_QUASISTATIC = """
+import json, sys, time
+import numpy as np
+from featuregraph.geometry.spatial import spatial_features
+from featuregraph.geometry.world import load_world
+from featuregraph.projection.damper import sample_rollout
+from featuregraph.projection.quasistatic import QuasiStaticSimulation
+from featuregraph.worlds import bundled_world_paths
+world = load_world(bundled_world_paths()["guarded-corner"])
+feats = spatial_features(world)
+best = 0.0
+for _ in range(int(sys.argv[2])):
+    steps, t0 = 0, time.perf_counter()
+    for s in np.random.SeedSequence(3).spawn(int(sys.argv[1])):
+        sim = QuasiStaticSimulation(world, sample_rollout(world, "combined", s),
+                                    features=feats)
+        for _ in range(200):
+            sim.step()
+            steps += 1
+    best = max(best, steps / (time.perf_counter() - t0))
+print(json.dumps({"steps_per_s": best}))
+"""
+
+
+def quasistatic_rate(python, rollouts=20, repeat=3) -> float:
+    """Best-of-``repeat`` steps per second of the spatial damper (guarded corner,
+    the combined command, the world's features shared as the projection shares
+    them) by the featuregraph that ``python`` imports."""
+    env = dict(os.environ, PYTHONPATH="")
+    r = subprocess.run([str(python), "-c", _QUASISTATIC, str(rollouts), str(repeat)],
+                       capture_output=True, text=True, env=env, cwd=tempfile.gettempdir(),
+                       check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])["steps_per_s"]
 
 
 def time_compile(python, world: str, extra=()) -> dict:

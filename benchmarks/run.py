@@ -15,7 +15,9 @@ Keys:
   quasistatic_steps_per_s    steps per second of the spatial quasi-static damper
                              (guarded-corner, the combined command), the world's
                              features shared by the rollouts as the projection does;
-                             ..._with_setup: each rollout builds them (8f34057's way)
+                             ..._with_setup: each rollout builds them (8f34057's way);
+                             quasistatic_vs_8f34057: the same loop in both versions,
+                             alternating, side by side (not --quick; goal speedup >= 4)
   observer_realtime_factor   trace duration / wall time of the observer on the compiled
                              gear-shift maze graph, 1 kHz raw, one core (goal >= 20); the
                              trace is a pymunk damper rollout of action a8 with the
@@ -328,6 +330,7 @@ GOALS = {
     "compile_speedup_vs_8f34057": ">= 4",
     "worker_scaling_2v1": ">= 1.8 (full maze compile)",
     "quasistatic_steps_per_s": ">= 14400 (4x the 3600 of 8f34057)",
+    "quasistatic_vs_8f34057": "speedup >= 4",
     "observer_realtime_factor": ">= 20 on every bundled graph",
     "observer_realtime_by_world": "min >= 20",
     "observer_p99_update_ms": "p99 <= 1 ms, worst <= 10 ms",
@@ -374,6 +377,17 @@ def main(argv=None):
     qs = _quasistatic_rate(5 if args.quick else 20)
     out["quasistatic_steps_per_s"] = qs["steps_per_s"]
     out["quasistatic_steps_per_s_with_setup"] = qs["steps_per_s_with_setup"]
+    if not args.quick:
+        import sys
+
+        from baseline import baseline_python, quasistatic_rate
+        rates = {"baseline_8f34057": [], "this": []}
+        for _ in range(2):                      # alternating, each best of 3
+            rates["baseline_8f34057"].append(quasistatic_rate(baseline_python("8f34057")))
+            rates["this"].append(quasistatic_rate(sys.executable))
+        old, new = max(rates["baseline_8f34057"]), max(rates["this"])
+        out["quasistatic_vs_8f34057"] = {"baseline_steps_per_s": old, "steps_per_s": new,
+                                         "speedup": new / old}
     out["observer_p99_update_ms"] = _observer_latency(args.quick)
     if not args.quick:
         from baseline import compare
