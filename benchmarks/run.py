@@ -5,8 +5,9 @@ Usage: python benchmarks/run.py [--quick]
 Keys:
   projection_overhead_ratio  wall time of labelled rollouts / a bare pymunk stepping
                              loop of the same world and number of steps (goal <= 1.5)
-  worker_scaling_2v1         rollout throughput with 2 worker processes / 1 (goal >= 1.8
-                             on a 2-core machine)
+  worker_scaling_2v1         the full gear-shift maze compile (defaults) on 1 worker / on
+                             2, each timed inside its own process, best of 2 alternating
+                             (goal >= 1.8 on a 2-core machine; --quick: 20 rollouts)
   compile                    per world (the full compile: back-projection partitions,
                              rollouts from the start with the stopping rule, chained
                              rollouts): rollouts used and the rule's outcome per action,
@@ -66,7 +67,7 @@ from featuregraph.compiler.graph import build_graph_document
 from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.world import load_world
 from featuregraph.projection.damper import DamperSimulation, sample_rollout
-from featuregraph.projection.forward import ForwardProjection, project_action, run_rollout
+from featuregraph.projection.forward import ForwardProjection, run_rollout
 from featuregraph.worlds import bundled_world_paths
 
 __all__ = ["main"]
@@ -102,6 +103,26 @@ def _overhead(world, cs, action, n):
 def _projector(world, cs, n, chain, cells):
     return ForwardProjection(world, cs, seed=0, rollouts=n, chain=chain,
                              backprojection_cells=cells)
+
+
+def _worker_scaling(quick):
+    """Full maze compile (the defaults; --quick: 20 rollouts) on 1 and on 2
+    workers, each in its own process timed around the CLI's main, alternating,
+    best of 2: (1-worker seconds / 2-worker seconds, the seconds)."""
+    import sys
+    import tempfile
+
+    from baseline import run_cli
+    extra = ["--rollouts", "20"] if quick else []
+    secs = {1: [], 2: []}
+    with tempfile.TemporaryDirectory() as folder:
+        for _ in range(2):
+            for w in (1, 2):
+                secs[w].append(run_cli(sys.executable, [
+                    "compile", "gearshift-maze", "--workers", str(w), "--quiet", "-o",
+                    f"{folder}/g{w}.json", *extra])["seconds"])
+    best = {w: min(v) for w, v in secs.items()}
+    return best[1] / best[2], {"1": best[1], "2": best[2]}
 
 
 def _quasistatic_rate(n):
@@ -367,13 +388,7 @@ def main(argv=None):
     maze = load_world(paths["gearshift-maze"])
     cs = compute_cspace(maze)
     out["projection_overhead_ratio"] = _overhead(maze, cs, "a7", n)
-    ids = {nd["id"] for nd in build_graph_document(maze, cs)["nodes"]}
-    times = {}
-    for w in (1, 2):
-        t0 = time.perf_counter()
-        project_action(maze, cs, ids, "a7", seed=2, rollouts=2 * n, batch=2 * n, workers=w)
-        times[w] = time.perf_counter() - t0
-    out["worker_scaling_2v1"] = times[1] / times[2]
+    out["worker_scaling_2v1"], out["worker_scaling_seconds"] = _worker_scaling(args.quick)
     qs = _quasistatic_rate(5 if args.quick else 20)
     out["quasistatic_steps_per_s"] = qs["steps_per_s"]
     out["quasistatic_steps_per_s_with_setup"] = qs["steps_per_s_with_setup"]
