@@ -179,6 +179,7 @@ def cmd_evaluate(args):
 
 def cmd_observe(args):
     from featuregraph.runtime.observed import observe_file
+    from featuregraph.runtime.tracefile import TraceFile
     check_output_path(args.output)
     graph = _graph(args.graph)
     if args.action is not None and args.action not in graph.actions:
@@ -189,10 +190,12 @@ def cmd_observe(args):
     def warn(note):
         sys.stderr.write(f"featuregraph: warning: {args.trace}: {note}\n")
 
+    trace = TraceFile(args.trace, graph, display_name=args.trace)
+    with progress_bar(not args.quiet, "check trace", "B") as check:
+        trace.scan(check)
     with progress_bar(not args.quiet, "observe", "sample") as prog:
-        found = observe_file(graph, args.trace, args.output, action=args.action,
-                             display_name=args.trace, progress=prog, warn=warn,
-                             transition_prior=args.transition_prior)
+        found = observe_file(graph, trace, args.output, action=args.action, progress=prog,
+                             warn=warn, transition_prior=args.transition_prior)
     best = next(iter(found.last), None)
     _say(args, f"{args.trace}: {found.samples} conditioned samples, {found.changes} changes "
                f"of the most probable node, last {best} (p = {found.last.get(best, 0.0):.3f})")

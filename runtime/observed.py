@@ -131,8 +131,7 @@ class ProbabilityWriter:
 
 
 def observe_file(graph, trace_path, output, *, action=None, display_name=None,
-                 progress=None, warn=None, block_rows=BLOCK_ROWS,
-                 **options) -> ObserveSummary:
+                 progress=None, warn=None, block_rows=BLOCK_ROWS, **options) -> ObserveSummary:
     """Run the observer over a trace file, reading and writing block by block.
 
     The trace is checked whole first (every problem, the rate), keeping only its
@@ -143,7 +142,9 @@ def observe_file(graph, trace_path, output, *, action=None, display_name=None,
     Parameters
     ----------
     graph : FeatureGraph
-    trace_path : str or os.PathLike
+    trace_path : str or os.PathLike or TraceFile
+        The trace, or a :class:`~.tracefile.TraceFile` of it (already checked
+        with :meth:`~.tracefile.TraceFile.scan` or not).
     output : str or os.PathLike or None
     action : str, optional
         The action in force where the trace has no ``action`` column.
@@ -176,8 +177,9 @@ def observe_file(graph, trace_path, output, *, action=None, display_name=None,
     (125, 'E0.0.2|f')
     """
     check_output_path(output)
-    tf = TraceFile(trace_path, graph, display_name=display_name)
-    total = tf.scan()
+    tf = trace_path if isinstance(trace_path, TraceFile) else \
+        TraceFile(trace_path, graph, display_name=display_name)
+    total = tf.rows if tf.rows is not None else tf.scan()
     for note in tf.notes:
         if warn is not None:
             warn(note)

@@ -252,10 +252,14 @@ class TraceFile:
         self.pos, self.frc, self.actions, self.rate_hz = _expected(like)
         self.rows = None
         self.notes = []
+        self.chars_read = 0
+        self.size = self.path.stat().st_size
 
     # ------------------------------------------------------------ reading
     def _lines(self, fh):
+        self.chars_read = 0
         for line in fh:
+            self.chars_read += len(line)
             if "\x00" in line:
                 raise FormatError([Problem(self.file, "(file)", "contains NUL bytes: not a "
                                            "CSV text file")])
@@ -399,21 +403,32 @@ class TraceFile:
             raise _TooMany
         return math.nan
 
-    def _run(self, block_rows, keep):
-        """One checking pass; ``keep`` gets each block's numbers and texts."""
+    def _run(self, block_rows, keep, progress=None):
+        """One checking pass; ``keep`` gets each block's numbers and texts;
+        ``progress(bytes read, file size)`` after each block."""
         problems = []
         try:
             for data, acts, labels in self._pass(block_rows, problems):
                 keep(data, acts, labels)
+                if progress is not None:
+                    progress(min(self.chars_read, self.size), self.size)
         except _TooMany:
             pass
         if problems:
             raise FormatError(problems)
+        if progress is not None:
+            progress(self.size, self.size)
 
     # ------------------------------------------------------------ public
-    def scan(self) -> int:
+    def scan(self, progress=None) -> int:
         """Check the whole file (every problem, the rate and gaps) keeping only its
         times; returns the number of samples.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(bytes read, file size)`` as the check goes (characters
+            for bytes: exact for ASCII).
 
         Raises
         ------
@@ -422,7 +437,8 @@ class TraceFile:
             ``t``, unknown action names, a rate below half the graph's.
         """
         times = []
-        self._run(BLOCK_ROWS, lambda data, acts, labels: times.append(data[:, 0].copy()))
+        self._run(BLOCK_ROWS, lambda data, acts, labels: times.append(data[:, 0].copy()),
+                  progress)
         t = np.concatenate(times) if times else np.zeros(0)
         self.notes = [] if self.rate_hz is None else timing_notes(self.file, t, self.rate_hz)
         return self.rows

@@ -242,3 +242,16 @@ def test_one_sample_a_call_conditions_as_one_block():
     for name in ("t", "position", "force", "velocity", "hf", "index"):
         got = np.concatenate([getattr(p, name) for p in parts if len(p)])
         assert np.array_equal(got, getattr(whole, name), equal_nan=True), name
+
+
+def test_checking_reports_progress_in_bytes_to_the_file_size(graph, long_trace):
+    path, trace = long_trace
+    calls = []
+    tf = TraceFile(path, graph)
+    assert tf.scan(lambda done, total: calls.append((done, total))) == len(trace)
+    size = os.path.getsize(path)
+    assert calls[-1] == (size, size) and all(t == size for _, t in calls)
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
+    # a checked TraceFile is observed without a second check
+    summary = observe_file(graph, tf, None, block_rows=BLOCK)
+    assert summary.samples == len(trace) // 4
