@@ -11,6 +11,7 @@ the blocks.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
@@ -407,13 +408,11 @@ class TraceFile:
         """One checking pass; ``keep`` gets each block's numbers and texts;
         ``progress(bytes read, file size)`` after each block."""
         problems = []
-        try:
+        with contextlib.suppress(_TooMany):      # the cap ends the pass; report what it found
             for data, acts, labels in self._pass(block_rows, problems):
                 keep(data, acts, labels)
                 if progress is not None:
                     progress(min(self.chars_read, self.size), self.size)
-        except _TooMany:
-            pass
         if problems:
             raise FormatError(problems)
         if progress is not None:
@@ -469,13 +468,11 @@ class TraceFile:
             If the file has changed since it was checked and has a problem now.
         """
         problems = []
-        try:
+        with contextlib.suppress(_TooMany):      # the cap ends the pass; report what it found
             for data, acts, labels in self._pass(int(block_rows), problems):
                 if problems:
                     break
                 yield self._trace(data, acts, labels, [])
-        except _TooMany:
-            pass
         if problems:
             raise FormatError(problems)
 

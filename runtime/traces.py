@@ -25,19 +25,8 @@ __all__ = ["Trace", "read_trace", "observe_trace", "format_output"]
 
 
 def read_trace(path, like=None, *, display_name=None) -> Trace:
-    """Read and check a trace CSV.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The trace file (contract: ``t``, position and force columns, optional
-        ``action`` and ``label``).
-    like : FeatureGraph or World or dict, optional
-        The graph (or world) the trace is for: fixes the columns needed, the
-        action names allowed and the sensor rate checked.  Without it the
-        columns are taken from the header (``x,y,theta`` / ``x,y,z`` / ``x,y``).
-    display_name : str, optional
-        How to name the file in error messages.
+    """Read and check a trace CSV whole (the parameters and checks of
+    :class:`~.tracefile.TraceFile`, which reads it in blocks).
 
     Returns
     -------
