@@ -300,9 +300,12 @@ def _action_schedule(actions, known):
     return [(n, float(s)) for n, s in schedule]
 
 
-def _check_simulate(world, seed, duration, graph, explore):
+def _check_simulate(world, seed, duration, graph, explore, hold):
     args = _Arguments("simulate")
     args.positive("duration", duration)
+    if isinstance(hold, bool) or not isinstance(hold, (int, float)) or \
+            not (math.isfinite(hold) and hold >= 0):
+        args.bad("hold", f"must be a number of seconds >= 0, got {hold!r}")
     args.integer("seed", seed, 0, MAX_SEED)
     if explore is not None:
         amp, hz = (tuple(explore) + (None, None))[:2]
@@ -319,7 +322,8 @@ def _check_simulate(world, seed, duration, graph, explore):
 
 
 def simulate(world, actions, *, seed=0, duration=None, graph: FeatureGraph | None = None,
-             explore=None, progress=False, cspace: CSpace | None = None) -> Trace:
+             explore=None, progress=False, cspace: CSpace | None = None,
+             hold=0.0) -> Trace:
     """A simulated, labelled sensor trace (what ``featuregraph simulate`` writes).
 
     The body follows the generalized damper (eq. 4.14) under each action in
@@ -346,6 +350,10 @@ def simulate(world, actions, *, seed=0, duration=None, graph: FeatureGraph | Non
         A progress bar for the C-space on standard error.
     cspace : CSpace, optional
         The world's C-space, if already computed.
+    hold : float
+        Seconds the body rests at its start before the first action (a
+        recording's stationary lead-in, where ``observe --bias auto`` measures
+        the sensor's offset); the action times count from its end.
 
     Returns
     -------
@@ -369,13 +377,14 @@ def simulate(world, actions, *, seed=0, duration=None, graph: FeatureGraph | Non
     """
     world = _world(world)
     schedule = _action_schedule(actions, list(world.actions))
-    _check_simulate(world, seed, duration, graph, explore)
+    _check_simulate(world, seed, duration, graph, explore, hold)
     if cspace is None:
         with progress_bar(progress, "C-space", "step") as prog:
             cspace = compute_cspace(world, progress=prog)
     tr = simulate_trace(world, cspace, schedule, seed=seed, duration=duration,
                         graph_doc=None if graph is None else graph.document,
-                        explore=None if explore is None else tuple(float(v) for v in explore))
+                        explore=None if explore is None else tuple(float(v) for v in explore),
+                        hold=float(hold))
     pos, frc = trace_columns(world.document)
     return Trace(tr["t"], tr["position"], tr["force"], list(tr["action"]), list(tr["label"]),
                  position_columns=tuple(pos), force_columns=tuple(frc))

@@ -16,11 +16,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import traceback
 import warnings
 from pathlib import Path
+
+import numpy as np
 
 import featuregraph
 from featuregraph.geometry.errors import (FeatureGraphError, FeatureGraphWarning, InputError,
@@ -137,9 +140,42 @@ def cmd_inspect(args):
     return 0
 
 
+def _simulate_output(args, world):
+    """Check ``-o`` for ``--format``; returns the bag options (None for CSV)."""
+    if args.format == "csv":
+        for flag in ("mount", "bias", "pose_every", "stamp_jitter"):
+            if getattr(args, flag) is not None:
+                raise InputError([Problem("--" + flag.replace("_", "-"), "(argument)",
+                                          "only for --format rosbag1, rosbag2 or mcap")])
+        check_output_path(args.output)
+        return None
+    suffix = {"rosbag1": ".bag", "mcap": ".mcap", "rosbag2": ""}[args.format]
+    if not args.output or args.output == "-" or Path(args.output).suffix != suffix or \
+            Path(args.output).exists():
+        raise InputError([Problem("-o", "(argument)", f"--format {args.format} writes a new "
+                                  + (f"{suffix} file" if suffix else "bag folder (no suffix)")
+                                  + (f"; {args.output} exists" if args.output and
+                                     Path(args.output).exists() else ""))])
+    check_output_path(args.output if suffix else str(Path(args.output)) + ".tmp")
+    mount = None
+    if args.mount is not None:
+        vals = _numbers(args.mount, 6, "--mount", "x,y,z in the world's length unit, "
+                        "roll,pitch,yaw in radians")
+        mount = {"xyz": vals[:3], "rpy": vals[3:]}
+    bias = None if args.bias is None else \
+        _numbers(args.bias, 6, "--bias", "fx,fy,fz,tx,ty,tz in the sensor frame, N and N m")
+    every = 1 if args.pose_every is None else args.pose_every
+    jitter = 0.0 if args.stamp_jitter is None else args.stamp_jitter
+    if every < 1 or not (jitter >= 0 and math.isfinite(jitter)):
+        raise InputError([Problem("--pose-every" if every < 1 else "--stamp-jitter",
+                                  "(argument)", "must be positive" if every < 1 else
+                                  "must be a finite number >= 0")])
+    return {"mount": mount, "bias": bias, "pose_every": every, "stamp_jitter_s": jitter}
+
+
 def cmd_simulate(args):
-    check_output_path(args.output)
     world = featuregraph.load_world(args.world)
+    bag = _simulate_output(args, world)
     at = list(args.at or [])
     if len(at) != len(args.action) - 1:
         raise InputError([Problem("--at", "(argument)", f"{len(args.action)} actions need "
@@ -149,13 +185,18 @@ def cmd_simulate(args):
     explore = None if args.explore is None else (args.explore, args.explore_hz)
     trace = featuregraph.simulate(world, list(zip(args.action, [0.0] + at)), seed=args.seed,
                                   duration=args.duration, graph=graph, explore=explore,
-                                  progress=not args.quiet)
-    trace.save(args.output)
+                                  hold=args.hold, progress=not args.quiet)
+    if bag is None:
+        trace.save(args.output)
+    else:
+        from featuregraph.runtime.bags import write_bag
+        write_bag(trace, args.output, args.format, world=world, seed=args.seed, **bag)
     visited = len(dict.fromkeys(trace.label))
     _say(args, f"{world.name}: {len(trace)} samples, {trace.t[-1] - trace.t[0]:.3f} s, "
                f"{len(args.action)} action{'s' if len(args.action) > 1 else ''}, "
                f"{visited} {'node' if graph is not None else 'contact set'}"
-               f"{'s' if visited != 1 else ''} visited")
+               f"{'s' if visited != 1 else ''} visited"
+               + ("" if bag is None else f"; wrote {args.format} {args.output}"))
     return 0
 
 
@@ -177,9 +218,76 @@ def cmd_evaluate(args):
     return 0
 
 
-def cmd_observe(args):
-    from featuregraph.runtime.observed import observe_file
+def _numbers(text, width, flag, what):
+    """``width`` finite numbers from a comma-separated flag value."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) != width or not all(math.isfinite(v) for v in vals):
+        raise InputError([Problem(flag, "(argument)", f"needs {width} finite numbers "
+                                  f"({what}), got {text!r}")])
+    return vals
+
+
+def _bias_arg(text, width, what):
+    """``--bias``: "auto", "none" or ``width`` numbers."""
+    if text in (None, "none", "auto"):
+        return text or "none"
+    return _numbers(text, width, "--bias", f"or auto, or none: {what}")
+
+
+def _bag_input(args, graph, warn):
+    from featuregraph.runtime.alignment import align_streams
+    from featuregraph.runtime.bags import read_bag
+    if args.columns:
+        raise InputError([Problem("--columns", "(argument)", "maps a CSV file's columns; a "
+                                  "bag's values come from its message fields")])
+    bias = _bias_arg(args.bias, 6, "fx,fy,fz,tx,ty,tz in the sensor frame, N and N m")
+    streams = read_bag(args.trace, args.wrench_topic, args.pose_topic, args.action_topic,
+                       display_name=args.trace)
+    aligned = align_streams(streams, graph.document["world"], bias=bias, action=args.action,
+                            file=args.trace, topics=(args.wrench_topic, args.pose_topic))
+    if aligned.bias is not None:
+        sys.stderr.write(f"featuregraph: {args.trace}: bias removed: {aligned.bias}\n")
+    return aligned, f"{len(aligned.segments)} run{'s' if len(aligned.segments) > 1 else ''}"
+
+
+def _csv_input(args, graph, warn):
+    from featuregraph.runtime.alignment import Bias, stationary_bias
+    from featuregraph.runtime.columns import parse_columns
     from featuregraph.runtime.tracefile import TraceFile
+    for flag in ("wrench_topic", "pose_topic", "action_topic"):
+        if getattr(args, flag):
+            raise InputError([Problem("--" + flag.replace("_", "-"), "(argument)",
+                                      f"{args.trace} is a CSV trace, not a bag (.bag, .mcap, "
+                                      ".db3 or a folder with metadata.yaml)")])
+    world = graph.document["world"]
+    cols = parse_columns(args.columns or "", world)
+    trace = TraceFile(args.trace, graph, display_name=args.trace, columns=cols)
+    bias = _bias_arg(args.bias, len(trace.frc), ",".join(trace.frc) + " in the world's units")
+    with progress_bar(not args.quiet, "check trace", "B") as check:
+        trace.scan(check)
+    if bias == "auto":
+        first = next(iter(trace.blocks()))
+        from featuregraph.geometry.kinds import kind_of
+        ntr = kind_of(world).translation_dims
+        sigma = float(min(np.atleast_1d(world["sensor"]["position_sigma"])))
+        found = stationary_bias(first.t, first.force, first.t, first.position[:, :ntr], sigma,
+                                args.trace)
+        bias = Bias(found.wrench, found.start_s, found.end_s, found.samples,
+                    trace.frc, "the world frame and units")
+        sys.stderr.write(f"featuregraph: {args.trace}: bias removed: {bias}\n")
+        trace.force_bias = bias.wrench
+    elif bias != "none":
+        trace.force_bias = np.asarray(bias, float)
+    units = "" if cols.scales else " (columns in the world's units)"
+    return trace, f"{trace.rows} rows{units}"
+
+
+def cmd_observe(args):
+    from featuregraph.runtime.bags import is_bag
+    from featuregraph.runtime.observed import observe_file
     check_output_path(args.output)
     graph = _graph(args.graph)
     if args.action is not None and args.action not in graph.actions:
@@ -190,15 +298,14 @@ def cmd_observe(args):
     def warn(note):
         sys.stderr.write(f"featuregraph: warning: {args.trace}: {note}\n")
 
-    trace = TraceFile(args.trace, graph, display_name=args.trace)
-    with progress_bar(not args.quiet, "check trace", "B") as check:
-        trace.scan(check)
+    source, what = (_bag_input if is_bag(args.trace) else _csv_input)(args, graph, warn)
     with progress_bar(not args.quiet, "observe", "sample") as prog:
-        found = observe_file(graph, trace, args.output, action=args.action, progress=prog,
+        found = observe_file(graph, source, args.output, action=args.action, progress=prog,
                              warn=warn, transition_prior=args.transition_prior)
     best = next(iter(found.last), None)
-    _say(args, f"{args.trace}: {found.samples} conditioned samples, {found.changes} changes "
-               f"of the most probable node, last {best} (p = {found.last.get(best, 0.0):.3f})")
+    _say(args, f"{args.trace}: {what}, {found.samples} conditioned samples, {found.changes} "
+               f"changes of the most probable node, last {best} "
+               f"(p = {found.last.get(best, 0.0):.3f})")
     return 0
 
 
@@ -316,6 +423,24 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--graph", metavar="GRAPH",
                     help="label samples with this compiled graph's node ids (default: the "
                          "contact sets)")
+    si.add_argument("--hold", type=float, default=0.0, metavar="SECONDS",
+                    help="the body held at rest at its start before the first action (a "
+                         "recording's stationary lead-in: what observe --bias auto measures)")
+    si.add_argument("--format", choices=["csv", "rosbag1", "rosbag2", "mcap"], default="csv",
+                    help="csv (the trace file), or a bag as a robot records it: /wrench "
+                         "(WrenchStamped, the sensor's frame), /pose (PoseStamped), /action "
+                         "(String); rosbag1 writes FILE.bag, rosbag2 a folder (sqlite3), "
+                         "mcap FILE.mcap")
+    si.add_argument("--mount", metavar="X,Y,Z,ROLL,PITCH,YAW",
+                    help="a bag's sensor frame in the body's frame (default: the world's "
+                         "sensor.mount, else the body frame)")
+    si.add_argument("--bias", metavar="FX,FY,FZ,TX,TY,TZ",
+                    help="a bag's sensor offset, added to every wrench (N, N m)")
+    si.add_argument("--pose-every", type=int, metavar="K",
+                    help="a bag's pose at 1/K of the wrench's rate (default: 1)")
+    si.add_argument("--stamp-jitter", type=float, metavar="SECONDS",
+                    help="a bag's header stamps jittered with this standard deviation "
+                         "(default: 0)")
     _common(si, seed=True)
     ev = _verb(sub, "evaluate", cmd_evaluate, "simulated trials through the observer: a JSON "
                                               "report (accuracy, confusion, delays) and a "
@@ -337,8 +462,25 @@ def build_parser() -> argparse.ArgumentParser:
     ob = _verb(sub, "observe", cmd_observe, "run the observer over a sensor trace: "
                                             "per-sample node probabilities (CSV)")
     ob.add_argument("graph", metavar="GRAPH", help="a graph file")
-    ob.add_argument("trace", metavar="TRACE", help="a trace CSV (t, positions, forces, "
-                                                   "optional action and label)")
+    ob.add_argument("trace", metavar="INPUT", help="a trace CSV (t, positions, forces, "
+                                                   "optional action and label), or a ROS bag: "
+                                                   "a .bag, .mcap or .db3 file or a ROS 2 bag "
+                                                   "folder")
+    ob.add_argument("--wrench-topic", metavar="TOPIC",
+                    help="a bag's geometry_msgs/WrenchStamped (or Wrench) topic")
+    ob.add_argument("--pose-topic", metavar="TOPIC",
+                    help="a bag's PoseStamped or TransformStamped topic, or /tf:CHILD_FRAME")
+    ob.add_argument("--action-topic", metavar="TOPIC",
+                    help="a bag's std_msgs/String topic naming the action in force")
+    ob.add_argument("--columns", metavar="NAME=COLUMN[UNIT],...",
+                    help="a CSV's own column names (and units: t=time[ms],x=X[mm],fx=Fx[N]); "
+                         "unmapped columns keep the contract's names, and a column without "
+                         "a unit is in the world's units")
+    ob.add_argument("--bias", metavar="auto|none|V1,...",
+                    help="the force sensor's offset to remove: auto (the mean over the "
+                         "initial stationary segment, at least 0.1 s), none, or numbers (a "
+                         "bag: fx,fy,fz,tx,ty,tz in the sensor frame; a CSV: its force "
+                         "columns) (default: none)")
     ob.add_argument("--action", metavar="NAME",
                     help="the action in force where the trace has no action column "
                          "(default: the graph's first)")

@@ -140,7 +140,8 @@ def _trace_samples(world, duration, rate, auto):
 
 
 def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
-                   sensor: SensorModel = SensorModel(), rest_time=0.3, explore=None):
+                   sensor: SensorModel = SensorModel(), rest_time=0.3, explore=None,
+                   hold=0.0):
     """Simulate a labelled sensor trace.
 
     Parameters
@@ -166,6 +167,10 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         translational axis, ``w_i = 2 pi f r_i`` with the ratios
         :data:`EXPLORE_RATIOS`, so in free space the body's displacement
         oscillates with amplitude ``A`` per axis.
+    hold : float
+        Seconds the body is held at rest at its start pose before the first
+        action begins (a recording's stationary lead-in; the sensor reads only
+        its noise).  ``duration`` and the action times count from its end.
 
     Returns
     -------
@@ -184,6 +189,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     """
     if not actions or actions[0][1] != 0.0:
         raise ParameterValueError("simulate_trace: the first action starts at 0")
+    if not (hold >= 0 and math.isfinite(hold)):
+        raise ParameterValueError("simulate_trace: hold is a finite number of seconds >= 0")
     if explore is not None:
         amp, hz = (float(v) for v in explore)
         if not (amp > 0 and hz > 0 and math.isfinite(amp) and math.isfinite(hz)):
@@ -222,7 +229,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     else:
         auto = False
     vmax_ref = max(vmax_ref, 1e-300)
-    n = _trace_samples(world, duration, rate, auto)
+    nh = int(round(hold * rate))
+    n = _trace_samples(world, duration + nh * dt, rate, auto) - nh
     Ad, Bd = _second_order(sensor.natural_hz, sensor.damping_ratio, dt)
     rng = np.random.default_rng(kid_noise)
     # per coordinate (a rotating polygon's torque and angle have their own)
@@ -239,25 +247,27 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     if explore is not None:
         w_exp = 2.0 * math.pi * hz * np.asarray(EXPLORE_RATIOS[:ntr])
         b_exp = np.asarray(world.damping, float)[:ntr] * amp * w_exp
-    for k in range(n):
+    for k in range(n + nh):
         t = k * dt
-        while ai + 1 < len(actions) and t >= actions[ai + 1][1]:
+        j = max(k - nh, 0)              # the motion's own step (0 while held)
+        tm = j * dt
+        while ai + 1 < len(actions) and tm >= actions[ai + 1][1]:
             ai += 1
             sim.set_force(forces[ai])
         if explore is not None:
             f = np.array(forces[ai], float)
-            f[:ntr] += b_exp * np.cos(w_exp * t)
+            f[:ntr] += b_exp * np.cos(w_exp * tm)
             sim.set_force(f)
-        if k:
+        if j:
             sim.step()
         pose = sim.pose()
-        v = sim.velocity() if k else np.zeros(dims)
-        fc = sim.contact_force() if k else np.zeros(dims)
+        v = sim.velocity() if j else np.zeros(dims)
+        fc = sim.contact_force() if j else np.zeros(dims)
         # the sensor's spring-damper response to the contact force (eq. 4.6)
         state = Ad @ state + Bd[:, None] * fc[None, :]
         fm = state[0].copy()
-        in_contact = bool(k) and sim.in_contact()
-        keys = lab.touching(sim.label_obstacles, pose) if (in_contact or k == 0) else set()
+        in_contact = bool(j) and sim.in_contact()
+        keys = lab.touching(sim.label_obstacles, pose) if (in_contact or j == 0) else set()
         mid = lab.manifold_of(keys, pose)
         speed = world.kind.body_speed(world, v)        # turning counts as motion
         ref = speeds[ai] if speeds[ai] > 0 else vmax_ref
@@ -294,7 +304,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         acts.append(actions[ai][0])
         labels.append(label)
         if auto and ai == len(actions) - 1:
-            rest = rest + 1 if (k and not moving) else 0
+            rest = rest + 1 if (j and not moving) else 0
             if rest * dt >= rest_time:
                 break
     return {"t": np.array(ts), "position": np.array(P), "force": np.array(F),

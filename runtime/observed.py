@@ -19,8 +19,9 @@ from dataclasses import dataclass
 
 from featuregraph.geometry.formats import atomic_output, check_output_path
 
+from .alignment import Aligned
 from .observer import Observer
-from .tracefile import BLOCK_ROWS, TraceFile
+from .tracefile import BLOCK_ROWS, Trace, TraceFile
 
 __all__ = ["ProbabilityWriter", "ObserveSummary", "observe_file"]
 
@@ -68,6 +69,9 @@ class ProbabilityWriter:
     spool : file object, optional
         A text file opened for reading and writing that holds the rows until
         :meth:`finish` (default: an anonymous temporary file, gone when closed).
+    segments : bool
+        Write a ``segment`` column after ``t``: the run of the input each row
+        belongs to (a bag split at gaps; the observer restarts in each).
 
     Examples
     --------
@@ -83,18 +87,19 @@ class ProbabilityWriter:
     0.007,b,0.25,0.75
     """
 
-    def __init__(self, spool=None):
+    def __init__(self, spool=None, segments=False):
         self._spool = spool if spool is not None else tempfile.TemporaryFile(
             "w+", encoding="utf-8", newline="")
+        self.segments = bool(segments)
         self.order = []
         self._column = {}
         self.samples = 0
         self.changes = 0
         self.last = {}
 
-    def add(self, t: float, probs: dict) -> None:
-        """One conditioned sample: its time and node probabilities (most probable
-        first)."""
+    def add(self, t: float, probs: dict, segment: int = 0) -> None:
+        """One conditioned sample: its time, node probabilities (most probable
+        first) and the input's run it belongs to."""
         for nid in probs:
             if nid not in self._column:
                 self._column[nid] = len(self.order)
@@ -105,29 +110,44 @@ class ProbabilityWriter:
         self.samples += 1
         self.last = probs
         cells = [repr(t), str(self._column[best] if best is not None else -1)]
+        if self.segments:
+            cells.insert(1, str(int(segment)))
         cells += [format(probs.get(nid, 0.0), ".6g") for nid in self.order]
         self._spool.write(",".join(cells) + "\n")
 
     def finish(self, out) -> None:
         """Write the CSV to the text file ``out`` and close the spool."""
-        csv.writer(out, lineterminator="\n").writerow(["t", "map", *self.order])
+        csv.writer(out, lineterminator="\n").writerow(
+            ["t", *(["segment"] if self.segments else []), "map", *self.order])
         names = [_quoted(n) for n in self.order]
         width = len(self.order)
         pad = {}
         spool = self._spool
         spool.seek(0)
+        lead = 2 if self.segments else 1
         for line in spool:
-            t, best, *values = line[:-1].split(",")
+            cells = line[:-1].split(",")
+            best, values = cells[lead], cells[lead + 1:]
             k = len(values)
             if k not in pad:
                 pad[k] = ",0" * (width - k)
-            out.write(",".join([t, names[int(best)] if best != "-1" else "", *values])
-                      + pad[k] + "\n")
+            out.write(",".join([*cells[:lead], names[int(best)] if best != "-1" else "",
+                                *values]) + pad[k] + "\n")
         self.close()
 
     def close(self) -> None:
         """Drop the spooled rows (after :meth:`finish`, or instead of it)."""
         self._spool.close()
+
+
+def _aligned_blocks(aligned, block_rows):
+    """``(segment, Trace block)`` of an :class:`~.alignment.Aligned` input."""
+    for k, seg in enumerate(aligned.segments):
+        for a in range(0, len(seg), block_rows):
+            b = a + block_rows
+            yield k, Trace(seg.t[a:b], seg.position[a:b], seg.force[a:b],
+                           None if seg.action is None else seg.action[a:b], None, [],
+                           seg.position_columns, seg.force_columns)
 
 
 def observe_file(graph, trace_path, output, *, action=None, display_name=None,
@@ -142,9 +162,11 @@ def observe_file(graph, trace_path, output, *, action=None, display_name=None,
     Parameters
     ----------
     graph : FeatureGraph
-    trace_path : str or os.PathLike or TraceFile
+    trace_path : str or os.PathLike or TraceFile or Aligned
         The trace, or a :class:`~.tracefile.TraceFile` of it (already checked
-        with :meth:`~.tracefile.TraceFile.scan` or not).
+        with :meth:`~.tracefile.TraceFile.scan` or not), or a robot's streams
+        aligned by :func:`~.alignment.align_streams`: the observer restarts at
+        each of its segments and the output has a ``segment`` column.
     output : str or os.PathLike or None
     action : str, optional
         The action in force where the trace has no ``action`` column.
@@ -177,22 +199,28 @@ def observe_file(graph, trace_path, output, *, action=None, display_name=None,
     (125, 'E0.0.2|f')
     """
     check_output_path(output)
-    tf = trace_path if isinstance(trace_path, TraceFile) else \
-        TraceFile(trace_path, graph, display_name=display_name)
-    total = tf.rows if tf.rows is not None else tf.scan()
-    for note in tf.notes:
+    if isinstance(trace_path, Aligned):
+        total, notes = trace_path.rows, trace_path.notes
+        blocks = _aligned_blocks(trace_path, int(block_rows))
+    else:
+        tf = trace_path if isinstance(trace_path, TraceFile) else \
+            TraceFile(trace_path, graph, display_name=display_name)
+        total = tf.rows if tf.rows is not None else tf.scan()
+        notes = tf.notes
+        blocks = ((0, b) for b in tf.blocks(block_rows))
+    for note in notes:
         if warn is not None:
             warn(note)
-    writer = ProbabilityWriter()
-    obs = None
+    writer = ProbabilityWriter(segments=isinstance(trace_path, Aligned))
+    obs, current = None, None
     done = 0
     try:
-        for block in tf.blocks(block_rows):
-            if obs is None:
-                obs = Observer(graph, action=block.action[0] if block.action else action,
-                               **options)
+        for k, block in blocks:
+            if k != current:
+                obs, current = Observer(graph, action=block.action[0] if block.action
+                                        else action, **options), k
             for t, probs in obs.feed(block.t, block.position, block.force, block.action):
-                writer.add(t, probs)
+                writer.add(t, probs, k)
             done += len(block)
             if progress is not None:
                 progress(done, total)
@@ -203,4 +231,4 @@ def observe_file(graph, trace_path, output, *, action=None, display_name=None,
                 writer.finish(fh)
     finally:
         writer.close()
-    return ObserveSummary(writer.samples, writer.changes, writer.last, tf.notes)
+    return ObserveSummary(writer.samples, writer.changes, writer.last, notes)

@@ -225,6 +225,11 @@ class TraceFile:
         columns are taken from the header (``x,y,theta`` / ``x,y,z`` / ``x,y``).
     display_name : str, optional
         How to name the file in error messages.
+    columns : ColumnMap, optional
+        The file's own column names and units for the contract's
+        (:func:`~.columns.parse_columns`).
+    force_bias : array_like, optional
+        Subtracted from every row's forces (after the unit conversion).
 
     Attributes
     ----------
@@ -247,8 +252,10 @@ class TraceFile:
     [16, 16, 8]
     """
 
-    def __init__(self, path, like=None, *, display_name=None):
+    def __init__(self, path, like=None, *, display_name=None, columns=None, force_bias=None):
         self.file = display_name or str(path)
+        self.columns = columns
+        self.force_bias = None if force_bias is None else np.asarray(force_bias, float)
         self.path = check_input_file(path, self.file)
         self.pos, self.frc, self.actions, self.rate_hz = _expected(like)
         self.rows = None
@@ -288,12 +295,19 @@ class TraceFile:
 
     def _header(self, row):
         header = [h.strip() for h in row]
+        cm = self.columns
+        if cm:       # the file's names -> the contract's; a remapped name's own column unused
+            rev = {cm.column(n): n for n in cm.mapping}
+            header = [rev[h] if h in rev else ("\x00" + h if h in cm.mapping else h)
+                      for h in header]
         pos, frc = (self.pos, self.frc) if self.pos is not None else _header_columns(header)
         need = ["t", *pos, *frc]
-        problems = [Problem(self.file, "line 1", f"missing column {c!r} (this graph's world "
-                            f"needs {', '.join(need)})") for c in need if c not in header]
+        problems = [Problem(self.file, "line 1", f"missing column {self._shown(c)!r} (this "
+                            f"graph's world needs {', '.join(need)})")
+                    for c in need if c not in header]
         dup = sorted({h for h in header if header.count(h) > 1})
-        problems += [Problem(self.file, "line 1", f"duplicate column {h!r}") for h in dup]
+        problems += [Problem(self.file, "line 1", f"duplicate column {self._shown(h)!r}")
+                     for h in dup]
         if problems:
             raise FormatError(problems)
         self._width = len(header)
@@ -301,6 +315,12 @@ class TraceFile:
         self._need = need
         self._d = len(pos)
         self.position_columns, self.force_columns = tuple(pos), tuple(frc)
+
+    def _shown(self, name):
+        """A contract column's name in the file (and the map that gave it)."""
+        if self.columns and self.columns.column(name) != name:
+            return f"{self.columns.column(name)}' (--columns {name}='{self.columns.column(name)}"
+        return name.lstrip("\x00")
 
     def _pass(self, block_rows, problems):
         """Yield ``(t, numbers, actions, labels)`` per block of rows; problems are
@@ -436,7 +456,8 @@ class TraceFile:
             ``t``, unknown action names, a rate below half the graph's.
         """
         times = []
-        self._run(BLOCK_ROWS, lambda data, acts, labels: times.append(data[:, 0].copy()),
+        t_scale = self.columns.scale("t") if self.columns else 1.0
+        self._run(BLOCK_ROWS, lambda data, acts, labels: times.append(data[:, 0] * t_scale),
                   progress)
         t = np.concatenate(times) if times else np.zeros(0)
         self.notes = [] if self.rate_hz is None else timing_notes(self.file, t, self.rate_hz)
@@ -454,9 +475,11 @@ class TraceFile:
         data = np.concatenate([p[0] for p in parts])
         texts = [None if parts[0][k] is None else [s for p in parts for s in p[k]]
                  for k in (1, 2)]
+        trace = self._trace(data, *texts, [])
         self.notes = ([] if self.rate_hz is None else
-                      timing_notes(self.file, data[:, 0], self.rate_hz))
-        return self._trace(data, *texts, self.notes)
+                      timing_notes(self.file, trace.t, self.rate_hz))
+        trace.notes = self.notes
+        return trace
 
     def blocks(self, block_rows=BLOCK_ROWS):
         """The checked file's rows as :class:`~featuregraph.runtime.traces.Trace`
@@ -478,5 +501,10 @@ class TraceFile:
 
     def _trace(self, data, acts, labels, notes):
         d = self._d
-        return Trace(data[:, 0], data[:, 1:1 + d], data[:, 1 + d:1 + 2 * d], acts, labels,
+        if self.columns and self.columns.scales:
+            data = data * np.array([self.columns.scale(c) for c in self._need])
+        force = data[:, 1 + d:1 + 2 * d]
+        if self.force_bias is not None:
+            force = force - self.force_bias
+        return Trace(data[:, 0], data[:, 1:1 + d], force, acts, labels,
                      notes, self.position_columns, self.force_columns)

@@ -182,6 +182,40 @@ class WorldKind(ABC):
         turn)."""
         return 0.0
 
+    # ----------------------------------------------------------- 3-D frames
+    def pose_from_frame(self, position, quat_xyzw) -> np.ndarray:
+        """The world's poses, shape (n, dof), of body frames given in 3-D (a
+        robot's pose topic: positions (n, 3), orientations (n, 4) as quaternions
+        ``(x, y, z, w)``): the translation's coordinates (a turning kind adds
+        its angle)."""
+        return np.asarray(position, float)[:, :self.translation_dims].copy()
+
+    def frame_from_pose(self, pose) -> tuple:
+        """``(position (n, 3), quaternion (n, 4))`` of poses (n, dof): the
+        inverse of :meth:`pose_from_frame` (the other coordinates 0, the
+        orientation the world's own unless the kind turns)."""
+        pose = np.atleast_2d(np.asarray(pose, float))
+        position = np.zeros((len(pose), 3))
+        position[:, :self.translation_dims] = pose[:, :self.translation_dims]
+        quat = np.zeros((len(pose), 4))
+        quat[:, 3] = 1.0
+        return position, quat
+
+    def generalized_from_wrench(self, force, torque) -> np.ndarray:
+        """The generalized forces (n, dof) of world-frame wrenches (each (n, 3),
+        the torque about the body's reference point), eq. 4.9: the force's
+        translational components (a turning kind adds the torque about z)."""
+        return np.asarray(force, float)[:, :self.translation_dims].copy()
+
+    def wrench_from_generalized(self, generalized) -> tuple:
+        """``(force (n, 3), torque (n, 3))`` of generalized forces (n, dof): the
+        inverse of :meth:`generalized_from_wrench` (components the kind does not
+        model are 0)."""
+        g = np.atleast_2d(np.asarray(generalized, float))
+        force = np.zeros((len(g), 3))
+        force[:, :self.translation_dims] = g[:, :self.translation_dims]
+        return force, np.zeros((len(g), 3))
+
     # ----------------------------------------------------------- geometry
     @abstractmethod
     def cspace(self, world, progress=None, **options):

@@ -8,6 +8,8 @@ columns carry the angle and the torque.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..constraints import planar_constraint
 from ..rotating import rotating_cspace
 from .planar_polygon import PlanarPolygon, polygon_start_problems
@@ -41,6 +43,39 @@ class RotatingPolygon(PlanarPolygon):
 
     def body_angle(self, pose):
         return float(pose[2])
+
+    def pose_from_frame(self, position, quat_xyzw):
+        """x, y and the angle about z (unwrapped along the sequence: no 2 pi
+        jumps).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> kind = RotatingPolygon()
+        >>> q = [[0, 0, np.sin(1.5), np.cos(1.5)], [0, 0, np.sin(-1.5), np.cos(-1.5)]]
+        >>> np.round(kind.pose_from_frame(np.zeros((2, 3)), q)[:, 2], 6)   # 3 rad, then -3
+        array([3.      , 3.283185])
+        """
+        q = np.atleast_2d(np.asarray(quat_xyzw, float))
+        x, y, z, w = q.T
+        yaw = np.unwrap(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+        return np.column_stack([np.asarray(position, float)[:, :2], yaw])
+
+    def frame_from_pose(self, pose):
+        position, quat = super().frame_from_pose(pose)
+        half = 0.5 * np.atleast_2d(np.asarray(pose, float))[:, 2]
+        quat[:, 2], quat[:, 3] = np.sin(half), np.cos(half)
+        return position, quat
+
+    def generalized_from_wrench(self, force, torque):
+        return np.column_stack([np.asarray(force, float)[:, :2],
+                                np.asarray(torque, float)[:, 2]])
+
+    def wrench_from_generalized(self, generalized):
+        g = np.atleast_2d(np.asarray(generalized, float))
+        force, torque = super().wrench_from_generalized(g[:, :2])
+        torque[:, 2] = g[:, 2]
+        return force, torque
 
     def body_speed(self, world, v):
         """The translation's speed plus the turn's at the rim (turning is motion)."""
