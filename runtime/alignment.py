@@ -33,7 +33,7 @@ from .frames import SensorFrame
 from .tracefile import GAP_STEPS, MAX_RATE_SHORTFALL, RATE_WARNING_FRACTION, Trace
 
 __all__ = ["Units", "units_of", "Bias", "stationary_bias", "align_streams", "Aligned",
-           "mount_si", "generalized_scale", "MIN_BIAS_S", "GRID_JITTER"]
+           "mount_si", "generalized_scale", "RobotFrame", "MIN_BIAS_S", "GRID_JITTER"]
 
 #: The shortest stationary segment ``--bias auto`` averages over (seconds).
 MIN_BIAS_S = 0.1
@@ -154,6 +154,62 @@ def stationary_bias(t_s, wrench, pose_t_s, position, position_sigma_si, file):
                                    f"{MIN_BIAS_S} s in free space (give it as --bias "
                                    "V1,...,V6, or none)")])
     return Bias(wrench[use].mean(axis=0), float(t_s[0]), float(t_s[use][-1]), int(use.sum()))
+
+
+class RobotFrame:
+    """One robot sample at a time into the observer's units and frame: the path
+    a control loop or a ROS node takes (:meth:`Observer.update` per sample).
+
+    Parameters
+    ----------
+    world_doc : dict
+        The graph's world (``graph.document["world"]``): kind, units, mount.
+    bias : sequence of 6 floats, optional
+        The sensor's offset (sensor frame, N and N m), removed from every wrench.
+
+    Examples
+    --------
+    A ``geometry_msgs`` pose and wrench (anything with their fields: rospy,
+    rclpy and rosbags messages all do) into ``(pose, generalized force)``:
+
+    >>> from types import SimpleNamespace as NS
+    >>> import featuregraph as fg
+    >>> frame = RobotFrame(fg.load_world("point-hole").document)
+    >>> pose = NS(position=NS(x=-0.02, y=0.02, z=0.0),
+    ...           orientation=NS(x=0.0, y=0.0, z=0.0, w=1.0))
+    >>> wrench = NS(force=NS(x=0.0, y=0.5, z=0.0), torque=NS(x=0.0, y=0.0, z=0.0))
+    >>> p, f = frame.sample(pose, wrench)
+    >>> p.tolist(), f.tolist()
+    ([-0.02, 0.02], [0.0, 0.5])
+    """
+
+    def __init__(self, world_doc, bias=None):
+        self.kind = kind_of(world_doc)
+        self.units = units_of(world_doc)
+        self.frame = SensorFrame(self.kind, mount_si(world_doc, self.units))
+        self.bias = np.zeros(6) if bias is None else np.asarray(bias, float).reshape(6)
+        self.scale = generalized_scale(self.kind, self.units, self.kind.dof)
+
+    def convert(self, position, quat, force, torque):
+        """Arrays: positions (n, 3) m, quaternions (n, 4), wrenches (n, 3) N and
+        N m in the sensor frame -> ``(poses (n, dof), generalized forces (n, dof))``
+        in the world's units."""
+        w = np.column_stack([np.atleast_2d(force), np.atleast_2d(torque)]) - self.bias
+        g = self.frame.to_world(quat, w[:, :3], w[:, 3:]) * self.scale
+        pose = self.kind.pose_from_frame(np.atleast_2d(position) * self.units.length,
+                                         np.atleast_2d(quat))
+        return pose, g
+
+    def sample(self, pose, wrench):
+        """One ``geometry_msgs`` Pose (or Transform: ``translation``/``rotation``)
+        and Wrench -> ``(pose (dof,), generalized force (dof,))`` (a turning
+        body's angle in (-pi, pi]: one sample cannot be unwrapped)."""
+        p = getattr(pose, "position", None) or pose.translation
+        q = getattr(pose, "orientation", None) or pose.rotation
+        fo, to = wrench.force, wrench.torque
+        out = self.convert([[p.x, p.y, p.z]], [[q.x, q.y, q.z, q.w]], [[fo.x, fo.y, fo.z]],
+                           [[to.x, to.y, to.z]])
+        return out[0][0], out[1][0]
 
 
 @dataclass
@@ -292,18 +348,16 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
     w_s, wrench = w_s[keep], np.column_stack([streams.force, streams.torque])[keep]
     _check_rate(w_s, rate, file, notes)
     found = _bias(bias, w_s, wrench, p_s, streams.position, world_doc, units, file)
-    wrench = wrench - found.wrench
-    frame = SensorFrame(kind, mount_si(world_doc, units))
+    robot = RobotFrame(world_doc, bias=found.wrench)
     segments, resampled = [], 0
     for a, b in _runs(w_s, p_s, notes, topics[0], topics[1]):
         grid, own = _grid(w_s[a:b], rate)
         resampled += not own
         seg_w = wrench[a:b] if own else _interp(grid, w_s[a:b], wrench[a:b])
         pos, quat = _pose_at(grid, p_s, streams.position, streams.quat)
-        g = frame.to_world(quat, seg_w[:, :3], seg_w[:, 3:])
-        pose = kind.pose_from_frame(pos * units.length, quat)
+        pose, g = robot.convert(pos, quat, seg_w[:, :3], seg_w[:, 3:])
         pose = _near_start_angle(kind, pose, world_doc)
-        segments.append(Trace(grid, pose, g * generalized_scale(kind, units, g.shape[1]),
+        segments.append(Trace(grid, pose, g,
                               _actions_at(grid, streams, t0, action, world_doc, file), None,
                               position_columns=kind.position_columns,
                               force_columns=kind.force_columns))
