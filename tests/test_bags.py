@@ -409,3 +409,21 @@ def test_stationary_bias_ignores_the_motion():
     w = np.where(t[:, None] < 0.4, 0.25, 5.0) * np.ones((1000, 2))   # contact after moving
     b = stationary_bias(t, w, t, pos, 2e-5, "x.csv")
     assert b.end_s < 0.4 and np.allclose(b.wrench, 0.25)
+
+
+def test_readme_bag_commands_run(tmp_path, monkeypatch):
+    """The README's "Your robot's data" commands, as written."""
+    import re
+    import shlex
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Your robot's data\n"):]
+    block = re.search(r"```bash\n(.*?)```", section, re.S).group(1).replace("\\\n", " ")
+    monkeypatch.chdir(tmp_path)
+    commands = [shlex.split(line) for line in block.splitlines() if line.strip()]
+    assert [c[1] for c in commands] == ["compile", "simulate", "observe"]
+    for argv in commands:
+        assert argv[0] == "featuregraph"
+        assert main([*argv[1:], "--quiet"]) == 0, argv
+    rows = _rows(tmp_path / "run.probs.csv")
+    assert rows and rows[-1]["map"].startswith("E0.0.")

@@ -9,7 +9,7 @@ import pytest
 __all__: list = []
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-RUN = ("## Python API", "### Lower-level modules")
+RUN = ("## Python API", "### Lower-level modules", "## Your robot's data")
 
 
 def _blocks():
