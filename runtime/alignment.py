@@ -188,6 +188,7 @@ class RobotFrame:
         self.units = units_of(world_doc)
         self.frame = SensorFrame(self.kind, mount_si(world_doc, self.units))
         self.bias = np.zeros(6) if bias is None else np.asarray(bias, float).reshape(6)
+        self._bias = self.bias.tolist()
         self.scale = generalized_scale(self.kind, self.units, self.kind.dof)
 
     def convert(self, position, quat, force, torque):
@@ -206,10 +207,16 @@ class RobotFrame:
         body's angle in (-pi, pi]: one sample cannot be unwrapped)."""
         p = getattr(pose, "position", None) or pose.translation
         q = getattr(pose, "orientation", None) or pose.rotation
-        fo, to = wrench.force, wrench.torque
-        out = self.convert([[p.x, p.y, p.z]], [[q.x, q.y, q.z, q.w]], [[fo.x, fo.y, fo.z]],
-                           [[to.x, to.y, to.z]])
-        return out[0][0], out[1][0]
+        fo, to, b = wrench.force, wrench.torque, self._bias
+        f, tau = self.frame.wrench_one((q.x, q.y, q.z, q.w), (fo.x - b[0], fo.y - b[1],
+                                                            fo.z - b[2]),
+                                       (to.x - b[3], to.y - b[4], to.z - b[5]))
+        g = self.kind.generalized_from_wrench(np.array([f]), np.array([tau]))[0] * self.scale
+        length = self.units.length
+        pose_w = self.kind.pose_from_frame(np.array([[p.x * length, p.y * length,
+                                                      p.z * length]]),
+                                           np.array([[q.x, q.y, q.z, q.w]]))[0]
+        return pose_w, g
 
 
 @dataclass

@@ -443,7 +443,7 @@ def _write_all(path, fmt, topics, ns, jitter, force, torque, position, quat, act
                pose_every):
     final = Path(path)
     with tempfile.TemporaryDirectory(dir=final.parent, prefix=".fg-bag-") as tmp:
-        target = Path(tmp) / ("out.bag" if fmt == "rosbag1" else "out")
+        target = Path(tmp) / (final.name if fmt != "mcap" else final.stem)
         w = _BagWriter(target, fmt)
         m = _messages(w.store)
         ros1 = fmt == "rosbag1"
@@ -470,5 +470,5 @@ def _write_all(path, fmt, topics, ns, jitter, force, torque, position, quat, act
                     header=_header(m, ros1, pstamp, "world"), pose=pose))
         w.close()
         if fmt == "mcap":
-            target = target / "out.mcap"
+            target = target / f"{final.stem}.mcap"
         shutil.move(str(target), str(final))

@@ -22,6 +22,8 @@ pitch, yaw about the fixed axes x, y, z (ROS REP 103: ``R = Rz(y) Ry(p) Rx(r)``)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -84,6 +86,8 @@ class SensorFrame:
         if rpy.shape != (3,) or not np.isfinite(rpy).all():
             raise ParameterValueError("SensorFrame: mount.rpy needs 3 finite numbers")
         self.rotation = mount_rotation(rpy)
+        self._r_bs = self.rotation.as_matrix().tolist()
+        self._p_bs = self.offset.tolist()
 
     def _world(self, quat_xyzw):
         r_wb = Rotation.from_quat(np.atleast_2d(np.asarray(quat_xyzw, float)))
@@ -108,3 +112,22 @@ class SensorFrame:
         r_wb, r_ws = self._world(quat_xyzw)
         tau_s = tau_ref - np.cross(r_wb.apply(self.offset), f)
         return r_ws.inv().apply(f), r_ws.inv().apply(tau_s)
+
+    def wrench_one(self, quat_xyzw, force_s, torque_s) -> tuple:
+        """One sample of :meth:`to_world`'s first step, in Python floats (the
+        per-sample path of a control loop: no arrays built): the world-frame
+        force and the torque about the reference point, each a list of 3."""
+        x, y, z, w = quat_xyzw
+        n = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x * n, y * n, z * n, w * n
+        r_wb = ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+                (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+                (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+        b = self._r_bs
+        r_ws = [[sum(r_wb[i][k] * b[k][j] for k in range(3)) for j in range(3)]
+                for i in range(3)]
+        f = [sum(r_ws[i][k] * force_s[k] for k in range(3)) for i in range(3)]
+        t = [sum(r_ws[i][k] * torque_s[k] for k in range(3)) for i in range(3)]
+        r = [sum(r_wb[i][k] * self._p_bs[k] for k in range(3)) for i in range(3)]
+        return f, [t[0] + r[1] * f[2] - r[2] * f[1], t[1] + r[2] * f[0] - r[0] * f[2],
+                   t[2] + r[0] * f[1] - r[1] * f[0]]

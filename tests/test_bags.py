@@ -427,3 +427,28 @@ def test_readme_bag_commands_run(tmp_path, monkeypatch):
         assert main([*argv[1:], "--quiet"]) == 0, argv
     rows = _rows(tmp_path / "run.probs.csv")
     assert rows and rows[-1]["map"].startswith("E0.0.")
+
+
+@pytest.mark.parametrize("world", ["peg-in-hole", "guarded-corner", "point-hole"])
+def test_one_sample_path_equals_the_array_path(world):
+    """``RobotFrame.sample`` (Python floats, for a control loop) against
+    ``convert`` (scipy rotations over arrays) on random poses, mounts and biases."""
+    from types import SimpleNamespace as NS
+
+    from featuregraph.runtime.alignment import RobotFrame
+    rng = np.random.default_rng(7)
+    doc = json.loads(json.dumps(fg.load_world(world).document))
+    doc["sensor"]["mount"] = {"xyz": list(rng.normal(size=3) * 0.03),
+                              "rpy": list(rng.uniform(-3, 3, 3))}
+    frame = RobotFrame(doc, bias=rng.normal(size=6))
+    for _ in range(50):
+        p, f, tq = rng.normal(size=(3, 3))
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        pose = NS(position=NS(x=p[0], y=p[1], z=p[2]),
+                  orientation=NS(x=q[0], y=q[1], z=q[2], w=q[3]))
+        wrench = NS(force=NS(x=f[0], y=f[1], z=f[2]), torque=NS(x=tq[0], y=tq[1], z=tq[2]))
+        one = frame.sample(pose, wrench)
+        many = frame.convert([p], [q], [f], [tq])
+        np.testing.assert_allclose(one[0], many[0][0], atol=1e-12)
+        np.testing.assert_allclose(one[1], many[1][0], atol=1e-12)

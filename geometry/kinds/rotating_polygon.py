@@ -58,8 +58,11 @@ class RotatingPolygon(PlanarPolygon):
         """
         q = np.atleast_2d(np.asarray(quat_xyzw, float))
         x, y, z, w = q.T
-        yaw = np.unwrap(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
-        return np.column_stack([np.asarray(position, float)[:, :2], yaw])
+        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        out = np.empty((len(q), 3))
+        out[:, :2] = np.asarray(position, float)[:, :2]
+        out[:, 2] = np.unwrap(yaw) if len(yaw) > 1 else yaw
+        return out
 
     def frame_from_pose(self, pose):
         position, quat = super().frame_from_pose(pose)
