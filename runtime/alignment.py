@@ -4,8 +4,8 @@ A bag's wrench and pose come on their own clocks and rates, in SI units and
 the sensor's frame.  :func:`align_streams` turns them into the traces the
 observer reads (the world's units, the world frame, the graph's sensor rate):
 
-1. the time base is the wrench's header stamps; output times are seconds
-   from the first wrench sample;
+1. the time base is the wrench's header stamps (sorted; equal stamps merged
+   into their mean); output times are seconds from the first wrench sample;
 2. only the span both streams cover is kept; the run is split where either
    stream has a gap longer than :data:`~.tracefile.GAP_STEPS` of its median
    step (the observer is reset at each split);
@@ -33,7 +33,7 @@ from .frames import SensorFrame
 from .tracefile import GAP_STEPS, MAX_RATE_SHORTFALL, RATE_WARNING_FRACTION, Trace
 
 __all__ = ["Units", "units_of", "Bias", "stationary_bias", "align_streams", "Aligned",
-           "mount_si", "generalized_scale", "RobotFrame", "MIN_BIAS_S", "GRID_JITTER"]
+           "mount_si", "generalized_scale", "RobotFrame", "sorted_merged", "MIN_BIAS_S", "GRID_JITTER"]
 
 #: The shortest stationary segment ``--bias auto`` averages over (seconds).
 MIN_BIAS_S = 0.1
@@ -247,6 +247,30 @@ class Aligned:
         return sum(len(s) for s in self.segments)
 
 
+def sorted_merged(ns, values, what, notes):
+    """Stamps sorted (stable) and equal stamps merged into their mean; what was
+    done is appended to ``notes``.
+
+    Examples
+    --------
+    >>> notes = []
+    >>> ns, v = sorted_merged([3, 1, 2, 2], np.array([[3.0], [1.0], [2.0], [4.0]]), "/w", notes)
+    >>> ns.tolist(), v[:, 0].tolist(), len(notes)
+    ([1, 2, 3], [1.0, 3.0, 3.0], 2)
+    """
+    ns = np.asarray(ns, np.int64)
+    order = np.argsort(ns, kind="stable")
+    if (np.diff(ns) < 0).any():
+        notes.append(f"{what}: {int((np.diff(ns) < 0).sum())} stamps out of order; sorted")
+    ns, values = ns[order], values[order]
+    uniq, first, counts = np.unique(ns, return_index=True, return_counts=True)
+    if len(uniq) < len(ns):
+        notes.append(f"{what}: {len(ns) - len(uniq)} duplicate stamps merged (mean)")
+        sums = np.add.reduceat(values, first, axis=0)
+        values = sums / counts[:, None]
+    return uniq, values
+
+
 def _runs(t, pose_t, notes, what_w, what_p):
     """Index ranges of the wrench times between gaps of either stream."""
     def gaps(ts):
@@ -345,24 +369,31 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
     kind = kind_of(world_doc)
     units = units_of(world_doc)
     notes = list(streams.notes)
-    t0 = streams.wrench_ns[0]
-    w_s = (streams.wrench_ns - t0) / 1e9
-    p_s = (streams.pose_ns - t0) / 1e9
+    w_ns, wrench = sorted_merged(streams.wrench_ns,
+                                 np.column_stack([streams.force, streams.torque]),
+                                 topics[0], notes)
+    p_ns, pose7 = sorted_merged(streams.pose_ns,
+                                np.column_stack([streams.position, streams.quat]),
+                                topics[1], notes)
+    position, quat = pose7[:, :3], pose7[:, 3:] / np.linalg.norm(pose7[:, 3:], axis=1)[:, None]
+    t0 = w_ns[0]
+    w_s = (w_ns - t0) / 1e9
+    p_s = (p_ns - t0) / 1e9
     keep, lo, hi = _overlap(w_s, p_s, file)
     if not keep.all():
         notes.append(f"{int((~keep).sum())} wrench samples outside the pose's span "
                      f"(t = {lo:.6g}-{hi:.6g} s) dropped")
-    w_s, wrench = w_s[keep], np.column_stack([streams.force, streams.torque])[keep]
+    w_s, wrench = w_s[keep], wrench[keep]
     _check_rate(w_s, rate, file, notes)
-    found = _bias(bias, w_s, wrench, p_s, streams.position, world_doc, units, file)
+    found = _bias(bias, w_s, wrench, p_s, position, world_doc, units, file)
     robot = RobotFrame(world_doc, bias=found.wrench)
     segments, resampled = [], 0
     for a, b in _runs(w_s, p_s, notes, topics[0], topics[1]):
         grid, own = _grid(w_s[a:b], rate)
         resampled += not own
         seg_w = wrench[a:b] if own else _interp(grid, w_s[a:b], wrench[a:b])
-        pos, quat = _pose_at(grid, p_s, streams.position, streams.quat)
-        pose, g = robot.convert(pos, quat, seg_w[:, :3], seg_w[:, 3:])
+        pos, q = _pose_at(grid, p_s, position, quat)
+        pose, g = robot.convert(pos, q, seg_w[:, :3], seg_w[:, 3:])
         pose = _near_start_angle(kind, pose, world_doc)
         segments.append(Trace(grid, pose, g,
                               _actions_at(grid, streams, t0, action, world_doc, file), None,

@@ -4,8 +4,8 @@
 topic from a ROS 1 ``.bag``, a ROS 2 bag folder (``metadata.yaml`` with
 ``.db3`` or ``.mcap`` storage) or one ``.mcap``/``.db3`` file, into
 :class:`BagStreams`: header stamps as the time base (the receive time where a
-message has no stamp or a zero one, with a note), sorted, duplicate stamps
-merged.  :func:`write_bag` writes a trace as a robot would have recorded it,
+message has no stamp or a zero one, with a note), in the bag's order
+(:func:`~.alignment.align_streams` sorts them and merges duplicate stamps).  :func:`write_bag` writes a trace as a robot would have recorded it,
 for tests and for users' pipelines.  Message types:
 
 - wrench: ``geometry_msgs/WrenchStamped`` or ``geometry_msgs/Wrench``;
@@ -60,7 +60,7 @@ def is_bag(path) -> bool:
 
 @dataclass
 class BagStreams:
-    """The streams read from a bag, sorted by stamp (nanoseconds, SI values).
+    """The streams read from a bag (stamps in nanoseconds, SI values).
 
     Attributes
     ----------
@@ -76,7 +76,7 @@ class BagStreams:
     action_ns : numpy.ndarray
     action : list of str
     notes : list of str
-        What was done to the stamps (receive times used, sorted, merged).
+        What was done to the stamps (receive times used).
 
     Examples
     --------
@@ -164,21 +164,6 @@ def _open_reader(path, file):
     except (AnyReaderError, OSError, ValueError, KeyError) as exc:
         raise FormatError([Problem(file, "(file)", f"not a readable ROS bag: {exc}")]) from None
     return reader
-
-
-def _sorted_merged(ns, values, what, notes):
-    """Stamps sorted (stable) and equal stamps merged into their mean."""
-    ns = np.asarray(ns, np.int64)
-    order = np.argsort(ns, kind="stable")
-    if (np.diff(ns) < 0).any():
-        notes.append(f"{what}: {int((np.diff(ns) < 0).sum())} stamps out of order; sorted")
-    ns, values = ns[order], values[order]
-    uniq, first, counts = np.unique(ns, return_index=True, return_counts=True)
-    if len(uniq) < len(ns):
-        notes.append(f"{what}: {len(ns) - len(uniq)} duplicate stamps merged (mean)")
-        sums = np.add.reduceat(values, first, axis=0)
-        values = sums / counts[:, None]
-    return uniq, values
 
 
 def _read_topic(reader, topic, row_of, file, notes):
@@ -273,9 +258,10 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file):
         file, notes)
     _need(len(w_ns), 1, wt, file)
     _need(len(p_ns), 2, pt, file)
-    w_ns, w = _sorted_merged(w_ns, np.asarray(w_rows, float), wt.name, notes)
-    p_ns, p = _sorted_merged(p_ns, np.asarray(p_rows, float), pt.name, notes)
-    _need(len(p_ns), 2, pt, file)
+    w_ns, w = np.asarray(w_ns, np.int64), np.asarray(w_rows, float)
+    p_ns, p = np.asarray(p_ns, np.int64), np.asarray(p_rows, float)
+    if len(np.unique(p_ns)) < 2:
+        _need(1, 2, pt, file)
     _finite(w, wt, file)
     _finite(p, pt, file)
     quat = p[:, 3:]

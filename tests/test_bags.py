@@ -238,9 +238,9 @@ def test_rates(tmp_path):
 
 
 def test_out_of_order_and_duplicates_sorted_and_merged(tmp_path):
-    from featuregraph.runtime.bags import _sorted_merged
+    from featuregraph.runtime.alignment import sorted_merged
     notes = []
-    ns, vals = _sorted_merged([3, 1, 2, 2], np.array([[3.0], [1.0], [2.0], [4.0]]), "/w", notes)
+    ns, vals = sorted_merged([3, 1, 2, 2], np.array([[3.0], [1.0], [2.0], [4.0]]), "/w", notes)
     assert ns.tolist() == [1, 2, 3] and vals[:, 0].tolist() == [1.0, 3.0, 3.0]
     assert len(notes) == 2
 
@@ -270,6 +270,13 @@ def _bag_with(tmp_path, topics, n=10):
                 if msgtype.endswith("WrenchStamped"):
                     msg = T[msgtype](header=hdr, wrench=T["geometry_msgs/msg/Wrench"](
                         force=v, torque=v))
+                elif msgtype.endswith("msg/Wrench"):
+                    msg = T[msgtype](force=v, torque=v)
+                elif msgtype.endswith("TransformStamped"):
+                    msg = T[msgtype](header=hdr, child_frame_id="tool",
+                                     transform=T["geometry_msgs/msg/Transform"](
+                        translation=T["geometry_msgs/msg/Vector3"](x=-0.02, y=0.02, z=0.0),
+                        rotation=T["geometry_msgs/msg/Quaternion"](x=0, y=0, z=0, w=1.0)))
                 elif msgtype.endswith("PoseStamped"):
                     msg = T[msgtype](header=hdr, pose=T["geometry_msgs/msg/Pose"](
                         position=T["geometry_msgs/msg/Point"](x=-0.02, y=0.02, z=0.0),
@@ -452,3 +459,40 @@ def test_one_sample_path_equals_the_array_path(world):
         many = frame.convert([p], [q], [f], [tq])
         np.testing.assert_allclose(one[0], many[0][0], atol=1e-12)
         np.testing.assert_allclose(one[1], many[1][0], atol=1e-12)
+
+
+def test_unstamped_wrench_and_transform_pose(tmp_path):
+    bag = _bag_with(tmp_path, {"/w": "geometry_msgs/msg/Wrench",
+                               "/tf_tool": "geometry_msgs/msg/TransformStamped"}, n=40)
+    s = read_bag(bag, "/w", "/tf_tool")
+    assert len(s.wrench_ns) == 40 and len(s.pose_ns) == 40
+    assert any("/w" in n and "receive time" in n for n in s.notes)
+    np.testing.assert_allclose(s.position[:, :2], [[-0.02, 0.02]] * 40)
+
+
+def test_random_clocks_give_a_uniform_grid():
+    """Streams at random rates (0.6-1.6 of the graph's), jittered, out of order
+    and with duplicates: every run is on the graph's grid, within the pose's
+    span, finite, and the force interpolates the wrench's (a linear ramp)."""
+    doc = fg.load_world("point-hole").document
+    rng = np.random.default_rng(11)
+    for _ in range(25):
+        rate = 1000.0 * rng.uniform(0.6, 1.6)
+        n = int(rng.integers(50, 600))
+        t = np.arange(n) / rate + rng.normal(0, 0.05 / rate, n)
+        ns = np.round(t * 1e9).astype(np.int64) + 10**9
+        order = np.concatenate([rng.permutation(n) if rng.random() < 0.3 else np.arange(n),
+                                rng.integers(0, n, 3)])          # and 3 duplicates
+        every = int(rng.integers(1, 5))
+        wrench_f = np.column_stack([np.zeros(n), 0.1 * t, np.zeros(n)])
+        streams = BagStreams(ns[order], wrench_f[order], np.zeros((len(order), 3)), ns[::every],
+                             np.column_stack([-0.02 + 0.0 * t[::every], 0.02 - 0.01 * t[::every],
+                                              0.0 * t[::every]]),
+                             np.tile([0, 0, 0, 1.0], (len(ns[::every]), 1)))
+        aligned = align_streams(streams, doc)
+        for seg in aligned.segments:
+            assert np.isfinite(seg.position).all() and np.isfinite(seg.force).all()
+            np.testing.assert_allclose(np.diff(seg.t), 1e-3, rtol=1e-6)
+            # the wrench's fy is 0.1 t on the bag's clock (t from the first sample)
+            t_bag = seg.t + (np.sort(ns)[0] - 10**9) / 1e9
+            np.testing.assert_allclose(seg.force[:, 1], 0.1 * t_bag, atol=0.1 * 0.2 / rate)
