@@ -13,6 +13,9 @@ command line is a thin shell over them.
 ``simulate``          a simulated, labelled sensor :class:`Trace`
 ``read_trace``        a trace CSV read back
 ``Observer``          the streaming observer (``.update(t, position, force)``)
+``read_bag``          a ROS bag's wrench, pose and action streams
+``align_streams``     those onto the observer's grid, units and frame
+``RobotFrame``        one robot sample (pose, wrench) into the observer's terms
 ``evaluate``          simulated trials through the observer: the report dict
 ``InputError``        every bad input (a ``ValueError``)
 ====================  ======================================================
@@ -55,6 +58,9 @@ _API = {
     "Trace": "featuregraph.runtime.traces",
     "read_trace": "featuregraph.runtime.traces",
     "Observer": "featuregraph.runtime.observer",
+    "read_bag": "featuregraph.runtime.bags",
+    "align_streams": "featuregraph.runtime.alignment",
+    "RobotFrame": "featuregraph.runtime.alignment",
     "FeatureGraphError": "featuregraph.geometry.errors",
     "InputError": "featuregraph.geometry.errors",
 }

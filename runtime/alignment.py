@@ -9,9 +9,10 @@ observer reads (the world's units, the world frame, the graph's sensor rate):
 2. only the span both streams cover is kept; the run is split where either
    stream has a gap longer than :data:`~.tracefile.GAP_STEPS` of its median
    step (the observer is reset at each split);
-3. each run is put on a uniform grid at the graph's rate - the wrench's own
-   samples when they already are on one, else linear interpolation - and the
-   pose is interpolated onto it (linear in position, slerp in orientation);
+3. each run is put on the graph's rate - the wrench's own samples when they
+   come at it (their stamps may jitter), else a uniform grid by linear
+   interpolation - and the pose is interpolated onto those times (linear in
+   position, slerp in orientation);
 4. the bias is removed in the sensor's frame (``auto``: the mean over the
    initial stationary segment, :func:`stationary_bias`), each wrench rotated
    into the world frame with the body's pose at that instant and its torque
@@ -33,13 +34,19 @@ from .frames import SensorFrame
 from .tracefile import GAP_STEPS, MAX_RATE_SHORTFALL, RATE_WARNING_FRACTION, Trace
 
 __all__ = ["Units", "units_of", "Bias", "stationary_bias", "align_streams", "Aligned",
-           "mount_si", "generalized_scale", "RobotFrame", "sorted_merged", "MIN_BIAS_S", "GRID_JITTER"]
+           "mount_si", "generalized_scale", "RobotFrame", "sorted_merged", "MIN_BIAS_S",
+           "RATE_MATCH", "STEP_RANGE"]
 
 #: The shortest stationary segment ``--bias auto`` averages over (seconds).
 MIN_BIAS_S = 0.1
-#: Wrench stamps within this fraction of a period of a uniform grid at the
-#: graph's rate are used as they are (no resampling).
-GRID_JITTER = 0.01
+#: A wrench whose median rate is within this fraction of the graph's, and
+#: whose every step is within :data:`STEP_RANGE` periods, is used sample by
+#: sample at its own stamps: a sensor samples on a steady clock and only its
+#: stamps jitter.  Interpolating such samples would average their noise, which
+#: the high-frequency models read (measured: -6 points of accuracy on
+#: point-hole for 50 us of stamp jitter).  Anything else is resampled.
+RATE_MATCH = 0.01
+STEP_RANGE = (0.5, 1.5)
 #: A pose within this many position sigmas of its first value is at rest.
 REST_SIGMAS = 6.0
 #: Seconds dropped from the end of the stationary segment (the motion's onset).
@@ -292,14 +299,17 @@ def _runs(t, pose_t, notes, what_w, what_p):
 
 
 def _grid(t, rate_hz):
-    """The run's own times when they are on a uniform grid at ``rate_hz``,
-    else that grid over the run's span; and whether it is the run's own."""
+    """The run's own samples when they come at ``rate_hz`` (median step within
+    :data:`RATE_MATCH`, no step outside :data:`STEP_RANGE` periods: stamps that
+    jitter around a sensor's steady clock), else a uniform grid at ``rate_hz``
+    over the run's span; and whether they are the run's own."""
     period = 1.0 / rate_hz
-    n = int(np.floor((t[-1] - t[0]) * rate_hz + 1e-9)) + 1
-    grid = t[0] + np.arange(n) * period
-    if len(t) == n and np.max(np.abs(t - grid)) <= GRID_JITTER * period:
+    d = np.diff(t)
+    if abs(float(np.median(d)) * rate_hz - 1.0) <= RATE_MATCH and \
+            STEP_RANGE[0] * period < d.min() and d.max() < STEP_RANGE[1] * period:
         return t, True
-    return grid, False
+    n = int(np.floor((t[-1] - t[0]) * rate_hz + 1e-9)) + 1
+    return t[0] + np.arange(n) * period, False
 
 
 def _check_rate(t, rate_hz, file, notes):
@@ -369,9 +379,13 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
     kind = kind_of(world_doc)
     units = units_of(world_doc)
     notes = list(streams.notes)
+    received = streams.wrench_received_ns
+    rec0 = int(received.min()) if received is not None else 0
+    rec = (streams.wrench_ns if received is None else received) - rec0
     w_ns, wrench = sorted_merged(streams.wrench_ns,
-                                 np.column_stack([streams.force, streams.torque]),
-                                 topics[0], notes)
+                                 np.column_stack([streams.force, streams.torque,
+                                                  rec.astype(float)]), topics[0], notes)
+    wrench, rec = wrench[:, :6], wrench[:, 6]
     p_ns, pose7 = sorted_merged(streams.pose_ns,
                                 np.column_stack([streams.position, streams.quat]),
                                 topics[1], notes)
@@ -383,7 +397,7 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
     if not keep.all():
         notes.append(f"{int((~keep).sum())} wrench samples outside the pose's span "
                      f"(t = {lo:.6g}-{hi:.6g} s) dropped")
-    w_s, wrench = w_s[keep], wrench[keep]
+    w_s, wrench, rec = w_s[keep], wrench[keep], rec[keep]
     _check_rate(w_s, rate, file, notes)
     found = _bias(bias, w_s, wrench, p_s, position, world_doc, units, file)
     robot = RobotFrame(world_doc, bias=found.wrench)
@@ -392,11 +406,13 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
         grid, own = _grid(w_s[a:b], rate)
         resampled += not own
         seg_w = wrench[a:b] if own else _interp(grid, w_s[a:b], wrench[a:b])
+        seg_rec = rec[a:b] if own else np.interp(grid, w_s[a:b], rec[a:b])
         pos, q = _pose_at(grid, p_s, position, quat)
         pose, g = robot.convert(pos, q, seg_w[:, :3], seg_w[:, 3:])
         pose = _near_start_angle(kind, pose, world_doc)
         segments.append(Trace(grid, pose, g,
-                              _actions_at(grid, streams, t0, action, world_doc, file), None,
+                              _actions_at(seg_rec + rec0, streams, action, world_doc, file,
+                                          notes), None,
                               position_columns=kind.position_columns,
                               force_columns=kind.force_columns))
     if resampled:
@@ -466,15 +482,23 @@ def generalized_scale(kind, units, dof):
     return scale
 
 
-def _actions_at(grid, streams, t0, default, world_doc, file):
+def _actions_at(received_ns, streams, default, world_doc, file, notes):
+    """The action in force at each sample: the last action message received at
+    or before the sample's wrench was (both on the receive clock); before the
+    first, ``default`` (else the world's first action)."""
     names = [a["name"] for a in world_doc["actions"]]
     first = default if default is not None else names[0]
     if not len(streams.action_ns):
-        return None if default is None else [first] * len(grid)
+        return None if default is None else [first] * len(received_ns)
     for a in streams.action:
         if a not in names:
             raise FormatError([Problem(file, "--action-topic", f"unknown action {a!r} (the "
                                        f"graph has {', '.join(names)})")])
-    a_s = (streams.action_ns - t0) / 1e9
-    k = np.searchsorted(a_s, grid, side="right") - 1
+    k = np.searchsorted(streams.action_ns, np.round(received_ns).astype(np.int64),
+                        side="right") - 1
+    before = int((k < 0).sum())
+    if before:
+        notes.append(f"{before} samples before the first action message take the action "
+                     f"{first!r}" + ("" if default is not None else " (the graph's first; "
+                                      "--action sets it)"))
     return [streams.action[i] if i >= 0 else first for i in k]

@@ -10,7 +10,9 @@ for tests and for users' pipelines.  Message types:
 
 - wrench: ``geometry_msgs/WrenchStamped`` or ``geometry_msgs/Wrench``;
 - pose: ``geometry_msgs/PoseStamped``, ``geometry_msgs/TransformStamped`` or
-  ``tf2_msgs/TFMessage`` (the pose topic given as ``/tf:CHILD_FRAME``);
+  ``tf2_msgs/TFMessage`` (the pose topic given as ``/tf:CHILD_FRAME``: that
+  frame's transforms from their parent, which is taken as the world's frame;
+  chains of transforms are not composed);
 - action: ``std_msgs/String`` (the action in force from each message on).
 
 Everything is SI as ROS has it (REP 103); :mod:`~featuregraph.runtime.alignment`
@@ -28,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 from featuregraph.geometry.errors import FormatError, ParameterValueError, Problem
-from featuregraph.geometry.formats import MAX_INPUT_BYTES
 
 __all__ = ["BagStreams", "read_bag", "write_bag", "is_bag", "BAG_FORMATS", "WRENCH_TYPES",
            "POSE_TYPES", "ACTION_TYPES", "MAX_BAG_MESSAGES"]
@@ -74,9 +75,13 @@ class BagStreams:
     quat : numpy.ndarray
         (m, 4), ``(x, y, z, w)``.
     action_ns : numpy.ndarray
+        The action messages' receive times (``std_msgs/String`` has no stamp).
     action : list of str
     notes : list of str
         What was done to the stamps (receive times used).
+    wrench_received_ns : numpy.ndarray or None
+        The wrench messages' receive times: the clock the action messages are
+        placed on (None: the stamps).
 
     Examples
     --------
@@ -96,6 +101,7 @@ class BagStreams:
     action_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     action: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    wrench_received_ns: np.ndarray | None = None
 
 
 def _stamp_ns(msg, received):
@@ -121,6 +127,12 @@ def _pose_rows(msg, child):
     return [(msg, msg.pose.position, msg.pose.orientation)]   # PoseStamped
 
 
+def _info_type(topics, name):
+    """The message type of topic ``name`` (None when the bag has no such topic)."""
+    info = topics.get(name)
+    return None if info is None else info.msgtype
+
+
 def _count(n):
     return f"{n} message{'s' if n != 1 else ''}"
 
@@ -136,7 +148,11 @@ class _Topic:
             raise FormatError([Problem(file, flag, f"needed for a bag: the topic of "
                                        f"{' or '.join(t.replace('/msg/', '/') for t in allowed)}"
                                        f" messages; the bag's topics: {listing}")])
-        name, _, child = spec.partition(":") if spec.startswith("/tf") else (spec, "", "")
+        name, _, child = spec.partition(":")      # ROS names have no ':'
+        if child and _info_type(topics, name) not in (None, "tf2_msgs/msg/TFMessage"):
+            raise FormatError([Problem(file, flag, f"{spec!r}: ':CHILD_FRAME' names a frame "
+                                       f"of a tf2_msgs/TFMessage topic; {name!r} has "
+                                       f"{_info_type(topics, name)} messages")])
         self.name, self.child, self.flag = name, child.lstrip("/"), flag
         if name not in topics:
             raise FormatError([Problem(file, flag, f"no topic {name!r} in the bag; its "
@@ -168,7 +184,7 @@ def _open_reader(path, file):
 
 def _read_topic(reader, topic, row_of, file, notes):
     """(stamps, rows) of one topic; ``row_of(msg)`` gives a list of (stamp source, row)."""
-    stamps, rows, unstamped = [], [], 0
+    stamps, rows, received_ns, unstamped = [], [], [], 0
     for conn, received, raw in reader.messages(connections=topic.connections):
         try:
             msg = reader.deserialize(raw, conn.msgtype)
@@ -180,10 +196,11 @@ def _read_topic(reader, topic, row_of, file, notes):
             unstamped += not stamped
             stamps.append(ns)
             rows.append(row)
+            received_ns.append(received)
     if unstamped:
         notes.append(f"{topic.name}: {unstamped} message{'s' if unstamped > 1 else ''} "
                      "without a header stamp (or a zero one): their receive time is used")
-    return stamps, rows
+    return stamps, rows, received_ns
 
 
 def _check_size(topics, file):
@@ -233,8 +250,6 @@ def read_bag(path, wrench_topic, pose_topic, action_topic=None, *,
     file = display_name or str(path)
     if not Path(path).exists():
         raise FormatError([Problem(file, "(file)", "no such file or folder")])
-    if Path(path).is_file() and Path(path).stat().st_size > MAX_INPUT_BYTES * 64:
-        raise FormatError([Problem(file, "(file)", "larger than this reads")])
     reader = _open_reader(path, file)
     try:
         return _read_streams(reader, wrench_topic, pose_topic, action_topic, file)
@@ -252,8 +267,9 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file):
         _Topic(reader, action_topic, ACTION_TYPES, "--action-topic", file)
     _check_size([wt, pt], file)
     notes = []
-    w_ns, w_rows = _read_topic(reader, wt, lambda m: [(m, _wrench_row(m))], file, notes)
-    p_ns, p_rows = _read_topic(reader, pt, lambda m: [
+    w_ns, w_rows, w_received = _read_topic(reader, wt, lambda m: [(m, _wrench_row(m))], file,
+                                           notes)
+    p_ns, p_rows, _ = _read_topic(reader, pt, lambda m: [
         (src, (tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w)) for src, tr, q in _pose_rows(m, pt.child)],
         file, notes)
     _need(len(w_ns), 1, wt, file)
@@ -271,7 +287,7 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file):
                                    "that is not a unit quaternion (norm "
                                    f"{float(norm.min()):.3g})")])
     streams = BagStreams(w_ns, w[:, :3], w[:, 3:], p_ns, p[:, :3], quat / norm[:, None],
-                         notes=notes)
+                         notes=notes, wrench_received_ns=np.asarray(w_received, np.int64))
     if at is not None:
         a_ns, texts = [], []
         for conn, received, raw in reader.messages(connections=at.connections):

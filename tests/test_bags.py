@@ -471,13 +471,15 @@ def test_unstamped_wrench_and_transform_pose(tmp_path):
 
 
 def test_random_clocks_give_a_uniform_grid():
-    """Streams at random rates (0.6-1.6 of the graph's), jittered, out of order
-    and with duplicates: every run is on the graph's grid, within the pose's
-    span, finite, and the force interpolates the wrench's (a linear ramp)."""
+    """Streams at random rates (0.6-1.6 of the graph's, a quarter of them at
+    1 % of it), jittered, out of order and with duplicates: every run is on the
+    graph's grid (or, at the graph's rate, the sensor's own samples), finite,
+    and the force follows the wrench's (a linear ramp)."""
     doc = fg.load_world("point-hole").document
     rng = np.random.default_rng(11)
     for _ in range(25):
-        rate = 1000.0 * rng.uniform(0.6, 1.6)
+        rate = 1000.0 * (rng.uniform(0.6, 1.6) if rng.random() < 0.75 else
+                         rng.uniform(0.995, 1.005))
         n = int(rng.integers(50, 600))
         t = np.arange(n) / rate + rng.normal(0, 0.05 / rate, n)
         ns = np.round(t * 1e9).astype(np.int64) + 10**9
@@ -492,7 +494,27 @@ def test_random_clocks_give_a_uniform_grid():
         aligned = align_streams(streams, doc)
         for seg in aligned.segments:
             assert np.isfinite(seg.position).all() and np.isfinite(seg.force).all()
-            np.testing.assert_allclose(np.diff(seg.t), 1e-3, rtol=1e-6)
+            if any("resampled" in n for n in aligned.notes):
+                np.testing.assert_allclose(np.diff(seg.t), 1e-3, rtol=1e-6)
+            else:        # a steady clock with jittering stamps: its own samples
+                assert abs(rate - 1000.0) <= 10.0
+                assert (np.diff(seg.t) > 0.5e-3).all() and (np.diff(seg.t) < 1.5e-3).all()
             # the wrench's fy is 0.1 t on the bag's clock (t from the first sample)
             t_bag = seg.t + (np.sort(ns)[0] - 10**9) / 1e9
             np.testing.assert_allclose(seg.force[:, 1], 0.1 * t_bag, atol=0.1 * 0.2 / rate)
+
+
+def test_actions_on_the_receive_clock(tmp_path):
+    """The action messages have no stamps: a jittered first wrench stamp before
+    the first action's receive time must not give the first samples (and the
+    observer's start) the graph's first action."""
+    world = fg.load_world("point-hole")
+    tr = fg.simulate(world, ["right", ("up", 0.15)], seed=2, duration=0.3)
+    for seed in range(4):
+        bag = tmp_path / f"run{seed}.bag"
+        write_bag(tr, bag, "rosbag1", world=world, stamp_jitter_s=1e-4, seed=seed)
+        aligned = align_streams(read_bag(bag, "/wrench", "/pose", "/action"),
+                                world.document)
+        (seg,) = aligned.segments
+        assert seg.action[0] == "right" and seg.action[-1] == "up"
+        assert not any("before the first action" in n for n in aligned.notes)

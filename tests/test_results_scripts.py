@@ -114,3 +114,14 @@ def test_maze_script(tmp_path):
     assert r["accuracy"] > 0.8
     assert r["accuracy"] <= r["accuracy_up_to_equal_models"]
     assert "context_free" in r and "context_free" in d["hf_only"]
+
+
+@pytest.mark.slow
+def test_bag_vs_csv_script(tmp_path):
+    d = run("bag_vs_csv", tmp_path)
+    assert set(d["worlds"]) == {"gearshift-maze", "guarded-corner", "peg-in-hole",
+                                "planar-assembly", "point-hole", "triangle-block",
+                                "wedge-ramp"}
+    for w in d["worlds"].values():
+        assert w["bag_accuracy"] >= w["csv_accuracy"] - 0.05
+        assert w["bias_max_error"] < 0.01
