@@ -49,7 +49,7 @@ MAX_TRIALS = 10_000
 #: record it as a JSON integer, kept within 64 bits).
 MAX_SEED = 2 ** 63 - 1
 #: Physics engines :func:`evaluate` can simulate trials with.
-ENGINES = ("native",)
+ENGINES = ("native", "mujoco")
 _SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s/:]+(:[0-9]{1,5})?/?$")
 
 
@@ -445,7 +445,9 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
     seed : int
     engine : str
         The physics engine of the trials: ``"native"`` (pymunk in the plane,
-        the quasi-static damper in space).
+        the quasi-static damper in space) or ``"mujoco"`` (the extra
+        ``featuregraph[mujoco]``: :mod:`featuregraph.projection.mujoco_engine`,
+        round bodies so far).
     duration : float, optional
         Seconds per trial (default: until the body rests).
     picture : str or os.PathLike, optional
@@ -484,13 +486,19 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
     if picture is not None:
         check_output_path(picture, picture_suffixes(), "picture")
     world = graph_world(graph)
+    sim_engine = None
+    if engine == "mujoco":
+        from featuregraph.projection.mujoco_engine import MujocoEngine
+        sim_engine = MujocoEngine(world)
     with progress_bar(progress, "C-space", "step") as prog:
         cs = compute_cspace(world, progress=prog)
     with progress_bar(progress, "trials", "trial") as prog:
         report, typical = evaluate_graph(graph, world, cs, trials, seed=seed,
                                          actions=actions, context_free=context_free,
                                          duration=duration, progress=prog,
-                                         observer_options=observer_options)
+                                         observer_options=observer_options,
+                                         engine=sim_engine)
+    report["engine"] = engine
     if picture is not None:
         plot_trial(typical, str(picture))
         report["picture"] = str(picture)

@@ -207,6 +207,7 @@ def cmd_evaluate(args):
     report = featuregraph.evaluate(graph, args.trials, actions=args.action,
                                    context_free=args.context_free, seed=args.seed,
                                    duration=args.duration, picture=picture,
+                                   engine=args.engine,
                                    progress=not args.quiet)
     save_text(args.output, json.dumps(report, indent=1) + "\n")
     cf = report.get("context_free")
@@ -455,6 +456,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "every node, uniform start)")
     ev.add_argument("--duration", type=float, metavar="SECONDS",
                     help="seconds per trial (default: until the body rests)")
+    ev.add_argument("--engine", choices=["native", "mujoco"], default="native",
+                    help="the physics engine of the trials: native (pymunk in the plane, "
+                         "the quasi-static damper in space) or mujoco (pip install "
+                         "'featuregraph[mujoco]'; round bodies so far)")
     ev.add_argument("-o", "--output", metavar="REPORT.json",
                     help="the report, and the picture beside it as REPORT.png (default: "
                          "the report on standard output, no picture)")

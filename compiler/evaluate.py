@@ -154,7 +154,7 @@ def _summarise(parts):
 
 
 def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=False,
-                   duration=None, progress=None, observer_options=None):
+                   duration=None, progress=None, observer_options=None, engine=None):
     """Run the trials; returns (report dict, the first trial's data for a picture).
 
     Examples
@@ -179,7 +179,8 @@ def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=
         mine, mine_cf = [], []
         for kid in kids:
             tr = simulate_trace(world, cs, [(a, 0.0)], seed=int(kid.generate_state(1)[0]),
-                                duration=duration, graph_doc=doc, rest_time=0.5)
+                                duration=duration, graph_doc=doc, rest_time=0.5,
+                                engine=engine)
             res = Observer(graph, action=a, **opts).run(tr["t"], tr["position"], tr["force"],
                                                          actions=tr["action"])
             sc = score_trial(doc, tr, res)

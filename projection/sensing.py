@@ -141,7 +141,7 @@ def _trace_samples(world, duration, rate, auto):
 
 def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
                    sensor: SensorModel = SensorModel(), rest_time=0.3, explore=None,
-                   hold=0.0):
+                   hold=0.0, engine=None):
     """Simulate a labelled sensor trace.
 
     Parameters
@@ -171,6 +171,9 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         Seconds the body is held at rest at its start pose before the first
         action begins (a recording's stationary lead-in; the sensor reads only
         its noise).  ``duration`` and the action times count from its end.
+    engine : object, optional
+        The physics engine (default: the world's native one,
+        :func:`~.engines.engine_for`; :class:`~.mujoco_engine.MujocoEngine`).
 
     Returns
     -------
@@ -197,7 +200,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
             raise ParameterValueError("simulate_trace: explore needs a positive amplitude "
                                       "and frequency")
         if duration is None:
-            plain = simulate_trace(world, cs, actions, seed, None, graph_doc, sensor, rest_time)
+            plain = simulate_trace(world, cs, actions, seed, None, graph_doc, sensor, rest_time,
+                                   engine=engine)
             duration = len(plain["t"]) / float(world.sensor["rate_hz"])
     for name, _ in actions:
         if name not in world.actions:
@@ -210,7 +214,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     rate = float(world.sensor["rate_hz"])
     dt = 1.0 / rate
     tol = world.tol.label
-    engine = engine_for(world)
+    engine = engine_for(world) if engine is None else engine
     lab = engine.labeller(world, cs.manifolds, tol)
     sim = engine.simulation(world, first, lab, dt=dt, fixed_step=True)
     engine.label_within(lab, sim, tol, steps=2)

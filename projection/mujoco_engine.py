@@ -1,0 +1,350 @@
+"""A second physics engine for evaluation: MuJoCo (the extra ``featuregraph[mujoco]``).
+
+:class:`MujocoEngine` builds a MuJoCo model of one sampled world (the start,
+the obstacles moved by their sampled pose errors, the command in the cone)
+and steps it at the sensor's rate; :func:`~.sensing.simulate_trace` drives it
+exactly as it drives the native engines, so the sensor (its spring-damper
+response, vibration and noise) and the labelling are shared, while the motion
+and the contact forces are MuJoCo's own.
+
+The model (round bodies: a planar point or disk, a spatial point or sphere):
+
+- the body is a sphere on one slide joint per translational axis, with the
+  controller's damping on the joints (``v = B^-1 (F + f_c)``, eq. 4.14, with a
+  small mass: a time constant of :data:`LAG_PERIODS` sensor periods) and a
+  motor per joint applying the commanded force; no gravity; a point is a
+  sphere of :data:`~featuregraph.geometry.tolerances.RELATIVE_POINT_RADIUS`
+  times the world's scale among planar obstacles shrunk by that radius, as in
+  the native planar engine (a spatial point: a sphere of a quarter of the
+  position sigma, unshrunk);
+- obstacles are convex pieces, because MuJoCo collides convex hulls: a planar
+  polygon (holes included) is cut into triangles (shapely's constrained
+  Delaunay triangulation), each extruded into a prism; a polyhedron is one
+  convex mesh when it is convex, else one thin slab per face;
+- Coulomb friction (elliptic cones, :data:`IMPRATIO`) with the world's coefficient; contacts
+  are stiff (the push of the largest command sinks the body a quarter of the
+  position sigma) and critically damped, with a margin of a quarter of the
+  position sigma so that a resting contact stays active;
+- the contact force on the body is averaged over the substeps of each sensor
+  sample (a sensor integrates MuJoCo's contact chatter over its period); the
+  body is in contact when a contact's normal force exceeds
+  :data:`IN_FORCE_SIGMAS` sensor sigmas, and the true contact set is the
+  world's features near the MuJoCo pose on the obstacles MuJoCo reports in
+  force.
+
+Rotating polygons are not modelled yet (:class:`~featuregraph.geometry.errors.InputError`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from featuregraph.geometry.errors import InputError, Problem
+from featuregraph.geometry.tolerances import RELATIVE_POINT_RADIUS
+
+from .engines import engine_for
+
+__all__ = ["MujocoEngine", "MujocoSimulation", "model_xml", "LAG_PERIODS",
+           "IN_FORCE_SIGMAS", "available"]
+
+#: The damper's lag (mass / damping) in sensor periods.
+LAG_PERIODS = 2.0
+#: A contact is in force above this many sensor force sigmas of normal push.
+IN_FORCE_SIGMAS = 3.0
+#: MuJoCo's frictional-to-normal impedance ratio: with elliptic cones, a high
+#: ratio makes static friction hold (measured on a flat contact under 0.25 of
+#: its friction limit: creep 1.3 mm/s at MuJoCo's default 1, 0.018 mm/s at 100).
+IMPRATIO = 100.0
+#: Substeps are at most this fraction of the contact's natural period.
+STEP_FRACTION = 0.2
+
+
+def available() -> bool:
+    """Whether the ``mujoco`` package imports.
+
+    Examples
+    --------
+    >>> isinstance(available(), bool)
+    True
+    """
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _need_mujoco():
+    if not available():
+        raise InputError([Problem("--engine", "(argument)", "mujoco: the mujoco package is "
+                                  "not installed (pip install 'featuregraph[mujoco]')")])
+
+
+def _supported(world):
+    if world.kind.rotates or world.kind.body_ring:
+        raise InputError([Problem(world.source, "moving", f"--engine mujoco models round "
+                                  f"bodies (points, disks, spheres) so far; this world's "
+                                  f"body is a {world.kind.name}")])
+
+
+def _fmt(values):
+    return " ".join(repr(float(v)) for v in np.ravel(values))
+
+
+def _prism(tri, height):
+    return np.vstack([np.column_stack([tri, np.full(3, -height)]),
+                      np.column_stack([tri, np.full(3, height)])])
+
+
+def _planar_pieces(rings_per_obstacle, shrink, height):
+    """Convex vertex sets of the planar obstacles: triangles of each (shrunk)
+    polygon as prisms, with the obstacle index of each."""
+    import shapely
+    pieces = []
+    for i, rings in enumerate(rings_per_obstacle):
+        poly = shapely.Polygon(rings[0], rings[1:])
+        if shrink > 0:
+            poly = poly.buffer(-shrink, join_style="mitre")
+        for tri in shapely.get_parts(shapely.constrained_delaunay_triangles(poly)):
+            pts = np.asarray(tri.exterior.coords)[:3]
+            pieces.append((i, _prism(pts, height)))
+    return pieces
+
+
+def _spatial_pieces(world, offsets, thickness):
+    """Convex vertex sets of the polyhedra (moved by their offsets): a convex
+    obstacle whole, else one slab per face (its triangle and a copy
+    ``thickness`` inside)."""
+    import trimesh
+
+    from featuregraph.geometry.spatial import spatial_features
+    feats = spatial_features(world)
+    pieces = []
+    for i in range(len(world.obstacles)):
+        sel = np.nonzero(feats.tri_obstacle == i)[0]
+        tris = np.stack([feats.tri_A[sel], feats.tri_B[sel], feats.tri_C[sel]], axis=1) + \
+            np.asarray(offsets[i], float)[:3]
+        mesh = trimesh.Trimesh(tris.reshape(-1, 3), np.arange(len(sel) * 3).reshape(-1, 3),
+                               process=True)
+        if mesh.is_convex:
+            pieces.append((i, np.asarray(mesh.vertices)))
+            continue
+        normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        for tri, n in zip(tris, normals):
+            pieces.append((i, np.vstack([tri, tri - thickness * n])))
+    return pieces
+
+
+class _Params:
+    """The numbers of one model: mass, contact stiffness and damping, substep."""
+
+    def __init__(self, world, period):
+        b = np.asarray(world.damping, float)[:world.kind.translation_dims]
+        self.mass = float(b.max()) * LAG_PERIODS * period
+        psig = float(np.min(np.atleast_1d(world.sensor["position_sigma"])))
+        fmax = max(float(np.linalg.norm(world.kind.translation(f))) for f in
+                   world.actions.values()) or 1.0
+        self.stiffness = 4.0 * 1.25 * fmax / psig
+        self.damping = 2.0 * math.sqrt(self.stiffness * self.mass)
+        natural = 2 * math.pi * math.sqrt(self.mass / self.stiffness)
+        self.substeps = max(4, int(math.ceil(period / (STEP_FRACTION * natural))))
+        self.h = period / self.substeps
+        self.margin = 0.25 * psig
+        self.in_force = IN_FORCE_SIGMAS * float(np.max(np.atleast_1d(
+            world.sensor["force_sigma"])[:world.kind.translation_dims]))
+
+
+def model_xml(world, sample, period, rings=None) -> tuple:
+    """The MuJoCo XML of one sampled world, its parameters and the obstacle of
+    each geom (``(xml, params, geom_obstacles)``).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.projection.damper import nominal_sample
+    >>> world = fg.load_world("point-hole")
+    >>> xml, params, owners = model_xml(world, nominal_sample(world, "down"), 1e-3,
+    ...                                 rings=[[r for r in ob.rings] for ob in world.obstacles])
+    >>> xml.count("<joint"), params.substeps > 1, set(owners)
+    (2, True, {0})
+    """
+    p = _Params(world, period)
+    ntr = world.kind.translation_dims
+    outline_r = float(world.moving.radius)
+    if world.kind.obstacle_form == "polygon":
+        rho = RELATIVE_POINT_RADIUS * world.scale if outline_r == 0 else 0.0
+        pieces = _planar_pieces(rings, rho, world.scale)
+    else:
+        rho = p.margin if outline_r == 0 else 0.0
+        pieces = _spatial_pieces(world, sample.obstacle_offsets, 0.05 * world.scale)
+    radius = outline_r or rho
+    start = np.zeros(3)
+    start[:ntr] = np.asarray(sample.start, float)[:ntr]
+    friction = float(world.friction)
+    solref = f"{-p.stiffness!r} {-p.damping!r}"
+    assets, geoms, owners = [], [], []
+    for k, (i, verts) in enumerate(pieces):
+        assets.append(f'<mesh name="m{k}" vertex="{_fmt(verts)}"/>')
+        geoms.append(f'<geom type="mesh" mesh="m{k}" friction="{friction!r} 0 0" '
+                     f'solref="{solref}" margin="{p.margin!r}" contype="1" conaffinity="1"/>')
+        owners.append(i)
+    axes = ("1 0 0", "0 1 0", "0 0 1")[:ntr]
+    b = np.asarray(world.damping, float)
+    joints = "".join(f'<joint name="q{j}" type="slide" axis="{axes[j]}" damping="{float(b[j])!r}"/>'
+                     for j in range(ntr))
+    motors = "".join(f'<motor joint="q{j}" gear="1"/>' for j in range(ntr))
+    xml = (f'<mujoco><option timestep="{p.h!r}" gravity="0 0 0" integrator="implicitfast" impratio="{IMPRATIO!r}" '
+           f'cone="elliptic"/><asset>{"".join(assets)}</asset><worldbody>'
+           f'{"".join(geoms)}<body name="body" pos="{_fmt(start)}">{joints}'
+           f'<geom name="tip" type="sphere" size="{radius!r}" mass="{p.mass!r}" '
+           f'friction="{friction!r} 0 0" solref="{solref}" margin="{p.margin!r}"/></body>'
+           f'</worldbody><actuator>{motors}</actuator></mujoco>')
+    return xml, p, owners
+
+
+class MujocoSimulation:
+    """One sampled world in MuJoCo, stepped one sensor period at a time (the
+    interface of the native engines' simulations).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.projection.damper import nominal_sample
+    >>> world = fg.load_world("point-hole")
+    >>> sim = MujocoSimulation(world, nominal_sample(world, "down"), 1e-3)
+    >>> for _ in range(300):
+    ...     _ = sim.step()
+    >>> bool(sim.pose()[1] < 0.02), sim.velocity().shape
+    (True, (2,))
+    """
+
+    def __init__(self, world, sample, dt):
+        import mujoco
+        _supported(world)
+        self.world, self.sample, self.dt = world, sample, float(dt)
+        native = engine_for(world).simulation(world, sample, None, dt=self.dt)
+        self.label_obstacles = native.label_obstacles
+        self.rho = float(getattr(native, "rho", 0.0))
+        rings = native.label_obstacles if world.kind.obstacle_form == "polygon" else None
+        xml, self.params, self.owners = model_xml(world, sample, self.dt, rings)
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self._mj = mujoco
+        self.ntr = world.kind.translation_dims
+        self.origin = np.asarray(sample.start, float)[:self.ntr].copy()
+        self.tip = self.model.geom("tip").id
+        self._f6 = np.zeros(6)
+        self.set_force(sample.force)
+        self.force_avg = np.zeros(self.ntr)
+        self.touched = set()
+
+    def set_force(self, force):
+        """Command another force from now on (a new action)."""
+        self.force = np.asarray(force, float)[:self.ntr].copy()
+        self.v_d = self.force / np.asarray(self.world.damping, float)[:self.ntr]
+        self.data.ctrl[:] = self.force
+
+    def _contact_forces(self):
+        """The world-frame force on the body of each contact, and its obstacle."""
+        out = []
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self.tip not in (c.geom1, c.geom2):
+                continue
+            self._mj.mj_contactForce(self.model, d, i, self._f6)
+            f = c.frame.reshape(3, 3).T @ self._f6[:3]
+            sign = 1.0 if c.geom2 == self.tip else -1.0
+            other = c.geom1 if c.geom2 == self.tip else c.geom2
+            out.append((self.owners[other], sign * f, self._f6[0]))
+        return out
+
+    def step(self, n=1):
+        """Advance ``n`` sensor periods; returns the time taken."""
+        for _ in range(n):
+            total = np.zeros(3)
+            push = {}
+            for _ in range(self.params.substeps):
+                self._mj.mj_step(self.model, self.data)
+                for owner, f, normal in self._contact_forces():
+                    total += f
+                    push[owner] = push.get(owner, 0.0) + normal
+            k = self.params.substeps
+            self.force_avg = total[:self.ntr] / k
+            self.touched = {o for o, v in push.items() if v / k > self.params.in_force}
+        return n * self.dt
+
+    def pose(self) -> np.ndarray:
+        return self.origin + self.data.qpos[:self.ntr]
+
+    def velocity(self) -> np.ndarray:
+        return self.data.qvel[:self.ntr].copy()
+
+    def contact_force(self) -> np.ndarray:
+        """The contact force on the body, averaged over the last sensor period."""
+        return self.force_avg.copy()
+
+    def in_contact(self) -> bool:
+        """Whether a contact pushed more than :data:`IN_FORCE_SIGMAS` sensor sigmas."""
+        return bool(self.touched)
+
+    def escaped(self) -> bool:
+        return False
+
+
+class MujocoEngine:
+    """MuJoCo's motion with the native engine's labeller (its tolerance widened
+    by MuJoCo's contact compliance and margin), keeping only the features of
+    obstacles MuJoCo has in force.
+
+    Examples
+    --------
+    >>> MujocoEngine.name
+    'mujoco'
+    """
+
+    name = "mujoco"
+
+    def __init__(self, world):
+        _need_mujoco()
+        _supported(world)
+        self.native = engine_for(world)
+
+    def labeller(self, world, manifolds, tol):
+        return _ForceFilteredLabeller(self.native.labeller(world, manifolds, tol))
+
+    def simulation(self, world, sample, labeller=None, dt=None, fixed_step=False):
+        sim = MujocoSimulation(world, sample, dt if dt is not None else
+                               1.0 / float(world.sensor["rate_hz"]))
+        if labeller is not None:
+            labeller.sim = sim
+        return sim
+
+    def label_within(self, labeller, sim, tol, steps=1):
+        p = sim.params
+        labeller.inner.tol = max(tol, 4.0 * p.margin)
+        if hasattr(labeller.inner, "gap_tol"):
+            labeller.inner.gap_tol = labeller.inner.tol
+        if hasattr(labeller.inner, "vertex_tol"):
+            labeller.inner.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
+
+
+class _ForceFilteredLabeller:
+    """The native labeller's contact keys at a MuJoCo pose, kept where MuJoCo has
+    that key's obstacle in force."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.sim = None
+
+    def touching(self, obstacles, pose):
+        keys = self.inner.touching(obstacles, pose)
+        if self.sim is None:
+            return keys
+        return {k for k in keys if int(k[1:].split(".")[0]) in self.sim.touched}
+
+    def manifold_of(self, keys, pose):
+        return self.inner.manifold_of(keys, pose)

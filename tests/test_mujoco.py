@@ -1,0 +1,132 @@
+"""The second physics engine: MuJoCo models of the round-body worlds, checked
+against Coulomb's law and the damper worked out by hand, and evaluation
+through it."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import featuregraph as fg
+from featuregraph.compiler.cli import main
+from featuregraph.projection.damper import RolloutSample, nominal_sample
+
+mujoco = pytest.importorskip("mujoco")
+
+from featuregraph.projection.mujoco_engine import MujocoSimulation, model_xml  # noqa: E402
+
+__all__: list = []
+
+
+def _sim(world, start, force):
+    s = nominal_sample(world, next(iter(world.actions)))
+    return MujocoSimulation(world, RolloutSample(np.asarray(start, float),
+                                                 s.obstacle_offsets,
+                                                 np.asarray(force, float)),
+                            1.0 / float(world.sensor["rate_hz"]))
+
+
+def _settle(sim, periods):
+    for _ in range(periods):
+        sim.step()
+    return sim
+
+
+@pytest.mark.parametrize("name", ["point-hole", "planar-assembly", "gearshift-maze",
+                                  "guarded-corner", "wedge-ramp"])
+def test_models_build_and_start_free(name):
+    world = fg.load_world(name)
+    sample = nominal_sample(world, next(iter(world.actions)))
+    sim = MujocoSimulation(world, sample, 1e-3)
+    assert sim.model.ngeom == len(sim.owners) + 1
+    assert set(sim.owners) == set(range(len(world.obstacles)))
+    mujoco.mj_forward(sim.model, sim.data)
+    assert not any(min(c.dist for c in sim.data.contact[:sim.data.ncon]) < 0
+                   for _ in [0] if sim.data.ncon)
+
+
+def test_pressed_onto_a_face_balances_the_command():
+    """A point pressed straight down onto point-hole's block top: at rest the
+    contact force is minus the command and the point on the face (within the
+    position noise)."""
+    world = fg.load_world("point-hole")
+    sim = _settle(_sim(world, [-0.02, 0.001], [0.0, -1.0]), 300)
+    np.testing.assert_allclose(sim.contact_force(), [0.0, 1.0], atol=1e-3)
+    assert abs(sim.pose()[1]) < float(world.sensor["position_sigma"])
+    assert np.linalg.norm(sim.velocity()) < 1e-4 and sim.in_contact()
+
+
+@pytest.mark.parametrize("lateral", [0.1, 0.5])
+def test_coulomb_on_a_face(lateral):
+    """Sticking below mu N, sliding at (F_t - mu N) / b above it."""
+    world = fg.load_world("point-hole")
+    mu, b = float(world.friction), float(world.damping[0])
+    sim = _settle(_sim(world, [-0.02, 0.0], [lateral, -1.0]), 400)
+    v = sim.velocity()[0]
+    if lateral < mu:
+        assert abs(v) < 1e-3 * lateral / b * 10
+        assert abs(sim.contact_force()[0] + lateral) < 1e-3
+    else:
+        assert v == pytest.approx((lateral - mu) / b, rel=0.02)
+        assert sim.contact_force()[0] == pytest.approx(-mu, rel=0.02)
+
+
+def test_free_motion_is_the_damper():
+    world = fg.load_world("guarded-corner")
+    f = np.array([0.0, 0.0, 0.2])
+    start = np.asarray(world.start_pose, float)
+    sim = _settle(_sim(world, start, f), 50)
+    np.testing.assert_allclose(sim.velocity(), f / np.asarray(world.damping), rtol=1e-3)
+    np.testing.assert_allclose(sim.contact_force(), 0.0, atol=1e-9)
+
+
+def test_sphere_in_a_corner_of_boxes():
+    """The guarded corner's sphere driven into the corner rests touching three
+    boxes, its contact force the command's opposite."""
+    world = fg.load_world("guarded-corner")
+    act = world.actions["combined"] if "combined" in world.actions else \
+        next(iter(world.actions.values()))
+    sim = _sim(world, world.start_pose, act)
+    for _ in range(60):                       # until it rests (at most 30 s)
+        _settle(sim, 500)
+        if np.linalg.norm(sim.velocity()) < 1e-6:
+            break
+    np.testing.assert_allclose(sim.contact_force(), -np.asarray(act)[:3], atol=5e-3)
+    assert len(sim.touched) == 3
+
+
+def test_xml_is_plain_numbers():
+    world = fg.load_world("gearshift-maze")
+    xml, p, owners = model_xml(world, nominal_sample(world, "a8"), 1e-3,
+                               rings=[list(ob.rings) for ob in world.obstacles])
+    assert "np." not in xml and p.substeps >= 4 and len(owners) > 10
+
+
+def test_evaluate_on_mujoco(tmp_path):
+    graph = tmp_path / "g.json"
+    assert main(["compile", "point-hole", "--rollouts", "10", "-o", str(graph),
+                 "--quiet"]) == 0
+    out = tmp_path / "report.json"
+    assert main(["evaluate", str(graph), "--trials", "1", "--engine", "mujoco", "--seed", "1",
+                 "-o", str(out), "--quiet"]) == 0
+    report = json.loads(out.read_text())
+    assert report["engine"] == "mujoco" and report["trials"] == 5
+    assert report["accuracy"] >= 0.9
+
+
+def test_polygon_bodies_are_refused_clearly(tmp_path, capsys):
+    graph = tmp_path / "g.json"
+    assert main(["compile", "triangle-block", "--rollouts", "0", "-o", str(graph),
+                 "--quiet"]) == 0
+    assert main(["evaluate", str(graph), "--trials", "1", "--engine", "mujoco",
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "round bodies" in err and "rotating-polygon" in err and "Traceback" not in err
+
+
+def test_native_report_says_native():
+    g = fg.compile_graph("point-hole", rollouts=0)
+    assert fg.evaluate(g, 1, actions=["down"], duration=0.2)["engine"] == "native"
+    assert math.isfinite(fg.evaluate(g, 1, actions=["down"], duration=0.2,
+                                     engine="mujoco")["accuracy"])
