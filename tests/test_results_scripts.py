@@ -125,3 +125,11 @@ def test_bag_vs_csv_script(tmp_path):
     for w in d["worlds"].values():
         assert w["bag_accuracy"] >= w["csv_accuracy"] - 0.05
         assert w["bias_max_error"] < 0.01
+
+
+@pytest.mark.slow
+def test_engines_script(tmp_path):
+    pytest.importorskip("mujoco")
+    d = run("engines", tmp_path)
+    for row in d["worlds"].values():
+        assert row["mujoco"]["accuracy"] > 0.8 and row["native"]["accuracy"] > 0.8
