@@ -7,32 +7,36 @@ exactly as it drives the native engines, so the sensor (its spring-damper
 response, vibration and noise) and the labelling are shared, while the motion
 and the contact forces are MuJoCo's own.
 
-The model (round bodies: a planar point or disk, a spatial point or sphere):
+The model:
 
-- the body is a sphere on one slide joint per translational axis, with the
+- the body is on one slide joint per translational axis, with the
   controller's damping on the joints (``v = B^-1 (F + f_c)``, eq. 4.14, with a
   small mass: a time constant of :data:`LAG_PERIODS` sensor periods) and a
-  motor per joint applying the commanded force; no gravity; a point is a
-  sphere of :data:`~featuregraph.geometry.tolerances.RELATIVE_POINT_RADIUS`
-  times the world's scale among planar obstacles shrunk by that radius, as in
-  the native planar engine (a spatial point: a sphere of a quarter of the
-  position sigma, unshrunk);
+  motor per joint applying the commanded force; no gravity; a disk or sphere
+  is a sphere, a planar point a sphere of its simulation radius (the kind's
+  outline) among obstacles shrunk by that radius, as in the native planar
+  engine (a spatial point: a sphere of a quarter of the position sigma,
+  unshrunk);
 - obstacles are convex pieces, because MuJoCo collides convex hulls: a planar
   polygon (holes included) is cut into triangles (shapely's constrained
   Delaunay triangulation), each extruded into a prism; a polyhedron is one
   convex mesh when it is convex, else one thin slab per face;
 - Coulomb friction (elliptic cones, :data:`IMPRATIO`) with the world's coefficient; contacts
   are stiff (the push of the largest command sinks the body a quarter of the
-  position sigma) and critically damped, with a margin of a quarter of the
+  position sigma) and overdamped (:data:`CONTACT_DAMPING_RATIO`), with a margin of a quarter of the
   position sigma so that a resting contact stays active;
 - the contact force on the body is averaged over the substeps of each sensor
   sample (a sensor integrates MuJoCo's contact chatter over its period); the
-  body is in contact when a contact's normal force exceeds
-  :data:`IN_FORCE_SIGMAS` sensor sigmas, and the true contact set is the
+  body is in contact when a contact's normal push, averaged over the sample,
+  exceeds :data:`IN_FORCE_SIGMAS` sensor sigmas, and the true contact set is the
   world's features near the MuJoCo pose on the obstacles MuJoCo reports in
   force.
 
-Rotating polygons are not modelled yet (:class:`~featuregraph.geometry.errors.InputError`).
+A polygon body (translating or turning) is its triangles, each a prism, in one
+MuJoCo body; a turning one adds a hinge about z after the two slides (so a
+body point v sits at R(theta) v + (x, y), the world's pose convention), with
+the angular damping and a motor for the commanded torque; the generalized
+contact force adds each contact's moment about the reference point.
 """
 
 from __future__ import annotations
@@ -42,21 +46,29 @@ import math
 import numpy as np
 
 from featuregraph.geometry.errors import InputError, Problem
-from featuregraph.geometry.tolerances import RELATIVE_POINT_RADIUS
 
 from .engines import engine_for
 
 __all__ = ["MujocoEngine", "MujocoSimulation", "model_xml", "LAG_PERIODS",
-           "IN_FORCE_SIGMAS", "available"]
+           "IN_FORCE_SIGMAS", "IMPRATIO", "CONTACT_DAMPING_RATIO", "available"]
 
 #: The damper's lag (mass / damping) in sensor periods.
 LAG_PERIODS = 2.0
-#: A contact is in force above this many sensor force sigmas of normal push.
-IN_FORCE_SIGMAS = 3.0
+#: A contact is in force above this many sensor force sigmas of normal push,
+#: averaged over a sensor period.  0: any push, as the native engines label
+#: (a wall slid along under a light push is still touched, and the observer sees
+#: it in the position; "in force only above a few sigma" is a labelling choice
+#: to make in both engines alike, issue 16 part 2).
+IN_FORCE_SIGMAS = 0.0
 #: MuJoCo's frictional-to-normal impedance ratio: with elliptic cones, a high
 #: ratio makes static friction hold (measured on a flat contact under 0.25 of
 #: its friction limit: creep 1.3 mm/s at MuJoCo's default 1, 0.018 mm/s at 100).
 IMPRATIO = 100.0
+#: The contacts' damping ratio (on the body's mass).  Overdamped: at 1 a
+#: turning polygon resting on two corners rocks and walks down a slope
+#: (measured: triangle-block's triangle 2 mm off the native engine's rest after
+#: 3 s, still moving; at 3 it rests within 0.01 mm of it).
+CONTACT_DAMPING_RATIO = 3.0
 #: Substeps are at most this fraction of the contact's natural period.
 STEP_FRACTION = 0.2
 
@@ -83,10 +95,10 @@ def _need_mujoco():
 
 
 def _supported(world):
-    if world.kind.rotates or world.kind.body_ring:
-        raise InputError([Problem(world.source, "moving", f"--engine mujoco models round "
-                                  f"bodies (points, disks, spheres) so far; this world's "
-                                  f"body is a {world.kind.name}")])
+    """Every kind of the registry is modelled; a kind added later must say how."""
+    if world.kind.engine not in ("planar", "spatial"):
+        raise InputError([Problem(world.source, "moving", f"--engine mujoco has no model of "
+                                  f"a {world.kind.name} body yet")])
 
 
 def _fmt(values):
@@ -138,17 +150,31 @@ def _spatial_pieces(world, offsets, thickness):
     return pieces
 
 
+def _body_triangles(world):
+    """A polygon body cut into triangles (its frame; None for a round body)."""
+    outline = world.kind.outline(world) if world.kind.engine == "planar" else None
+    if outline is None or outline.vertices is None:
+        return None
+    import shapely
+    poly = shapely.Polygon(np.asarray(outline.vertices, float))
+    return [np.asarray(t.exterior.coords)[:3]
+            for t in shapely.get_parts(shapely.constrained_delaunay_triangles(poly))]
+
+
 class _Params:
     """The numbers of one model: mass, contact stiffness and damping, substep."""
 
     def __init__(self, world, period):
-        b = np.asarray(world.damping, float)[:world.kind.translation_dims]
-        self.mass = float(b.max()) * LAG_PERIODS * period
+        ntr = world.kind.translation_dims
+        b = np.asarray(world.damping, float)
+        self.mass = float(b[:ntr].max()) * LAG_PERIODS * period
+        self.inertia = float(b[ntr]) * LAG_PERIODS * period if world.kind.dof > ntr else \
+            self.mass * 1e-6
         psig = float(np.min(np.atleast_1d(world.sensor["position_sigma"])))
         fmax = max(float(np.linalg.norm(world.kind.translation(f))) for f in
                    world.actions.values()) or 1.0
         self.stiffness = 4.0 * 1.25 * fmax / psig
-        self.damping = 2.0 * math.sqrt(self.stiffness * self.mass)
+        self.damping = 2.0 * CONTACT_DAMPING_RATIO * math.sqrt(self.stiffness * self.mass)
         natural = 2 * math.pi * math.sqrt(self.mass / self.stiffness)
         self.substeps = max(4, int(math.ceil(period / (STEP_FRACTION * natural))))
         self.h = period / self.substeps
@@ -175,7 +201,7 @@ def model_xml(world, sample, period, rings=None) -> tuple:
     ntr = world.kind.translation_dims
     outline_r = float(world.moving.radius)
     if world.kind.obstacle_form == "polygon":
-        rho = RELATIVE_POINT_RADIUS * world.scale if outline_r == 0 else 0.0
+        rho = world.kind.outline(world).sim_radius       # a point's radius (else 0)
         pieces = _planar_pieces(rings, rho, world.scale)
     else:
         rho = p.margin if outline_r == 0 else 0.0
@@ -183,6 +209,7 @@ def model_xml(world, sample, period, rings=None) -> tuple:
     radius = outline_r or rho
     start = np.zeros(3)
     start[:ntr] = np.asarray(sample.start, float)[:ntr]
+    body_tris = _body_triangles(world)
     friction = float(world.friction)
     solref = f"{-p.stiffness!r} {-p.damping!r}"
     assets, geoms, owners = [], [], []
@@ -195,13 +222,24 @@ def model_xml(world, sample, period, rings=None) -> tuple:
     b = np.asarray(world.damping, float)
     joints = "".join(f'<joint name="q{j}" type="slide" axis="{axes[j]}" damping="{float(b[j])!r}"/>'
                      for j in range(ntr))
-    motors = "".join(f'<motor joint="q{j}" gear="1"/>' for j in range(ntr))
-    xml = (f'<mujoco><option timestep="{p.h!r}" gravity="0 0 0" integrator="implicitfast" impratio="{IMPRATIO!r}" '
+    if world.kind.dof > ntr:                  # the turn about z, after the translation
+        joints += f'<joint name="q{ntr}" type="hinge" axis="0 0 1" damping="{float(b[ntr])!r}"/>'
+    motors = "".join(f'<motor joint="q{j}" gear="1"/>' for j in range(world.kind.dof))
+    contact = f'friction="{friction!r} 0 0" solref="{solref}" margin="{p.margin!r}"'
+    if body_tris is None:
+        tip = f'<geom name="tip0" type="sphere" size="{radius!r}" {contact}/>'
+    else:
+        for k, tri in enumerate(body_tris):
+            assets.append(f'<mesh name="b{k}" vertex="{_fmt(_prism(tri, 0.5 * world.scale))}"/>')
+        tip = "".join(f'<geom name="tip{k}" type="mesh" mesh="b{k}" {contact}/>'
+                      for k in range(len(body_tris)))
+    inertial = (f'<inertial pos="0 0 0" mass="{p.mass!r}" '
+                f'diaginertia="{p.inertia!r} {p.inertia!r} {p.inertia!r}"/>')
+    xml = (f'<mujoco><compiler inertiafromgeom="false"/><option timestep="{p.h!r}" '
+           f'gravity="0 0 0" integrator="implicitfast" impratio="{IMPRATIO!r}" '
            f'cone="elliptic"/><asset>{"".join(assets)}</asset><worldbody>'
-           f'{"".join(geoms)}<body name="body" pos="{_fmt(start)}">{joints}'
-           f'<geom name="tip" type="sphere" size="{radius!r}" mass="{p.mass!r}" '
-           f'friction="{friction!r} 0 0" solref="{solref}" margin="{p.margin!r}"/></body>'
-           f'</worldbody><actuator>{motors}</actuator></mujoco>')
+           f'{"".join(geoms)}<body name="body" pos="{_fmt(start)}">{inertial}{joints}{tip}'
+           f'</body></worldbody><actuator>{motors}</actuator></mujoco>')
     return xml, p, owners
 
 
@@ -234,38 +272,49 @@ class MujocoSimulation:
         self.data = mujoco.MjData(self.model)
         self._mj = mujoco
         self.ntr = world.kind.translation_dims
-        self.origin = np.asarray(sample.start, float)[:self.ntr].copy()
-        self.tip = self.model.geom("tip").id
+        self.dof = world.kind.dof
+        start = np.asarray(sample.start, float)
+        self.origin = np.zeros(self.dof)
+        self.origin[:self.ntr] = start[:self.ntr]
+        self.data.qpos[self.ntr:self.dof] = start[self.ntr:self.dof]   # the start angle
+        self.tips = {self.model.geom(k).id for k in range(self.model.ngeom)
+                     if (self.model.geom(k).name or "").startswith("tip")}
         self._f6 = np.zeros(6)
         self.set_force(sample.force)
-        self.force_avg = np.zeros(self.ntr)
+        self.force_avg = np.zeros(self.dof)
         self.touched = set()
 
     def set_force(self, force):
-        """Command another force from now on (a new action)."""
-        self.force = np.asarray(force, float)[:self.ntr].copy()
-        self.v_d = self.force / np.asarray(self.world.damping, float)[:self.ntr]
+        """Command another generalized force from now on (a new action)."""
+        self.force = np.asarray(force, float)[:self.dof].copy()
+        self.v_d = self.force / np.asarray(self.world.damping, float)[:self.dof]
         self.data.ctrl[:] = self.force
 
     def _contact_forces(self):
-        """The world-frame force on the body of each contact, and its obstacle."""
+        """Per contact on the body: its obstacle, the generalized force on the
+        body (a turning body adds the moment about its reference point) and the
+        normal push."""
         out = []
         d = self.data
+        ref = self.pose()[:2]
         for i in range(d.ncon):
             c = d.contact[i]
-            if self.tip not in (c.geom1, c.geom2):
+            mine = c.geom2 in self.tips
+            if not mine and c.geom1 not in self.tips:
                 continue
             self._mj.mj_contactForce(self.model, d, i, self._f6)
-            f = c.frame.reshape(3, 3).T @ self._f6[:3]
-            sign = 1.0 if c.geom2 == self.tip else -1.0
-            other = c.geom1 if c.geom2 == self.tip else c.geom2
-            out.append((self.owners[other], sign * f, self._f6[0]))
+            f = (c.frame.reshape(3, 3).T @ self._f6[:3]) * (1.0 if mine else -1.0)
+            g = np.zeros(self.dof)
+            g[:self.ntr] = f[:self.ntr]
+            if self.dof > self.ntr:
+                g[self.ntr] = (c.pos[0] - ref[0]) * f[1] - (c.pos[1] - ref[1]) * f[0]
+            out.append((self.owners[c.geom1 if mine else c.geom2], g, self._f6[0]))
         return out
 
     def step(self, n=1):
         """Advance ``n`` sensor periods; returns the time taken."""
         for _ in range(n):
-            total = np.zeros(3)
+            total = np.zeros(self.dof)
             push = {}
             for _ in range(self.params.substeps):
                 self._mj.mj_step(self.model, self.data)
@@ -273,15 +322,17 @@ class MujocoSimulation:
                     total += f
                     push[owner] = push.get(owner, 0.0) + normal
             k = self.params.substeps
-            self.force_avg = total[:self.ntr] / k
-            self.touched = {o for o, v in push.items() if v / k > self.params.in_force}
+            self.force_avg = total / k
+            self.touched = {o for o, v in push.items() if v / k > max(self.params.in_force, 0.0)}
         return n * self.dt
 
     def pose(self) -> np.ndarray:
-        return self.origin + self.data.qpos[:self.ntr]
+        pose = self.origin + self.data.qpos[:self.dof]
+        pose[self.ntr:] = self.data.qpos[self.ntr:self.dof]
+        return pose
 
     def velocity(self) -> np.ndarray:
-        return self.data.qvel[:self.ntr].copy()
+        return self.data.qvel[:self.dof].copy()
 
     def contact_force(self) -> np.ndarray:
         """The contact force on the body, averaged over the last sensor period."""

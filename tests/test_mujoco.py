@@ -1,4 +1,4 @@
-"""The second physics engine: MuJoCo models of the round-body worlds, checked
+"""The second physics engine: MuJoCo models of the bundled worlds, checked
 against Coulomb's law and the damper worked out by hand, and evaluation
 through it."""
 
@@ -115,14 +115,21 @@ def test_evaluate_on_mujoco(tmp_path):
     assert report["accuracy"] >= 0.9
 
 
-def test_polygon_bodies_are_refused_clearly(tmp_path, capsys):
-    graph = tmp_path / "g.json"
-    assert main(["compile", "triangle-block", "--rollouts", "0", "-o", str(graph),
-                 "--quiet"]) == 0
-    assert main(["evaluate", str(graph), "--trials", "1", "--engine", "mujoco",
-                 "--quiet"]) == 2
-    err = capsys.readouterr().err
-    assert "round bodies" in err and "rotating-polygon" in err and "Traceback" not in err
+def test_turning_polygon_agrees_with_the_native_engine():
+    """The triangle pushed down onto the block: both engines bring it to rest
+    flat on a face under the command, the contact force balancing it."""
+    world = fg.load_world("triangle-block")
+    action = "down" if "down" in world.actions else next(iter(world.actions))
+    sample = nominal_sample(world, action)
+    sim = MujocoSimulation(world, sample, 1e-3)
+    _settle(sim, 3000)
+    from featuregraph.projection.damper import DamperSimulation, run_simulation
+    native = run_simulation(DamperSimulation(world, sample), 3.0)
+    end = np.asarray(native["poses"][-1], float)
+    np.testing.assert_allclose(sim.pose()[:2], end[:2], atol=5e-4)
+    assert abs(sim.pose()[2] - end[2]) < 0.02
+    np.testing.assert_allclose(sim.contact_force(), -np.asarray(world.actions[action]),
+                               atol=5e-3)
 
 
 def test_native_report_says_native():
