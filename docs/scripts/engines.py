@@ -1,7 +1,6 @@
 """The observer on trials from two physics engines: the native ones and MuJoCo.
 
-Each round-body world (the planar point and disk worlds, the spatial sphere
-worlds) is compiled once (seed 1, the default 100 rollouts) and evaluated with
+Each bundled world is compiled once (seed 1, the default 100 rollouts) and evaluated with
 the same seeds on both engines (``featuregraph evaluate --engine native`` and
 ``--engine mujoco``): trials of every action, the fraction of samples labelled
 with the true node, per action, and the share of trials that end on the right
@@ -18,7 +17,8 @@ from _common import parse_args, write_result
 
 import featuregraph as fg
 
-WORLDS = ("point-hole", "planar-assembly", "gearshift-maze", "guarded-corner", "wedge-ramp")
+WORLDS = ("point-hole", "planar-assembly", "gearshift-maze", "triangle-block", "peg-in-hole",
+          "guarded-corner", "wedge-ramp")
 
 
 def main(argv=None):
