@@ -245,8 +245,9 @@ def _bag_input(args, graph, warn):
         raise InputError([Problem("--columns", "(argument)", "maps a CSV file's columns; a "
                                   "bag's values come from its message fields")])
     bias = _bias_arg(args.bias, 6, "fx,fy,fz,tx,ty,tz in the sensor frame, N and N m")
-    streams = read_bag(args.trace, args.wrench_topic, args.pose_topic, args.action_topic,
-                       display_name=args.trace)
+    with progress_bar(not args.quiet, "read bag", "msg") as prog:
+        streams = read_bag(args.trace, args.wrench_topic, args.pose_topic, args.action_topic,
+                           display_name=args.trace, progress=prog)
     aligned = align_streams(streams, graph.document["world"], bias=bias, action=args.action,
                             file=args.trace, topics=(args.wrench_topic, args.pose_topic))
     if aligned.bias is not None:

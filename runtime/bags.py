@@ -182,10 +182,13 @@ def _open_reader(path, file):
     return reader
 
 
-def _read_topic(reader, topic, row_of, file, notes):
-    """(stamps, rows) of one topic; ``row_of(msg)`` gives a list of (stamp source, row)."""
+def _read_topic(reader, topic, row_of, file, notes, progress=None):
+    """(stamps, rows, receive times) of one topic; ``row_of(msg)`` gives a list
+    of (stamp source, row); ``progress()`` after every 4096 messages."""
     stamps, rows, received_ns, unstamped = [], [], [], 0
-    for conn, received, raw in reader.messages(connections=topic.connections):
+    for n, (conn, received, raw) in enumerate(reader.messages(connections=topic.connections)):
+        if progress is not None and n % 4096 == 4095:
+            progress(4096)
         try:
             msg = reader.deserialize(raw, conn.msgtype)
         except Exception as exc:  # rosbags raises its own errors for broken data
@@ -213,7 +216,7 @@ def _check_size(topics, file):
 
 
 def read_bag(path, wrench_topic, pose_topic, action_topic=None, *,
-             display_name=None) -> BagStreams:
+             display_name=None, progress=None) -> BagStreams:
     """Read the wrench, pose and action streams of a bag.
 
     Parameters
@@ -225,6 +228,8 @@ def read_bag(path, wrench_topic, pose_topic, action_topic=None, *,
     action_topic : str, optional
     display_name : str, optional
         The bag's name in messages.
+    progress : callable, optional
+        ``progress(messages read, messages to read)`` as the topics are read.
 
     Returns
     -------
@@ -252,13 +257,13 @@ def read_bag(path, wrench_topic, pose_topic, action_topic=None, *,
         raise FormatError([Problem(file, "(file)", "no such file or folder")])
     reader = _open_reader(path, file)
     try:
-        return _read_streams(reader, wrench_topic, pose_topic, action_topic, file)
+        return _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress)
     finally:
         with contextlib.suppress(Exception):
             reader.close()
 
 
-def _read_streams(reader, wrench_topic, pose_topic, action_topic, file):
+def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress=None):
     if reader.message_count == 0:
         raise FormatError([Problem(file, "(file)", "the bag has no messages")])
     wt = _Topic(reader, wrench_topic, WRENCH_TYPES, "--wrench-topic", file)
@@ -267,11 +272,19 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file):
         _Topic(reader, action_topic, ACTION_TYPES, "--action-topic", file)
     _check_size([wt, pt], file)
     notes = []
+    total, done = wt.count + pt.count, [0]
+
+    def tick(n):
+        done[0] = min(done[0] + n, total)
+        progress(done[0], total)
+    step = None if progress is None else tick
     w_ns, w_rows, w_received = _read_topic(reader, wt, lambda m: [(m, _wrench_row(m))], file,
-                                           notes)
+                                           notes, step)
     p_ns, p_rows, _ = _read_topic(reader, pt, lambda m: [
         (src, (tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w)) for src, tr, q in _pose_rows(m, pt.child)],
-        file, notes)
+        file, notes, step)
+    if progress is not None:
+        progress(total, total)
     _need(len(w_ns), 1, wt, file)
     _need(len(p_ns), 2, pt, file)
     w_ns, w = np.asarray(w_ns, np.int64), np.asarray(w_rows, float)
