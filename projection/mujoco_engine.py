@@ -69,6 +69,10 @@ IMPRATIO = 100.0
 #: (measured: triangle-block's triangle 2 mm off the native engine's rest after
 #: 3 s, still moving; at 3 it rests within 0.01 mm of it).
 CONTACT_DAMPING_RATIO = 3.0
+#: A contact's constant impedance (MuJoCo's ``solimp``).
+IMPEDANCE = 0.95
+#: The largest command sinks a contact this many position sigmas.
+SINK_SIGMAS = 0.25
 #: Substeps are at most this fraction of the contact's natural period.
 STEP_FRACTION = 0.2
 
@@ -162,7 +166,15 @@ def _body_triangles(world):
 
 
 class _Params:
-    """The numbers of one model: mass, contact stiffness and damping, substep."""
+    """The numbers of one model: mass, contact stiffness and damping, substep.
+
+    MuJoCo's direct ``solref`` ``(-k, -b)`` is a reference acceleration per
+    metre and per m/s; with a constant impedance ``d`` (``solimp``) the force
+    a contact pushes with is ``m_eff d / (1 - d)`` times it.  So the stiffness
+    ``K`` wanted in N/m (the push of the largest command sinks the body
+    :data:`SINK_SIGMAS` position sigmas) is ``k = K (1 - d) / (m d)``, and the
+    contact's natural frequency ``sqrt(K / m)`` sets the substep.
+    """
 
     def __init__(self, world, period):
         ntr = world.kind.translation_dims
@@ -173,10 +185,13 @@ class _Params:
         psig = float(np.min(np.atleast_1d(world.sensor["position_sigma"])))
         fmax = max(float(np.linalg.norm(world.kind.translation(f))) for f in
                    world.actions.values()) or 1.0
-        self.stiffness = 4.0 * 1.25 * fmax / psig
-        self.damping = 2.0 * CONTACT_DAMPING_RATIO * math.sqrt(self.stiffness * self.mass)
-        natural = 2 * math.pi * math.sqrt(self.mass / self.stiffness)
-        self.substeps = max(4, int(math.ceil(period / (STEP_FRACTION * natural))))
+        gain = IMPEDANCE / (1.0 - IMPEDANCE)
+        self.stiffness = 1.25 * fmax / (SINK_SIGMAS * psig)                  # N/m
+        omega = math.sqrt(self.stiffness / self.mass)
+        self.solref = (f"{-self.stiffness / (self.mass * gain)!r} "
+                       f"{-2.0 * CONTACT_DAMPING_RATIO * omega / gain!r}")
+        self.solimp = f"{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"
+        self.substeps = max(4, int(math.ceil(period * omega / (2 * math.pi * STEP_FRACTION))))
         self.h = period / self.substeps
         self.margin = 0.25 * psig
         self.in_force = IN_FORCE_SIGMAS * float(np.max(np.atleast_1d(
@@ -211,7 +226,7 @@ def model_xml(world, sample, period, rings=None) -> tuple:
     start[:ntr] = np.asarray(sample.start, float)[:ntr]
     body_tris = _body_triangles(world)
     friction = float(world.friction)
-    solref = f"{-p.stiffness!r} {-p.damping!r}"
+    solref = f'{p.solref}" solimp="{p.solimp}'     # both attributes, quoted by the caller
     assets, geoms, owners = [], [], []
     for k, (i, verts) in enumerate(pieces):
         assets.append(f'<mesh name="m{k}" vertex="{_fmt(verts)}"/>')

@@ -59,17 +59,26 @@ def test_pressed_onto_a_face_balances_the_command():
 
 @pytest.mark.parametrize("lateral", [0.1, 0.5])
 def test_coulomb_on_a_face(lateral):
-    """Sticking below mu N, sliding at (F_t - mu N) / b above it."""
+    """Sticking below mu N; sliding above it with the friction mu times the push
+    in every sample (MuJoCo's push chatters while sliding: the means over 0.2 s
+    balance the command) and the speed (F_t - mu N) / b."""
     world = fg.load_world("point-hole")
     mu, b = float(world.friction), float(world.damping[0])
-    sim = _settle(_sim(world, [-0.02, 0.0], [lateral, -1.0]), 400)
-    v = sim.velocity()[0]
+    sim = _settle(_sim(world, [-0.045, 0.0], [lateral, -1.0]), 400)   # slides 2 cm, hole-free
     if lateral < mu:
-        assert abs(v) < 1e-3 * lateral / b * 10
+        assert abs(sim.velocity()[0]) < 1e-3 * lateral / b * 10
         assert abs(sim.contact_force()[0] + lateral) < 1e-3
-    else:
-        assert v == pytest.approx((lateral - mu) / b, rel=0.02)
-        assert sim.contact_force()[0] == pytest.approx(-mu, rel=0.02)
+        return
+    forces, x0 = [], sim.pose()[0]
+    for _ in range(200):
+        sim.step()
+        forces.append(sim.contact_force())
+    forces = np.array(forces)
+    pushed = forces[:, 1] > 0.05                 # a sample may fall between two contacts
+    assert pushed.mean() > 0.8
+    np.testing.assert_allclose(-forces[pushed, 0] / forces[pushed, 1], mu, rtol=0.02)
+    assert forces[:, 1].mean() == pytest.approx(1.0, rel=0.02)
+    assert (sim.pose()[0] - x0) / 0.2 == pytest.approx((lateral - mu) / b, rel=0.03)
 
 
 def test_free_motion_is_the_damper():
@@ -137,3 +146,54 @@ def test_native_report_says_native():
     assert fg.evaluate(g, 1, actions=["down"], duration=0.2)["engine"] == "native"
     assert math.isfinite(fg.evaluate(g, 1, actions=["down"], duration=0.2,
                                      engine="mujoco")["accuracy"])
+
+
+# ------------------------------------------------------------------ worlds nobody made
+def _drop_and_check(world, sim, distance_to_obstacles, radius, periods=600):
+    for _ in range(periods):
+        sim.step()
+        p = sim.pose()
+        assert np.isfinite(p).all()
+    # nothing penetrates by more than the contacts' compliance (a quarter sigma)
+    # plus a few position sigmas of numerical slack
+    psig = float(np.min(np.atleast_1d(world.sensor["position_sigma"])))
+    assert distance_to_obstacles(sim.pose()) >= radius - 5 * psig
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_box_unions(seed):
+    """A sphere dropped onto seeded unions of boxes (overlapping, touching,
+    rotated, nested): it lands, and the exact point-box signed distances say it
+    does not sink into any box."""
+    from featuregraph.geometry.world import world_from_dict
+    from union_checks import box_frames, box_sd, random_box_union, spatial_doc
+    obstacles = random_box_union(seed)
+    doc = spatial_doc(obstacles, 0.004)
+    world = world_from_dict(doc)
+    sim = _sim(world, doc["start"]["pose"], [0.05, 0.02, -1.0])
+    frames = box_frames(obstacles)
+    _drop_and_check(world, sim, lambda p: float(box_sd(frames, p[None])[0].min()), 0.004)
+    assert sim.in_contact()
+
+
+@pytest.mark.parametrize("seed,radius", [(s, r) for s in range(4) for r in (0.0, 0.05)])
+def test_random_polygon_unions(seed, radius):
+    """A point or a disk dropped onto seeded unions of polygons (overlapping,
+    touching along an edge, nested): shapely's distance to the union says it
+    does not sink in."""
+    import shapely
+
+    from featuregraph.geometry.world import world_from_dict
+    from geometry_checks import world_doc
+    from union_checks import random_polygon_union
+    obstacles = random_polygon_union(seed)
+    union = shapely.union_all([shapely.Polygon(o["vertices"]) for o in obstacles])
+    top = union.bounds[3]
+    moving = {"shape": "disk", "radius": radius} if radius else {"shape": "point"}
+    start = [float(union.centroid.x), top + 0.3]
+    doc = world_doc(moving, obstacles, start)
+    doc["actions"] = [{"name": "down", "force": [0.1, -1.0]}]
+    world = world_from_dict(doc)
+    sim = _sim(world, start, [0.1, -1.0])
+    _drop_and_check(world, sim, lambda p: float(union.distance(shapely.Point(*p))), radius,
+                    periods=1500)
