@@ -21,10 +21,13 @@ The model:
   polygon (holes included) is cut into triangles (shapely's constrained
   Delaunay triangulation), each extruded into a prism; a polyhedron is one
   convex mesh when it is convex, else one thin slab per face;
-- Coulomb friction (elliptic cones, :data:`IMPRATIO`) with the world's coefficient; contacts
-  are stiff (the push of the largest command sinks the body a quarter of the
-  position sigma) and overdamped (:data:`CONTACT_DAMPING_RATIO`), with a margin of a quarter of the
-  position sigma so that a resting contact stays active;
+- Coulomb friction (elliptic cones, :data:`IMPRATIO`) with the world's
+  coefficient; contacts are stiff (the push of the largest command sinks the
+  body :data:`SINK_SIGMAS` position sigmas; MuJoCo's units: :class:`_Params`)
+  and overdamped (:data:`CONTACT_DAMPING_RATIO`), with a margin of a quarter of
+  the position sigma on each geom so that a resting contact stays active (the
+  body rests half a sigma off the surface); while sliding, MuJoCo's push
+  chatters at about 100 Hz by some 20 % (a sensor sees it as vibration);
 - the contact force on the body is averaged over the substeps of each sensor
   sample (a sensor integrates MuJoCo's contact chatter over its period); the
   body is in contact when a contact's normal push, averaged over the sample,
