@@ -156,7 +156,7 @@ def _simulate_output(args, world):
                                   + (f"{suffix} file" if suffix else "bag folder (no suffix)")
                                   + (f"; {args.output} exists" if args.output and
                                      Path(args.output).exists() else ""))])
-    check_output_path(args.output if suffix else str(Path(args.output)) + ".tmp")
+    check_output_path(args.output)
     mount = None
     if args.mount is not None:
         vals = _numbers(args.mount, 6, "--mount", "x,y,z in the world's length unit, "

@@ -132,14 +132,14 @@ def _planar_pieces(rings_per_obstacle, shrink, height):
     return pieces
 
 
-def _spatial_pieces(world, offsets, thickness):
+def _spatial_pieces(world, offsets, thickness, feats=None):
     """Convex vertex sets of the polyhedra (moved by their offsets): a convex
     obstacle whole, else one slab per face (its triangle and a copy
     ``thickness`` inside)."""
     import trimesh
 
     from featuregraph.geometry.spatial import spatial_features
-    feats = spatial_features(world)
+    feats = spatial_features(world) if feats is None else feats
     pieces = []
     for i in range(len(world.obstacles)):
         sel = np.nonzero(feats.tri_obstacle == i)[0]
@@ -201,7 +201,7 @@ class _Params:
             world.sensor["force_sigma"])[:world.kind.translation_dims]))
 
 
-def model_xml(world, sample, period, rings=None) -> tuple:
+def model_xml(world, sample, period, rings=None, features=None) -> tuple:
     """The MuJoCo XML of one sampled world, its parameters and the obstacle of
     each geom (``(xml, params, geom_obstacles)``).
 
@@ -223,7 +223,7 @@ def model_xml(world, sample, period, rings=None) -> tuple:
         pieces = _planar_pieces(rings, rho, world.scale)
     else:
         rho = p.margin if outline_r == 0 else 0.0
-        pieces = _spatial_pieces(world, sample.obstacle_offsets, 0.05 * world.scale)
+        pieces = _spatial_pieces(world, sample.obstacle_offsets, 0.05 * world.scale, features)
     radius = outline_r or rho
     start = np.zeros(3)
     start[:ntr] = np.asarray(sample.start, float)[:ntr]
@@ -285,7 +285,8 @@ class MujocoSimulation:
         self.label_obstacles = native.label_obstacles
         self.rho = float(getattr(native, "rho", 0.0))
         rings = native.label_obstacles if world.kind.obstacle_form == "polygon" else None
-        xml, self.params, self.owners = model_xml(world, sample, self.dt, rings)
+        xml, self.params, self.owners = model_xml(world, sample, self.dt, rings,
+                                                  getattr(native, "feats", None))
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self._mj = mujoco

@@ -418,7 +418,8 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
     if resampled:
         notes.append(f"{resampled} of {len(segments)} run{'s' if len(segments) > 1 else ''} "
                      f"resampled onto a uniform {rate:g} Hz grid (linear interpolation)")
-    return Aligned(segments, notes, found if bias != "none" else None)
+    given = not (isinstance(bias, str) and bias == "none")
+    return Aligned(segments, notes, found if given else None)
 
 
 def _bias(bias, w_s, wrench, p_s, position, world_doc, units, file):

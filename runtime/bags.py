@@ -290,7 +290,10 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress
     w_ns, w = np.asarray(w_ns, np.int64), np.asarray(w_rows, float)
     p_ns, p = np.asarray(p_ns, np.int64), np.asarray(p_rows, float)
     if len(np.unique(p_ns)) < 2:
-        _need(1, 2, pt, file)
+        raise FormatError([Problem(file, "--pose-topic", f"topic {pt.name!r}: its "
+                                   f"{_count(len(p_ns))} share one stamp: at least 2 "
+                                   "distinct stamps needed (a pose is interpolated between "
+                                   "two)")])
     _finite(w, wt, file)
     _finite(p, pt, file)
     quat = p[:, 3:]

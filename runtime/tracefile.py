@@ -302,11 +302,11 @@ class TraceFile:
                       for h in header]
         pos, frc = (self.pos, self.frc) if self.pos is not None else _header_columns(header)
         need = ["t", *pos, *frc]
-        problems = [Problem(self.file, "line 1", f"missing column {self._shown(c)!r} (this "
+        problems = [Problem(self.file, "line 1", f"missing column {self._shown(c)} (this "
                             f"graph's world needs {', '.join(need)})")
                     for c in need if c not in header]
         dup = sorted({h for h in header if header.count(h) > 1})
-        problems += [Problem(self.file, "line 1", f"duplicate column {self._shown(h)!r}")
+        problems += [Problem(self.file, "line 1", f"duplicate column {self._shown(h)}")
                      for h in dup]
         if problems:
             raise FormatError(problems)
@@ -317,10 +317,11 @@ class TraceFile:
         self.position_columns, self.force_columns = tuple(pos), tuple(frc)
 
     def _shown(self, name):
-        """A contract column's name in the file (and the map that gave it)."""
-        if self.columns and self.columns.column(name) != name:
-            return f"{self.columns.column(name)}' (--columns {name}='{self.columns.column(name)}"
-        return name.lstrip("\x00")
+        """A contract column's name in the file, quoted (and the map that gave it)."""
+        col = self.columns.column(name) if self.columns else name
+        if col != name:
+            return f"{col!r} (--columns {name}={col})"
+        return repr(name.lstrip("\x00"))
 
     def _pass(self, block_rows, problems):
         """Yield ``(t, numbers, actions, labels)`` per block of rows; problems are

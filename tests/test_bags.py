@@ -304,7 +304,6 @@ def test_broken_bag_inputs_exit_2(tmp_path, capsys, case, flags, needle):
     bag = _bag_with(tmp_path, {"/wrench": "geometry_msgs/msg/WrenchStamped",
                                "/pose": "geometry_msgs/msg/PoseStamped"})
     if case == "one-pose":
-        from rosbags.rosbag1 import Writer   # noqa: F401  (the helper writes it)
         bag = _bag_with(tmp_path, {"/wrench": "geometry_msgs/msg/WrenchStamped",
                                    "/pose1": "geometry_msgs/msg/PoseStamped"}, n=1)
     out = tmp_path / "o.csv"
@@ -318,8 +317,9 @@ def test_empty_and_garbage_bags_exit_2(tmp_path, capsys):
     from rosbags.rosbag1 import Writer
     graph = _graph(tmp_path, "point-hole")
     empty = tmp_path / "empty.bag"
-    with Writer(empty):
-        pass
+    writer = Writer(empty)          # opened and closed with nothing in it
+    writer.open()
+    writer.close()
     garbage = tmp_path / "garbage.mcap"
     garbage.write_bytes(b"not a bag at all\n" * 10)
     for bag, needle in ((empty, "no messages"), (garbage, "not a readable ROS bag"),
@@ -332,7 +332,6 @@ def test_empty_and_garbage_bags_exit_2(tmp_path, capsys):
 def test_mount_with_nan_exit_2(tmp_path, capsys):
     doc = json.loads(json.dumps(fg.load_world("point-hole").document))
     path = tmp_path / "w.json"
-    path.write_text(json.dumps(doc)[:-1] + ', "x": 1}')
     text = json.dumps(doc).replace('"position_sigma": 2e-05',
                                    '"position_sigma": 2e-05, "mount": {"xyz": [0, NaN, 0], '
                                    '"rpy": [0, 0, 0]}')
@@ -518,3 +517,47 @@ def test_actions_on_the_receive_clock(tmp_path):
         (seg,) = aligned.segments
         assert seg.action[0] == "right" and seg.action[-1] == "up"
         assert not any("before the first action" in n for n in aligned.notes)
+
+
+def test_pose_messages_sharing_one_stamp_exit_2(tmp_path, capsys):
+    """Several pose messages but one distinct stamp: nothing to interpolate between."""
+    graph = _graph(tmp_path, "point-hole")
+    w = fg.load_world("point-hole")
+    tr = fg.simulate(w, ["down"], seed=1, duration=0.05)
+    tr.t = np.zeros(len(tr))                     # every stamp the same
+    bag = tmp_path / "flat.bag"
+    write_bag(tr, bag, "rosbag1", world=w)
+    assert _observe(graph, bag, tmp_path / "o.csv", *BAG_FLAGS) == 2
+    err = capsys.readouterr().err
+    assert "--pose-topic" in err and "share one stamp" in err, err
+
+
+def test_bias_given_as_an_array():
+    """A bias as numpy numbers (the library path) is removed and reported."""
+    doc = fg.load_world("point-hole").document
+    w = [k * 1_000_000 for k in range(200)]
+    s = _streams(w, w, fy=0.7)
+    aligned = align_streams(s, doc, bias=np.array([0.0, 0.5, 0.0, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(aligned.segments[0].force[:, 1], 0.2)
+    assert aligned.bias is not None and aligned.bias.wrench[1] == 0.5
+
+
+@pytest.mark.parametrize("fmt,name", [("rosbag1", "run.bag"), ("rosbag2", "run"),
+                                      ("mcap", "run.mcap")])
+def test_interrupted_bag_write_leaves_nothing(tmp_path, monkeypatch, capsys, fmt, name):
+    from featuregraph.runtime import bags
+    calls = {"n": 0}
+    write = bags._BagWriter.write
+
+    def interrupting(self, *args):
+        calls["n"] += 1
+        if calls["n"] == 20:
+            raise KeyboardInterrupt
+        return write(self, *args)
+    monkeypatch.setattr(bags._BagWriter, "write", interrupting)
+    out = tmp_path / "out"
+    out.mkdir()
+    assert main(["simulate", "point-hole", "--action", "down", "--duration", "0.1",
+                 "--format", fmt, "-o", str(out / name), "--quiet"]) == 130
+    assert capsys.readouterr().err.strip() == "featuregraph: interrupted"
+    assert list(out.iterdir()) == []

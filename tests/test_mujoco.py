@@ -42,8 +42,7 @@ def test_models_build_and_start_free(name):
     assert sim.model.ngeom == len(sim.owners) + 1
     assert set(sim.owners) == set(range(len(world.obstacles)))
     mujoco.mj_forward(sim.model, sim.data)
-    assert not any(min(c.dist for c in sim.data.contact[:sim.data.ncon]) < 0
-                   for _ in [0] if sim.data.ncon)
+    assert all(c.dist >= 0 for c in sim.data.contact[:sim.data.ncon])
 
 
 def test_pressed_onto_a_face_balances_the_command():
