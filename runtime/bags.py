@@ -5,8 +5,9 @@ topic from a ROS 1 ``.bag``, a ROS 2 bag folder (``metadata.yaml`` with
 ``.db3`` or ``.mcap`` storage) or one ``.mcap``/``.db3`` file, into
 :class:`BagStreams`: header stamps as the time base (the receive time where a
 message has no stamp or a zero one, with a note), in the bag's order
-(:func:`~.alignment.align_streams` sorts them and merges duplicate stamps).  :func:`write_bag` writes a trace as a robot would have recorded it,
-for tests and for users' pipelines.  Message types:
+(:func:`~.alignment.align_streams` sorts them and merges duplicate stamps).
+:func:`write_bag` writes a trace as a robot would have recorded it, for tests
+and for users' pipelines.  Message types:
 
 - wrench: ``geometry_msgs/WrenchStamped`` or ``geometry_msgs/Wrench``;
 - pose: ``geometry_msgs/PoseStamped``, ``geometry_msgs/TransformStamped`` or
