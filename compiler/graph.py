@@ -93,7 +93,7 @@ def _model_table(world, cs, curved_pieces=0, actions=None):
         cmodel[m.id] = table.add(cm)
         if m.contacts and m.dimension > 0:
             # a sliding contact's vibration level from its quasi-static sliding speed
-            h = hf_builder.for_contact(cm)
+            h = hf_builder.for_contact(cm, hf_builder.vibration(m))
             hf_contact[m.id] = table.add(h) if h is not None else hf["moving-contact"]
     hf["contact"] = hf_contact
     return table, hf, vel, cmodel

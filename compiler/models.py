@@ -228,27 +228,44 @@ class HFBuilder:
             }
         return self._defaults
 
-    def for_contact(self, cmodel):
-        """The moving-contact model of one node from its sliding speed.
+    def vibration(self, manifold) -> float:
+        """The sliding vibration level ``g`` of a manifold's contacts: the loudest
+        obstacle texture among them (``texture.vibration_sigmas``), else
+        :data:`CONTACT_VIBRATION`."""
+        levels = self.world.vibration_sigmas
+        found = [levels[c.obstacle] for c in manifold.contacts]
+        return max((CONTACT_VIBRATION if v is None else float(v) for v in found),
+                   default=CONTACT_VIBRATION)
+
+    def for_contact(self, cmodel, vibration=CONTACT_VIBRATION):
+        """The moving-contact model of one node from its sliding speed and texture.
 
         The level is ``0.5 log(1 + (g^2 - 1) s^2)`` above the stationary one
         (the vibration's variance grows with the sliding speed squared, eq.
-        4.40; ``g`` is :data:`CONTACT_VIBRATION`, so ``s = 1`` gives the default
+        4.40; ``g`` is the contacts' ``vibration``, :data:`CONTACT_VIBRATION`
+        unless an obstacle's texture says otherwise, so ``s = 1`` gives
         ``log g``), with ``s`` the mean of :func:`sliding_speed_ratio` over the
-        commands that press on the node's contacts, and everything else from
-        the default moving-contact model.  None when no command does, or the
-        node's contacts are curved or rotating: the node keeps the default.
+        commands that press on the node's contacts (1 when none does, or the
+        node's contacts are curved or rotating), and everything else from the
+        default moving-contact model.  None when that is the default model.
         """
         ratios = [r for r in (sliding_speed_ratio(self.world, cmodel, f)
                               for f in self.forces) if r is not None]
-        if not ratios:
+        g = float(vibration)
+        if not ratios and g == CONTACT_VIBRATION:
             return None
-        s = float(np.mean(ratios))
+        s = float(np.mean(ratios)) if ratios else 1.0
         base = self.defaults()["moving-contact"]
         mu0 = base["mean"] - math.log(CONTACT_VIBRATION)
-        shift = 0.5 * math.log(1.0 + (CONTACT_VIBRATION ** 2 - 1.0) * s * s)
-        return {**base, "mean": _r(mu0 + shift), "source": "quasi-static sliding speed",
-                "sliding_speed_ratio": _r(s, 6)}
+        shift = 0.5 * math.log(1.0 + (g * g - 1.0) * s * s)
+        out = {**base, "mean": _r(mu0 + shift)}
+        if ratios:
+            out.update(source="quasi-static sliding speed", sliding_speed_ratio=_r(s, 6))
+        else:
+            out["source"] = "obstacle texture"
+        if g != CONTACT_VIBRATION:
+            out["vibration_sigmas"] = _r(g, 6)
+        return out
 
 
 def sliding_speed_ratio(world, cmodel, force):

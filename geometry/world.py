@@ -246,6 +246,21 @@ class World:
         """Number of generalized coordinates (2 or 3)."""
         return self.kind.dof
 
+    @cached_property
+    def vibration_sigmas(self) -> tuple:
+        """Per obstacle, its surface texture: the force vibration (RMS, in force
+        sigmas) sliding on it at the commanded speed excites, or None where the
+        world gives none (the simulator's and compiler's default level).
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> fg.load_world("point-hole").vibration_sigmas
+        (None,)
+        """
+        return tuple((ob.get("texture") or {}).get("vibration_sigmas")
+                     for ob in self.document["obstacles"])
+
     @property
     def rotating(self) -> bool:
         """True for a rotating planar polygon (C-space is (x, y, theta))."""

@@ -14,7 +14,10 @@ adds a smaller vibration; the sensor block's white noise is added last.
 Labels: with a compiled graph, the true node id per sample - the manifold's
 fixed or moving node, the impact node while an impact rings, the back-projection
 partition in free space; without one, the contact set (``free`` or the contact
-keys joined by ``+``).
+keys joined by ``+``).  Both are what the sensor can see
+(:class:`~.observable.ObservableTruth`): a contact that touches without pushing
+a few force sigmas is not in the set, a body creeping below a few velocity
+sigmas is at rest.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from featuregraph.geometry.errors import ParameterValueError, Problem, ResourceE
 
 from .damper import sample_rollout
 from .engines import engine_for
+from .observable import ObservableTruth
 
 __all__ = ["SensorModel", "simulate_trace", "constraint_block", "random_frame",
            "polygon_contact_block"]
@@ -48,9 +52,15 @@ class SensorModel:
         default, the impact model's duration).
     contact_vibration : float
         Vibration while sliding at the commanded speed, in force sigmas: the
-        default 4 matches the compiler's moving-contact model (+log 4).
+        default 4 matches the compiler's moving-contact model (+log 4).  An
+        obstacle's ``texture.vibration_sigmas`` overrides it on that obstacle
+        (the loudest of the obstacles in contact).
     free_vibration : float
         The same in free motion (the default 2 matches +log 2).
+    bias_drift : float
+        A slow drift of the sensor's bias (temperature), in force sigmas per
+        minute: a linear ramp from zero along a unit direction in the noise-scaled
+        force space drawn from the trace's seed (0: none).
 
     Examples
     --------
@@ -63,6 +73,7 @@ class SensorModel:
     damping_ratio: float = 0.0995
     contact_vibration: float = 4.0
     free_vibration: float = 2.0
+    bias_drift: float = 0.0
 
 
 def _second_order(natural_hz, zeta, dt):
@@ -137,6 +148,18 @@ def _trace_samples(world, duration, rate, auto):
                                      f"{gib:.3g} GiB of memory; at most {MAX_TRACE_SAMPLES} samples "
                                      "are simulated at once (give a shorter duration)")])
     return int(math.ceil(n))
+
+
+def _drift_per_sample(sensor, seed_seq, fsig, dt):
+    """The bias drift's step per sample: ``bias_drift`` force sigmas a minute
+    along a seeded unit direction (its own child seed: the noise is unchanged)."""
+    rate = float(sensor.bias_drift)
+    if not (rate >= 0 and math.isfinite(rate)):
+        raise ParameterValueError("SensorModel: bias_drift is a finite number >= 0")
+    if rate == 0:
+        return np.zeros(len(fsig))
+    u = np.random.default_rng(seed_seq.spawn(1)[0]).standard_normal(len(fsig))
+    return fsig * u / np.linalg.norm(u) * rate * dt / 60.0
 
 
 def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
@@ -241,8 +264,10 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     fsig = np.broadcast_to(np.asarray(world.sensor["force_sigma"], float), (dims,)).copy()
     psig = np.broadcast_to(np.asarray(world.sensor["position_sigma"], float), (dims,)).copy()
     labels_g = _GraphLabels(graph_doc) if graph_doc else None
+    seen = ObservableTruth(world, cs.manifolds)
     mdim = {m.id: m.dimension for m in cs.manifolds}
     state = np.zeros((2, dims))                 # sensor spring state per channel
+    drift = _drift_per_sample(sensor, kid_noise, fsig, dt)
     ts, P, F, Ftrue, acts, labels = [], [], [], [], [], []
     ai = 0
     prev_manifold, impact_until, entry_pose = None, -1.0, None
@@ -272,13 +297,16 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         fm = state[0].copy()
         in_contact = bool(j) and sim.in_contact()
         keys = lab.touching(sim.label_obstacles, pose) if (in_contact or j == 0) else set()
+        keys = seen.in_force(keys, pose, fc)           # the truth: contacts that push
         mid = lab.manifold_of(keys, pose)
         speed = world.kind.body_speed(world, v)        # turning counts as motion
         ref = speeds[ai] if speeds[ai] > 0 else vmax_ref
-        moving = speed > 1e-3 * ref
+        sliding = speed > 1e-3 * ref                   # physically: vibration, rest
+        moving = seen.moving(v)                        # the truth: motion the sensor sees
         # vibration: variance grows with the speed squared (eq. 4.40)
-        if moving:
-            g = sensor.contact_vibration if not mid.startswith("free") else sensor.free_vibration
+        if sliding:
+            g = seen.vibration_sigmas(keys, sensor.contact_vibration) \
+                if not mid.startswith("free") else sensor.free_vibration
             amp = math.sqrt(max(g * g - 1.0, 0.0)) * min(speed / ref, 3.0)
             fm = fm + fsig * amp * rng.standard_normal(dims)
         # labels
@@ -303,12 +331,12 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
             label = "+".join(sorted(keys)) if (in_contact and keys) else "free"
         ts.append(t)
         P.append(pose + psig * rng.standard_normal(dims))
-        F.append(fm + fsig * rng.standard_normal(dims))
+        F.append(fm + fsig * rng.standard_normal(dims) + k * drift)
         Ftrue.append(fc)
         acts.append(actions[ai][0])
         labels.append(label)
         if auto and ai == len(actions) - 1:
-            rest = rest + 1 if (j and not moving) else 0
+            rest = rest + 1 if (j and not sliding) else 0
             if rest * dt >= rest_time:
                 break
     return {"t": np.array(ts), "position": np.array(P), "force": np.array(F),

@@ -33,6 +33,7 @@ from scipy.spatial.transform import Rotation
 
 from featuregraph.geometry.constraints import type_b_cotangent
 from featuregraph.geometry.errors import ParameterValueError
+from featuregraph.geometry.observability import PUSH_SIGMAS
 
 from .components import complement as _complement
 
@@ -325,8 +326,14 @@ def estimate_frame(X, W, k, sigma_x, sigma_w, velocity=None, friction=True,
 
 
 def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True,
-                         min_speed=0.0):
+                         min_speed=0.0, min_push=PUSH_SIGMAS):
     """§8.2: the number of constraints whose best frame explains the block best.
+
+    A hypothesis with ``k >= 1`` constraints is admissible only if the block's
+    mean force in its normal space is at least ``min_push`` force sigmas: a
+    contact pushes (its normal force is positive).  Without the rule a smooth
+    free-space path, planar within the noise over 25 samples, reads as an
+    unloaded constraint (the k = 0 row of the §8.2 table: 0.93 -> 1.00).
 
     Returns
     -------
@@ -346,10 +353,15 @@ def degree_of_constraint(X, W, sigma_x, sigma_w, velocity=None, friction=True,
     (1, 4)
     """
     d = np.asarray(X).shape[1]
-    scores = [estimate_frame(X, W, k, sigma_x, sigma_w, velocity, friction,
-                             min_speed=min_speed)[1]
-              for k in range(d + 1)]
-    return int(np.argmax(scores)), scores
+    mean_force = np.asarray(W, float).mean(axis=0) / sigma_w
+    scores, admissible = [], []
+    for k in range(d + 1):
+        N, ll = estimate_frame(X, W, k, sigma_x, sigma_w, velocity, friction,
+                               min_speed=min_speed)
+        scores.append(ll)
+        admissible.append(k == 0 or np.linalg.norm(mean_force @ N) >= min_push)
+    best = max((k for k in range(d + 1) if admissible[k]), key=scores.__getitem__)
+    return int(best), scores
 
 
 def frame_angle_error(N_est, N_true):

@@ -31,6 +31,14 @@ the trace's ``action``
 column switches the edges mid-stream; ``transition_prior`` adds the compiled
 transition probabilities as a log prior on branching (not in the thesis, off
 by default).
+
+A force sensor's bias drifts (temperature).  While the most probable node is in
+free space - where the true force is zero - the observer re-tares: its bias
+estimate follows the low-passed force with the time constant ``bias_time_s``
+(an exponential average; 0 turns it off), and every estimator sees the force
+less that bias.  A contact's onset is a step the average cannot follow, so it
+is still seen; a drift of a few sigma a minute is followed within a fraction
+of a sigma, and free space is not split into many segments.
 """
 
 from __future__ import annotations
@@ -48,7 +56,11 @@ from .changedetect import PageHinkley, VarianceChangeDetector
 from .estimators import NodeEstimator, SensorNoise
 from .signals import Conditioner
 
-__all__ = ["Observer", "Path"]
+__all__ = ["Observer", "Path", "BIAS_TIME_S"]
+
+#: Time constant of the free-space re-tare of the force bias (s): a drift of
+#: r sigma a minute is followed within r / 12 sigma.
+BIAS_TIME_S = 5.0
 
 
 @dataclass
@@ -154,6 +166,8 @@ class Observer:
     models : collection of str
         The model kinds scored (``constraint``, ``velocity``, ``hf``; default
         all): an ablation, e.g. high-frequency-only recognition as in §7.3.
+    bias_time_s : float
+        Time constant (s) of the free-space re-tare of the force bias (0: off).
     exhaustive : bool
         Branch every path at every sample instead of on detected changes, and
         never prune: the exact Viterbi search over the lattice of feature
@@ -174,7 +188,7 @@ class Observer:
     def __init__(self, graph, action=None, p_prune=0.999, gap=20.0, threshold=8.0, q=2.0,
                  max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0,
                  exhaustive=False, context_free=False,
-                 models=("constraint", "velocity", "hf")):
+                 models=("constraint", "velocity", "hf"), bias_time_s=BIAS_TIME_S):
         kinds = frozenset(models)
         if not kinds or not kinds <= {"constraint", "velocity", "hf"}:
             raise ParameterValueError("Observer: models must be a non-empty subset of "
@@ -223,6 +237,16 @@ class Observer:
         self.ever = {}                              # node -> first index with probability
         self.resets = 0                             # global resets so far
         self.action = action
+        bias_time_s = float(bias_time_s)
+        if not (bias_time_s >= 0 and math.isfinite(bias_time_s)):
+            raise ParameterValueError("Observer: bias_time_s is a finite number of seconds >= 0")
+        self._bias_gain = 1.0 / (bias_time_s * self.conditioner.output_rate_hz) \
+            if bias_time_s > 0 else 0.0
+        #: the force bias re-tared in free space (generalized force units)
+        self.force_bias = np.zeros(d)
+        self._free_nodes = frozenset(
+            nid for nid, nd in self.nodes.items()
+            if self.models[nd["models"]["constraint"]].get("type") == "null")
         self._init_paths(self._start_distribution(action), 0, 0.0)
 
     # ----------------------------------------------------------- structure
@@ -407,6 +431,8 @@ class Observer:
     def step(self, x, f, v, hf):
         """One conditioned sample: update, branch on changes, prune."""
         k = self.k
+        if self._bias_gain:
+            f = f - self.force_bias
         self.buffer.append((k, x, f, v, hf))
         self.recent.append((k, x, f, v, hf))
         if self.exhaustive and k > 0:
@@ -437,6 +463,8 @@ class Observer:
         self.k += 1
         self._prune()
         self._trim()
+        if self._bias_gain and self.paths and self.paths[0].node in self._free_nodes:
+            self.force_bias = self.force_bias + self._bias_gain * f      # re-tare (f: net)
         probs = self.node_probabilities()
         for n in probs:
             self.ever.setdefault(n, k)

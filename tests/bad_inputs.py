@@ -117,6 +117,13 @@ def _world_cases(w2, w3, action):
     d = copy.deepcopy(w3)
     d["obstacles"][1]["box"]["size"] = [0.0, 0.2, 0.04]
     add("box-zero", d, ("obstacles[1].box.size",))
+    for bad in (0.5, "loud", None):
+        d = copy.deepcopy(w2)
+        d["obstacles"][0]["texture"] = {"vibration_sigmas": bad}
+        add(f"texture-{bad}", d, ("obstacles[0].texture.vibration_sigmas",))
+    d = copy.deepcopy(w2)
+    d["obstacles"][0]["texture"] = {"roughness": 3}
+    add("texture-unknown-field", d, ("obstacles[0].texture",))
     d = copy.deepcopy(w2)
     d["controller"]["damping"] = [1e-300, 1e-300]
     add("damping-1e-300", d, ("controller.damping",))

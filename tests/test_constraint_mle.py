@@ -83,6 +83,25 @@ def test_degree_of_constraint_confusion_in_3d():
     assert np.all(np.diag(conf) >= 0.93), conf
 
 
+def test_a_constraint_must_push():
+    """A smooth free-space path is planar within the noise over 25 samples; the
+    likelihood alone calls some such blocks one (unloaded) contact, the push rule
+    none, and it keeps every loaded block's count."""
+    rng = np.random.default_rng(8)
+    free_ungated, free_gated, loaded = 0, 0, 0
+    trials = 40
+    for _ in range(trials):
+        b = constraint_block(rng, 0, n=25, position_sigma=SX, force_sigma=SW,
+                             tremor_correlation=0.9)
+        X, W, V = b["position"], b["force"], b["velocity"]
+        free_ungated += degree_of_constraint(X, W, SX, SW, velocity=V, min_push=0.0)[0] == 0
+        free_gated += degree_of_constraint(X, W, SX, SW, velocity=V)[0] == 0
+        X, W, _, V = block(rng, 2)
+        loaded += degree_of_constraint(X, W, SX, SW, velocity=V)[0] == 2
+    assert free_ungated < trials and free_gated == trials
+    assert loaded == trials
+
+
 def test_planar_frames():
     rng = np.random.default_rng(4)
     for k in (0, 1, 2):

@@ -1,0 +1,109 @@
+"""The simulated truth as a sensor sees it: which contacts push, whether the body moves.
+
+A simulator knows more than any sensor: a contact touching with no load, a body
+creeping at a hundredth of a millimetre a second.  Labelled by the simulator's
+bare state, such samples ask the observer for what no measurement shows (thesis
+§8.1: a constraint shows in the position *and* the force; §9.1.1: a velocity
+below its noise is rest).  So the truth of a simulated trace is labelled by what
+is observable, with the observer's own noise levels (the conditioned signals of
+:meth:`featuregraph.runtime.signals.Conditioner.noise`), the same for every
+physics engine:
+
+* a touching contact is *in force* when its push, decomposed from the contact
+  force as the observer decomposes the measured force (least squares on the
+  contact set's cotangents, in units of the force noise along each), is at least
+  :data:`~featuregraph.geometry.observability.PUSH_SIGMAS`; the weakest
+  contact below it is dropped and the rest decomposed again;
+* the body is *moving* when its velocity, in units of the velocity noise, is at
+  least :data:`~featuregraph.geometry.observability.MOTION_SIGMAS` from rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from featuregraph.geometry.observability import MOTION_SIGMAS, PUSH_SIGMAS
+from featuregraph.runtime.signals import Conditioner
+
+__all__ = ["ObservableTruth"]
+
+
+class ObservableTruth:
+    """What of a simulated state the observer can see.
+
+    Parameters
+    ----------
+    world : World
+    manifolds : list of Manifold
+        The nominal C-space's manifolds (their contacts give each key's constraint).
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> truth = ObservableTruth(world, fg.compute_cspace(world).manifolds)
+    >>> top = np.array([0.02, 0.0])                             # on the block's top
+    >>> sorted(truth.in_force({"E0.0.2"}, top, np.array([0.0, 1.0])))     # pressed
+    ['E0.0.2']
+    >>> sorted(truth.in_force({"E0.0.2"}, top, np.zeros(2)))              # resting on it
+    []
+    >>> truth.moving(np.zeros(2)), truth.moving(np.array([0.01, 0.0]))
+    (False, True)
+    """
+
+    def __init__(self, world, manifolds):
+        self.world = world
+        dof = len(world.start_pose)
+        rate = float(world.sensor["rate_hz"])
+        psig = np.broadcast_to(np.asarray(world.sensor["position_sigma"], float), (dof,))
+        fsig = np.broadcast_to(np.asarray(world.sensor["force_sigma"], float), (dof,))
+        cond = Conditioner(rate, dof, float(np.max(fsig)))
+        noise = cond.noise(psig, fsig)
+        self.force_sigma = np.asarray(noise["force"], float)
+        self.velocity_sigma = np.asarray(noise["velocity"], float)
+        self.contacts = {c.key: c for m in manifolds for c in m.contacts}
+        self._constraints = {}
+
+    def vibration_sigmas(self, keys, default) -> float:
+        """The loudest texture among the obstacles of ``keys`` (the world's
+        ``texture.vibration_sigmas``; ``default`` where an obstacle has none)."""
+        levels = self.world.vibration_sigmas
+        found = [levels[self.contacts[k].obstacle] for k in keys if k in self.contacts]
+        return max((default if v is None else float(v) for v in found), default=default)
+
+    def moving(self, velocity) -> bool:
+        """Whether the velocity is :data:`MOTION_SIGMAS` of its noise from rest."""
+        v = np.asarray(velocity, float) / self.velocity_sigma
+        return bool(np.linalg.norm(v) >= MOTION_SIGMAS)
+
+    def _cotangent(self, key, pose):
+        con = self._constraints.get(key)
+        if con is None:
+            con = self._constraints[key] = self.world.kind.constraint(self.world,
+                                                                      self.contacts[key])
+        return np.asarray(con.cotangent(pose), float).ravel()
+
+    def pushes(self, keys, pose, force):
+        """Each contact's push in force-noise units along it (the observer's
+        decomposition), as ``{key: push}``; keys the nominal C-space lacks are left out."""
+        keys = sorted(k for k in keys if k in self.contacts)
+        if not keys:
+            return {}
+        Ns = np.array([self._cotangent(k, pose) for k in keys]).T / self.force_sigma[:, None]
+        fs = np.asarray(force, float) / self.force_sigma
+        scale = np.linalg.norm(Ns, axis=0)
+        lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
+        return dict(zip(keys, lam.tolist()))
+
+    def in_force(self, keys, pose, force) -> set:
+        """The contacts of ``keys`` that push at least :data:`PUSH_SIGMAS`
+        (keys the nominal C-space lacks are kept: nothing to judge them by)."""
+        kept = set(keys)
+        while True:
+            push = self.pushes(kept, pose, force)
+            if not push:
+                return kept
+            weakest = min(push, key=lambda k: (push[k], k))
+            if push[weakest] >= PUSH_SIGMAS:
+                return kept
+            kept.discard(weakest)
