@@ -73,14 +73,17 @@ def _node_tables(graph_doc):
     return _TABLES[1]
 
 
-def score_trial(graph_doc, tr, res):
+def score_trial(graph_doc, tr, res, decoded=None):
     """Compare an observer run with a simulated trace's labels.
 
     Returns the samples, the correct ones (exact node, and up to nodes whose
     three models are the same - indistinguishable by the sensors), a confusion
     by node kind, the detection delay of each true change, whether the final
     node is right, and the true and observed feature sequences
-    (:func:`segments`) with whether they agree.
+    (:func:`segments`) with whether they agree; with ``decoded`` (the
+    observer's :meth:`~featuregraph.runtime.observer.Observer.decoded_nodes`,
+    one node per sample of ``res``), also the samples the whole decoded best
+    path labels right.
 
     Examples
     --------
@@ -124,7 +127,9 @@ def score_trial(graph_doc, tr, res):
             delays.append(float(times[hit] - times[c]))
     seq_true = segments(truth, times, kinds)
     seq_map = segments(maps, times, kinds)
-    return {"samples": len(maps), "correct": int(sum(correct)),
+    dec_ok = None if decoded is None else \
+        int(sum(d == t for d, t in zip(decoded, truth)))
+    return {"samples": len(maps), "correct": int(sum(correct)), "correct_decoded": dec_ok,
             "correct_models": int(sum(same_models)), "correct_by_model": by_kind,
             "confusion": conf,
             "delays": delays, "missed": missed, "final": bool(maps and maps[-1] == truth[-1]),
@@ -140,7 +145,10 @@ def _summarise(parts):
             for a in KINDS}
     delays = [d for p in parts for d in p["delays"]]
     okm = sum(p["correct_models"] for p in parts)
-    return {"trials": len(parts), "samples": n, "accuracy": ok / n if n else 0.0,
+    dec = [p.get("correct_decoded") for p in parts]
+    extra = {} if any(d is None for d in dec) or not parts else \
+        {"decoded_accuracy": sum(dec) / n if n else 0.0}
+    return {**extra, "trials": len(parts), "samples": n, "accuracy": ok / n if n else 0.0,
             "accuracy_up_to_equal_models": okm / n if n else 0.0,
             "accuracy_by_model": {k: (sum(p["correct_by_model"][k] for p in parts) / n
                                       if n else 0.0) for k in MODEL_KINDS},
@@ -181,9 +189,9 @@ def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=
             tr = simulate_trace(world, cs, [(a, 0.0)], seed=int(kid.generate_state(1)[0]),
                                 duration=duration, graph_doc=doc, rest_time=0.5,
                                 engine=engine)
-            res = Observer(graph, action=a, **opts).run(tr["t"], tr["position"], tr["force"],
-                                                         actions=tr["action"])
-            sc = score_trial(doc, tr, res)
+            obs = Observer(graph, action=a, **opts)
+            res = obs.run(tr["t"], tr["position"], tr["force"], actions=tr["action"])
+            sc = score_trial(doc, tr, res, decoded=obs.decoded_nodes())
             mine.append(sc)
             if typical is None:
                 typical = (a, tr, res)

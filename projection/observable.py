@@ -11,18 +11,29 @@ physics engine:
 
 * a touching contact is *in force* when its push, decomposed from the contact
   force as the observer decomposes the measured force (least squares on the
-  contact set's cotangents, in units of the force noise along each), is at least
-  :data:`~featuregraph.geometry.observability.PUSH_SIGMAS`; the weakest
-  contact below it is dropped and the rest decomposed again;
+  contact set's cotangents, in units of the force noise along each), is
+  positive; the weakest contact without one is dropped and the rest decomposed
+  again.  A contact touching without net load (a body resting in a clearance,
+  a flush edge whose load its neighbour carries) is not a contact to any sensor;
 * the body is *moving* when its velocity, in units of the velocity noise, is at
   least :data:`~featuregraph.geometry.observability.MOTION_SIGMAS` from rest.
+
+Measured on the bundled worlds (issue 16): the motion rule is what the
+observer's models see sample by sample - the uniform moving model never wins
+below about three sigmas, however long the creep - and it lifted the guarded
+corner from 73 % to 99 % and the peg from 59 % to 71 % (MuJoCo: 72 % to 86 %).
+A push rule of three force sigmas per sample was tried and is wrong: the
+observer integrates a weak push over the whole slide (a disk sliding down a
+maze wall under the cone's 0-1.7-sigma side push is seen), and a7 fell from
+84 % to 52 %; 1.5 sigmas changed nothing against zero.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from featuregraph.geometry.observability import MOTION_SIGMAS, PUSH_SIGMAS
+from featuregraph.geometry.observability import MOTION_SIGMAS
+from featuregraph.geometry.tolerances import RELATIVE_ROUNDING
 from featuregraph.runtime.signals import Conditioner
 
 __all__ = ["ObservableTruth"]
@@ -96,14 +107,17 @@ class ObservableTruth:
         return dict(zip(keys, lam.tolist()))
 
     def in_force(self, keys, pose, force) -> set:
-        """The contacts of ``keys`` that push at least :data:`PUSH_SIGMAS`
-        (keys the nominal C-space lacks are kept: nothing to judge them by)."""
+        """The contacts of ``keys`` that push (keys the nominal C-space lacks are
+        kept: nothing to judge them by)."""
         kept = set(keys)
+        # a push at the decomposition's rounding is none
+        floor = RELATIVE_ROUNDING * float(np.linalg.norm(np.asarray(force, float) /
+                                                         self.force_sigma))
         while True:
             push = self.pushes(kept, pose, force)
             if not push:
                 return kept
             weakest = min(push, key=lambda k: (push[k], k))
-            if push[weakest] >= PUSH_SIGMAS:
+            if push[weakest] > floor:
                 return kept
             kept.discard(weakest)

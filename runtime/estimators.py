@@ -90,7 +90,7 @@ class NodeEstimator:
     ('FixedVelocity', 'ARLevel')
     """
 
-    __slots__ = ("node_id", "constraint", "velocity", "hf", "_score_velocity")
+    __slots__ = ("node_id", "constraint", "velocity", "hf", "_score_velocity", "entry")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -101,6 +101,9 @@ class NodeEstimator:
                                           self.velocity.at_rest) \
             if "constraint" in kinds else None
         self.hf = HFModel.of(models[node["models"]["hf"]], dims if "hf" in kinds else 0)
+        #: a free-space partition's region and its edge's uncertainty: the
+        #: instance's first position must lie in it (set by the observer)
+        self.entry = None
 
     @property
     def at_rest(self) -> bool:
@@ -126,6 +129,9 @@ class NodeEstimator:
             Their number (degrees of freedom of ``z``).
         """
         ll, z, m = 0.0, 0.0, 0
+        if self.entry is not None:
+            ll += self.entry.log_likelihood(x, v)
+            self.entry = None
         has_v = bool(np.all(np.isfinite(v)))
         if self.constraint is not None:
             ll, z, m = self.constraint.update(x, f, v if has_v else None, ll, z, m)

@@ -54,6 +54,7 @@ from featuregraph.geometry.world import trace_columns
 
 from .changedetect import PageHinkley, VarianceChangeDetector
 from .estimators import NodeEstimator, SensorNoise
+from .regions import EntryRegion
 from .signals import Conditioner
 
 __all__ = ["Observer", "Path", "BIAS_TIME_S"]
@@ -76,6 +77,10 @@ class Path:
         Path log-likelihood up to the last sample.
     history : collections.deque
         ``(sample index, ll after it)`` since the earliest possible change time.
+    trail : tuple or None
+        The path's earlier instances, newest first, as a linked list
+        ``(node, start, trail)`` (None before the first): the Viterbi
+        back-pointers, so :meth:`Observer.decoded` can read the best path whole.
 
     Examples
     --------
@@ -98,6 +103,7 @@ class Path:
     mismatch: int = 0
     stopper: PageHinkley = None
     stop_base: int = 0
+    trail: tuple = None
 
     def ll_before(self, k):
         """The path's log-likelihood before sample ``k`` (k >= start)."""
@@ -244,6 +250,10 @@ class Observer:
             if bias_time_s > 0 else 0.0
         #: the force bias re-tared in free space (generalized force units)
         self.force_bias = np.zeros(d)
+        ntr = int(doc["observer_limits"]["translation_dims"])
+        self._regions = {}
+        self._region_sigma = float(np.max(np.broadcast_to(
+            np.asarray(self.noise.position, float), (d,))[:ntr]))
         self._free_nodes = frozenset(
             nid for nid, nd in self.nodes.items()
             if self.models[nd["models"]["constraint"]].get("type") == "null")
@@ -299,9 +309,19 @@ class Observer:
         a = self.nodes[node].get("action")
         return a is None or a == action
 
+    def _entry_region(self, node):
+        """The partition region of a free-space node (None for other nodes)."""
+        if node not in self._regions:
+            part = self.nodes[node].get("partition") or {}
+            self._regions[node] = EntryRegion(part["region"], self._region_sigma) \
+                if part.get("region") else None
+        return self._regions[node]
+
     def _new_path(self, node, start, ll):
         est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims,
                             self.model_kinds)
+        if "constraint" in self.model_kinds:
+            est.entry = self._entry_region(node)
         det = VarianceChangeDetector(self.threshold, self.q)
         stop = None if est.at_rest else PageHinkley(self.threshold)
         return Path(node, start, ll, est, det, start, ll, stopper=stop, stop_base=start)
@@ -487,6 +507,7 @@ class Observer:
                     # a better way into the same instance: replace it
                     self.paths.remove(old)
                 new = self._new_path(nid, r, init)
+                new.trail = (p.node, p.start, p.trail)
                 # a restart that fits no better keeps counting towards a global reset
                 new.mismatch = max(0, p.mismatch - (k - r + 1))
                 self._replay(new, self.buffer)
@@ -503,10 +524,12 @@ class Observer:
             for nid, prob in succ.items():
                 init = p.ll + (math.log(max(prob, 1e-12)) if self.transition_prior
                                and nid != p.node else 0.0)
-                if (nid, k) not in best or best[(nid, k)] < init:
-                    best[(nid, k)] = init
-        for (nid, start), init in sorted(best.items()):
-            self.paths.append(self._new_path(nid, start, init))
+                if (nid, k) not in best or best[(nid, k)][0] < init:
+                    best[(nid, k)] = (init, (p.node, p.start, p.trail))
+        for (nid, start), (init, trail) in sorted(best.items(), key=lambda kv: kv[0]):
+            new = self._new_path(nid, start, init)
+            new.trail = trail
+            self.paths.append(new)
 
     def _replay(self, path, samples):
         """Feed a new path the buffered samples from its start on (no branching
@@ -533,13 +556,16 @@ class Observer:
         self.resets += 1
         recent = list(self.recent)
         r = recent[0][0] if recent else k + 1
-        best = max(p.ll_before(r) for p in self.paths)
+        before = max(self.paths, key=lambda p: (p.ll_before(r), -p.start))
+        best = before.ll_before(r)
+        trail = (before.node, before.start, before.trail) if before.start < r else before.trail
         cands = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
                  and self._allowed(n, self.action)]
         u = 1.0 / len(cands)
         self.paths = []
         for n in cands:
             new = self._new_path(n, r, best + math.log(u))
+            new.trail = trail
             self._replay(new, recent)
             new.mismatch = 0            # the next reset needs a new mismatch window
             self.paths.append(new)
@@ -595,6 +621,50 @@ class Observer:
         for p, w in self.path_probabilities():
             out[p.node] = out.get(p.node, 0.0) + w
         return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
+
+    def decoded(self):
+        """The best path whole (Viterbi decoding, §6.4): its instances as
+        ``[(start sample index, node)]`` in time order.  Unlike the running
+        node probabilities it uses every sample seen - a free-space partition
+        that only the later contact tells apart is named from its start.
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+        >>> trace = fg.simulate(fg.load_world("point-hole"), ["down"], seed=3)
+        >>> obs = Observer(graph, action="down")
+        >>> _ = obs.update(trace.t, trace.position, trace.force)
+        >>> [node for _, node in obs.decoded()]
+        ['free#0|f', 'free#0|m', 'E0.0.2|m', 'E0.0.2|f']
+        >>> len(obs.decoded_nodes()) == obs.k
+        True
+        """
+        if not self.paths:
+            return []
+        best = self.paths[0]
+        out = [(best.start, best.node)]
+        link = best.trail
+        while link is not None:
+            node, start, link = link
+            if start >= out[-1][0]:
+                continue
+            if node == out[-1][1]:
+                out[-1] = (start, node)           # a self-restart: one visit
+            else:
+                out.append((start, node))
+        return out[::-1]
+
+    def decoded_nodes(self):
+        """:meth:`decoded` per conditioned sample seen: a node id each."""
+        segs = self.decoded()
+        if not segs:
+            return []
+        out = [segs[0][1]] * segs[0][0]
+        for j, (start, node) in enumerate(segs):
+            end = segs[j + 1][0] if j + 1 < len(segs) else self.k
+            out.extend([node] * (end - start))
+        return out
 
     def best(self):
         """The most probable node, or None."""

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import featuregraph as fg
-from featuregraph.geometry.observability import MOTION_SIGMAS, PUSH_SIGMAS
+from featuregraph.geometry.observability import MOTION_SIGMAS
 from featuregraph.projection.observable import ObservableTruth
 from featuregraph.projection.sensing import simulate_trace
 from featuregraph.runtime.signals import Conditioner
@@ -17,21 +17,17 @@ def hole():
     return world, ObservableTruth(world, fg.compute_cspace(world).manifolds)
 
 
-def _threshold(world):
-    """PUSH_SIGMAS of the observer's low-passed force noise, from the runtime."""
-    s = float(world.sensor["force_sigma"])
-    return PUSH_SIGMAS * Conditioner(float(world.sensor["rate_hz"]), 2, s).noise(s, s)["force"]
-
-
 def test_orthogonal_corner_keeps_each_wall_by_its_own_push(hole):
-    world, truth = hole
+    _, truth = hole
     corner = {"E0.0.3", "E0.0.4"}            # the hole's right wall (-x) and its bottom (+y)
     x = np.array([0.0048, -0.01])
-    thr = _threshold(world)
-    assert truth.in_force(corner, x, np.array([-2.0 * thr, 0.5])) == corner
-    assert truth.in_force(corner, x, np.array([-0.5 * thr, 0.5])) == {"E0.0.4"}
-    assert truth.in_force(corner, x, np.array([0.5, 0.5])) == {"E0.0.4"}    # a pull
+    assert truth.in_force(corner, x, np.array([-0.001, 0.5])) == corner       # a light push
+    assert truth.in_force(corner, x, np.array([0.0, 0.5])) == {"E0.0.4"}      # no load
+    assert truth.in_force(corner, x, np.array([0.5, 0.5])) == {"E0.0.4"}      # a pull
     assert truth.in_force(corner, x, np.zeros(2)) == set()
+    push = truth.pushes(corner, x, np.array([-0.001, 0.5]))
+    sigma = truth.force_sigma                # the wall's push along -x in noise units
+    assert push["E0.0.3"] == pytest.approx(0.001 / sigma[0])
 
 
 def test_flush_peg_keeps_the_corner_that_carries_the_load():

@@ -81,7 +81,7 @@ def _brute_force(graph, obs, samples):
 def test_exhaustive_search_equals_brute_force_viterbi(small, seed):
     rng = np.random.default_rng(seed)
     samples = _samples(rng, 9)
-    obs = Observer(small, action="down", exhaustive=True)
+    obs = Observer(small, action="down", exhaustive=True, bias_time_s=0.0)   # no re-tare: the bare lattice
     for s in samples:
         obs.step(*s)
     top = obs.paths[0]

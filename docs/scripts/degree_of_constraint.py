@@ -122,6 +122,8 @@ def main(argv=None):
             for j in range(4):
                 a_.text(j, i, f"{C[i, j]:.2f}", ha="center", va="center",
                         color="w" if C[i, j] > 0.5 else "k")
+        a_.set_xticks(range(4))
+        a_.set_yticks(range(4))
         a_.set_xlabel("chosen number of constraints")
         a_.set_ylabel("true number of constraints")
         a_.set_title(name.replace("_", " ") + ("" if name[-1].isdigit() else " 25") +

@@ -31,7 +31,8 @@ def main(argv=None):
         row = {}
         for engine in ("native", "mujoco"):
             r = fg.evaluate(graph, trials, seed=args.seed, engine=engine)
-            row[engine] = {"accuracy": r["accuracy"], "samples": r["samples"],
+            row[engine] = {"accuracy": r["accuracy"], "decoded_accuracy": r["decoded_accuracy"],
+                           "samples": r["samples"],
                            "trials": r["trials"], "final_node_correct": r["final_node_correct"],
                            "per_action": {a: v["accuracy"] for a, v in r["per_action"].items()}}
         out[name] = row

@@ -1,0 +1,72 @@
+"""Where a free-space partition begins: its back-projection region (thesis Def. 5.4).
+
+A graph's free space is split by action into partitions - the regions of the
+plane from which the action leads to the same outcomes - and their nodes share
+every measurement model, so the forces, velocities and vibration of free flight
+cannot tell them apart.  Where the flight *starts* can: the body's position at a
+partition instance's first sample must lie in that partition's region.  The
+observer scores it once per instance as a Gaussian tail in the distance outside
+the region (0 inside), with the uncertainty of the instance's start - the
+position noise and the body's travel, at its measured velocity, over the
+change time's uncertainty :data:`CHANGE_TIME_S`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+from featuregraph.geometry.errors import ParameterValueError
+
+__all__ = ["EntryRegion", "CHANGE_TIME_S"]
+
+#: Uncertainty of an instance's start time (s): about the change detector's delay.
+CHANGE_TIME_S = 0.02
+
+
+class EntryRegion:
+    """A partition's region, scored at the first position of an instance.
+
+    Parameters
+    ----------
+    region : list
+        The graph's ``partition.region``: polygons, each a list of rings of
+        ``[x, y]`` (outer first).
+    position_sigma : float
+        Standard deviation of the (conditioned) position, m.
+
+    Examples
+    --------
+    >>> square = [[[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]]
+    >>> r = EntryRegion(square, 0.1)
+    >>> r.log_likelihood([0.5, 0.5]), round(r.log_likelihood([1.2, 0.5]), 6)
+    (0.0, -2.0)
+    >>> round(r.log_likelihood([1.2, 0.5], velocity=[5.0, 0.0]), 6)   # 0.1 m of travel
+    -1.0
+    """
+
+    __slots__ = ("geometry", "position_sigma")
+
+    def __init__(self, region, position_sigma):
+        if not (position_sigma > 0 and math.isfinite(position_sigma)):
+            raise ParameterValueError("EntryRegion: position_sigma must be a positive number")
+        polys = [shapely.Polygon(p[0], p[1:]) for p in region]
+        self.geometry = shapely.union_all(polys)
+        shapely.prepare(self.geometry)
+        self.position_sigma = float(position_sigma)
+
+    def log_likelihood(self, x, velocity=None) -> float:
+        """``-d^2 / (2 s^2)`` for the distance ``d`` of ``x[:2]`` outside, ``s``
+        the position noise and the travel ``|v| CHANGE_TIME_S`` combined."""
+        p = np.asarray(x, float)
+        d = float(self.geometry.distance(shapely.Point(p[0], p[1])))
+        if d <= 0:
+            return 0.0
+        speed = 0.0
+        if velocity is not None:
+            v = np.asarray(velocity, float)[:2]
+            speed = float(np.hypot(v[0], v[1])) if np.all(np.isfinite(v)) else 0.0
+        s = math.hypot(self.position_sigma, speed * CHANGE_TIME_S)
+        return -0.5 * (d / s) ** 2
