@@ -9,7 +9,9 @@ second-order response ``f'' + 2 zeta w f' + w^2 f = w^2 f_contact``, so a
 contact gained rings and decays (an impact, §4.3.2, Fig 7.3) and a contact lost
 releases the stored energy.  Sliding adds texture and stick-slip vibration whose
 variance grows with the square of the speed (eq. 4.40); moving in free space
-adds a smaller vibration; the sensor block's white noise is added last.
+adds a smaller vibration; both are high-frequency (differenced white noise:
+what the high-frequency signal hears, little of it below the low-pass the
+constraint models see); the sensor block's white noise is added last.
 
 Labels: with a compiled graph, the true node id per sample - the manifold's
 fixed or moving node, the impact node while an impact rings, the back-projection
@@ -121,6 +123,10 @@ class _GraphLabels:
         nid = f"{manifold}|{'m' if moving else 'f'}"
         return nid if nid in self.nodes else f"{manifold}|f"
 
+
+#: Scale of the differenced vibration: Var(e_n - 2 e_(n-1) + e_(n-2)) = 6 against
+#: the 2 of white noise's differences, so 1/sqrt(3) keeps the high-frequency level.
+VIBRATION_SCALE = 1.0 / math.sqrt(3.0)
 
 #: Frequency ratios of the exploratory sinusoid per translational axis (distinct,
 #: so the motion explores every direction rather than a line).
@@ -268,6 +274,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     mdim = {m.id: m.dimension for m in cs.manifolds}
     state = np.zeros((2, dims))                 # sensor spring state per channel
     drift = _drift_per_sample(sensor, kid_noise, fsig, dt)
+    last_shake = np.zeros(dims)
     ts, P, F, Ftrue, acts, labels = [], [], [], [], [], []
     ai = 0
     prev_manifold, impact_until, entry_pose = None, -1.0, None
@@ -308,7 +315,15 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
             g = seen.vibration_sigmas(keys, sensor.contact_vibration) \
                 if not mid.startswith("free") else sensor.free_vibration
             amp = math.sqrt(max(g * g - 1.0, 0.0)) * min(speed / ref, 3.0)
-            fm = fm + fsig * amp * rng.standard_normal(dims)
+            # texture vibration is high-frequency: the first difference of white
+            # noise, scaled so that the raw force differences (the high-frequency
+            # signal) carry g^2 times the noise's energy; below the observer's
+            # low-pass corner it keeps a tenth of a white vibration's power
+            shake = rng.standard_normal(dims)
+            fm = fm + fsig * amp * VIBRATION_SCALE * (shake - last_shake)
+            last_shake = shake
+        else:
+            last_shake = np.zeros(dims)
         # labels
         if mid != prev_manifold:
             if prev_manifold is not None and mid.startswith("free"):

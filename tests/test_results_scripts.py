@@ -69,6 +69,17 @@ def test_degree_of_constraint_script(tmp_path):
     C = d["true_velocity"]["confusion"]
     assert all(abs(sum(r) - 1.0) < 1e-9 for r in C)
     assert min(d["true_velocity"]["diagonal"]) >= 0.8
+    assert d["true_velocity"]["diagonal"][0] == 1.0          # a constraint must push
+    budget = d["error_budget"]
+    assert budget["smoothed_direction_error_deg"]["median"] <= \
+        budget["differenced_direction_error_deg"]["median"]
+
+
+def test_drift_script(tmp_path):
+    d = run("drift", tmp_path)
+    runs = d["worlds"]["point-hole"]
+    assert set(runs) == {"re-tare", "no re-tare"}
+    assert all(0.0 <= r["held_accuracy"] <= 1.0 for rs in runs.values() for r in rs)
 
 
 def test_frame_discrimination_script(tmp_path):
