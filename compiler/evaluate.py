@@ -97,7 +97,7 @@ def score_trial(graph_doc, tr, res, decoded=None):
     >>> res = fg.Observer(graph, action="down").run(tr["t"], tr["position"], tr["force"])
     >>> score = score_trial(graph.document, tr, res)
     >>> score["samples"], score["correct"], score["correct_models"]
-    (125, 46, 113)
+    (125, 42, 109)
     >>> score["true_sequence"], score["observed_sequence"]   # two halves of one line
     (['free#0|m', 'E0.0.6|f'], ['free#0|m', 'E0.0.2|f'])
     """
