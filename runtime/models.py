@@ -171,6 +171,7 @@ class ConstraintModel:
         Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
         k = Ns.shape[1]
         pushes = np.zeros(k)
+        pull = 0.0                         # pushes beyond [0, L]: a misfit (see friction)
         if k and F > 0:
             scale = np.sqrt(np.einsum("ij,ij->j", Ns, Ns))
             Lk = F * scale                 # each push's range in noise units
@@ -179,16 +180,17 @@ class ConstraintModel:
                     lam = np.linalg.solve(Ns.T @ Ns, Ns.T @ fs) * scale
                 except np.linalg.LinAlgError:
                     lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
-                ll += float(np.sum(-np.log(Lk) - 0.5 * np.minimum(lam, 0.0) ** 2 -
-                                   0.5 * np.maximum(lam - Lk, 0.0) ** 2))
+                pull = float(np.sum(np.minimum(lam, 0.0) ** 2 +
+                                    np.maximum(lam - Lk, 0.0) ** 2))
+                ll += float(np.sum(-np.log(Lk))) - 0.5 * pull
                 pushes = np.maximum(lam, 0.0) / scale                 # physical
             else:
                 ll -= float(np.sum(np.log(Lk)))
         if self.ncons >= d or k >= d:
-            return ll, (0.0, 0)
+            return ll, (pull, 0)
         T = _complement(Ns, d) if k else np.eye(d)
         l_t, q = self.friction(fs, T, pushes, normals, x, v)
-        return ll + l_t, q
+        return ll + l_t, (q[0] + pull, q[1])
 
     def friction(self, fs, T, pushes, normals, x, v):
         """The tangential force in contact (noise units): Coulomb's law per contact.
@@ -223,7 +225,11 @@ class ConstraintModel:
                     l_, h_ = _friction_interval(b * along, math.copysign(1.0, along)
                                                 if along else 0.0)
                 lo, hi = lo + l_, hi + h_
-            return _uniform_ll(float(r[0]), lo, hi), (0.0, 0)
+            # beyond Coulomb's bound is a misfit the change detector must see: its
+            # square adds to the innovation energy, not to the degrees of freedom
+            # (inside, it is exactly zero), as the theta-intervals' tails do
+            e = _excess(float(r[0]), lo, hi)
+            return _uniform_ll(float(r[0]), lo, hi), (e * e, 0)
         (A, b, slide), = sets                    # m == 2: one contact
         if A.shape[1] == 1 or slide is not None:
             a = A[:, 0] if slide is None else A @ slide
@@ -236,11 +242,12 @@ class ConstraintModel:
             ro = r - ra * u
             q = float(ro @ ro)
             lo, hi = _friction_interval(b * na, 0.0 if slide is None else 1.0)
-            return _uniform_ll(ra, lo, hi) - 0.5 * (LOG_2PI + q), (q, 1)
+            e = _excess(ra, lo, hi)
+            return _uniform_ll(ra, lo, hi) - 0.5 * (LOG_2PI + q), (q + e * e, 1)
         # sticking on a tangent plane: uniform on the disk of friction
         R = b * math.sqrt(abs(float(np.linalg.det(A)))) + FRICTION_MARGIN
         out = max(math.sqrt(float(r @ r)) - R, 0.0)
-        return -math.log(math.pi * R * R) - 0.5 * out * out, (0.0, 0)
+        return -math.log(math.pi * R * R) - 0.5 * out * out, (out * out, 0)
 
     def _friction_sets(self, T, pushes, normals, x, v):
         """Per contact: its tangent directions on ``T`` (noise units), Coulomb's
@@ -315,8 +322,12 @@ def _friction_interval(extent, direction):
 
 def _uniform_ll(y, lo, hi):
     """Log-density of ``y`` uniform on ``[lo, hi]`` with unit Gaussian tails."""
-    return -math.log(max(hi - lo, 1e-12)) - 0.5 * max(lo - y, 0.0) ** 2 - \
-        0.5 * max(y - hi, 0.0) ** 2
+    return -math.log(max(hi - lo, 1e-12)) - 0.5 * _excess(y, lo, hi) ** 2
+
+
+def _excess(y, lo, hi):
+    """How far ``y`` lies outside ``[lo, hi]`` (0 inside)."""
+    return max(lo - y, 0.0) + max(y - hi, 0.0)
 
 
 def theta_excess(theta, intervals):

@@ -128,7 +128,7 @@ def main(argv=None):
         a_.set_ylabel("true number of constraints")
         a_.set_title(name.replace("_", " ") + ("" if name[-1].isdigit() else " 25") +
                      " samples", fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
     write_result(args, "degree_of_constraint", {"blocks_per_class": blocks, "block_samples": 25,
                                                 "velocity_span": SPAN, "thesis": THESIS,
                                                 "hand_acceleration": HAND_ACCELERATION,
