@@ -112,7 +112,7 @@ def main(argv=None):
                     min_speed=MIN_SPEED)[0]] += 1
     out = {}
     budget = error_budget(rng, blocks)
-    fig, ax = plt.subplots(1, 5, figsize=(20, 4))
+    fig, ax = plt.subplots(1, 5, figsize=(20, 4.8))
     for a_, (name, C) in zip(ax, conf.items()):
         C = C / blocks
         out[name] = {"confusion": C.round(4).tolist(), "diagonal": np.diag(C).round(4).tolist(),
@@ -128,7 +128,7 @@ def main(argv=None):
         a_.set_ylabel("true number of constraints")
         a_.set_title(name.replace("_", " ") + ("" if name[-1].isdigit() else " 25") +
                      " samples", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    fig.tight_layout(pad=1.2)
     write_result(args, "degree_of_constraint", {"blocks_per_class": blocks, "block_samples": 25,
                                                 "velocity_span": SPAN, "thesis": THESIS,
                                                 "hand_acceleration": HAND_ACCELERATION,
