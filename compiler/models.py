@@ -232,10 +232,8 @@ class HFBuilder:
         """The sliding vibration level ``g`` of a manifold's contacts: the loudest
         obstacle texture among them (``texture.vibration_sigmas``), else
         :data:`CONTACT_VIBRATION`."""
-        levels = self.world.vibration_sigmas
-        found = [levels[c.obstacle] for c in manifold.contacts]
-        return max((CONTACT_VIBRATION if v is None else float(v) for v in found),
-                   default=CONTACT_VIBRATION)
+        return self.world.loudest_texture([c.obstacle for c in manifold.contacts],
+                                          CONTACT_VIBRATION)
 
     def for_contact(self, cmodel, vibration=CONTACT_VIBRATION):
         """The moving-contact model of one node from its sliding speed and texture.

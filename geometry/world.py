@@ -261,6 +261,20 @@ class World:
         return tuple((ob.get("texture") or {}).get("vibration_sigmas")
                      for ob in self.document["obstacles"])
 
+    def loudest_texture(self, obstacles, default) -> float:
+        """The largest :attr:`vibration_sigmas` among the obstacle indices given
+        (``default`` for an obstacle without a texture, and for none given).
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> fg.load_world("gearshift-maze").loudest_texture([0], 4.0)
+        12.0
+        """
+        levels = self.vibration_sigmas
+        return max((default if levels[i] is None else float(levels[i]) for i in obstacles),
+                   default=default)
+
     @property
     def rotating(self) -> bool:
         """True for a rotating planar polygon (C-space is (x, y, theta))."""

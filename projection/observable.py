@@ -78,9 +78,8 @@ class ObservableTruth:
     def vibration_sigmas(self, keys, default) -> float:
         """The loudest texture among the obstacles of ``keys`` (the world's
         ``texture.vibration_sigmas``; ``default`` where an obstacle has none)."""
-        levels = self.world.vibration_sigmas
-        found = [levels[self.contacts[k].obstacle] for k in keys if k in self.contacts]
-        return max((default if v is None else float(v) for v in found), default=default)
+        return self.world.loudest_texture(
+            [self.contacts[k].obstacle for k in keys if k in self.contacts], default)
 
     def moving(self, velocity) -> bool:
         """Whether the velocity is :data:`MOTION_SIGMAS` of its noise from rest."""

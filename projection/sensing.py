@@ -32,6 +32,7 @@ import shapely
 
 from featuregraph.geometry.constraints import type_b_cotangent
 from featuregraph.geometry.errors import ParameterValueError, Problem, ResourceError
+from featuregraph.runtime.regions import region_geometry
 
 from .damper import sample_rollout
 from .engines import engine_for
@@ -100,9 +101,8 @@ class _GraphLabels:
         for n in graph_doc["nodes"]:
             part = n.get("partition")
             if part and n["id"].endswith("|m"):
-                polys = [shapely.Polygon(p[0], p[1:]) for p in part["region"]]
                 self.parts.setdefault(n["action"], []).append(
-                    (n["id"][:-2], n["manifold"], shapely.union_all(polys)))
+                    (n["id"][:-2], n["manifold"], region_geometry(part["region"])))
         self.impact_s = 0.02
         for m in graph_doc["models"]:
             if m.get("kind") == "hf" and m.get("type") == "impact":

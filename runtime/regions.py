@@ -20,10 +20,22 @@ import shapely
 
 from featuregraph.geometry.errors import ParameterValueError
 
-__all__ = ["EntryRegion", "CHANGE_TIME_S"]
+__all__ = ["EntryRegion", "region_geometry", "CHANGE_TIME_S"]
 
 #: Uncertainty of an instance's start time (s): about the change detector's delay.
 CHANGE_TIME_S = 0.02
+
+
+def region_geometry(region):
+    """A graph's ``partition.region`` (polygons as lists of rings, outer first)
+    as one shapely geometry.
+
+    Examples
+    --------
+    >>> region_geometry([[[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]]).area
+    1.0
+    """
+    return shapely.union_all([shapely.Polygon(p[0], p[1:]) for p in region])
 
 
 class EntryRegion:
@@ -52,8 +64,7 @@ class EntryRegion:
     def __init__(self, region, position_sigma):
         if not (position_sigma > 0 and math.isfinite(position_sigma)):
             raise ParameterValueError("EntryRegion: position_sigma must be a positive number")
-        polys = [shapely.Polygon(p[0], p[1:]) for p in region]
-        self.geometry = shapely.union_all(polys)
+        self.geometry = region_geometry(region)
         shapely.prepare(self.geometry)
         self.position_sigma = float(position_sigma)
 
