@@ -89,8 +89,10 @@ def cmd_cspace(args):
     counts = cs.counts()
     kinds = ", ".join(f"{v} {k}" for k, v in counts.items()
                       if k not in ("manifolds", "adjacency"))
+    split = "".join(f"; obstacle {name!r} is not convex: its C-obstacle is {k} convex pieces"
+                    for name, k in cs.stats.get("decomposed", {}).items())
     _say(args, f"{world.name}: {counts['manifolds']} manifolds ({kinds}), "
-               f"{counts['adjacency']} adjacencies, {cs.stats['seconds']:.2f} s")
+               f"{counts['adjacency']} adjacencies, {cs.stats['seconds']:.2f} s{split}")
     return 0
 
 

@@ -307,6 +307,8 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
                      "obstacle_sigma": obstacle_sigma_used(world),
                      "obstacle_sigma_source": "world" if world.obstacle_sigma is not None
                      else "absent from the world: exact obstacles (zero prior_cov)",
+                     **({"decomposed": dict(cs.stats["decomposed"])}
+                        if cs.stats.get("decomposed") else {}),
                      "action_edges": "forward projection" if stopping else
                      "not computed for this world" if projection is None else "none",
                      "stopping": stopping},

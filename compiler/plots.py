@@ -191,15 +191,58 @@ def _finish_planar(world, ax, fig, path, theta):
 
 
 def _plot_cspace_3d(world, path, theta=None):
+    cs = compute_cspace(world)
+    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0)
+    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0)
+    views = [((lo + hi) / 2, (hi - lo).max() / 2, "")]
+    near = _near_start(world, cs)
+    if near is not None and near[1] < views[0][1] / 2:     # small features: zoom in too
+        views.append((*near, " near the start"))
+    fig = plt.figure(figsize=(8 * len(views), 6.5), dpi=120 if len(views) == 1 else 100)
+    for k, (centre, half, where) in enumerate(views):
+        ax = fig.add_subplot(1, len(views), k + 1, projection="3d")
+        _draw_cspace_3d(ax, world, cs, clip=k > 0)
+        for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+            set_lim(c - half, c + half)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_zlabel("z")
+        ax.legend(loc="upper left", fontsize=7)
+        ax.set_title(f"{world.name}: C-space of the {world.moving.shape} (its reference "
+                     f"point){where}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+#: Corner points that frame the zoomed view of a 3-D C-space round its start.
+NEAR_START_CORNERS = 12
+
+
+def _near_start(world, cs):
+    """``(centre, half side)`` of a cube round the corner points nearest the
+    start pose, or None if there are too few."""
+    P = np.array([m.geometry["point"] for m in cs.manifolds if m.dimension == 0])
+    if len(P) < NEAR_START_CORNERS:
+        return None
+    start = np.asarray(world.start_pose, float)[:3]
+    P = P[np.argsort(np.linalg.norm(P - start, axis=1))[:NEAR_START_CORNERS]]
+    P = np.vstack([P, start])
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    return (lo + hi) / 2, 0.6 * float((hi - lo).max())
+
+
+def _draw_cspace_3d(ax, world, cs, clip=False):
+    """Obstacles, manifolds (faces, creases, corners), start and body on ``ax``;
+    ``clip`` (a zoomed view) keeps the lines inside the axes' limits and fills
+    no faces."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    cs = compute_cspace(world)
-    fig = plt.figure(figsize=(8, 6.5), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    for ob in world.obstacles:
+    kw = {"axlim_clip": True} if clip else {}
+    for ob in [] if clip else world.obstacles:
         tris = ob.vertices[ob.faces]
         ax.add_collection3d(Poly3DCollection(tris, facecolor="#bbbbbb", alpha=0.18,
-                                             edgecolor="#999999", linewidths=0.2))
+                                             edgecolor="#999999", linewidths=0.2), **kw)
     seen = set()
 
     def lab(name):
@@ -212,41 +255,28 @@ def _plot_cspace_3d(world, path, theta=None):
         geo = m.geometry
         if m.dimension == 2 and m.contacts:
             B = np.asarray(geo["boundary"])
-            name, colour = _PATCH_STYLE[frozenset(c.type for c in m.contacts)]
-            ax.plot(B[:, 0], B[:, 1], B[:, 2], color=colour, lw=0.6, label=lab(name))
-            ax.add_collection3d(Poly3DCollection([B], facecolor=colour, alpha=0.12,
-                                                 edgecolor="none"))
+            name, colour = _PATCH_STYLE.get(frozenset(c.type for c in m.contacts),
+                                            _MIXED_PATCH)
+            ax.plot(B[:, 0], B[:, 1], B[:, 2], color=colour, lw=0.6, label=lab(name), **kw)
+            if not clip:
+                ax.add_collection3d(Poly3DCollection([B], facecolor=colour, alpha=0.12,
+                                                     edgecolor="none"))
         elif m.dimension == 1:
             P = np.asarray(geo["points"] if "points" in geo else [geo["start"], geo["end"]])
             ax.plot(P[:, 0], P[:, 1], P[:, 2], color="black", lw=1.6,
-                    label=lab("two-contact curve"))
+                    label=lab("two-contact curve"), **kw)
         elif m.dimension == 0 and len(m.contacts) >= 2:
             x, y, z = geo["point"]
             ax.scatter([x], [y], [z], color="#2ca02c", s=30, depthshade=False,
-                       label=lab("multi-contact point"))
+                       label=lab("multi-contact point"), **kw)
     sp = world.start_pose
     ax.scatter([sp[0]], [sp[1]], [sp[2]], marker="*", color="#ff7f0e", s=90,
-               label="start")
+               label="start", **kw)
     if world.kind.body_solid:            # the body at its start pose, as a wire frame
         V = np.asarray(world.moving.vertices, float) + sp[:3]
         for a, b in {tuple(sorted((int(t[i]), int(t[(i + 1) % 3]))))
                      for t in world.moving.faces for i in range(3)}:
-            ax.plot(*zip(V[a], V[b]), color="#ff7f0e", lw=0.8)
-    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0)
-    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0)
-    c, half = (lo + hi) / 2, (hi - lo).max() / 2
-    ax.set_xlim(c[0] - half, c[0] + half)
-    ax.set_ylim(c[1] - half, c[1] + half)
-    ax.set_zlim(c[2] - half, c[2] + half)
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
-    ax.legend(loc="upper left", fontsize=7)
-    ax.set_title(f"{world.name}: C-space of the {world.moving.shape} (its reference point)",
-                 fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+            ax.plot(*zip(V[a], V[b]), color="#ff7f0e", lw=0.8, **kw)
 
 
 #: A 3-D face manifold's contact types -> its legend entry and colour.
@@ -259,6 +289,8 @@ _PATCH_STYLE = {
     frozenset({"edge-edge"}): ("edge on edge", "#d62728"),
     frozenset({"vertex-face", "face-vertex"}): ("face on face", "#17becf"),
 }
+#: ... and of a face where flush obstacles' contacts of different kinds meet.
+_MIXED_PATCH = ("contacts of several kinds on one plane", "#8c564b")
 
 #: ``world.kind.cspace_picture`` -> what ``plot cspace`` draws.
 _CSPACE_PICTURES = {"planar": _plot_cspace_planar, "slice": _plot_cspace_slice,

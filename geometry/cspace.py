@@ -6,7 +6,9 @@
   (:mod:`.planar`, :mod:`.arrangement`);
 * planar polygon with rotation: :mod:`.rotating` ((x, y, theta) ruled
   surfaces with their theta-intervals);
-* spatial point or sphere among polyhedra: :mod:`.spatial`.
+* spatial point or sphere among polyhedra: :mod:`.spatial`;
+* a translating convex polyhedron among convex polyhedra: :mod:`.polyunion`
+  (the exact strata of the union of its C-obstacles).
 
 The result, :class:`CSpace`, holds labelled :class:`Manifold` records and the
 adjacency of Def. 5.1 / Fig 4.4 (closures meet: k-contact manifolds adjacent to
@@ -56,4 +58,5 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
     manifolds, adjacency = world.kind.cspace(world, progress=progress, **options)
     cs = CSpace(world, manifolds, adjacency)
     cs.stats["seconds"] = time.perf_counter() - t0
+    cs.stats["decomposed"] = world.kind.decomposed(world)
     return cs

@@ -145,6 +145,8 @@ class CSpace:
                "manifolds": [m.to_json() for m in self.manifolds],
                "adjacency": [list(p) for p in self.adjacency],
                "summary": self.counts()}
+        if self.stats.get("decomposed"):
+            doc["summary"]["decomposed"] = dict(self.stats["decomposed"])
         validate_document(doc, "cspace", "(cspace output)")
         return doc
 

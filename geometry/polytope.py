@@ -31,7 +31,7 @@ from .bodies import BOX_FACES
 from .contacts import Contact
 
 __all__ = ["PolyFacet", "mesh_facets", "hull_mesh", "convexity_problem", "support", "CObstacle",
-           "c_obstacle", "facet_contacts", "contact_plane", "box_mesh"]
+           "c_obstacle", "piece_c_obstacles", "facet_contacts", "contact_plane", "box_mesh"]
 
 @dataclass(frozen=True)
 class PolyFacet:
@@ -168,6 +168,11 @@ class CObstacle:
         The C-obstacle's mesh (convex, outward-wound).
     facets : list of (PolyFacet, tuple of Contact)
         Each flat face of the mesh and the contacts that make it.
+    inner : frozenset of int
+        Positions in ``facets`` that are never on the boundary of the whole
+        C-obstacle (a piece of a non-convex obstacle's, :func:`piece_c_obstacles`:
+        the body at the piece's triangle from inside the obstacle, or at an
+        edge that lies inside a flat face).
 
     Examples
     --------
@@ -180,6 +185,7 @@ class CObstacle:
     vertices: np.ndarray
     triangles: np.ndarray
     facets: list
+    inner: frozenset = frozenset()
 
 
 def hull_mesh(points) -> tuple:
@@ -233,6 +239,111 @@ def c_obstacle(obstacle, ob_vertices, ob_faces, body_vertices, body_faces, tol) 
     return CObstacle(obstacle, verts, tris, facets)
 
 
+def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces,
+                      tol) -> list:
+    """The C-obstacle of a non-convex obstacle, exactly, as convex pieces: one
+    ``t (+) (-M)`` per triangle ``t`` of its mesh, whose union is every pose
+    where the body meets the obstacle's surface (the poses where the body is
+    wholly inside are never on the boundary).  Each piece's facets carry the
+    obstacle's own features (its vertex ids, edges and flat faces); a facet
+    whose features do not support its normal on the whole mesh (the body would
+    come at ``t`` from inside the obstacle, or at an edge of ``t`` inside a
+    flat face) is marked ``inner``: it is never on the C-obstacle's boundary.
+
+    Examples
+    --------
+    >>> import shapely, trimesh
+    >>> L = trimesh.creation.extrude_polygon(shapely.Polygon([(0, 0), (3, 0), (3, 1), (1, 1),
+    ...                                                       (1, 3), (0, 3)]), 1.0)   # an L
+    >>> pieces = piece_c_obstacles(0, L.vertices, L.faces, *box_mesh([0.5, 0.5, 0.5]), 1e-9)
+    >>> len(pieces) == len(L.faces), all(co.obstacle == 0 for co in pieces)
+    (True, True)
+    """
+    O = np.asarray(ob_vertices, float)
+    F = np.asarray(ob_faces, int)
+    M = np.asarray(body_vertices, float)
+    o_facets = mesh_facets(O, F, tol)
+    m_facets = mesh_facets(M, body_faces, tol)
+    facet_of = {t: f for f in o_facets for t in f.triangles}
+    edges = _feature_edges(F, facet_of)
+    faces = {f.index: f for f in o_facets}
+    pieces = []
+    for t, tri in enumerate(F):
+        verts, tris = hull_mesh((O[tri][:, None, :] - M[None, :, :]).reshape(-1, 3))
+        tris = tris[np.lexsort(np.sort(tris, axis=1).T[::-1])]
+        idx = np.array([int(v) for v in tri])
+        facets, inner = [], set()
+        for f in mesh_facets(verts, tris, tol):
+            h = O[idx] @ f.normal
+            sup = idx[h >= float(h.max()) - tol]
+            feature, ok = _obstacle_feature(O, sup, facet_of[t], edges, faces, f.normal, tol)
+            if not ok:
+                inner.add(len(facets))
+            facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol)))
+        pieces.append(CObstacle(obstacle, verts, tris, facets, frozenset(inner)))
+    return pieces
+
+
+def _feature_edges(F, facet_of):
+    """Mesh edge -> ``(ends, facets)`` of the obstacle's feature edge through it:
+    the maximal straight chain of mesh edges between the same two flat faces
+    (``facets`` one face twice for an edge inside a face)."""
+    faces_of = {}
+    for t, tri in enumerate(F):
+        for k in range(3):
+            e = tuple(sorted((int(tri[k]), int(tri[(k + 1) % 3]))))
+            faces_of.setdefault(e, []).append(facet_of[t])
+    pair = {e: tuple(sorted({f.index for f in fs})) for e, fs in faces_of.items()}
+    by_pair = {}
+    for e, p in pair.items():
+        by_pair.setdefault(p, []).append(e)
+    out = {}
+    for p, es in by_pair.items():
+        adj = {}
+        for a, b in es:
+            adj.setdefault(a, []).append(b)
+            adj.setdefault(b, []).append(a)
+        seen = set()
+        for e in es:
+            if e in seen:
+                continue
+            chain, stack = {e[0], e[1]}, [e[0], e[1]]
+            while stack:                       # a connected run: one feature edge
+                x = stack.pop()
+                for y in adj[x]:
+                    seen.add(tuple(sorted((x, y))))
+                    if y not in chain:
+                        chain.add(y)
+                        stack.append(y)
+            ends = sorted(v for v in chain if len(adj[v]) == 1) or sorted(chain)[:2]
+            for a in chain:
+                for b in adj[a]:
+                    out[tuple(sorted((a, b)))] = ((ends[0], ends[-1]), p)
+    return out
+
+
+def _obstacle_feature(O, support_set, own, edges, faces, normal, tol):
+    """A triangle's support in ``normal`` as the obstacle's own feature,
+    ``((kind, feature), ok)``: ``ok`` when the whole obstacle lets a body touch
+    that feature from ``normal``'s side: its face from outside; an edge between
+    two faces (not inside one), or a vertex, when no point of the faces round
+    it rises above it along ``normal`` and ``normal`` points out of each of
+    those faces, not into the solid behind one."""
+    n = np.asarray(normal, float)
+    kind, feat = _feature(O, support_set, [own], n, tol)
+    if kind == "face":
+        return (kind, feat), float(n @ own.normal) > 0.0
+    if kind == "edge":
+        feat, pair = edges[tuple(sorted(feat))]
+        round_it = [faces[f] for f in pair] if len(pair) == 2 else []
+    else:
+        round_it = [f for f in faces.values() if feat in f.vertices]
+    top = float(O[support_set[0]] @ n)
+    ok = bool(round_it) and all(float(O[v] @ n) <= top + tol and float(n @ f.normal) >= -1e-9
+                                for f in round_it for v in f.vertices)
+    return (kind, feat), ok
+
+
 def _feature(points, idx, facets, normal, tol):
     """What a support set is: ``("vertex", i)``, ``("edge", (a, b))`` (its
     extreme vertices) or ``("face", facet)`` (the facet with that normal)."""
@@ -264,7 +375,14 @@ def facet_contacts(obstacle, normal, O, o_facets, M, m_facets, tol) -> tuple:
     ['EE0.6-7/e0-1']
     """
     n = np.asarray(normal, float)
-    ko, o = _feature(O, support(O, n, tol), o_facets, n, tol)
+    return _pair_contacts(obstacle, n, O, _feature(O, support(O, n, tol), o_facets, n, tol),
+                          M, m_facets, tol)
+
+
+def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol):
+    """The contacts of an obstacle feature ``(kind, feature)`` against the
+    body's support in ``-n`` (see :func:`facet_contacts`)."""
+    ko, o = o_feature
     km, m = _feature(M, support(M, -n, tol), m_facets, -n, tol)
     out = []
     if ko == "face":

@@ -47,7 +47,8 @@ from .polytope import mesh_facets
 from .tolerances import MATCH, NEAR, PROBE, SLACK, SOLVE
 
 __all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CELLS",
-           "MAX_CELLS", "feature_contact"]
+           "MAX_CELLS", "feature_contact", "free_components", "plane_basis",
+           "interior_samples"]
 
 #: Grid cells across the longest side of a patch domain (at least).
 DEFAULT_CELLS = 64
@@ -168,7 +169,15 @@ class SpatialFeatures:
     facet_by_key: dict = field(default_factory=dict)  # contact key -> global facet index
 
 
-def _plane_basis(n):
+def plane_basis(n):
+    """Two unit vectors that complete the unit normal ``n`` to a right-handed frame.
+
+    Examples
+    --------
+    >>> e1, e2 = plane_basis(np.array([0.0, 0.0, 1.0]))
+    >>> e1.tolist(), e2.tolist()
+    ([0.0, 1.0, 0.0], [-1.0, 0.0, 0.0])
+    """
     a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     e1 = np.cross(n, a)
     e1 /= np.linalg.norm(e1)
@@ -238,7 +247,7 @@ def spatial_features(world) -> SpatialFeatures:
                     e = tuple(sorted((int(F[t, i]), int(F[t, (i + 1) % 3]))))
                     count[e] = count.get(e, 0) + 1
             bedges = [e for e, c in count.items() if c == 1]
-            e1, e2 = _plane_basis(n)
+            e1, e2 = plane_basis(n)
             origin = V[F[g[0], 0]]
             rings = []
             for loop in _loops(bedges):
@@ -556,7 +565,7 @@ def _corner_patch(cn, r, feats):
     normals = [feats.facets[f].normal for f in cn.facets]
     m = np.mean(normals, axis=0)
     m /= np.linalg.norm(m)
-    e1, e2 = _plane_basis(m)
+    e1, e2 = plane_basis(m)
     # gnomonic coordinates scaled by r (metres)
     pts = r * np.array([[(nn @ e1) / (nn @ m), (nn @ e2) / (nn @ m)] for nn in normals])
     dom = shapely.MultiPoint(pts).convex_hull
@@ -888,7 +897,15 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     _snap_curve_ends(curves, points, parts, tol)
     lines, corners0 = ([], []) if r > 0 else _point_robot_features(world, feats, field_, tol)
     # free components (voxel flood fill) and the free side of each part
-    comp_of_part, n_free, free_info = _free_components(world, field_, parts)
+    r = world.moving.radius
+    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0) - 2 * r - world.tol.margin
+    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0) + 2 * r + world.tol.margin
+    anchors = []
+    for patch, poly, _ in parts:
+        rp = poly.representative_point()
+        uv = np.array([[rp.x, rp.y]])
+        anchors.append((patch.to3d(uv)[0], patch.normal3d(uv)[0]))
+    comp_of_part, n_free, free_info = free_components(field_.value, lo, hi, anchors)
     # records and ids
     recs = []
     for k in range(n_free):
@@ -904,7 +921,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
                "area": float(_patch_area(patch, poly)),
                "representative_point": [float(v) for v in X],
                "samples": [[float(v) for v in p] for p in
-                           patch.to3d(_interior_samples(poly))],
+                           patch.to3d(interior_samples(poly))],
                "boundary": [[float(v) for v in p] for p in
                             patch.to3d(np.asarray(poly.exterior.coords)[::1 if patch.kind ==
                                                                         "face" else max(
@@ -1107,8 +1124,14 @@ def _patch_area(patch, poly):
     return patch.radius ** 2 * omega
 
 
-def _interior_samples(poly, k=9):
-    """Up to ``k`` points well inside a polygon (deterministic grid)."""
+def interior_samples(poly, k=9):
+    """Up to ``k`` points well inside a polygon (deterministic grid).
+
+    Examples
+    --------
+    >>> len(interior_samples(box(0.0, 0.0, 1.0, 1.0)))
+    9
+    """
     inner = poly.buffer(-0.05 * math.sqrt(poly.area)) if poly.area > 0 else poly
     if inner.is_empty:
         inner = poly
@@ -1178,7 +1201,7 @@ def _meet_point(contacts, X0):
         elif c.type == "edge":
             pa, pb = np.asarray(dict(c.extra)["points"]).reshape(2, 3)
             t = (pb - pa) / np.linalg.norm(pb - pa)
-            for e in _plane_basis(t):
+            for e in plane_basis(t):
                 rows.append(e)
                 rhs.append(e @ pa)
         else:
@@ -1283,25 +1306,43 @@ def _solve3(world, feats, contacts, X0):
     return X
 
 
-def _free_components(world, field_, parts, target_cells=48):
-    """Label free space by flood fill of safely-free voxels; map part probes to labels.
+def free_components(value, lo, hi, anchors, target_cells=48):
+    """Label free space by flood fill of safely-free voxels; map anchors to labels.
+
+    Parameters
+    ----------
+    value : callable
+        ``value(X (N, 3)) -> (N,)``: the distance to the obstacles less the
+        body's radius (negative inside).
+    lo, hi : array_like, shape (3,)
+        A box holding every obstacle with room around it.
+    anchors : list of (point, normal)
+        A point on each boundary part and its normal into free space.
+    target_cells : int
+        Voxels across the box's longest side.
 
     Returns
     -------
     comp_of_part : list of int
-        Record index of the free component on each part's free side (0 = unbounded).
+        Record index of the free component on each anchor's free side (0 = unbounded).
     n_free : int
     info : dict
         Representative points of bounded components.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ball = lambda X: np.linalg.norm(X, axis=1) - 1.0      # free outside the unit ball
+    >>> free_components(ball, [-2, -2, -2], [2, 2, 2], [(np.array([1.0, 0, 0]),
+    ...                                                 np.array([1.0, 0, 0]))])[:2]
+    ([0], 1)
     """
     from scipy import ndimage
-    r = world.moving.radius
-    lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0) - 2 * r - world.tol.margin
-    hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0) + 2 * r + world.tol.margin
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     h = float(np.max(hi - lo)) / target_cells
     axes = [np.arange(lo[k] + h / 2, hi[k], h) for k in range(3)]
     G = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-    f = field_.value(G).reshape(len(axes[0]), len(axes[1]), len(axes[2]))
+    f = value(G).reshape(len(axes[0]), len(axes[1]), len(axes[2]))
     free = f > h * math.sqrt(3) / 2
     labels, n = ndimage.label(free)
     border = set(np.unique(np.concatenate([labels[0].ravel(), labels[-1].ravel(),
@@ -1320,10 +1361,8 @@ def _free_components(world, field_, parts, target_cells=48):
             info[k] = [axes[d][idx[d]] for d in range(3)]
             k += 1
     comp = []
-    for patch, poly, hp in parts:
-        rp = poly.representative_point()
-        uv = np.array([[rp.x, rp.y]])
-        X = patch.to3d(uv)[0] + 1.5 * h * patch.normal3d(uv)[0]
+    for P, nrm in anchors:
+        X = np.asarray(P, float) + 1.5 * h * np.asarray(nrm, float)
         idx = np.clip(np.round((X - lo - h / 2) / h).astype(int), 0,
                       np.array(labels.shape) - 1)
         best = 0

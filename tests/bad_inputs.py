@@ -213,10 +213,6 @@ def _polyhedral_body_cases(w2, w3, add):
     d = body({"shape": "box", "size": [0.02] * 3})
     d["start"]["pose"] = [0.0, 0.0, 0.005]                    # sunk into the table
     add("box-start-overlaps", d, ("start.pose", "overlaps", "table"))
-    d = body({"shape": "box", "size": [0.02] * 3})
-    d["obstacles"].append({"name": "dented", "vertices": [[x + 0.3 for x in v] for v in dent],
-                           "faces": _CUBE_F})
-    add("obstacle-not-convex", d, ("obstacles[3]", "convex"))
     return []
 
 

@@ -8,7 +8,6 @@ the command line."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -113,15 +112,7 @@ def _fcl_convex(fcl, ob):
                                fcl.Transform())
 
 
-SQUARE_PEG = Path(__file__).parent / "data" / "square-peg.json"
-
-
-@pytest.mark.parametrize("name", [
-    "box-corner",
-    pytest.param(str(SQUARE_PEG), marks=pytest.mark.xfail(
-        strict=True, reason="flush obstacles (the hole's four mitred quadrants, the base "
-        "under them) have coplanar, overlapping C-obstacle faces; their shared part is not "
-        "yet a manifold of both obstacles' contacts"))])
+@pytest.mark.parametrize("name", ["box-corner", "square-peg"])
 def test_manifolds_against_fcl(name):
     """Every manifold's samples: the body (python-fcl box) touches exactly the
     obstacles of its contacts (boxes, or convex meshes) and penetrates none;
@@ -220,14 +211,18 @@ def test_random_worlds_against_fcl(seed):
     assert checked > 20
 
 
-def _grid_manifolds(boxes):
+def _grid_manifolds(boxes, owner=None):
     """The manifolds of a point among axis-aligned boxes, from the exact grid
     of their coordinates: each as (dimension, frozenset of (box, signed axis)).
 
-    Boundary cell faces carry the box faces they lie on; 2-D manifolds are
-    connected regions of one label, 1-D ones connected runs of grid edges
-    where labels meet (their union), 0-D ones the grid vertices whose labels'
-    normals span space."""
+    Boundary cell faces carry the box faces that hold them; 2-D manifolds are
+    connected regions of one plane with one label.  A grid edge is a crease
+    where the boundary faces round it lie on two axes (not a seam between two
+    labels of one plane); 1-D manifolds are runs of creases along a line with
+    one label, the box faces that hold the edge; 0-D ones the grid vertices
+    where creases of two directions meet, labelled likewise.  ``owner`` maps
+    each box to the obstacle it is part of (default: itself)."""
+    owner = list(range(len(boxes))) if owner is None else owner
     lo = np.array([b[0] for b in boxes], float)
     hi = np.array([b[1] for b in boxes], float)
     axes = [np.unique(np.concatenate([lo[:, a], hi[:, a], [lo[:, a].min() - 1,
@@ -238,24 +233,28 @@ def _grid_manifolds(boxes):
     inside = np.zeros(C.shape[:3], bool)
     for b in range(len(boxes)):
         inside |= np.all((C > lo[b]) & (C < hi[b]), axis=-1)
+
+    def held(X):
+        """The (box, signed axis) faces that hold the point X."""
+        return frozenset((owner[b], s * (a + 1)) for b in range(len(boxes))
+                         if np.all(X >= lo[b]) and np.all(X <= hi[b])
+                         for a in range(3) for s in (1, -1)
+                         if X[a] == (hi[b, a] if s > 0 else lo[b, a]))
+
+    def point(v):
+        return np.array([axes[k][v[k]] for k in range(3)])
+
     faces = {}                         # (axis, plane index, cell idx of others) -> label
     for a in range(3):
         o1, o2 = [k for k in range(3) if k != a]
-        n = inside.shape[a]
-        for p in range(1, n):
+        for p in range(1, inside.shape[a]):
             below = np.take(inside, p - 1, axis=a)
             above = np.take(inside, p, axis=a)
             for (i, j) in zip(*np.nonzero(below != above)):
-                sign = 1 if below[i, j] else -1             # outward: into the free cell
-                x = axes[a][p]
-                u = (mids[o1][i], mids[o2][j])
-                label = frozenset(
-                    (b, sign * (a + 1)) for b in range(len(boxes))
-                    if (hi[b, a] if sign > 0 else lo[b, a]) == x and
-                    lo[b, o1] < u[0] < hi[b, o1] and lo[b, o2] < u[1] < hi[b, o2])
-                faces[(a, p, i, j)] = label
+                X = np.zeros(3)
+                X[a], X[o1], X[o2] = axes[a][p], mids[o1][i], mids[o2][j]
+                faces[(a, p, i, j)] = held(X)
     out = []
-    # 2-D: flood fill over same-plane neighbours with the same label
     seen = set()
     for key, label in faces.items():
         if key in seen:
@@ -270,26 +269,25 @@ def _grid_manifolds(boxes):
                 if k2 in faces and k2 not in seen and faces[k2] == label:
                     seen.add(k2)
                     stack.append(k2)
-    # grid vertices -> incident face labels; grid edges -> the same
-    vert_labels, edge_labels = {}, {}
-    for (a, p, i, j), label in faces.items():
+    # grid edges -> the axes of the boundary faces round them
+    edge_axes = {}
+    for (a, p, i, j) in faces:
         o1, o2 = [k for k in range(3) if k != a]
-        for di in (0, 1):
-            for dj in (0, 1):
-                v = [0, 0, 0]
-                v[a], v[o1], v[o2] = p, i + di, j + dj
-                vert_labels.setdefault(tuple(v), []).append(label)
         for along, (di, dj) in ((o1, (0, 0)), (o1, (0, 1)), (o2, (0, 0)), (o2, (1, 0))):
             v = [0, 0, 0]
             v[a], v[o1], v[o2] = p, i + di, j + dj
-            edge_labels.setdefault((along, tuple(v)), []).append(label)
-    feature_edges = {k: frozenset().union(*ls) for k, ls in edge_labels.items()
-                     if len(set(ls)) > 1}
+            edge_axes.setdefault((along, tuple(v)), set()).add(a)
+    creases = {}
+    for (along, v), axs in edge_axes.items():
+        if len(axs) > 1:
+            w = list(v)
+            w[along] += 1
+            creases[(along, v)] = held(0.5 * (point(v) + point(w)))
     seen = set()
-    for key in sorted(feature_edges):         # runs along a line with one label
+    for key in sorted(creases):               # runs along a line with one label
         if key in seen:
             continue
-        label = feature_edges[key]
+        label = creases[key]
         out.append((1, label))
         seen.add(key)
         along, v = key
@@ -297,13 +295,16 @@ def _grid_manifolds(boxes):
             w = list(v)
             while True:
                 w[along] += step
-                if feature_edges.get((along, tuple(w))) != label:
+                if creases.get((along, tuple(w))) != label:
                     break
                 seen.add((along, tuple(w)))
-    for v, ls in vert_labels.items():
-        label = frozenset().union(*ls)
-        if len({abs(s) for _, s in label}) == 3:
-            out.append((0, label))
+    directions = {}
+    for along, v in creases:
+        w = list(v)
+        w[along] += 1
+        for u in (v, tuple(w)):
+            directions.setdefault(u, set()).add(along)
+    out += [(0, held(point(v))) for v, d in directions.items() if len(d) > 1]
     return out
 
 
@@ -332,6 +333,148 @@ def test_cube_in_a_corner_matches_the_grid_decomposition():
                  if not m.is_free)
     assert got == want
     assert [len([w for w in want if w[0] == d]) for d in (2, 1, 0)] == [15, 36, 24]
+
+
+def _flush_boxes(seed):
+    """A floor and 2-6 axis-aligned boxes on a 10 mm grid, side by side, stacked
+    and overlapping (the last against the first one's side, as tall), with a
+    box body whose sides are whole cells: raw faces are flush, and so are
+    C-obstacle faces where a gap equals the body's size."""
+    rng = np.random.default_rng(500 + seed)
+    g = 0.01
+    obs = [{"name": "floor", "box": {"center": [0.0, 0.0, -0.01], "size": [0.2, 0.2, 0.02]}}]
+    tops = [0.0]
+    for k in range(int(rng.integers(2, 6))):
+        lo = np.array([rng.integers(-4, 3) * g, rng.integers(-4, 3) * g,
+                       tops[int(rng.integers(0, len(tops)))]])
+        size = np.array([rng.integers(1, 4) * g, rng.integers(1, 4) * g,
+                         rng.integers(1, 3) * g])
+        if lo[2] + size[2] > 0.045:
+            continue
+        obs.append({"name": f"b{k}", "box": {"center": (lo + size / 2).round(6).tolist(),
+                                              "size": size.round(6).tolist()}})
+        tops.append(float(lo[2] + size[2]))
+    twin = obs[1]["box"]                        # and one against the first box's side
+    centre = np.array(twin["center"]) + [twin["size"][0], 0.0, 0.0]
+    obs.append({"name": "twin", "box": {"center": centre.round(6).tolist(),
+                                         "size": list(twin["size"])}})
+    doc = spatial_doc(obs, 0.0)
+    doc["moving"] = {"shape": "box",
+                     "size": [float(rng.integers(1, 3) * g) for _ in range(2)] + [0.01]}
+    return doc
+
+
+@pytest.mark.parametrize("seed", [0, 1] + [pytest.param(k, marks=pytest.mark.slow)
+                                       for k in range(2, 8)])
+def test_flush_boxes_match_the_grid_and_fcl(seed):
+    """Flush boxes (touching, stacked, overlapping on a grid) with a box body:
+    the manifolds by dimension and C-planes are exactly the grid
+    decomposition's, where faces of one plane are split by the obstacles that
+    hold them; and every sample touches exactly its obstacles in python-fcl."""
+    fcl = pytest.importorskip("fcl")
+    world = fg.load_world(_flush_boxes(seed))
+    half = np.ptp(world.moving.vertices, axis=0) / 2
+    # (on the grid: flush coordinates that rounding left 1e-18 apart are one)
+    boxes = [((ob.vertices.min(0) - half).round(12), (ob.vertices.max(0) + half).round(12))
+             for ob in world.obstacles]
+    want = sorted((d, sorted(lab)) for d, lab in _grid_manifolds(boxes))
+    cs = fg.compute_cspace(world)
+    got = sorted((m.dimension, sorted(_c_planes(m.contacts))) for m in cs.manifolds
+                 if not m.is_free)
+    assert got == want
+    assert any(len({c.obstacle for c in m.contacts}) > 1 for m in cs.manifolds
+               if m.dimension == 2)                     # a face held by two obstacles
+    size = 2 * half
+    tol = 1e-7 * world.scale
+    obstacles = [_fcl_box(fcl, np.ptp(ob.vertices, axis=0), ob.vertices.mean(axis=0))
+                 for ob in world.obstacles]
+
+    def body(X, kind):
+        return _fcl_box(fcl, size - 2 * tol, X), _fcl_box(fcl, size + 2 * tol, X), tol
+
+    assert _check_samples(fcl, world, cs, obstacles, body) > 50
+
+
+def _box_union_obstacle(rng, g):
+    """Two or three boxes on a grid of ``g`` joined into one non-convex mesh (an
+    L, a T, a U or a step), and the boxes."""
+    import trimesh
+    base_lo = np.array([rng.integers(-3, 0), rng.integers(-3, 0), 0]) * g
+    base_hi = base_lo + np.array([rng.integers(3, 6), rng.integers(1, 3), rng.integers(1, 3)]) * g
+    boxes = [(base_lo, base_hi)]
+    for _ in range(int(rng.integers(1, 3))):
+        x0 = base_lo[0] + rng.integers(0, 3) * g
+        lo = np.array([x0, base_hi[1], 0.0])
+        hi = np.array([x0 + rng.integers(1, 3) * g, base_hi[1] + rng.integers(1, 3) * g,
+                       rng.integers(1, 4) * g])
+        boxes.append((lo, hi))
+    parts = [trimesh.creation.box(bounds=np.array([lo, hi])) for lo, hi in boxes]
+    mesh = trimesh.boolean.union(parts, engine="manifold")
+    return mesh, boxes
+
+
+@pytest.mark.parametrize("seed", [0] + [pytest.param(k, marks=pytest.mark.slow)
+                                     for k in range(1, 5)])
+def test_non_convex_obstacles_match_the_grid_and_fcl(seed):
+    """A non-convex obstacle (boxes joined into one mesh: an L, a T, a U) on a
+    floor, with a box body: its C-obstacle, cut into one convex piece per
+    triangle, has exactly the grid decomposition's manifolds (the boxes as one
+    obstacle), and every sample touches exactly its obstacles in python-fcl
+    (the raw mesh as a BVH)."""
+    fcl = pytest.importorskip("fcl")
+    pytest.importorskip("manifold3d")
+    rng = np.random.default_rng(900 + seed)
+    g = 0.01
+    mesh, parts = _box_union_obstacle(rng, g)
+    doc = spatial_doc([{"name": "floor", "box": {"center": [0.0, 0.0, -0.01],
+                                                  "size": [0.2, 0.2, 0.02]}},
+                       {"name": "bracket", "vertices": mesh.vertices.round(9).tolist(),
+                        "faces": mesh.faces.tolist()}], 0.0)
+    doc["moving"] = {"shape": "box", "size": [float(rng.integers(1, 3) * g), 0.01, 0.01]}
+    world = fg.load_world(doc)
+    assert world.kind.decomposed(world) == {"bracket": len(mesh.faces)}
+    half = np.ptp(world.moving.vertices, axis=0) / 2
+    floor = world.obstacles[0]
+    boxes = [((floor.vertices.min(0) - half).round(12), (floor.vertices.max(0) + half).round(12))]
+    boxes += [((lo - half).round(12), (hi + half).round(12)) for lo, hi in parts]
+    want = sorted((d, sorted(lab)) for d, lab in _grid_manifolds(boxes, [0] + [1] * len(parts)))
+    cs = fg.compute_cspace(world)
+    got = sorted((m.dimension, sorted(_c_planes(m.contacts))) for m in cs.manifolds
+                 if not m.is_free)
+    assert got == want
+    tol = 1e-7 * world.scale
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(mesh.vertices), len(mesh.faces))
+    bvh.addSubModel(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32))
+    bvh.endModel()
+    obstacles = [_fcl_box(fcl, np.ptp(floor.vertices, axis=0), floor.vertices.mean(axis=0)),
+                 fcl.CollisionObject(bvh, fcl.Transform())]
+
+    def body(X, kind):
+        return _fcl_box(fcl, 2 * half - 2 * tol, X), _fcl_box(fcl, 2 * half + 2 * tol, X), tol
+
+    assert _check_samples(fcl, world, cs, obstacles, body) > 50
+
+
+def test_a_dented_obstacle_is_decomposed_and_says_so(tmp_path, capsys):
+    """A cube with a dent, under a translating box: ``cspace`` names the
+    obstacle it split and into how many convex pieces, in its line and in the
+    document's summary."""
+    dent = [[-0.01, -0.01, -0.01], [-0.01, -0.01, 0.01], [-0.01, 0.01, -0.01],
+            [-0.01, 0.01, 0.01], [0.01, -0.01, -0.01], [0.01, -0.01, 0.01],
+            [0.01, 0.01, -0.01], [0.0, 0.0, 0.004]]            # the top corner pushed in
+    faces = [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7],
+             [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
+    doc = spatial_doc([{"name": "dented", "vertices": dent, "faces": faces}], 0.0)
+    doc["moving"] = {"shape": "box", "size": [0.006, 0.006, 0.006]}
+    doc["start"]["pose"] = [0.0, 0.0, 0.03]
+    path = tmp_path / "dented.json"
+    path.write_text(json.dumps(doc))
+    out = tmp_path / "cs.json"
+    assert main(["cspace", str(path), "-o", str(out)]) == 0
+    line = capsys.readouterr().err
+    assert "obstacle 'dented' is not convex: its C-obstacle is 12 convex pieces" in line
+    assert json.loads(out.read_text())["summary"]["decomposed"] == {"dented": 12}
 
 
 def test_parallel_faces_hold_every_vertex_on_the_face():

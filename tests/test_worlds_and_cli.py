@@ -57,7 +57,7 @@ def mutate(fn):
 
 EXPECTED_BUNDLED = {"gearshift-maze": 2, "point-hole": 2, "planar-assembly": 2,
                     "triangle-block": 2, "peg-in-hole": 2, "guarded-corner": 3,
-                    "wedge-ramp": 3}
+                    "wedge-ramp": 3, "box-corner": 3, "square-peg": 3}
 
 
 def test_bundled_worlds_load():
@@ -257,6 +257,19 @@ def test_cli_plot_writes_png(tmp_path, name):
     out = tmp_path / f"{name}.png"
     assert main(["plot", "cspace", name, "-o", str(out)]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_plot_zooms_in_on_small_features(tmp_path):
+    """A 3-D C-space whose corners round the start are small next to the
+    obstacles (the square peg's 2 mm shaft in a 100 mm block) gets a second,
+    zoomed view; the box corner, whose features are as large as the scene, one."""
+    import struct
+    widths = {}
+    for name in ("square-peg", "box-corner"):
+        out = tmp_path / f"{name}.png"
+        assert main(["plot", "cspace", name, "-o", str(out)]) == 0
+        widths[name] = struct.unpack(">I", out.read_bytes()[16:20])[0]
+    assert widths["square-peg"] > 1.5 * widths["box-corner"]
 
 
 # ----------------------------------------------------------------------------- layout

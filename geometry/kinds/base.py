@@ -264,6 +264,11 @@ class WorldKind(ABC):
         """``(field path, message)`` for obstacles the kind cannot take."""
         return []
 
+    def decomposed(self, world) -> dict:
+        """Obstacle name -> the convex pieces its C-obstacle was cut into, for
+        the obstacles the kind had to split (none here)."""
+        return {}
+
     def start_problems(self, world, tol) -> list:
         """``(field path, message)`` where the start pose overlaps an obstacle."""
         return []

@@ -4,19 +4,22 @@ The body ``M`` holds its orientation (the controller takes the contact
 torques), so its C-space is three-dimensional and exact: the body at ``x``
 meets obstacle ``O`` where ``x`` lies in the C-obstacle ``O (+) (-M)``
 (:func:`..polytope.c_obstacle`), and the free space is the complement of their
-union.  That is the C-space of a *point* among the C-obstacles, solved by the
-point robot's own machinery (:mod:`..spatial`: faces, the union's edges and
-corners, free components) on the :meth:`SpatialPolyhedron.point_world`.  Each
-of its contacts - a C-obstacle face, edge or corner - is then renamed by the
-feature pairs that make it (``vertex-face``, ``face-vertex``, ``edge-edge``;
-a C-edge holds its two faces' contacts, a C-corner all of its faces'), so the
-manifolds say which vertex touches which face.  Every contact is a plane in
+union.  That is the C-space of a *point* among the C-obstacles, cut exactly
+into faces, creases and corners by :func:`..polyunion.union_cspace`: each
+stratum holds the feature-pair contacts (``vertex-face``, ``face-vertex``,
+``edge-edge``) of every C-obstacle facet through it, so a C-edge holds its two
+faces' contacts, a C-corner all of its faces', and a face shared by flush
+obstacles both obstacles' contacts.  Every contact is a plane in
 the translation C-space (:func:`..polytope.contact_plane`): constraints
 ``n . x - c`` (:class:`..constraints.SpatialConstraint`, kind ``plane``).
+The simulation and the labeller work on the :meth:`SpatialPolyhedron.point_world`
+(:mod:`..spatial`'s point among the C-obstacle meshes), renamed by
+:meth:`SpatialPolyhedron.feature_map`.
 
-Obstacles must be convex (boxes, convex meshes): a non-convex one is refused
-with the advice to split it into convex obstacles.  Rotation in 3-D is not
-covered.
+A non-convex obstacle's C-obstacle is the union of one convex piece per
+triangle of its mesh (:func:`..polytope.piece_c_obstacles`), exactly;
+:meth:`SpatialPolyhedron.decomposed` says which were split, and ``cspace``
+reports it.  Rotation in 3-D is not covered.
 """
 
 from __future__ import annotations
@@ -27,9 +30,11 @@ import numpy as np
 
 from ..bodies import MovingBody, Obstacle3D
 from ..constraints import SpatialConstraint
-from ..manifolds import Manifold, assign_ids
-from ..polytope import c_obstacle, contact_plane, convexity_problem, mesh_facets
-from ..spatial import spatial_cspace, spatial_features
+from ..mesh3d import winding_numbers
+from ..polytope import (c_obstacle, contact_plane, convexity_problem, mesh_facets,
+                        piece_c_obstacles)
+from ..polyunion import union_cspace
+from ..spatial import spatial_features
 from ..tolerances import SLACK
 from .base import SpatialKind
 from .spatial_point import SpatialPointSphere
@@ -81,16 +86,39 @@ class SpatialPolyhedron(SpatialKind):
         return mesh_facets(world.moving.vertices, world.moving.faces, world.tol.length)
 
     def c_obstacles(self, world) -> list:
-        """One :class:`..polytope.CObstacle` per obstacle (in the world's order)."""
+        """The :class:`..polytope.CObstacle` pieces, obstacle by obstacle: one
+        for a convex obstacle, one per triangle for a non-convex one
+        (:func:`..polytope.piece_c_obstacles`)."""
         M, Mf = world.moving.vertices, world.moving.faces
-        return [c_obstacle(i, ob.vertices, ob.faces, M, Mf, SLACK * world.tol.length)
-                for i, ob in enumerate(world.obstacles)]
+        tol = SLACK * world.tol.length
+        out = []
+        for i, ob in enumerate(world.obstacles):
+            if convexity_problem(ob.vertices, ob.faces, tol) is None:
+                out.append(c_obstacle(i, ob.vertices, ob.faces, M, Mf, tol))
+            else:
+                out += piece_c_obstacles(i, ob.vertices, ob.faces, M, Mf, tol)
+        return out
+
+    def decomposed(self, world) -> dict:
+        """Obstacle name -> convex pieces of its C-obstacle, for the non-convex ones.
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> fg.load_world("box-corner").kind.decomposed(fg.load_world("box-corner"))
+        {}
+        """
+        tol = SLACK * world.tol.length
+        return {ob.name: len(ob.faces) for ob in world.obstacles
+                if convexity_problem(ob.vertices, ob.faces, tol) is not None}
 
     def point_world(self, world):
         """The same world with a point among the C-obstacles (its tolerances
         those of ``world``): what the C-space and the simulation solve."""
-        obstacles = [Obstacle3D(ob.name, "faces", co.vertices, co.triangles)
-                     for ob, co in zip(world.obstacles, self.c_obstacles(world))]
+        cos = self.c_obstacles(world)
+        obstacles = [Obstacle3D(world.obstacles[co.obstacle].name + (
+            f"#{k}" if len(cos) > len(world.obstacles) else ""), "faces", co.vertices,
+            co.triangles) for k, co in enumerate(cos)]
         doc = dict(world.document, moving={"shape": "point"},
                    obstacles=[{"name": ob.name, "vertices": ob.vertices.tolist(),
                                "faces": ob.faces.tolist()} for ob in obstacles])
@@ -119,20 +147,28 @@ class SpatialPolyhedron(SpatialKind):
 
     # ----------------------------------------------------------- geometry
     def cspace(self, world, progress=None, **options):
-        pw = self.point_world(world)
-        manifolds, adjacency = spatial_cspace(pw, progress=progress, **options)
-        rename = self.feature_map(world, spatial_features(pw))
-        recs = []
-        for m in manifolds:
-            contacts = _union(rename[c.key] for c in m.contacts)
-            recs.append((contacts, m.dimension, (m.dimension, _natural(m.id)), m))
-        ids = assign_ids(recs)
-        new_id = {m.id: i for m, i in zip(manifolds, ids)}
-        out = [Manifold(i, m.dimension, contacts, m.geometry)
-               for i, (contacts, _, _, m) in zip(ids, recs)]
-        out.sort(key=lambda m: (bool(m.contacts), -m.dimension, m.id))
-        adj = sorted({tuple(sorted((new_id[a], new_id[b]))) for a, b in adjacency})
-        return out, adj
+        """The exact strata of the C-obstacles' union (:func:`..polyunion.union_cspace`);
+        ``options`` (the point solver's grid) do not apply."""
+        return union_cspace(world, self.c_obstacles(world), progress=progress,
+                            filled=self._filled(world))
+
+    def _filled(self, world):
+        """``filled(poses)``: the body wholly inside a non-convex obstacle (its
+        centroid inside it and, the caller ensures, in none of its pieces);
+        None when every obstacle is convex."""
+        tol = SLACK * world.tol.length
+        solids = [ob for ob in world.obstacles
+                  if convexity_problem(ob.vertices, ob.faces, tol) is not None]
+        if not solids:
+            return None
+        centre = np.asarray(world.moving.vertices, float).mean(axis=0)
+
+        def filled(X):
+            P = np.asarray(X, float) + centre
+            return np.any([winding_numbers(P, ob.vertices, ob.faces) > 0.5 for ob in solids],
+                          axis=0)
+
+        return filled
 
     def component_type(self, world, contact):
         return "plane"
@@ -147,25 +183,19 @@ class SpatialPolyhedron(SpatialKind):
         return SpatialConstraint(contact, "plane", np.asarray(n, float), float(c), 0.0)
 
     # ----------------------------------------------------------- checks
-    def world_problems(self, world) -> list:
-        tol = SLACK * world.tol.length
-        out = []
-        for i, ob in enumerate(world.obstacles):
-            why = convexity_problem(ob.vertices, ob.faces, tol)
-            if why is not None:
-                out.append((["obstacles", i], f"{why}; a polyhedral moving body needs convex "
-                            "obstacles: split this one into convex obstacles"))
-        return out
-
     def start_problems(self, world, tol):
         x = np.asarray(world.start_pose, float)[:3]
+        depth = {}
+        for co in self.c_obstacles(world):
+            d = min(float(fc.offset - fc.normal @ x) for fc, _ in co.facets)
+            depth[co.obstacle] = max(depth.get(co.obstacle, -np.inf), d)
         out = []
-        for i, co in enumerate(self.c_obstacles(world)):
-            depth = min(float(fc.offset - fc.normal @ x) for fc, _ in co.facets)
-            if depth > tol:                    # inside every face plane: overlapping
+        for i, ob in enumerate(world.obstacles):
+            inside = winding_numbers(world.moving.vertices + x, ob.vertices, ob.faces) > 0.99
+            if depth[i] > tol or np.any(inside):     # inside a piece, or wholly inside
                 out.append((["start", "pose"], f"the body at the start pose overlaps "
-                            f"obstacle {i} ({world.obstacles[i].name!r}) by "
-                            f"{depth:.6g}"))
+                            f"obstacle {i} ({ob.name!r})" + (f" by {depth[i]:.6g}"
+                                                              if depth[i] > tol else "")))
         return out
 
 

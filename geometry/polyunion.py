@@ -1,0 +1,520 @@
+"""Exact boundary strata of a union of convex polytopes (a point among C-obstacles).
+
+A convex body translating among convex obstacles is a point among their
+C-obstacles ``K_i = O_i (+) (-M)`` (:mod:`.polytope`), each a convex polytope
+``{x : n_f . x <= d_f}``.  The boundary of their union is a polyhedral surface,
+and this module cuts it into the contact manifolds of thesis §4.2 exactly, with
+no grid and no probing, so that obstacles that are *flush* (the tops of a
+ring of blocks round a hole, a block standing on a base with its sides in
+line) come out right:
+
+* **Planes.**  Facets of all the ``K_i`` on one plane with one outward normal
+  (within ``SLACK`` lengths) are one plane of the boundary.
+* **Faces** (2-D).  On a plane, the boundary is the union of its facets less
+  every other polytope's part on the free side: the cross-section of a ``K_j``
+  that crosses the plane, or the face of one that stands on it.  That region is
+  cut into the cells of the facets' overlay: each cell is covered by one set of
+  facets, and its contacts are theirs (a cube on two flush blocks touches
+  both).  Cells of one plane that share a border (a *seam*) are adjacent; the
+  seam is no manifold of its own, because the surface does not bend there and
+  no contact can push across it that the cells' own do not.
+* **Creases** (1-D).  Where two non-parallel planes' faces both reach their
+  common line, the surface bends: a convex edge of one ``K_i`` or the concave
+  meet of two.  A crease is cut where a polytope starts or stops touching its
+  line; each piece's contacts are those of every facet, of every polytope,
+  that holds its midpoint (a C-edge holds its two faces' contacts, as in
+  :mod:`.kinds.spatial_polyhedron`).  Pieces of one line that meet end to end
+  are adjacent.
+* **Corners** (0-D).  Where creases of different directions meet: the exact
+  meet of their planes, with the contacts of every facet through it.
+* **Free space**: voxel flood fill (:func:`.spatial.free_components`).
+
+Cells thinner and creases shorter than ``PROBE`` lengths (the smallest
+feature a world may have) are rounding, and dropped; crease ends are moved
+along their line onto the plane that ends them, and ends within ``SOLVE``
+lengths are one point.
+
+Every stratum's contact set is *exact membership*: the facets that hold its
+points, the same test python-fcl makes of the body against each obstacle.
+Faces are polygons in plane coordinates rounded to the coincidence tolerance
+(``grid``), creases and corners are the planes' exact meets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, MultiPoint, Point
+
+from .manifolds import Manifold, assign_ids
+from .mesh3d import closest_on_triangles
+from .spatial import free_components, interior_samples, plane_basis
+from .tolerances import PROBE, SLACK, SOLVE
+
+__all__ = ["union_cspace"]
+
+#: Grid points per block when the free-space field is evaluated (memory bound).
+FIELD_BLOCK = 2048
+
+
+@dataclass
+class _Polytope:
+    """One convex C-obstacle as half-spaces, with its facets' contacts."""
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    normals: np.ndarray         # (F, 3) outward
+    offsets: np.ndarray         # (F,)
+    facet_vertices: list        # per facet: vertex ids
+    contacts: list              # per facet: tuple of Contact
+    edges: np.ndarray           # (E, 2) triangle edges
+    inner: frozenset            # facets never on the boundary (a non-convex obstacle's piece)
+
+    @classmethod
+    def of(cls, co):
+        tris = np.asarray(co.triangles, int)
+        edges = np.unique(np.sort(np.vstack([tris[:, [0, 1]], tris[:, [1, 2]],
+                                             tris[:, [0, 2]]]), axis=1), axis=0)
+        return cls(np.asarray(co.vertices, float), tris,
+                   np.array([f.normal for f, _ in co.facets], float),
+                   np.array([f.offset for f, _ in co.facets], float),
+                   [list(f.vertices) for f, _ in co.facets],
+                   [tuple(c) for _, c in co.facets], edges, frozenset(co.inner))
+
+    def holds(self, X, tau):
+        """The boundary facets whose planes hold ``X``, if ``X`` is in the polytope."""
+        h = self.normals @ X - self.offsets
+        if np.max(h) > tau:
+            return []
+        return [int(j) for j in np.flatnonzero(np.abs(h) <= tau) if j not in self.inner]
+
+    def line_interval(self, X0, t, tau):
+        """``(lo, hi)`` of the parameters ``s`` with ``X0 + s t`` in the polytope, or None."""
+        A = self.normals @ t
+        b = self.offsets - self.normals @ X0 + tau
+        lo, hi = -np.inf, np.inf
+        for a, c in zip(A, b):
+            if abs(a) <= 1e-12:
+                if c < 0:
+                    return None
+            elif a > 0:
+                hi = min(hi, c / a)
+            else:
+                lo = max(lo, c / a)
+        return (lo, hi) if lo <= hi else None
+
+    def section(self, normal, offset, tau):
+        """Points of the polytope on the plane ``normal . x = offset`` that bound
+        its part on the plane's free side: its cross-section if it crosses the
+        plane, its face on the plane if it stands on it; ``None`` if it lies below."""
+        h = self.vertices @ normal - offset
+        if np.max(h) <= tau:
+            return None
+        on = self.vertices[np.abs(h) <= tau]
+        if np.min(h) >= -tau:
+            return on
+        a, b = self.edges[:, 0], self.edges[:, 1]
+        cross = ((h[a] < -tau) & (h[b] > tau)) | ((h[b] < -tau) & (h[a] > tau))
+        a, b = a[cross], b[cross]
+        w = (h[a] / (h[a] - h[b]))[:, None]
+        return np.vstack([on, self.vertices[a] + w * (self.vertices[b] - self.vertices[a])])
+
+
+@dataclass
+class _Plane:
+    """One plane of the boundary: its frame and the facets ``(polytope, facet)`` on it."""
+
+    normal: np.ndarray
+    offset: float
+    e1: np.ndarray
+    e2: np.ndarray
+    members: list
+
+    @property
+    def origin(self):
+        return self.normal * self.offset
+
+    def uv(self, X):
+        rel = np.atleast_2d(X) - self.origin
+        return np.stack([rel @ self.e1, rel @ self.e2], axis=-1)
+
+    def to3d(self, uv):
+        uv = np.atleast_2d(uv)
+        return self.origin + uv[:, :1] * self.e1 + uv[:, 1:2] * self.e2
+
+
+def _planes(polys, tau):
+    """Group every facet with the facets of other polytopes on its plane, same side."""
+    planes = []
+    for k, P in enumerate(polys):
+        for j, (n, d) in enumerate(zip(P.normals, P.offsets)):
+            if j in P.inner:
+                continue
+            V = P.vertices[P.facet_vertices[j]]
+            for pl in planes:
+                if float(n @ pl.normal) > 0 and \
+                        float(np.max(np.abs(V @ pl.normal - pl.offset))) <= tau:
+                    pl.members.append((k, j))
+                    break
+            else:
+                e1, e2 = plane_basis(n)
+                planes.append(_Plane(n.copy(), float(d), e1, e2, [(k, j)]))
+    return planes
+
+
+def _polygons(geom):
+    return [p for p in shapely.get_parts(geom) if p.geom_type == "Polygon" and p.area > 0]
+
+
+def _areal(geom):
+    """The polygonal part of an overlay's result (its stray lines and points dropped)."""
+    parts = _polygons(geom)
+    return shapely.MultiPolygon(parts) if parts else shapely.Polygon()
+
+
+def _face_cells(plane, polys, tau, grid, thin, same):
+    """The kept region of a plane, cut into ``(polygon, covering facets)``
+    cells (and the region); cells whose facets give the same contacts
+    (``same(S)``: triangles of one flat face of a non-convex obstacle) are one."""
+    facet_polys = [MultiPoint(plane.uv(polys[k].vertices[polys[k].facet_vertices[j]]))
+                   .convex_hull for k, j in plane.members]
+    cover = _areal(shapely.union_all([shapely.set_precision(p, grid) for p in facet_polys]))
+    cuts = []
+    for P in polys:
+        pts = P.section(plane.normal, plane.offset, tau)
+        if pts is not None and len(pts) >= 3:
+            cut = MultiPoint(plane.uv(pts)).convex_hull
+            if cut.geom_type == "Polygon":
+                cuts.append(shapely.set_precision(cut, grid))
+    kept = _areal(shapely.difference(cover, shapely.union_all(cuts), grid_size=grid)
+                  if cuts else cover)
+    cells = []                                   # (geometry, frozenset of members)
+    for member, fp in zip(plane.members, facet_polys):
+        region = _areal(shapely.intersection(kept, fp, grid_size=grid))
+        if region.area <= 0:
+            continue
+        new, rest = [], region
+        for g, S in cells:
+            both = _areal(shapely.intersection(g, region, grid_size=grid))
+            only = _areal(shapely.difference(g, region, grid_size=grid))
+            if both.area > 0:
+                new.append((both, S | {member}))
+            if only.area > 0:
+                new.append((only, S))
+            rest = _areal(shapely.difference(rest, g, grid_size=grid))
+        if rest.area > 0:
+            new.append((rest, frozenset([member])))
+        cells = new
+    merged = {}
+    for g, S in cells:
+        geoms, members = merged.setdefault(same(S), ([], set()))
+        geoms.append(g)
+        members.update(S)
+    out = [(p, frozenset(S)) for geoms, S in merged.values()
+           for p in _polygons(shapely.union_all(geoms, grid_size=grid))
+           if 2 * p.area / p.length >= thin]       # slivers are rounding, not faces
+    return out, kept
+
+
+def _line_pieces(plane, region, X0, t, s_lo, s_hi):
+    """Parameter intervals ``[s0, s1]`` of the line ``X0 + s t`` inside ``region``
+    (a polygon in the plane's coordinates)."""
+    a, b = plane.uv(X0 + s_lo * t)[0], plane.uv(X0 + s_hi * t)[0]
+    line = LineString([a, b])
+    out = []
+    for part in shapely.get_parts(region.intersection(line)):
+        if part.geom_type != "LineString" or part.length <= 0:
+            continue
+        ends = [s_lo + line.project(Point(c)) for c in (part.coords[0], part.coords[-1])]
+        out.append((min(ends), max(ends)))
+    return out
+
+
+def _overlap(A, B, min_len):
+    out = []
+    for a0, a1 in A:
+        for b0, b1 in B:
+            lo, hi = max(a0, b0), min(a1, b1)
+            if hi - lo >= min_len:
+                out.append((lo, hi))
+    return sorted(out)
+
+
+def _membership(polys, X, tau):
+    """Every ``(polytope, facet)`` whose facet holds ``X``."""
+    return frozenset((k, j) for k, P in enumerate(polys) for j in P.holds(X, tau))
+
+
+def _creases(planes, regions, polys, tau, min_len, same):
+    """Straight crease pieces: ``(start, end, direction, planes, members)``."""
+    boxes = []
+    for pl, reg in zip(planes, regions):
+        if reg.is_empty:
+            boxes.append(None)
+            continue
+        minx, miny, maxx, maxy = reg.bounds
+        C = pl.to3d(np.array([[minx, miny], [minx, maxy], [maxx, miny], [maxx, maxy]]))
+        boxes.append((C.min(axis=0) - tau, C.max(axis=0) + tau))
+    pieces = []
+    for a, pa in enumerate(planes):
+        for b in range(a + 1, len(planes)):
+            pb = planes[b]
+            if boxes[a] is None or boxes[b] is None:
+                continue
+            lo, hi = np.maximum(boxes[a][0], boxes[b][0]), np.minimum(boxes[a][1], boxes[b][1])
+            cr = np.cross(pa.normal, pb.normal)
+            if np.any(lo > hi) or np.linalg.norm(cr) <= 1e-9:
+                continue
+            t = cr / np.linalg.norm(cr)
+            N = np.array([pa.normal, pb.normal])
+            X0 = np.linalg.pinv(N) @ np.array([pa.offset, pb.offset])
+            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                                for z in (lo[2], hi[2])])
+            s = (corners - X0) @ t
+            s_lo, s_hi = float(s.min()) - 1.0 * tau, float(s.max()) + 1.0 * tau
+            both = _overlap(_line_pieces(pa, regions[a], X0, t, s_lo, s_hi),
+                            _line_pieces(pb, regions[b], X0, t, s_lo, s_hi), min_len)
+            for s0, s1 in both:
+                pieces += _split_by_membership(polys, X0, t, s0, s1, (a, b), tau, min_len,
+                                               same)
+    return pieces
+
+
+def _split_by_membership(polys, X0, t, s0, s1, pair, tau, min_len, same):
+    """Cut ``[s0, s1]`` where a polytope starts or stops holding the line (cuts
+    closer than ``min_len`` are one); merge neighbouring sub-pieces whose
+    memberships give the same contacts (``same``)."""
+    cuts = {s0, s1}
+    for P in polys:
+        iv = P.line_interval(X0, t, tau)
+        if iv is not None:
+            cuts.update(c for c in iv if s0 + min_len < c < s1 - min_len)
+    kept = [s0]
+    for c in sorted(cuts)[1:]:
+        if c - kept[-1] >= min_len:
+            kept.append(c)
+    kept[-1] = s1
+    cuts = kept
+    runs = []
+    for u, v in zip(cuts, cuts[1:]):
+        mem = _membership(polys, X0 + 0.5 * (u + v) * t, tau)
+        if runs and same(runs[-1][2]) == same(mem):
+            runs[-1][1] = v
+            runs[-1][2] = runs[-1][2] | mem
+        else:
+            runs.append([u, v, mem])
+    return [(X0 + u * t, X0 + v * t, t, pair, mem) for u, v, mem in runs if mem]
+
+
+def _snap_end(X, t, pair, planes, reach):
+    """A crease end moved along its line ``t`` onto the nearest plane that
+    crosses the line within ``reach`` of it (the corner it ends at); else unchanged."""
+    best = None
+    for q, pl in enumerate(planes):
+        dot = float(pl.normal @ t)
+        gap = float(pl.normal @ X) - pl.offset
+        if q in pair or abs(gap) > reach or abs(dot) <= 1e-9:
+            continue
+        step = -gap / dot
+        if abs(step) <= reach and (best is None or abs(step) < abs(best)):
+            best = step
+    return X if best is None else X + best * t
+
+
+def _corners(pieces, planes, polys, tau, reach, same):
+    """Snap crease ends onto the planes' meets (in place) and cluster them
+    (within ``same``); where creases of two directions meet, a corner.
+
+    Returns ``(corners, clusters, corner_of)``: corners as ``(point, members)``,
+    clusters as ``[point, [(piece, end 0 or 1)]]``, and the corner of each
+    cluster that is one."""
+    clusters = []
+    for p, piece in enumerate(pieces):
+        for e in (0, 1):
+            X = _snap_end(piece[e], piece[2], piece[3], planes, reach)
+            piece[e] = X
+            for cl in clusters:
+                if np.linalg.norm(cl[0] - X) <= same:
+                    cl[1].append((p, e))
+                    break
+            else:
+                clusters.append([X, [(p, e)]])
+    corners, corner_of = [], {}
+    for ci, (X, members) in enumerate(clusters):
+        dirs = [pieces[p][2] for p, _ in members]
+        if not any(np.linalg.norm(np.cross(dirs[0], d)) > 1e-9 for d in dirs[1:]):
+            continue
+        mem = _membership(polys, X, tau)
+        if mem:
+            corner_of[ci] = len(corners)
+            corners.append((X, mem))
+    return corners, clusters, corner_of
+
+
+def _field(polys):
+    """Distance to the union (``-1`` inside), by blocks of points."""
+    A = np.vstack([P.vertices[P.triangles[:, 0]] for P in polys])
+    B = np.vstack([P.vertices[P.triangles[:, 1]] for P in polys])
+    C = np.vstack([P.vertices[P.triangles[:, 2]] for P in polys])
+
+    def value(X):
+        out = np.empty(len(X))
+        for s in range(0, len(X), FIELD_BLOCK):
+            Y = X[s:s + FIELD_BLOCK]
+            d, _ = closest_on_triangles(Y, A, B, C)
+            f = d.min(axis=1)
+            for P in polys:
+                f = np.where(np.all(Y @ P.normals.T - P.offsets < 0, axis=1), -1.0, f)
+            out[s:s + FIELD_BLOCK] = f
+        return out
+
+    return value
+
+
+def _contacts(polys, members):
+    return tuple(sorted({c for k, j in members for c in polys[k].contacts[j]}))
+
+
+def union_cspace(world, cobstacles, progress=None, filled=None):
+    """Manifolds and adjacency of a point among convex polytopes, exactly.
+
+    Parameters
+    ----------
+    world : World
+        Gives the tolerances (:attr:`World.tol`).
+    cobstacles : list of CObstacle
+        Convex polytopes whose facets carry their contacts
+        (:func:`.polytope.c_obstacle`).
+    progress : callable, optional
+        ``progress(done, total)`` after each plane (faces, then creases).
+    filled : callable, optional
+        ``filled(points (N, 3)) -> bool (N,)``: poses inside the C-obstacles
+        but in none of the pieces (a body wholly inside a non-convex obstacle,
+        whose pieces cover only its surface).  A face cell there is dropped:
+        each cell lies wholly in such a region or wholly out of it, because the
+        region's border is on the pieces.
+
+    Returns
+    -------
+    (list of Manifold, list of (str, str))
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.geometry.polytope import box_mesh, c_obstacle
+    >>> world = fg.load_world("box-corner")
+    >>> cube = box_mesh([0.02, 0.02, 0.02])
+    >>> blocks = [box_mesh([0.04, 0.04, 0.02], c) for c in ([0, 0, 0], [0.04, 0, 0])]
+    >>> cos = [c_obstacle(i, *b, *cube, 1e-12) for i, b in enumerate(blocks)]  # flush tops
+    >>> manifolds, adjacency = union_cspace(world, cos)
+    >>> top = [m for m in manifolds if m.dimension == 2 and
+    ...        all(c.to_json().get("normal", [0, 0, 0])[2] > 0.5 or
+    ...            c.to_json().get("moving_normal", [0, 0, 0])[2] < -0.5 for c in m.contacts)]
+    >>> sorted(sorted({c.obstacle for c in m.contacts}) for m in top)    # on one, both, the other
+    [[0], [0, 1], [1]]
+    """
+    tol = world.tol.length
+    tau, grid, thin, one_point = SLACK * tol, tol, PROBE * tol, SOLVE * tol
+    polys = [_Polytope.of(co) for co in cobstacles]
+
+    def same(members):
+        return frozenset(c.key for c in _contacts(polys, members))
+
+    planes = _planes(polys, tau)
+    cells, regions = [], []
+    for q, pl in enumerate(planes):
+        found, _ = _face_cells(pl, polys, tau, grid, thin, same)
+        if filled is not None and found:
+            inside = filled(np.array([pl.to3d([p.representative_point().coords[0]])[0]
+                                      for p, _ in found]))
+            found = [c for c, drop in zip(found, inside) if not drop]
+        cells += [(q, poly, S) for poly, S in found]
+        regions.append(shapely.union_all([p for p, _ in found]).buffer(tau) if found
+                       else shapely.Polygon())
+        if progress is not None:
+            progress(q + 1, 2 * len(planes))
+    pieces = [list(p) for p in _creases(planes, regions, polys, tau, thin, same)]
+    if progress is not None:
+        progress(2 * len(planes), 2 * len(planes))
+    corners, clusters, corner_of = _corners(pieces, planes, polys, tau, thin, one_point)
+    # free space, anchored just off each cell
+    V = np.vstack([P.vertices for P in polys])
+    lo, hi = V.min(axis=0) - world.tol.margin, V.max(axis=0) + world.tol.margin
+    anchors = []
+    for q, poly, _ in cells:
+        rp = poly.representative_point()
+        anchors.append((planes[q].to3d([[rp.x, rp.y]])[0], planes[q].normal))
+    comp_of_cell, n_free, free_info = free_components(_field(polys), lo, hi, anchors)
+    recs = []
+    for k in range(n_free):
+        geo = {"type": "region", "bounded": k != 0}
+        if k != 0:
+            geo["representative_point"] = [float(v) for v in free_info[k]]
+        recs.append(((), 3, (0 if k == 0 else 1, k), geo))
+    first_cell = len(recs)
+    for (q, poly, S), (X, _) in zip(cells, anchors):
+        recs.append((_contacts(polys, S), 2, (tuple(np.round(X, 12)),),
+                     _cell_geometry(planes[q], poly, X)))
+    first_piece = len(recs)
+    for A, B, _, _, mem in pieces:
+        recs.append((_contacts(polys, mem), 1, (tuple(np.round(0.5 * (A + B), 12)),),
+                     {"type": "segment", "start": [float(v) for v in A],
+                      "end": [float(v) for v in B]}))
+    first_corner = len(recs)
+    for X, mem in corners:
+        recs.append((_contacts(polys, mem), 0, (tuple(np.round(X, 12)),),
+                     {"type": "point", "point": [float(v) for v in X]}))
+    ids = assign_ids(recs)
+    manifolds = [Manifold(ids[i], dim, contacts, geo)
+                 for i, (contacts, dim, _, geo) in enumerate(recs)]
+    links = _links(planes, cells, pieces, clusters, corner_of, comp_of_cell, tau, thin)
+    adj = set()
+    offsets = {"free": 0, "cell": first_cell, "piece": first_piece, "corner": first_corner}
+    for (ka, ia), (kb, ib) in links:
+        a, b = ids[offsets[ka] + ia], ids[offsets[kb] + ib]
+        if a != b:
+            adj.add((a, b) if a < b else (b, a))
+    manifolds.sort(key=lambda m: (bool(m.contacts), -m.dimension, m.id))
+    return manifolds, sorted(adj)
+
+
+def _cell_geometry(plane, poly, X):
+    geo = {"type": "face-patch", "area": float(poly.area),
+           "representative_point": [float(v) for v in X],
+           "samples": [[float(v) for v in p] for p in plane.to3d(interior_samples(poly))],
+           "boundary": [[float(v) for v in p]
+                        for p in plane.to3d(np.asarray(poly.exterior.coords))]}
+    if poly.interiors:
+        geo["holes"] = [[[float(v) for v in p] for p in plane.to3d(np.asarray(h.coords))]
+                        for h in poly.interiors]
+    return geo
+
+
+def _links(planes, cells, pieces, clusters, corner_of, comp_of_cell, tau, thin):
+    """Adjacency as pairs of ``(kind, index)``: cells and their free component,
+    cells across seams, creases and the cells they bound, creases end to end,
+    corners and their creases."""
+    links = [(("cell", i), ("free", comp_of_cell[i])) for i in range(len(cells))]
+    by_plane = {}
+    for i, (q, poly, _) in enumerate(cells):
+        by_plane.setdefault(q, []).append(i)
+    for members in by_plane.values():
+        for x, i in enumerate(members):
+            grown = cells[i][1].buffer(tau)
+            for j in members[x + 1:]:
+                if grown.intersection(cells[j][1].boundary).length >= thin:
+                    links.append((("cell", i), ("cell", j)))
+    for p, (A, B, _, pair, _) in enumerate(pieces):
+        for q in pair:
+            mid = Point(planes[q].uv(0.5 * (A + B))[0])
+            links += [(("piece", p), ("cell", i)) for i in by_plane.get(q, [])
+                      if cells[i][1].distance(mid) <= tau]
+    for ci, (_, members) in enumerate(clusters):
+        if ci in corner_of:
+            links += [(("corner", corner_of[ci]), ("piece", p)) for p, _ in members]
+        else:
+            ps = sorted({p for p, _ in members})
+            links += [(("piece", a), ("piece", b)) for x, a in enumerate(ps) for b in ps[x + 1:]]
+    return links
