@@ -29,6 +29,7 @@ import numpy as np
 
 from .bodies import BOX_FACES
 from .contacts import Contact
+from .tolerances import ANGLE_TOL
 
 __all__ = ["PolyFacet", "mesh_facets", "hull_mesh", "convexity_problem", "support", "CObstacle",
            "c_obstacle", "piece_c_obstacles", "facet_contacts", "contact_plane", "box_mesh"]
@@ -339,7 +340,7 @@ def _obstacle_feature(O, support_set, own, edges, faces, normal, tol):
     else:
         round_it = [f for f in faces.values() if feat in f.vertices]
     top = float(O[support_set[0]] @ n)
-    ok = bool(round_it) and all(float(O[v] @ n) <= top + tol and float(n @ f.normal) >= -1e-9
+    ok = bool(round_it) and all(float(O[v] @ n) <= top + tol and float(n @ f.normal) >= -ANGLE_TOL
                                 for f in round_it for v in f.vertices)
     return (kind, feat), ok
 

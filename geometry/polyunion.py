@@ -51,7 +51,7 @@ from shapely.geometry import LineString, MultiPoint, Point
 from .manifolds import Manifold, assign_ids
 from .mesh3d import closest_on_triangles
 from .spatial import free_components, interior_samples, plane_basis
-from .tolerances import PROBE, SLACK, SOLVE
+from .tolerances import ANGLE_TOL, PROBE, SLACK, SOLVE
 
 __all__ = ["union_cspace"]
 
@@ -96,7 +96,7 @@ class _Polytope:
         b = self.offsets - self.normals @ X0 + tau
         lo, hi = -np.inf, np.inf
         for a, c in zip(A, b):
-            if abs(a) <= 1e-12:
+            if abs(a) <= ANGLE_TOL:
                 if c < 0:
                     return None
             elif a > 0:
@@ -247,8 +247,9 @@ def _membership(polys, X, tau):
     return frozenset((k, j) for k, P in enumerate(polys) for j in P.holds(X, tau))
 
 
-def _creases(planes, regions, polys, tau, min_len, same):
-    """Straight crease pieces: ``(start, end, direction, planes, members)``."""
+def _creases(planes, regions, polys, tau, min_len, same, progress=None):
+    """Straight crease pieces: ``(start, end, direction, planes, members)``;
+    ``progress(a)`` after the lines of each plane ``a``."""
     boxes = []
     for pl, reg in zip(planes, regions):
         if reg.is_empty:
@@ -265,7 +266,7 @@ def _creases(planes, regions, polys, tau, min_len, same):
                 continue
             lo, hi = np.maximum(boxes[a][0], boxes[b][0]), np.minimum(boxes[a][1], boxes[b][1])
             cr = np.cross(pa.normal, pb.normal)
-            if np.any(lo > hi) or np.linalg.norm(cr) <= 1e-9:
+            if np.any(lo > hi) or np.linalg.norm(cr) <= ANGLE_TOL:
                 continue
             t = cr / np.linalg.norm(cr)
             N = np.array([pa.normal, pb.normal])
@@ -279,6 +280,8 @@ def _creases(planes, regions, polys, tau, min_len, same):
             for s0, s1 in both:
                 pieces += _split_by_membership(polys, X0, t, s0, s1, (a, b), tau, min_len,
                                                same)
+        if progress is not None:
+            progress(a)
     return pieces
 
 
@@ -315,7 +318,7 @@ def _snap_end(X, t, pair, planes, reach):
     for q, pl in enumerate(planes):
         dot = float(pl.normal @ t)
         gap = float(pl.normal @ X) - pl.offset
-        if q in pair or abs(gap) > reach or abs(dot) <= 1e-9:
+        if q in pair or abs(gap) > reach or abs(dot) <= ANGLE_TOL:
             continue
         step = -gap / dot
         if abs(step) <= reach and (best is None or abs(step) < abs(best)):
@@ -344,7 +347,7 @@ def _corners(pieces, planes, polys, tau, reach, same):
     corners, corner_of = [], {}
     for ci, (X, members) in enumerate(clusters):
         dirs = [pieces[p][2] for p, _ in members]
-        if not any(np.linalg.norm(np.cross(dirs[0], d)) > 1e-9 for d in dirs[1:]):
+        if not any(np.linalg.norm(np.cross(dirs[0], d)) > ANGLE_TOL for d in dirs[1:]):
             continue
         mem = _membership(polys, X, tau)
         if mem:
@@ -354,20 +357,28 @@ def _corners(pieces, planes, polys, tau, reach, same):
 
 
 def _field(polys):
-    """Distance to the union (``-1`` inside), by blocks of points."""
-    A = np.vstack([P.vertices[P.triangles[:, 0]] for P in polys])
-    B = np.vstack([P.vertices[P.triangles[:, 1]] for P in polys])
-    C = np.vstack([P.vertices[P.triangles[:, 2]] for P in polys])
+    """``value(X, reach)``: the distance to the union (``-1`` inside), exact up to
+    ``reach``; beyond it the polytopes' plane distances, a lower bound above
+    ``reach`` (what :func:`.spatial.free_components` needs, at a fraction of
+    the cost)."""
+    tris = [np.stack([P.vertices[P.triangles[:, k]] for k in range(3)]) for P in polys]
 
-    def value(X):
-        out = np.empty(len(X))
-        for s in range(0, len(X), FIELD_BLOCK):
-            Y = X[s:s + FIELD_BLOCK]
-            d, _ = closest_on_triangles(Y, A, B, C)
-            f = d.min(axis=1)
-            for P in polys:
-                f = np.where(np.all(Y @ P.normals.T - P.offsets < 0, axis=1), -1.0, f)
-            out[s:s + FIELD_BLOCK] = f
+    def value(X, reach):
+        X = np.asarray(X, float)
+        bound = np.stack([np.max(X @ P.normals.T - P.offsets, axis=1) for P in polys], axis=1)
+        out = bound.min(axis=1)
+        out[out < 0] = -1.0
+        near = np.flatnonzero((out >= 0) & (out <= reach))
+        for s in range(0, len(near), FIELD_BLOCK):
+            rows = near[s:s + FIELD_BLOCK]
+            best = np.full(len(rows), np.inf)
+            for k in range(len(polys)):
+                close = bound[rows, k] <= reach
+                if np.any(close):
+                    A, B, C = tris[k]
+                    d, _ = closest_on_triangles(X[rows[close]], A, B, C)
+                    best[close] = np.minimum(best[close], d.min(axis=1))
+            out[rows] = np.minimum(best, np.maximum(out[rows], np.nextafter(reach, np.inf)))
         return out
 
     return value
@@ -435,9 +446,9 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
                        else shapely.Polygon())
         if progress is not None:
             progress(q + 1, 2 * len(planes))
-    pieces = [list(p) for p in _creases(planes, regions, polys, tau, thin, same)]
-    if progress is not None:
-        progress(2 * len(planes), 2 * len(planes))
+    step = None if progress is None else (lambda a: progress(len(planes) + a + 1,
+                                                              2 * len(planes)))
+    pieces = [list(p) for p in _creases(planes, regions, polys, tau, thin, same, step)]
     corners, clusters, corner_of = _corners(pieces, planes, polys, tau, thin, one_point)
     # free space, anchored just off each cell
     V = np.vstack([P.vertices for P in polys])

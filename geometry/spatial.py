@@ -905,7 +905,8 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         rp = poly.representative_point()
         uv = np.array([[rp.x, rp.y]])
         anchors.append((patch.to3d(uv)[0], patch.normal3d(uv)[0]))
-    comp_of_part, n_free, free_info = free_components(field_.value, lo, hi, anchors)
+    comp_of_part, n_free, free_info = free_components(lambda X, reach: field_.value(X), lo, hi,
+                                                      anchors)
     # records and ids
     recs = []
     for k in range(n_free):
@@ -1312,8 +1313,9 @@ def free_components(value, lo, hi, anchors, target_cells=48):
     Parameters
     ----------
     value : callable
-        ``value(X (N, 3)) -> (N,)``: the distance to the obstacles less the
-        body's radius (negative inside).
+        ``value(X (N, 3), reach) -> (N,)``: the distance to the obstacles less
+        the body's radius (negative inside), exact up to ``reach`` (beyond it,
+        any number above ``reach``).
     lo, hi : array_like, shape (3,)
         A box holding every obstacle with room around it.
     anchors : list of (point, normal)
@@ -1332,7 +1334,7 @@ def free_components(value, lo, hi, anchors, target_cells=48):
     Examples
     --------
     >>> import numpy as np
-    >>> ball = lambda X: np.linalg.norm(X, axis=1) - 1.0      # free outside the unit ball
+    >>> ball = lambda X, reach: np.linalg.norm(X, axis=1) - 1.0   # free outside the unit ball
     >>> free_components(ball, [-2, -2, -2], [2, 2, 2], [(np.array([1.0, 0, 0]),
     ...                                                 np.array([1.0, 0, 0]))])[:2]
     ([0], 1)
@@ -1342,8 +1344,9 @@ def free_components(value, lo, hi, anchors, target_cells=48):
     h = float(np.max(hi - lo)) / target_cells
     axes = [np.arange(lo[k] + h / 2, hi[k], h) for k in range(3)]
     G = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-    f = value(G).reshape(len(axes[0]), len(axes[1]), len(axes[2]))
-    free = f > h * math.sqrt(3) / 2
+    reach = h * math.sqrt(3) / 2
+    f = value(G, reach).reshape(len(axes[0]), len(axes[1]), len(axes[2]))
+    free = f > reach
     labels, n = ndimage.label(free)
     border = set(np.unique(np.concatenate([labels[0].ravel(), labels[-1].ravel(),
                                            labels[:, 0].ravel(), labels[:, -1].ravel(),

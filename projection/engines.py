@@ -19,6 +19,8 @@ body's shape.  A new family of motion adds an engine to :data:`ENGINES`.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from featuregraph.geometry.errors import ParameterValueError
@@ -121,9 +123,13 @@ class PolyhedralEngine:
 
     @staticmethod
     def simulation(world, sample, labeller=None, dt=None, fixed_step=False):
-        """A rollout of ``sample`` in the point world; it shares the labeller's."""
+        """A rollout of ``sample`` in the point world; it shares the labeller's.
+        Each C-obstacle piece moves with its obstacle's offset."""
         pw = labeller.point_world if labeller is not None else world.kind.point_world(world)
-        return SpatialEngine.simulation(pw, sample, labeller, dt, fixed_step)
+        owners = [co.obstacle for co in world.kind.c_obstacles(world)]
+        per_piece = dataclasses.replace(
+            sample, obstacle_offsets=np.asarray(sample.obstacle_offsets, float)[owners])
+        return SpatialEngine.simulation(pw, per_piece, labeller, dt, fixed_step)
 
     label_within = staticmethod(SpatialEngine.label_within)
 

@@ -477,6 +477,68 @@ def test_a_dented_obstacle_is_decomposed_and_says_so(tmp_path, capsys):
     assert json.loads(out.read_text())["summary"]["decomposed"] == {"dented": 12}
 
 
+@pytest.mark.slow
+def test_a_box_pushed_into_a_u_channel_end_to_end(tmp_path):
+    """A non-convex obstacle through every verb: a box lowered into a U channel
+    (one mesh) and pushed against its right wall; compile, simulate (native and
+    MuJoCo evaluate) and observe run, and the observer ends on the true node,
+    against the channel's wall and floor."""
+    pytest.importorskip("manifold3d")
+    import trimesh
+    parts = [trimesh.creation.box(bounds=np.array(b)) for b in (
+        [[-0.03, -0.03, 0.0], [0.03, 0.03, 0.01]], [[-0.03, -0.03, 0.0], [-0.015, 0.03, 0.03]],
+        [[0.015, -0.03, 0.0], [0.03, 0.03, 0.03]])]
+    U = trimesh.boolean.union(parts, engine="manifold")
+    doc = spatial_doc([{"name": "table", "box": {"center": [0, 0, -0.01], "size": [0.2, 0.2, 0.02]}},
+                       {"name": "channel", "vertices": U.vertices.round(9).tolist(),
+                        "faces": U.faces.tolist()}], 0.0)
+    doc["moving"] = {"shape": "box", "size": [0.02, 0.02, 0.01]}
+    doc["start"] = {"pose": [0.002, 0.0, 0.03], "sigma": [0.002, 0.002, 0.001]}
+    doc["actions"] = [{"name": "down", "force": [0.0, 0.0, -1.0]},
+                      {"name": "right", "force": [0.5, 0.0, -1.0]}]
+    w, g = tmp_path / "channel.json", tmp_path / "g.json"
+    w.write_text(json.dumps(doc))
+    assert main(["compile", str(w), "--rollouts", "10", "-o", str(g), "--quiet"]) == 0
+    graph = json.loads(g.read_text())
+    assert graph["compiler"]["decomposed"] == {"channel": len(U.faces)}
+    trace, out = tmp_path / "t.csv", tmp_path / "o.csv"
+    assert main(["simulate", str(w), "--action", "right", "--graph", str(g), "--seed", "1",
+                 "-o", str(trace), "--quiet"]) == 0
+    assert main(["observe", str(g), str(trace), "-o", str(out), "--quiet"]) == 0
+    import csv
+    truth = list(csv.DictReader(trace.open()))
+    final = list(csv.DictReader(out.open()))[-1]["map"]
+    assert final == truth[-1]["label"]
+    nodes = {n["id"]: n for n in graph["nodes"]}
+    touched = {(c["obstacle"], c["type"]) for c in nodes[final]["contacts"]}
+    assert {o for o, _ in touched} == {1}                 # on the channel's floor, at its wall
+    report = tmp_path / "e.json"
+    assert main(["evaluate", str(g), "--trials", "1", "--engine", "mujoco", "-o", str(report),
+                 "--quiet"]) == 0
+    assert json.loads(report.read_text())["samples"] > 100
+
+
+def test_free_space_field_is_exact_where_it_matters():
+    """The flood fill's field: the exact distance to the union of the
+    square peg's C-obstacles wherever it is at most ``reach`` (against every
+    triangle, by brute force), above ``reach`` elsewhere, -1 inside."""
+    from featuregraph.geometry.mesh3d import closest_on_triangles
+    from featuregraph.geometry.polyunion import _field, _Polytope
+    world = fg.load_world("square-peg")
+    polys = [_Polytope.of(co) for co in world.kind.c_obstacles(world)]
+    X = np.random.default_rng(3).uniform(-0.07, 0.07, (4000, 3))
+    reach = 0.004
+    got = _field(polys)(X, reach)
+    tri = [np.vstack([P.vertices[P.triangles[:, k]] for P in polys]) for k in range(3)]
+    d = closest_on_triangles(X, *tri)[0].min(axis=1)
+    inside = np.any([np.all(X @ P.normals.T - P.offsets < 0, axis=1) for P in polys], axis=0)
+    want = np.where(inside, -1.0, d)
+    close = want <= reach
+    assert np.allclose(got[close], want[close], atol=1e-15)
+    assert np.all(got[~close] > reach)
+    assert 100 < close.sum() < len(X) - 100 and inside.sum() > 100
+
+
 def test_parallel_faces_hold_every_vertex_on_the_face():
     """Flat on the table: the manifold holds the cube's four bottom vertices on
     the table's top and the table's four top corners on the cube's bottom, one

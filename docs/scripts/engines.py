@@ -19,7 +19,7 @@ from _common import parse_args, write_result
 import featuregraph as fg
 
 WORLDS = ("point-hole", "planar-assembly", "gearshift-maze", "triangle-block", "peg-in-hole",
-          "guarded-corner", "wedge-ramp", "box-corner")
+          "guarded-corner", "wedge-ramp", "box-corner", "square-peg")
 
 
 def _nonzero(misses):
