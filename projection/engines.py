@@ -67,6 +67,11 @@ class PlanarEngine:
         labeller.gap_tol = tol
         labeller.vertex_tol = 1.05 * sim.rho if sim.rho > 0 else None
 
+    @staticmethod
+    def obstacle_features(sim):
+        """None: planar obstacles go to MuJoCo as their rings."""
+        return None
+
 
 class SpatialEngine:
     """The quasi-static damper among polyhedra and the spatial labeller.
@@ -97,6 +102,12 @@ class SpatialEngine:
     def label_within(labeller, sim, tol, steps=1):
         """The quasi-static body never sinks into a contact: ``tol`` as it is."""
         labeller.tol = tol
+
+    @staticmethod
+    def obstacle_features(sim):
+        """The simulation's features of the world's own obstacles (for MuJoCo's
+        model of them), or None."""
+        return getattr(sim, "feats", None)
 
 
 class PolyhedralEngine:
@@ -132,6 +143,12 @@ class PolyhedralEngine:
         return SpatialEngine.simulation(pw, per_piece, labeller, dt, fixed_step)
 
     label_within = staticmethod(SpatialEngine.label_within)
+
+    @staticmethod
+    def obstacle_features(sim):
+        """None: the simulation's features are the C-obstacles', not the
+        world's obstacles."""
+        return None
 
 
 #: Engine name -> engine.

@@ -302,9 +302,7 @@ class MujocoSimulation:
         self.label_obstacles = native.label_obstacles
         self.rho = float(getattr(native, "rho", 0.0))
         rings = native.label_obstacles if world.kind.obstacle_form == "polygon" else None
-        # (the native simulation's features, where they are this world's obstacles:
-        # a translating polyhedron's native engine moves a point among C-obstacles)
-        feats = getattr(native, "feats", None) if native.world is world else None
+        feats = engine_for(world).obstacle_features(native)
         xml, self.params, self.owners = model_xml(world, sample, self.dt, rings, feats)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
