@@ -176,8 +176,8 @@ def _areal(geom):
 
 def _face_cells(plane, polys, tau, grid, thin, same):
     """The kept region of a plane, cut into ``(polygon, covering facets)``
-    cells (and the region); cells whose facets give the same contacts
-    (``same(S)``: triangles of one flat face of a non-convex obstacle) are one."""
+    cells; cells whose facets give the same contacts (``same(S)``: triangles
+    of one flat face of a non-convex obstacle) are one."""
     facet_polys = [MultiPoint(plane.uv(polys[k].vertices[polys[k].facet_vertices[j]]))
                    .convex_hull for k, j in plane.members]
     cover = _areal(shapely.union_all([shapely.set_precision(p, grid) for p in facet_polys]))
@@ -215,7 +215,7 @@ def _face_cells(plane, polys, tau, grid, thin, same):
     out = [(p, frozenset(S)) for geoms, S in merged.values()
            for p in _polygons(shapely.union_all(geoms, grid_size=grid))
            if 2 * p.area / p.length >= thin]       # slivers are rounding, not faces
-    return out, kept
+    return out
 
 
 def _line_pieces(plane, region, X0, t, s_lo, s_hi):
@@ -229,6 +229,17 @@ def _line_pieces(plane, region, X0, t, s_lo, s_hi):
             continue
         ends = [s_lo + line.project(Point(c)) for c in (part.coords[0], part.coords[-1])]
         out.append((min(ends), max(ends)))
+    return _merged(out, 0.0)
+
+
+def _merged(intervals, gap):
+    """Intervals that overlap or come within ``gap`` of each other joined."""
+    out = []
+    for lo, hi in sorted(intervals):
+        if out and lo <= out[-1][1] + gap:
+            out[-1] = (out[-1][0], max(out[-1][1], hi))
+        else:
+            out.append((lo, hi))
     return out
 
 
@@ -436,7 +447,7 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
     planes = _planes(polys, tau)
     cells, regions = [], []
     for q, pl in enumerate(planes):
-        found, _ = _face_cells(pl, polys, tau, grid, thin, same)
+        found = _face_cells(pl, polys, tau, grid, thin, same)
         if filled is not None and found:
             inside = filled(np.array([pl.to3d([p.representative_point().coords[0]])[0]
                                       for p, _ in found]))
