@@ -34,6 +34,13 @@ feature a world may have) are rounding, and dropped; crease ends are moved
 along their line onto the plane that ends them, and ends within ``SOLVE``
 lengths are one point.
 
+A non-convex obstacle comes as one piece per triangle
+(:func:`.polytope.piece_c_obstacles`): facets marked ``inner`` there bound a
+piece but never the union (they neither cover a plane nor hold a point), and
+``filled`` drops a face cell where the body would be wholly inside such an
+obstacle, a region no piece covers.  Pieces of one flat face give the same
+contacts, so their cells and crease pieces are merged by contact set.
+
 Every stratum's contact set is *exact membership*: the facets that hold its
 points, the same test python-fcl makes of the body against each obstacle.
 Faces are polygons in plane coordinates rounded to the coincidence tolerance
