@@ -57,7 +57,7 @@ from shapely.geometry import LineString, MultiPoint, Point
 
 from .manifolds import Manifold, assign_ids
 from .mesh3d import closest_on_triangles
-from .spatial import free_components, interior_samples, plane_basis
+from .spatial import free_components, free_records, interior_samples, plane_basis
 from .tolerances import ANGLE_TOL, PROBE, SLACK, SOLVE
 
 __all__ = ["union_cspace"]
@@ -476,12 +476,7 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
         rp = poly.representative_point()
         anchors.append((planes[q].to3d([[rp.x, rp.y]])[0], planes[q].normal))
     comp_of_cell, n_free, free_info = free_components(_field(polys), lo, hi, anchors)
-    recs = []
-    for k in range(n_free):
-        geo = {"type": "region", "bounded": k != 0}
-        if k != 0:
-            geo["representative_point"] = [float(v) for v in free_info[k]]
-        recs.append(((), 3, (0 if k == 0 else 1, k), geo))
+    recs = free_records(n_free, free_info)
     first_cell = len(recs)
     for (q, poly, S), (X, _) in zip(cells, anchors):
         recs.append((_contacts(polys, S), 2, (tuple(np.round(X, 12)),),

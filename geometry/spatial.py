@@ -47,7 +47,7 @@ from .polytope import mesh_facets
 from .tolerances import MATCH, NEAR, PROBE, SLACK, SOLVE
 
 __all__ = ["SpatialFeatures", "spatial_features", "spatial_cspace", "DEFAULT_CELLS",
-           "MAX_CELLS", "feature_contact", "free_components", "plane_basis",
+           "MAX_CELLS", "feature_contact", "free_components", "free_records", "plane_basis",
            "interior_samples"]
 
 #: Grid cells across the longest side of a patch domain (at least).
@@ -908,12 +908,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     comp_of_part, n_free, free_info = free_components(lambda X, reach: field_.value(X), lo, hi,
                                                       anchors)
     # records and ids
-    recs = []
-    for k in range(n_free):
-        geo = {"type": "region", "bounded": k != 0}
-        if k != 0:
-            geo["representative_point"] = [float(v) for v in free_info[k]]
-        recs.append(((), 3, (0 if k == 0 else 1, k), geo))
+    recs = free_records(n_free, free_info)
     part_rec = []
     for pi_, (patch, poly, h) in enumerate(parts):
         rp = poly.representative_point()
@@ -1305,6 +1300,24 @@ def _solve3(world, feats, contacts, X0):
         if np.linalg.norm(step) < world.tol.newton_step:
             break
     return X
+
+
+def free_records(n_free, info):
+    """``(contacts, dimension, sort key, geometry)`` records of the free
+    components that :func:`free_components` found (``free#0`` unbounded).
+
+    Examples
+    --------
+    >>> [r[3] for r in free_records(2, {1: [0.0, 0.0, 1.0]})]
+    [{'type': 'region', 'bounded': False}, {'type': 'region', 'bounded': True, 'representative_point': [0.0, 0.0, 1.0]}]
+    """
+    recs = []
+    for k in range(n_free):
+        geo = {"type": "region", "bounded": k != 0}
+        if k != 0:
+            geo["representative_point"] = [float(v) for v in info[k]]
+        recs.append(((), 3, (0 if k == 0 else 1, k), geo))
+    return recs
 
 
 def free_components(value, lo, hi, anchors, target_cells=48):

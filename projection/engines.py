@@ -136,8 +136,11 @@ class PolyhedralEngine:
     def simulation(world, sample, labeller=None, dt=None, fixed_step=False):
         """A rollout of ``sample`` in the point world; it shares the labeller's.
         Each C-obstacle piece moves with its obstacle's offset."""
-        pw = labeller.point_world if labeller is not None else world.kind.point_world(world)
-        owners = [co.obstacle for co in world.kind.c_obstacles(world)]
+        if labeller is not None:               # (built once, not per rollout)
+            pw, owners = labeller.point_world, labeller.piece_obstacles
+        else:
+            pw = world.kind.point_world(world)
+            owners = [co.obstacle for co in world.kind.c_obstacles(world)]
         per_piece = dataclasses.replace(
             sample, obstacle_offsets=np.asarray(sample.obstacle_offsets, float)[owners])
         return SpatialEngine.simulation(pw, per_piece, labeller, dt, fixed_step)

@@ -428,6 +428,8 @@ class PolyhedralLabeller(SpatialLabeller):
         self.point_world = world.kind.point_world(world)
         super().__init__(self.point_world, manifolds, tol, features)
         self.rename = world.kind.feature_map(world, self.feats)
+        #: the world obstacle of each point-world obstacle (C-obstacle piece)
+        self.piece_obstacles = [co.obstacle for co in world.kind.c_obstacles(world)]
 
     def touching_many(self, offsets, poses):
         return [{c.key for k in keys for c in self.rename[k]}
