@@ -29,7 +29,6 @@ import numpy as np
 
 from .bodies import BOX_FACES
 from .contacts import Contact
-from .tolerances import ANGLE_TOL
 
 __all__ = ["PolyFacet", "mesh_facets", "hull_mesh", "convexity_problem", "support", "CObstacle",
            "c_obstacle", "piece_c_obstacles", "facet_contacts", "contact_plane", "box_mesh"]
@@ -267,7 +266,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     m_facets = mesh_facets(M, body_faces, tol)
     facet_of = {t: f for f in o_facets for t in f.triangles}
     edges = _feature_edges(F, facet_of)
-    faces = {f.index: f for f in o_facets}
+    star = _Star(O, F)
     pieces = []
     for t, tri in enumerate(F):
         verts, tris = hull_mesh((O[tri][:, None, :] - M[None, :, :]).reshape(-1, 3))
@@ -277,7 +276,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
         for f in mesh_facets(verts, tris, tol):
             h = O[idx] @ f.normal
             sup = idx[h >= float(h.max()) - tol]
-            feature, ok = _obstacle_feature(O, sup, facet_of[t], edges, faces, f.normal, tol)
+            feature, ok = _obstacle_feature(O, sup, facet_of[t], edges, star, f.normal, tol)
             if not ok:
                 inner.add(len(facets))
             facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol)))
@@ -323,26 +322,97 @@ def _feature_edges(F, facet_of):
     return out
 
 
-def _obstacle_feature(O, support_set, own, edges, faces, normal, tol):
+def _obstacle_feature(O, support_set, own, edges, star, normal, tol):
     """A triangle's support in ``normal`` as the obstacle's own feature,
-    ``((kind, feature), ok)``: ``ok`` when the whole obstacle lets a body touch
-    that feature from ``normal``'s side: its face from outside; an edge between
-    two faces (not inside one), or a vertex, when no point of the faces round
-    it rises above it along ``normal`` and ``normal`` points out of each of
-    those faces, not into the solid behind one."""
+    ``((kind, feature), ok)``: ``ok`` when a body may touch that feature from
+    ``normal``'s side, decided *locally* (from the mesh's triangles that meet
+    at it, :class:`_Star`, never from whole flat faces, which need not be
+    convex): a face from outside; a mesh edge between two flat faces that is
+    convex, with both triangles round it at or below it along ``normal``; a
+    vertex with every neighbour at or below it and ``normal`` outside the
+    solid there (:meth:`_Star.vertex_supports`).  What lies farther off is
+    the other pieces' business: their union covers it."""
     n = np.asarray(normal, float)
     kind, feat = _feature(O, support_set, [own], n, tol)
     if kind == "face":
         return (kind, feat), float(n @ own.normal) > 0.0
     if kind == "edge":
-        feat, pair = edges[tuple(sorted(feat))]
-        round_it = [faces[f] for f in pair] if len(pair) == 2 else []
-    else:
-        round_it = [f for f in faces.values() if feat in f.vertices]
-    top = float(O[support_set[0]] @ n)
-    ok = bool(round_it) and all(float(O[v] @ n) <= top + tol and float(n @ f.normal) >= -ANGLE_TOL
-                                for f in round_it for v in f.vertices)
-    return (kind, feat), ok
+        a, b = feat
+        ends, pair = edges[(a, b)]
+        return (kind, ends), len(pair) == 2 and star.edge_supports(a, b, n, tol)
+    return (kind, feat), star.vertex_supports(feat, n, tol)
+
+
+class _Star:
+    """The triangles of a closed, outward-wound mesh round each edge and vertex,
+    for local support tests.
+
+    Examples
+    --------
+    >>> v, f = box_mesh([1.0, 1.0, 1.0])
+    >>> star = _Star(v, f)
+    >>> top = int(np.argmax(v @ [1.0, 1.0, 1.0]))          # the (+,+,+) corner
+    >>> star.vertex_supports(top, np.array([1.0, 1.0, 1.0]) / 3 ** 0.5, 1e-9)
+    True
+    >>> star.vertex_supports(top, np.array([1.0, 1.0, -1.0]) / 3 ** 0.5, 1e-9)
+    False
+    """
+
+    def __init__(self, vertices, faces):
+        self.V = np.asarray(vertices, float)
+        self.F = np.asarray(faces, int)
+        self.next_of = {}          # vertex -> {a: b} for each triangle (v, a, b) in winding order
+        self.third = {}            # directed edge (a, b) -> the third vertex of its triangle
+        for tri in self.F:
+            for k in range(3):
+                v, a, b = (int(tri[(k + j) % 3]) for j in range(3))
+                self.next_of.setdefault(v, {})[a] = b
+                self.third[(a, b)] = v
+
+    def edge_supports(self, a, b, n, tol):
+        """Whether mesh edge ``ab`` is convex and both of its triangles lie at or
+        below it along ``n`` (``n`` in the edge's normal cone)."""
+        w1, w2 = self.third.get((a, b)), self.third.get((b, a))
+        if w1 is None or w2 is None:
+            return False
+        A = self.V[a]
+        top = float(A @ n)
+        n1 = np.cross(self.V[b] - A, self.V[w1] - A)
+        return bool(float(n1 @ (self.V[w2] - A)) < 0.0 and
+                    float(self.V[w1] @ n) <= top + tol and float(self.V[w2] @ n) <= top + tol)
+
+    def vertex_supports(self, v, n, tol):
+        """Whether vertex ``v`` is the mesh's local support in ``n``: every
+        neighbour at or below it along ``n``, and ``n`` outside the solid (the
+        ring of neighbours, projected along ``n``, winds once positively round
+        it; a pit's ring winds the other way)."""
+        ring = self.next_of.get(v, {})
+        P = self.V[v]
+        top = float(P @ n)
+        if not ring or any(float(self.V[a] @ n) > top + tol for a in ring):
+            return False
+        return self._winding(v, n, tol) > 0.5
+
+    def _winding(self, v, n, tol):
+        """Turns of the ring round ``v`` about ``n`` (neighbours straight below ``v``,
+        whose direction the projection loses, skipped)."""
+        nxt = self.next_of[v]
+        P = self.V[v]
+        total, seen = 0.0, set()
+        for start in nxt:
+            if start in seen:
+                continue
+            cycle, a = [], start
+            while a not in seen and a in nxt:
+                seen.add(a)
+                cycle.append(a)
+                a = nxt[a]
+            D = self.V[cycle] - P
+            D = D - np.outer(D @ n, n)
+            D = D[np.linalg.norm(D, axis=1) > tol]
+            for d0, d1 in zip(D, np.roll(D, -1, axis=0)):
+                total += float(np.arctan2(n @ np.cross(d0, d1), d0 @ d1))
+        return total / (2.0 * np.pi)
 
 
 def _feature(points, idx, facets, normal, tol):

@@ -16,7 +16,8 @@ import featuregraph as fg
 from featuregraph.compiler.cli import main
 from featuregraph.geometry.polytope import c_obstacle, hull_mesh
 
-from union_checks import box_frames, manifold_samples, random_box_union, spatial_doc
+from polyhedral_checks import check_samples, contact_holds, fcl_hull
+from union_checks import box_frames, random_box_union, spatial_doc
 
 __all__: list = []
 
@@ -25,47 +26,6 @@ TOL = 1e-9
 
 def _random_polytope(rng, n, scale, centre):
     return hull_mesh(rng.normal(size=(n, 3)) * scale + centre)
-
-
-def _plane_of(V, tri):
-    a, b, c = V[tri]
-    n = np.cross(b - a, c - a)
-    n /= np.linalg.norm(n)
-    return n, float(n @ a)
-
-
-def _segment_distance(p, q, r, s):
-    """Closest distance of segments pq and rs: the unconstrained least-squares
-    pair, else the best of the four end-point projections (exact)."""
-    def point_segment(x, a, b):
-        d = b - a
-        t = np.clip((x - a) @ d / (d @ d), 0.0, 1.0)
-        return float(np.linalg.norm(a + t * d - x))
-
-    d1, d2, w = q - p, s - r, p - r
-    A = np.array([[d1 @ d1, -(d1 @ d2)], [-(d1 @ d2), d2 @ d2]])
-    best = min(point_segment(p, r, s), point_segment(q, r, s), point_segment(r, p, q),
-               point_segment(s, p, q))
-    if abs(np.linalg.det(A)) > 1e-30:
-        u, v = np.linalg.solve(A, [-(d1 @ w), d2 @ w])
-        if 0.0 <= u <= 1.0 and 0.0 <= v <= 1.0:
-            best = min(best, float(np.linalg.norm(p + u * d1 - (r + v * d2))))
-    return best
-
-
-def _contact_holds(c, X, O, Of, M, Mf, tol):
-    """Whether one contact's feature pair touches with the body at ``X``: a
-    vertex on a face's plane, a vertex on a body face's plane, two edges meeting."""
-    j = c.to_json()
-    if j["type"] == "vertex-face":
-        n, d = _plane_of(O, Of[j["face"]])
-        return abs(n @ (X + M[j["moving_vertex"]]) - d) < tol
-    if j["type"] == "face-vertex":
-        n, d = _plane_of(M + X, Mf[j["moving_face"]])
-        return abs(n @ O[j["vertex"]] - d) < tol
-    a, b = j["edge"]
-    i, k = j["moving_edge"]
-    return _segment_distance(O[a], O[b], M[i] + X, M[k] + X) < tol
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -85,7 +45,7 @@ def test_c_obstacle_is_the_minkowski_difference(seed):
         assert contacts
         for c in contacts:
             assert c.obstacle == 0
-            assert _contact_holds(c, X, O, Of, M, Mf, 1e-9), c.key
+            assert contact_holds(c, X, O, Of, M, Mf, 1e-9), c.key
 
 
 def test_random_facets_are_the_three_generic_kinds():
@@ -131,45 +91,8 @@ def test_manifolds_against_fcl(name):
         # distance is unreliable exactly at contact, -1 or the box's size)
         return _fcl_box(fcl, size - 2 * tol, X), _fcl_box(fcl, size + 2 * tol, X), tol
 
-    checked = _check_samples(fcl, world, cs, [o for o, _ in obstacles], body)
+    checked = check_samples(fcl, world, cs, [o for o, _ in obstacles], body)
     assert checked > 200
-
-
-def _check_samples(fcl, world, cs, obstacles, body):
-    """Every manifold sample X: ``body(X, kind)`` gives the body shrunk and
-    grown by a tolerance, and that tolerance; the shrunk body collides with no
-    obstacle, the grown one with exactly the declared ones (not checked at a
-    curve's ends and corners, where a third may touch), and each contact's
-    feature pair touches on the raw meshes.  Returns the samples checked."""
-    M, Mf = world.moving.vertices, world.moving.faces
-    checked = 0
-    for m in cs.manifolds:
-        if m.is_free:
-            continue
-        declared = {c.obstacle for c in m.contacts}
-        P, kinds = manifold_samples(m)
-        assert len(P), m.id
-        for X, kind in zip(P, kinds):
-            inner, outer, tol = body(X, kind)
-            for i, o in enumerate(obstacles):
-                assert not fcl.collide(inner, o, fcl.CollisionRequest(), fcl.CollisionResult())
-                touches = fcl.collide(outer, o, fcl.CollisionRequest(), fcl.CollisionResult())
-                if i in declared:
-                    assert touches, (m.id, i)
-                elif kind not in ("end", "point"):
-                    assert not touches, (m.id, i)
-            for c in m.contacts:
-                ob = world.obstacles[c.obstacle]
-                assert _contact_holds(c, X, ob.vertices, ob.faces, M, Mf, tol), (m.id, c.key)
-            checked += 1
-    return checked
-
-
-def _fcl_hull(fcl, V, R=np.eye(3), t=np.zeros(3)):
-    """A convex vertex set as an fcl Convex (its hull's triangles)."""
-    Vh, Fh = hull_mesh(np.asarray(V, float))
-    faces = np.hstack([np.full((len(Fh), 1), 3), Fh]).ravel()
-    return fcl.CollisionObject(fcl.Convex(Vh, len(Fh), faces), fcl.Transform(R, t))
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2] + [pytest.param(k, marks=pytest.mark.slow)
@@ -204,10 +127,10 @@ def test_random_worlds_against_fcl(seed):
     def body(X, kind):
         tol = (1e-5 if kind == "end" else 1e-6) * world.scale
         grow = tol / inradius
-        return (_fcl_hull(fcl, centre + (M - centre) * (1 - grow) + X),
-                _fcl_hull(fcl, centre + (M - centre) * (1 + grow) + X), tol)
+        return (fcl_hull(fcl, centre + (M - centre) * (1 - grow) + X),
+                fcl_hull(fcl, centre + (M - centre) * (1 + grow) + X), tol)
 
-    checked = _check_samples(fcl, world, cs, boxes, body)
+    checked = check_samples(fcl, world, cs, boxes, body)
     assert checked > 20
 
 
@@ -392,7 +315,7 @@ def test_flush_boxes_match_the_grid_and_fcl(seed):
     def body(X, kind):
         return _fcl_box(fcl, size - 2 * tol, X), _fcl_box(fcl, size + 2 * tol, X), tol
 
-    assert _check_samples(fcl, world, cs, obstacles, body) > 50
+    assert check_samples(fcl, world, cs, obstacles, body) > 50
 
 
 def _box_union_obstacle(rng, g):
@@ -453,7 +376,7 @@ def test_non_convex_obstacles_match_the_grid_and_fcl(seed):
     def body(X, kind):
         return _fcl_box(fcl, 2 * half - 2 * tol, X), _fcl_box(fcl, 2 * half + 2 * tol, X), tol
 
-    assert _check_samples(fcl, world, cs, obstacles, body) > 50
+    assert check_samples(fcl, world, cs, obstacles, body) > 50
 
 
 def test_a_dented_obstacle_is_decomposed_and_says_so(tmp_path, capsys):
