@@ -93,7 +93,7 @@ class ConstraintBuilder:
         if not manifold.contacts:
             return {"kind": "constraint", "type": "null", "dof": dof, "constraints": 0}
         comps = _distinct([build_component(world, c, manifold, self.curved_pieces)
-                           for c in manifold.contacts])
+                           for c in manifold.contacts], world.tol.probe, world.scale)
         out = {"kind": "constraint", "type": "contact", "dof": dof,
                "constraints": len(comps), "components": comps}
         frame = _nominal_frame(comps, dof)
@@ -102,25 +102,41 @@ class ConstraintBuilder:
         return out
 
 
-def _distinct(comps):
+def _distinct(comps, slack=0.0, reach=1.0):
     """The components with repeats left out, in order: contacts whose
     constraints are the same equation (a box flat on a table: each of its
     bottom vertices on the table's face, and each table corner under the box,
     is the one plane) are one constraint, with one push and one Occam factor.
+    Lines and planes are the same equation when they differ by at most
+    ``slack`` anywhere within ``reach`` of the origin (the builder passes
+    ``PROBE`` lengths over the world's scale: a mesh read from STL, in single
+    precision, gives one chamfer facet under a peg's two rim vertices offsets
+    1e-10 apart, and one side face of the peg normals 5e-8 apart); two of them
+    would make the pushes' normal matrix singular (eq. 8.69).
 
     Examples
     --------
     >>> plane = {"type": "plane", "normal": [0.0, 0.0, 1.0], "offset": 0.01}
     >>> len(_distinct([plane, dict(plane), dict(plane, offset=0.02)]))
     2
+    >>> len(_distinct([plane, dict(plane, offset=0.01 + 3e-10)], slack=1e-9))
+    1
     """
-    seen, out = set(), []
+    out = []
     for cp in comps:
-        key = json.dumps(cp, sort_keys=True)
-        if key not in seen:
-            seen.add(key)
+        if not any(_same_equation(cp, other, slack, reach) for other in out):
             out.append(cp)
     return out
+
+
+def _same_equation(a, b, slack, reach):
+    """Whether two components are one constraint (see :func:`_distinct`)."""
+    if a["type"] != b["type"] or a["type"] not in ("line", "plane") or slack <= 0:
+        return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    if set(a) != set(b) or any(a[k] != b[k] for k in a if k not in ("normal", "offset")):
+        return False
+    dn = float(np.linalg.norm(np.subtract(a["normal"], b["normal"])))
+    return dn * reach + abs(float(a["offset"]) - float(b["offset"])) <= slack
 
 
 def _nominal_frame(comps, dof):
@@ -319,8 +335,8 @@ def sliding_speed_ratio(world, cmodel, force):
     free_speed = float(np.linalg.norm(binv * F))
     if free_speed <= 0:
         return None
-    M = N.T @ (binv[:, None] * N)
-    lam = -np.linalg.solve(M, N.T @ (binv * F))
+    M = N.T @ (binv[:, None] * N)            # singular when normals are dependent:
+    lam = -np.linalg.lstsq(M, N.T @ (binv * F), rcond=None)[0]     # the least push
     if np.any(lam <= 1e-12 * float(np.linalg.norm(F))):
         return None
     drive = F + N @ lam

@@ -61,6 +61,11 @@ MATCH : float
 CONVERGED : float
     A Newton step of a slice point shorter than ``CONVERGED * length`` has
     converged.
+DEPENDENT_NORMALS : float
+    Contact normals whose Gram determinant is below this fraction of the
+    product of its diagonal are dependent (one plane twice, two walls facing
+    each other): their pushes are solved by least squares, not the normal
+    equations.
 RELATIVE_POINT_RADIUS : float
     A point body is simulated as a disk of this radius (times the scale)
     among obstacles shrunk by it, so that it cannot tunnel through a corner.
@@ -79,6 +84,7 @@ __all__ = [
     "ANGLE_TOL",
     "ARC_SEGMENTS_PER_RADIAN",
     "RELATIVE_POINT_RADIUS",
+    "DEPENDENT_NORMALS",
     "RELATIVE_LABEL_TOL",
     "RELATIVE_MARGIN",
     "RELATIVE_COLLISION_SLOP",
@@ -102,6 +108,7 @@ RELATIVE_SAMPLE_TOL = 1e-7
 ANGLE_TOL = 1e-9
 ARC_SEGMENTS_PER_RADIAN = 64
 RELATIVE_POINT_RADIUS = 0.005
+DEPENDENT_NORMALS = 1e-12
 RELATIVE_LABEL_TOL = 1e-4
 RELATIVE_MARGIN = 1e-3
 RELATIVE_COLLISION_SLOP = 1e-6

@@ -31,6 +31,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from featuregraph.geometry.tolerances import DEPENDENT_NORMALS
+
 from .checks import is_number, vector_problem
 from .components import (COMPONENTS, complement as _complement, constraint_components,
                          make_component)
@@ -176,10 +178,7 @@ class ConstraintModel:
             scale = np.sqrt(np.einsum("ij,ij->j", Ns, Ns))
             Lk = F * scale                 # each push's range in noise units
             if k <= d:
-                try:
-                    lam = np.linalg.solve(Ns.T @ Ns, Ns.T @ fs) * scale
-                except np.linalg.LinAlgError:
-                    lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
+                lam = _pushes(Ns, fs) * scale
                 pull = float(np.sum(np.minimum(lam, 0.0) ** 2 +
                                     np.maximum(lam - Lk, 0.0) ** 2))
                 ll += float(np.sum(-np.log(Lk))) - 0.5 * pull
@@ -629,3 +628,20 @@ def model_problems(model, where):
     """
     cls = MODEL_KINDS.get(model.get("kind"))
     return [] if cls is None else cls.problems(model, where)
+
+
+def _pushes(Ns, fs):
+    """The pushes ``lambda`` with ``Ns lambda`` nearest ``fs`` (eq. 8.69):
+    the normal equations, or the least pushes when the normals are dependent,
+    where those equations are singular or too ill-conditioned to trust.
+
+    Examples
+    --------
+    >>> n = np.array([[0.0], [0.0], [1.0]])
+    >>> _pushes(np.hstack([n, n]), np.array([0.0, 0.0, 2.0])).round(12).tolist()
+    [1.0, 1.0]
+    """
+    G = Ns.T @ Ns
+    if Ns.shape[1] == 1 or abs(np.linalg.det(G)) > DEPENDENT_NORMALS * float(np.prod(np.diag(G))):
+        return np.linalg.solve(G, Ns.T @ fs)
+    return np.linalg.lstsq(Ns, fs, rcond=1e-9)[0]

@@ -150,3 +150,22 @@ def test_sliding_speed_along_an_edge_of_two_planes():
     # curved contacts keep the default level
     cm_curved = {"components": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.01}]}
     assert sliding_speed_ratio(world, cm_curved, F) is None
+
+
+def test_sliding_speed_with_dependent_normals():
+    """One plane twice (a peg's rim, two vertices, on one chamfer facet) slides
+    as the plane once; two walls facing each other do not crash: the command
+    presses only one of them, so there is no sliding ratio."""
+    from types import SimpleNamespace
+    from featuregraph.compiler.models import sliding_speed_ratio
+    from featuregraph.geometry.kinds import SpatialPointSphere
+    world = SimpleNamespace(dimension=3, rotating=False, damping=np.array([4.0, 4.0, 4.0]),
+                            friction=0.2, kind=SpatialPointSphere())
+    plane = {"type": "plane", "normal": [0.0, 0.0, 1.0]}
+    F = np.array([0.0, 0.5, -0.2])
+    once = sliding_speed_ratio(world, {"components": [plane]}, F)
+    twice = sliding_speed_ratio(world, {"components": [plane, dict(plane)]}, F)
+    assert once == pytest.approx((0.5 - 0.2 * 0.2) / np.linalg.norm(F), rel=1e-12)
+    assert twice == pytest.approx(once, rel=1e-12)
+    facing = {"components": [plane, {"type": "plane", "normal": [0.0, 0.0, -1.0]}]}
+    assert sliding_speed_ratio(world, facing, F) is None

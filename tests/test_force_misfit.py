@@ -41,3 +41,20 @@ def test_beyond_coulomb_is_a_misfit():
 def test_a_pull_is_a_misfit():
     _, (z, _) = _terms([0.0, -0.05])                # the floor pulling down
     assert z == pytest.approx((0.05 / SIGMA) ** 2, rel=1e-6)
+
+
+def test_one_line_twice_splits_its_push():
+    """A graph whose contact set names one line twice (exactly, or 1e-14 rad
+    apart, as a single-precision mesh gives) scores a press without a singular
+    solve: the push splits between the two, neither pulls, and both copies
+    give the same likelihood."""
+    twice = dict(FLOOR, constraints=2, components=FLOOR["components"] * 2)
+    model = ConstraintModel(twice, NOISE, 2, True)
+    out = []
+    for gap in (0.0, 1e-14):
+        n2 = np.array([np.sin(gap), np.cos(gap)])
+        out.append(model.force_terms(np.array([0.05, 1.0]), np.zeros(2),
+                                     [np.array([0.0, 1.0]), n2], np.zeros(2)))
+    (ll_a, (z_a, _)), (ll_b, (z_b, _)) = out
+    assert np.isfinite(ll_a) and z_a == 0.0 and z_b == 0.0
+    assert ll_b == pytest.approx(ll_a, abs=1e-9)

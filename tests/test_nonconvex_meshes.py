@@ -13,6 +13,8 @@ manifold's samples, the mesh as a BVH.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import shapely
@@ -166,3 +168,33 @@ def test_a_chamfered_bore_under_turned_bodies(seed):
     obV, obF = _bore(8)
     V, F = _body(rng, BODIES[seed % 3])
     _check(obV, obF, V, F, fcl_check=False)
+
+
+def test_a_round_peg_read_from_stl_compiles_with_independent_constraints(tmp_path):
+    """The issue's round peg (8 segments) and chamfered bore written to STL,
+    in single precision, and read back: one chamfer facet under the peg's rim
+    comes out as planes 1e-10 apart, which made the pushes' normal matrix
+    singular.  The graph compiles, and every node's planes are independent."""
+    pytest.importorskip("manifold3d")
+    import manifold3d as mf
+    obV, obF = _bore(8)
+    trimesh.Trimesh(obV, obF).export(str(tmp_path / "block.stl"))
+    peg = mf.Manifold.cylinder(0.03, 0.01, 0.01, 8, True).to_mesh64()
+    trimesh.Trimesh(np.asarray(peg.vert_properties[:, :3]), np.asarray(peg.tri_verts)) \
+        .export(str(tmp_path / "peg.stl"))
+    body = trimesh.load(str(tmp_path / "peg.stl"), force="mesh", process=True)
+    doc = _world(obV, obF, np.asarray(body.vertices, float), np.asarray(body.faces, int))
+    doc["obstacles"] = [{"name": "block", "mesh": "block.stl"}]
+    doc["start"]["pose"] = [0.001, 0.0, 0.035]
+    doc["actions"] = [{"name": "insert", "force": [0.0, 0.0, -0.2]},
+                      {"name": "stop", "force": [0.0, 0.0, 0.0]}]
+    (tmp_path / "world.json").write_text(json.dumps(doc))
+    graph = fg.compile_graph(fg.load_world(tmp_path / "world.json"), rollouts=0)
+    models = graph.to_dict()["models"]
+    checked = 0
+    for m in models:
+        normals = [c["normal"] for c in m.get("components", []) if c["type"] == "plane"]
+        if len(normals) > 1:
+            assert np.linalg.svd(np.array(normals), compute_uv=False)[-1] > 1e-3, m["id"]
+            checked += 1
+    assert checked > 20
