@@ -184,10 +184,17 @@ def _areal(geom):
 def _face_cells(plane, polys, tau, grid, thin, same):
     """The kept region of a plane, cut into ``(polygon, covering facets)``
     cells; cells whose facets give the same contacts (``same(S)``: triangles
-    of one flat face of a non-convex obstacle) are one."""
-    facet_polys = [MultiPoint(plane.uv(polys[k].vertices[polys[k].facet_vertices[j]]))
-                   .convex_hull for k, j in plane.members]
-    cover = _areal(shapely.union_all([shapely.set_precision(p, grid) for p in facet_polys]))
+    of one flat face of a non-convex obstacle) are one.
+
+    The cells are the faces of the arrangement of every facet's outline and
+    the kept region's border (their linework noded on the ``grid`` and
+    polygonised), each labelled by the facets that hold its interior point:
+    linear in the arrangement's size, where cutting each facet out of every
+    earlier cell grew with its square."""
+    facet_polys = [shapely.set_precision(MultiPoint(plane.uv(
+        polys[k].vertices[polys[k].facet_vertices[j]])).convex_hull, grid)
+        for k, j in plane.members]
+    cover = _areal(shapely.union_all(facet_polys))
     cuts = []
     for P in polys:
         pts = P.section(plane.normal, plane.offset, tau)
@@ -197,32 +204,30 @@ def _face_cells(plane, polys, tau, grid, thin, same):
                 cuts.append(shapely.set_precision(cut, grid))
     kept = _areal(shapely.difference(cover, shapely.union_all(cuts), grid_size=grid)
                   if cuts else cover)
-    cells = []                                   # (geometry, frozenset of members)
-    for member, fp in zip(plane.members, facet_polys):
-        region = _areal(shapely.intersection(kept, fp, grid_size=grid))
-        if region.area <= 0:
-            continue
-        new, rest = [], region
-        for g, S in cells:
-            both = _areal(shapely.intersection(g, region, grid_size=grid))
-            only = _areal(shapely.difference(g, region, grid_size=grid))
-            if both.area > 0:
-                new.append((both, S | {member}))
-            if only.area > 0:
-                new.append((only, S))
-            rest = _areal(shapely.difference(rest, g, grid_size=grid))
-        if rest.area > 0:
-            new.append((rest, frozenset([member])))
-        cells = new
+    if kept.area <= 0:
+        return []
+    areal = [i for i, fp in enumerate(facet_polys) if fp.geom_type == "Polygon" and fp.area > 0]
+    lines = shapely.union_all([facet_polys[i].boundary for i in areal] + [kept.boundary],
+                              grid_size=grid)
+    faces = _polygons(shapely.polygonize(shapely.get_parts(lines)))
+    points = [f.representative_point() for f in faces]
+    inside = shapely.contains(kept, points)
+    tree = shapely.STRtree([facet_polys[i] for i in areal])
+    pairs = tree.query(points, predicate="within")       # (point, facet) with the point inside
+    held = {}
+    for f, i in zip(*pairs):
+        held.setdefault(int(f), set()).add(plane.members[areal[int(i)]])
     merged = {}
-    for g, S in cells:
-        geoms, members = merged.setdefault(same(S), ([], set()))
-        geoms.append(g)
+    for f, face in enumerate(faces):
+        S = held.get(f)
+        if not inside[f] or not S:
+            continue
+        geoms, members = merged.setdefault(same(frozenset(S)), ([], set()))
+        geoms.append(face)
         members.update(S)
-    out = [(p, frozenset(S)) for geoms, S in merged.values()
-           for p in _polygons(shapely.union_all(geoms, grid_size=grid))
-           if 2 * p.area / p.length >= thin]       # slivers are rounding, not faces
-    return out
+    return [(p, frozenset(S)) for geoms, S in merged.values()
+            for p in _polygons(shapely.union_all(geoms, grid_size=grid))
+            if 2 * p.area / p.length >= thin]       # slivers are rounding, not faces
 
 
 def _line_pieces(plane, region, X0, t, s_lo, s_hi):
@@ -380,10 +385,18 @@ def _field(polys):
     ``reach`` (what :func:`.spatial.free_components` needs, at a fraction of
     the cost)."""
     tris = [np.stack([P.vertices[P.triangles[:, k]] for k in range(3)]) for P in polys]
+    normals = np.vstack([P.normals for P in polys])
+    offsets = np.concatenate([P.offsets for P in polys])
+    starts = np.cumsum([0] + [len(P.offsets) for P in polys])[:-1]
 
     def value(X, reach):
         X = np.asarray(X, float)
-        bound = np.stack([np.max(X @ P.normals.T - P.offsets, axis=1) for P in polys], axis=1)
+        # each polytope's largest plane distance, all polytopes in one product
+        # a block of points at a time (the products stay in cache)
+        bound = np.empty((len(X), len(polys)))
+        for s in range(0, len(X), FIELD_BLOCK):
+            bound[s:s + FIELD_BLOCK] = np.maximum.reduceat(
+                X[s:s + FIELD_BLOCK] @ normals.T - offsets, starts, axis=1)
         out = bound.min(axis=1)
         out[out < 0] = -1.0
         near = np.flatnonzero((out >= 0) & (out <= reach))
