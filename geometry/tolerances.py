@@ -61,6 +61,10 @@ MATCH : float
 CONVERGED : float
     A Newton step of a slice point shorter than ``CONVERGED * length`` has
     converged.
+SMOOTH_TURN_DEG : float
+    Facets of a mesh that meet turning by at most this many degrees may be
+    one smooth surface (:mod:`.surfaces`): the angle beyond which thesis
+    Fig. 8.6 tells two contact frames apart 98 % of the time.
 DEPENDENT_NORMALS : float
     Contact normals whose Gram determinant is below this fraction of the
     product of its diagonal are dependent (one plane twice, two walls facing
@@ -85,6 +89,7 @@ __all__ = [
     "ARC_SEGMENTS_PER_RADIAN",
     "RELATIVE_POINT_RADIUS",
     "DEPENDENT_NORMALS",
+    "SMOOTH_TURN_DEG",
     "RELATIVE_LABEL_TOL",
     "RELATIVE_MARGIN",
     "RELATIVE_COLLISION_SLOP",
@@ -109,6 +114,7 @@ ANGLE_TOL = 1e-9
 ARC_SEGMENTS_PER_RADIAN = 64
 RELATIVE_POINT_RADIUS = 0.005
 DEPENDENT_NORMALS = 1e-12
+SMOOTH_TURN_DEG = 20.0
 RELATIVE_LABEL_TOL = 1e-4
 RELATIVE_MARGIN = 1e-3
 RELATIVE_COLLISION_SLOP = 1e-6
