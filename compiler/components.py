@@ -8,7 +8,9 @@ geometry, the names of the estimated parameters and their prior covariance,
 the obstacle's pose error (``obstacle_sigma``) propagated through each
 parameter's Jacobian with respect to that pose (the nominal-frame prior of
 eq. 8.69-8.70; a planar obstacle turns about its area centroid).  A new
-constraint type is one builder here and one estimator there.
+constraint type is one spec (:mod:`featuregraph.geometry.component_specs`: its
+fields, parameters and nominal constraint), one builder here and one
+estimator there.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from featuregraph.geometry.component_specs import SPECS
 
 __all__ = ["ComponentBuilder", "BUILDERS", "build_component", "canonical",
            "obstacle_centroid", "obstacle_sigma_used"]
@@ -109,6 +113,11 @@ class ComponentBuilder:
     def build(self, world, contact, manifold, curved_pieces=0) -> dict:
         raise NotImplementedError
 
+    def parameters(self) -> list:
+        """The estimated parameters' names, from the type's spec (empty: a
+        corner's coordinates, as many as it has)."""
+        return list(SPECS[self.type].parameters)
+
 
 class LineBuilder(ComponentBuilder):
     """A point or disk on an obstacle edge: ``(phi, d)`` of ``n.x = d + r``."""
@@ -122,7 +131,7 @@ class LineBuilder(ComponentBuilder):
         J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)]])
         return {"type": "line", "normal": canonical(n),
                 "offset": canonical(c.offset + world.moving.radius),
-                "parameters": ["phi", "d"], "prior_cov": _cov(J, _pose_cov(world))}
+                "parameters": self.parameters(), "prior_cov": _cov(J, _pose_cov(world))}
 
 
 class _CornerBuilder(ComponentBuilder):
@@ -133,7 +142,7 @@ class _CornerBuilder(ComponentBuilder):
         J = world.kind.point_jacobian(v, obstacle_centroid(world, c.obstacle))
         return {"type": self.type, "center": canonical(v),
                 "radius": canonical(world.moving.radius),
-                "parameters": ["cx", "cy", "cz"][:len(v)],
+                "parameters": self.parameters() or ["cx", "cy", "cz"][:len(v)],
                 "prior_cov": _cov(J, _pose_cov(world))}
 
 
@@ -174,7 +183,7 @@ class PlaneBuilder(ComponentBuilder):
     def build(self, world, c, manifold, curved_pieces=0):
         n, d = world.kind.contact_plane(world, c)
         return {"type": "plane", "normal": canonical(n), "offset": canonical(d),
-                "parameters": ["d"], "prior_cov": _cov(n[None, :], _pose_cov(world))}
+                "parameters": self.parameters(), "prior_cov": _cov(n[None, :], _pose_cov(world))}
 
 
 class CylinderBuilder(ComponentBuilder):
@@ -186,7 +195,7 @@ class CylinderBuilder(ComponentBuilder):
         pa, pb = np.asarray(dict(c.extra)["points"], float).reshape(2, 3)
         return {"type": "cylinder", "axis_point": canonical(pa),
                 "axis_direction": canonical((pb - pa) / np.linalg.norm(pb - pa)),
-                "radius": canonical(world.moving.radius), "parameters": ["px", "py", "pz"],
+                "radius": canonical(world.moving.radius), "parameters": self.parameters(),
                 "prior_cov": _cov(np.eye(3), _pose_cov(world))}
 
 
@@ -204,7 +213,7 @@ class TypeBBuilder(ComponentBuilder):
         J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)],
                       [0.0, 0.0, a[1]], [0.0, 0.0, -a[0]]])
         return {"type": "B", "n": canonical(n), "d": canonical(c.offset), "a": canonical(a),
-                "moving_vertex": canonical(p), "parameters": ["phi", "d", "a1", "a2"],
+                "moving_vertex": canonical(p), "parameters": self.parameters(),
                 "prior_cov": _cov(J, _pose_cov(world)),
                 "theta_intervals": canonical(manifold.theta_intervals or [])}
 
@@ -222,7 +231,7 @@ class TypeABuilder(ComponentBuilder):
         a = np.array([n @ _X @ q, n @ q])
         J = np.array([[1.0, 0.0, -(q - cen)[1]], [0.0, 1.0, (q - cen)[0]]])
         return {"type": "A", "n": canonical(n), "d": canonical(extra["moving_offset"]),
-                "a": canonical(a), "obstacle_vertex": canonical(q), "parameters": ["qx", "qy"],
+                "a": canonical(a), "obstacle_vertex": canonical(q), "parameters": self.parameters(),
                 "prior_cov": _cov(J, _pose_cov(world)),
                 "theta_intervals": canonical(manifold.theta_intervals or [])}
 

@@ -6,21 +6,12 @@ file must give (checked by :mod:`.graphio`), its geometric parameters ``g``
 :class:`~featuregraph.runtime.kalman.SqrtKalman`, from the nominal value and
 the compiler's ``prior_cov``: the nominal-frame prior of eq. 8.69-8.70), the
 constraint ``c(x; g) = 0`` with its gradients, and how it reports its
-estimate.  A new constraint type is one class here and one builder in the
-compiler.
+estimate.  A new constraint type is one spec, one class here and one builder
+in the compiler.
 
-=============  =============================  ==============================
-``type``       parameters ``g``               ``c(x; g)``
-=============  =============================  ==============================
-``line``       ``(phi, d)``                   ``n(phi).x - d``
-``plane``      ``(d,)``                       ``n.x - d``
-``circle``     the centre (2)                 ``|x - c| - r``
-``point``      the corner (2 or 3)            ``|x - c|``
-``sphere``     the centre (3)                 ``|x - c| - r``
-``cylinder``   a point of the axis (3)        ``|(x - p) x u| - r``
-``B``          ``(phi, d, a1, a2)``           eq. 8.33 in the form of eq. 8.39
-``A``          the obstacle vertex (2)        eq. 8.35
-=============  =============================  ==============================
+The types, their fields, parameters and nominal constraints are defined once,
+in :mod:`featuregraph.geometry.component_specs`; each class here takes its
+``fields`` from there.
 """
 
 from __future__ import annotations
@@ -28,6 +19,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from featuregraph.geometry.component_specs import SPECS
 
 from .kalman import SqrtKalman
 
@@ -95,9 +88,8 @@ class Component:
         The component type (class attribute).
     fields : dict
         Field name -> its length (``None``: a number; a tuple: any of them), as
-        a graph file must give it (class attribute).
-    n_params : int or None
-        Size of ``g`` and of ``prior_cov`` (``None``: the centre's length).
+        a graph file must give it (class attribute, from the type's spec in
+        :mod:`featuregraph.geometry.component_specs`).
 
     Examples
     --------
@@ -111,7 +103,6 @@ class Component:
 
     type = ""
     fields: dict = {}
-    n_params: int | None = None
     __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex")
 
     def __init__(self, comp, pos_var):
@@ -126,10 +117,15 @@ class Component:
         self.pvar = np.atleast_1d(np.asarray(pos_var, float))
         self.kf = SqrtKalman(g, S, float(np.mean(self.pvar)))
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.type:                        # the fields from the type's one spec
+            cls.fields = SPECS[cls.type].fields
+
     @classmethod
     def parameter_count(cls, comp) -> int:
         """Size of ``g`` for a component dict of this type."""
-        return cls.n_params if cls.n_params is not None else len(comp["center"])
+        return SPECS[cls.type].n_params(comp)
 
     def initial(self, comp) -> np.ndarray:
         """The nominal parameters (and the fixed geometry kept on ``self``)."""
@@ -175,8 +171,6 @@ class Line(Component):
     """A planar line ``n(phi).x = d`` (a point or disk on an edge; offset by r)."""
 
     type = "line"
-    fields = {"normal": 2, "offset": None}
-    n_params = 2
     __slots__ = ()
 
     def initial(self, comp):
@@ -201,8 +195,6 @@ class Plane(Component):
     """A plane ``n.x = d`` in space (a point or sphere on a face)."""
 
     type = "plane"
-    fields = {"normal": 3, "offset": None}
-    n_params = 1
     __slots__ = ()
 
     def initial(self, comp):
@@ -237,8 +229,6 @@ class Circle(_Round):
     """A disk on a corner: the arc ``|x - c| = r`` in the plane."""
 
     type = "circle"
-    fields = {"center": 2, "radius": None}
-    n_params = 2
     __slots__ = ()
 
 
@@ -246,8 +236,6 @@ class Point(_Round):
     """A point robot on a corner (2-D or 3-D)."""
 
     type = "point"
-    fields = {"center": (2, 3)}
-    n_params = None
     __slots__ = ()
 
 
@@ -255,8 +243,6 @@ class Sphere(_Round):
     """A sphere on a corner in space."""
 
     type = "sphere"
-    fields = {"center": 3, "radius": None}
-    n_params = 3
     __slots__ = ()
 
 
@@ -264,8 +250,6 @@ class Cylinder(Component):
     """A point or sphere on an edge in space: ``|(x - p) x u| = r``."""
 
     type = "cylinder"
-    fields = {"axis_point": 3, "axis_direction": 3, "radius": None}
-    n_params = 3
     __slots__ = ()
 
     def initial(self, comp):
@@ -287,8 +271,6 @@ class TypeB(Component):
     ``C = n(phi).r + a1 sin(theta) + a2 cos(theta) - d``."""
 
     type = "B"
-    fields = {"n": 2, "d": None, "a": 2, "moving_vertex": 2}
-    n_params = 4
     __slots__ = ()
 
     def initial(self, comp):
@@ -338,8 +320,6 @@ class TypeA(Component):
     ``C = m . R(theta)^T (q - r) - d_m``, estimated: ``q``."""
 
     type = "A"
-    fields = {"n": 2, "d": None, "obstacle_vertex": 2}
-    n_params = 2
     __slots__ = ()
 
     def initial(self, comp):

@@ -1,0 +1,170 @@
+"""One spec per constraint component type: what the graph file holds, and what it means.
+
+A contact's constraint model is a list of *components* (the graph file's
+``models[].components``), each of one ``type``.  The compiler writes them
+(:data:`featuregraph.compiler.components.BUILDERS`, one builder per type) and
+the runtime estimates them (:data:`featuregraph.runtime.components.COMPONENTS`,
+one class per type).  This module is where a type is defined, once: its
+fields (what a graph file must give), its estimated parameters, and its
+nominal constraint ``c(x) = 0`` with its gradient in the pose (the contact's
+normal, pointing into free space), from the fields alone.  Both sides take
+their fields and parameter counts from here, and the test suite checks that
+the three registries have the same types and that each runtime estimator,
+started at the nominal parameters, gives the spec's constraint and normal.
+
+=============  =============================  =====================================
+``type``       parameters ``g``               nominal ``c(x)``
+=============  =============================  =====================================
+``line``       ``(phi, d)``                   ``n.x - offset`` (eq. 4.1)
+``plane``      ``(d,)``                       ``n.x - offset``
+``circle``     the centre (2)                 ``|x - center| - radius``
+``point``      the corner (2 or 3)            ``|x - center|``
+``sphere``     the centre (3)                 ``|x - center| - radius``
+``cylinder``   a point of the axis (3)        ``|(x - p) x u| - radius``
+``B``          ``(phi, d, a1, a2)``           ``n.r + a1 sin th + a2 cos th - d`` (8.39)
+``A``          the obstacle vertex (2)        ``m.R(th)^T (q - r) - d`` (8.35)
+=============  =============================  =====================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["ComponentSpec", "SPECS", "spec", "nominal"]
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    """One constraint component type.
+
+    Attributes
+    ----------
+    type : str
+        The ``type`` a graph file's component carries.
+    fields : dict
+        Field name -> its length (``None``: a number; a tuple: any of them).
+    parameters : tuple of str
+        Names of the estimated parameters ``g`` (empty: the centre's
+        coordinates, as many as it has).
+    constraint : callable
+        ``constraint(comp, x) -> (c, gradient)``: the nominal constraint at
+        pose ``x`` and its gradient in ``x`` (the contact normal, into free
+        space; for a rotating polygon it mixes length and angle).
+    doc : str
+        What the component is.
+
+    Examples
+    --------
+    >>> SPECS["plane"].fields, SPECS["plane"].n_params({})
+    ({'normal': 3, 'offset': None}, 1)
+    """
+
+    type: str
+    fields: dict
+    parameters: tuple
+    constraint: Callable
+    doc: str
+
+    def n_params(self, comp) -> int:
+        """Size of ``g`` for one component dict of this type."""
+        return len(self.parameters) if self.parameters else len(comp["center"])
+
+
+def _angle(x):
+    return float(x[2]) if len(x) > 2 else 0.0
+
+
+def _flat(comp, x):
+    n = np.asarray(comp["normal"], float)
+    grad = np.zeros(len(x))
+    grad[:len(n)] = n
+    return float(n @ np.asarray(x, float)[:len(n)]) - float(comp["offset"]), grad
+
+
+def _round(comp, x):
+    c = np.asarray(comp["center"], float)
+    r = np.asarray(x, float)[:len(c)] - c
+    L = float(np.linalg.norm(r))
+    return L - float(comp.get("radius", 0.0)), r / (L or 1e-300)
+
+
+def _cylinder(comp, x):
+    u = np.asarray(comp["axis_direction"], float)
+    u = u / np.linalg.norm(u)
+    r = np.asarray(x, float) - np.asarray(comp["axis_point"], float)
+    radial = r - (r @ u) * u
+    L = float(np.linalg.norm(radial))
+    return L - float(comp["radius"]), radial / (L or 1e-300)
+
+
+def _type_b(comp, x):
+    n = np.asarray(comp["n"], float)
+    a1, a2 = (float(v) for v in comp["a"])
+    th = _angle(x)
+    st, ct = math.sin(th), math.cos(th)
+    value = float(n @ np.asarray(x, float)[:2]) + a1 * st + a2 * ct - float(comp["d"])
+    return value, np.array([n[0], n[1], a1 * ct - a2 * st])[:len(x)]
+
+
+def _type_a(comp, x):
+    m = np.asarray(comp["n"], float)
+    th = _angle(x)
+    ct, st = math.cos(th), math.sin(th)
+    Rm = np.array([ct * m[0] - st * m[1], st * m[0] + ct * m[1]])
+    rel = np.asarray(comp["obstacle_vertex"], float) - np.asarray(x, float)[:2]
+    dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
+    return float(Rm @ rel) - float(comp["d"]), np.array([-Rm[0], -Rm[1], dth])[:len(x)]
+
+
+#: Component type -> its spec.
+SPECS = {s.type: s for s in (
+    ComponentSpec("line", {"normal": 2, "offset": None}, ("phi", "d"), _flat,
+                  "a planar line n(phi).x = d: a point or disk on an edge (offset by r)"),
+    ComponentSpec("plane", {"normal": 3, "offset": None}, ("d",), _flat,
+                  "a plane n.x = d: a point or sphere on a face, a polyhedron's contact plane"),
+    ComponentSpec("circle", {"center": 2, "radius": None}, ("cx", "cy"), _round,
+                  "a disk on a corner: the arc |x - c| = r"),
+    ComponentSpec("point", {"center": (2, 3)}, (), _round,
+                  "a point robot on a corner (2-D or 3-D)"),
+    ComponentSpec("sphere", {"center": 3, "radius": None}, ("cx", "cy", "cz"), _round,
+                  "a sphere on a corner in space"),
+    ComponentSpec("cylinder", {"axis_point": 3, "axis_direction": 3, "radius": None},
+                  ("px", "py", "pz"), _cylinder,
+                  "a point or sphere on an edge in space: |(x - p) x u| = r"),
+    ComponentSpec("B", {"n": 2, "d": None, "a": 2, "moving_vertex": 2},
+                  ("phi", "d", "a1", "a2"), _type_b,
+                  "a moving vertex on an obstacle edge (eq. 8.33, 8.39)"),
+    ComponentSpec("A", {"n": 2, "d": None, "obstacle_vertex": 2}, ("qx", "qy"), _type_a,
+                  "an obstacle vertex on a moving edge (eq. 8.35)"),
+)}
+
+
+def spec(type_) -> ComponentSpec:
+    """The spec of one component type; a ``KeyError`` naming the known ones.
+
+    Examples
+    --------
+    >>> spec("cylinder").parameters
+    ('px', 'py', 'pz')
+    """
+    try:
+        return SPECS[type_]
+    except KeyError:
+        raise KeyError(f"unknown constraint component type {type_!r} "
+                       f"(known: {', '.join(SPECS)})") from None
+
+
+def nominal(comp, x) -> tuple:
+    """``(c, normal)``: a component dict's nominal constraint at pose ``x``.
+
+    Examples
+    --------
+    >>> nominal({"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 0.01},
+    ...         np.array([0.0, 0.0, 0.03]))
+    (0.019999999999999997, array([0., 0., 1.]))
+    """
+    return spec(comp["type"]).constraint(comp, x)
