@@ -31,7 +31,7 @@ from .bodies import BOX_FACES
 from .contacts import Contact
 
 __all__ = ["PolyFacet", "mesh_facets", "hull_mesh", "convexity_problem", "support", "CObstacle",
-           "c_obstacle", "piece_c_obstacles", "facet_contacts", "contact_plane", "box_mesh"]
+           "c_obstacle", "piece_c_obstacles", "feature_edges", "facet_contacts", "contact_plane", "box_mesh"]
 
 @dataclass(frozen=True)
 class PolyFacet:
@@ -265,7 +265,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     o_facets = mesh_facets(O, F, tol)
     m_facets = mesh_facets(M, body_faces, tol)
     facet_of = {t: f for f in o_facets for t in f.triangles}
-    edges = _feature_edges(F, facet_of)
+    edges = feature_edges(F, facet_of)
     star = _Star(O, F)
     pieces = []
     for t, tri in enumerate(F):
@@ -284,10 +284,19 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     return pieces
 
 
-def _feature_edges(F, facet_of):
+def feature_edges(F, facet_of):
     """Mesh edge -> ``(ends, facets)`` of the obstacle's feature edge through it:
     the maximal straight chain of mesh edges between the same two flat faces
-    (``facets`` one face twice for an edge inside a face)."""
+    (``facets`` one face twice for an edge inside a face).
+
+    Examples
+    --------
+    >>> v, f = box_mesh([1.0, 1.0, 1.0])
+    >>> facets = mesh_facets(v, f, 1e-9)
+    >>> edges = feature_edges(f, {t: fc for fc in facets for t in fc.triangles})
+    >>> len({ends for ends, pair in edges.values() if len(pair) == 2})    # a box's 12 edges
+    12
+    """
     faces_of = {}
     for t, tri in enumerate(F):
         for k in range(3):

@@ -1,0 +1,195 @@
+"""The polyhedral C-space's strata grouped by the smooth surfaces they touch.
+
+A translating polyhedron's C-space (:mod:`.polyunion`) has a manifold for
+every facet pair that can touch: a 64-segment peg in a 64-segment bore has a
+face for each strip of the peg against each strip of the bore, and a crease
+between each two.  Those are one contact state: *the peg's side against the
+bore's wall*.  With each mesh's smooth surfaces recognised
+(:func:`.surfaces.smooth_surfaces`), every polyhedral contact stands for a
+*surface feature pair*: the obstacle surfaces its obstacle feature lies on
+(one for a face or an edge inside a smooth surface; two for an edge where two
+surfaces meet, such as a bore's rim; more for a corner) against the body
+surfaces its body feature lies on.  A manifold's *features* are the set of its
+contacts' pairs, and adjacent manifolds with the same features are one
+stratum (:func:`surface_strata`): the same strata whatever the tessellation,
+once the surfaces are recognised (32, 64 and 128 segments give one set).
+
+The strata are exact unions of the exact polyhedral manifolds; what they stand
+for on the smooth part (a peg's side in a bore: a cylinder of radius
+``R - r`` in C-space) is the next stage's business.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .polytope import feature_edges, mesh_facets
+from .surfaces import smooth_surfaces
+
+__all__ = ["SurfaceMap", "Stratum", "surface_strata", "contact_features"]
+
+
+@dataclass
+class SurfaceMap:
+    """One mesh's smooth surfaces and where each of its features lies.
+
+    Attributes
+    ----------
+    surfaces : list of Surface
+    of_triangle : numpy.ndarray
+        Triangle -> its surface.
+    of_vertex : dict
+        Vertex -> the surfaces of the triangles round it.
+    of_edge : dict
+        A feature edge's ends ``(a, b)`` (sorted) -> the surfaces of its two faces.
+    facets : list of PolyFacet
+        The mesh's flat faces (a convex body's edges are found between them).
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> m = trimesh.creation.cylinder(radius=0.01, height=0.03, sections=32)
+    >>> sm = SurfaceMap.of(m.vertices, m.faces, 1e-10)
+    >>> [s.kind for s in sm.surfaces], len(set(sm.of_triangle.tolist()))
+    (['cylinder', 'plane', 'plane'], 3)
+    """
+
+    surfaces: list
+    of_triangle: np.ndarray
+    of_vertex: dict
+    of_edge: dict
+    facets: list
+
+    @classmethod
+    def of(cls, vertices, faces, tol):
+        V, F = np.asarray(vertices, float), np.asarray(faces, int)
+        surfaces = smooth_surfaces(V, F, tol)
+        of_triangle = np.empty(len(F), int)
+        for k, s in enumerate(surfaces):
+            of_triangle[list(s.triangles)] = k
+        of_vertex = {}
+        for t, tri in enumerate(F):
+            for v in tri:
+                of_vertex.setdefault(int(v), set()).add(int(of_triangle[t]))
+        facets = mesh_facets(V, F, tol)
+        facet_of = {t: f for f in facets for t in f.triangles}
+        of_edge = {tuple(sorted(ends)): frozenset(int(of_triangle[p]) for p in pair)
+                   for ends, pair in feature_edges(F, facet_of).values()}
+        return cls(surfaces, of_triangle, {v: frozenset(s) for v, s in of_vertex.items()},
+                   of_edge, facets)
+
+    def face(self, index):
+        return frozenset([int(self.of_triangle[index])])
+
+    def vertex(self, v):
+        return self.of_vertex[int(v)]
+
+    def edge(self, a, b):
+        """The surfaces of an edge: a feature edge's faces, or (a convex body's
+        edge) the faces holding both ends."""
+        key = (min(int(a), int(b)), max(int(a), int(b)))
+        if key in self.of_edge:
+            return self.of_edge[key]
+        return frozenset(int(self.of_triangle[f.index]) for f in self.facets
+                         if a in f.vertices and b in f.vertices)
+
+
+@dataclass(frozen=True)
+class Stratum:
+    """Adjacent manifolds with one set of surface feature pairs.
+
+    Attributes
+    ----------
+    members : tuple of str
+        The manifolds' ids (sorted).
+    dimension : int
+        The largest of theirs.
+    features : frozenset
+        ``(obstacle, obstacle surfaces, body surfaces)`` of each contact.
+    """
+
+    members: tuple
+    dimension: int
+    features: frozenset
+
+
+def contact_features(contact, obstacle_maps, body_map):
+    """A polyhedral contact's ``(obstacle, obstacle surfaces, body surfaces)``.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> w = fg.load_world("box-corner")
+    >>> maps = [SurfaceMap.of(o.vertices, o.faces, 1e-12) for o in w.obstacles]
+    >>> body = SurfaceMap.of(w.moving.vertices, w.moving.faces, 1e-12)
+    >>> m = next(m for m in fg.compute_cspace(w).manifolds if m.dimension == 2)
+    >>> vf = next(c for c in m.contacts if c.type == "vertex-face")   # a cube corner on a face
+    >>> _, on_obstacle, on_body = contact_features(vf, maps, body)
+    >>> len(on_obstacle), len(on_body)
+    (1, 3)
+    """
+    j = contact.to_json()
+    ob = obstacle_maps[contact.obstacle]
+    if j["type"] == "vertex-face":
+        return contact.obstacle, ob.face(j["face"]), body_map.vertex(j["moving_vertex"])
+    if j["type"] == "face-vertex":
+        return contact.obstacle, ob.vertex(j["vertex"]), body_map.face(j["moving_face"])
+    if j["type"] == "edge-edge":
+        return contact.obstacle, ob.edge(*j["edge"]), body_map.edge(*j["moving_edge"])
+    raise ValueError(f"contact type {j['type']!r} is not a polyhedral contact")
+
+
+def surface_strata(world, manifolds, adjacency, tol=None) -> list:
+    """The strata of a polyhedral C-space (see the module): free components
+    are strata of their own, contact manifolds joined across adjacencies
+    where their feature sets agree.
+
+    Parameters
+    ----------
+    world : World
+        A translating polyhedron's world (its meshes).
+    manifolds, adjacency
+        Its C-space's (:func:`featuregraph.compute_cspace`).
+    tol : float, optional
+        The facet coincidence length (default ``world.tol.slack``).
+
+    Returns
+    -------
+    list of Stratum
+        Sorted by their first member.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> w = fg.load_world("box-corner")
+    >>> cs = fg.compute_cspace(w)
+    >>> len(surface_strata(w, cs.manifolds, cs.adjacency)) == len(cs.manifolds)   # all flat
+    True
+    """
+    tol = world.tol.slack if tol is None else tol
+    maps = [SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles]
+    body = SurfaceMap.of(world.moving.vertices, world.moving.faces, tol)
+    feats = {m.id: frozenset(contact_features(c, maps, body) for c in m.contacts)
+             for m in manifolds}
+    parent = {m.id: m.id for m in manifolds}
+
+    def root(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for a, b in adjacency:
+        if feats[a] and feats[a] == feats[b]:
+            ra, rb = root(a), root(b)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+    groups = {}
+    for m in manifolds:
+        groups.setdefault(root(m.id), []).append(m)
+    out = [Stratum(tuple(sorted(m.id for m in g)), max(m.dimension for m in g), feats[g[0].id])
+           for g in groups.values()]
+    return sorted(out, key=lambda s: s.members[0])
+

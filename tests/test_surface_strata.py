@@ -1,0 +1,113 @@
+"""The polyhedral C-space grouped by smooth surfaces (issue 27): a round peg in
+a round bore, tessellated at several resolutions, has the same strata whatever
+the tessellation (named by the surfaces' own geometry, not the meshes'
+numbering), and the stratum of the peg's side against the bore's wall lies on
+the C-space cylinder of radius R - r round the bore's axis (to within the
+tessellation's chord), an analytic check that shares nothing with the code."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import featuregraph as fg
+from featuregraph.geometry.surface_strata import SurfaceMap, surface_strata
+
+from union_checks import manifold_samples
+
+__all__: list = []
+
+R_BORE, R_PEG = 0.0105, 0.01
+
+
+def _world(segments, chamfer):
+    import manifold3d as mf
+    block = mf.Manifold.cube([0.06, 0.06, 0.03], center=True).translate([0, 0, -0.015])
+    part = block - mf.Manifold.cylinder(0.04, R_BORE, R_BORE, segments, True)
+    if chamfer:
+        part = part - mf.Manifold.cylinder(0.004, R_BORE - 0.002, R_BORE + 0.002, segments,
+                                           True).translate([0, 0, -0.002])
+    m = part.to_mesh64()
+    peg = mf.Manifold.cylinder(0.03, R_PEG, R_PEG, segments, True).to_mesh64()
+    return fg.load_world({
+        "format": "featuregraph.world", "version": 1, "name": "round-peg", "dimension": 3,
+        "moving": {"shape": "polyhedron",
+                   "vertices": np.asarray(peg.vert_properties[:, :3]).tolist(),
+                   "faces": np.asarray(peg.tri_verts).tolist()},
+        "obstacles": [{"name": "block", "vertices": np.asarray(m.vert_properties[:, :3]).tolist(),
+                       "faces": np.asarray(m.tri_verts).tolist()}],
+        "start": {"pose": [0.0005, 0.0, 0.035], "sigma": [0.001] * 3}, "friction": 0.2,
+        "controller": {"type": "generalized-damper", "damping": [1.0] * 3,
+                       "cone_half_angle_deg": 5.0},
+        "actions": [{"name": "insert", "force": [0.0, 0.0, -0.2]}],
+        "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}})
+
+
+def _name(surface):
+    """A surface by its own geometry (rounded to 1 um), not its index."""
+    if surface.kind == "plane":
+        n = np.round(surface.axis, 6) + 0.0
+        return ("plane", tuple(n), round(float(surface.axis @ surface.point), 6))
+    if surface.kind == "cylinder":
+        return ("cylinder", round(surface.radius, 6), surface.convex)
+    if surface.kind == "cone":
+        return ("cone", round(np.degrees(surface.half_angle), 3), surface.convex)
+    return ("sphere", round(surface.radius, 6), surface.convex)
+
+
+def _strata(world):
+    cs = fg.compute_cspace(world)
+    strata = surface_strata(world, cs.manifolds, cs.adjacency)
+    tol = world.tol.slack
+    ob = SurfaceMap.of(world.obstacles[0].vertices, world.obstacles[0].faces, tol)
+    body = SurfaceMap.of(world.moving.vertices, world.moving.faces, tol)
+    named = {}
+    for s in strata:
+        key = frozenset((frozenset(_name(ob.surfaces[k]) for k in o),
+                         frozenset(_name(body.surfaces[k]) for k in b))
+                        for _, o, b in s.features)
+        named[key] = s
+    assert len(named) == len(strata)                   # no two strata share a name
+    return cs, named
+
+
+def _side_in_bore(named):
+    """The 2-D stratum whose every contact lies on the bore's wall and the
+    peg's side (the strips' contacts also name the rims they end at)."""
+    wall, side = ("cylinder", R_BORE, False), ("cylinder", R_PEG, True)
+    found = [s for key, s in named.items() if s.dimension == 2 and
+             all(wall in o and side in b for o, b in key)]
+    assert len(found) == 1
+    return found[0]
+
+
+def test_the_peg_side_in_the_bore_is_one_stratum_on_the_c_cylinder():
+    """24 segments (15-degree turns): the peg's side on the bore's wall is one
+    stratum of 2-D faces and 1-D creases, one per strip, and every sample lies
+    between the tessellation's bounds of the C-cylinder of radius R - r."""
+    pytest.importorskip("manifold3d")
+    n = 24
+    world = _world(n, chamfer=False)
+    cs, named = _strata(world)
+    s = _side_in_bore(named)
+    assert s.dimension == 2 and len(s.members) >= n
+    by_id = cs.by_id()
+    lo, hi = (R_BORE - R_PEG) * np.cos(np.pi / n), R_BORE - R_PEG
+    for mid in s.members:
+        P, _ = manifold_samples(by_id[mid])
+        rho = np.linalg.norm(P[:, :2], axis=1)
+        assert np.all(rho >= lo - 1e-9) and np.all(rho <= hi + 1e-9), mid
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("chamfer,resolutions", [(False, (24, 32)), (True, (32, 64))])
+def test_the_strata_do_not_depend_on_the_tessellation(chamfer, resolutions):
+    """The same named strata at two resolutions (the polyhedral manifolds
+    number 340 and 436 for the plain bore, 552 and 1064 for the chamfered one)."""
+    pytest.importorskip("manifold3d")
+    found = [_strata(_world(n, chamfer))[1] for n in resolutions]
+    assert set(found[0]) == set(found[1])
+    cone = frozenset([("cone", 45.0, False)])
+    rim = frozenset([("cylinder", R_PEG, True), ("plane", (0.0, 0.0, -1.0), 0.015)])
+    if chamfer:                                          # the peg's rim on the chamfer
+        assert frozenset([(cone, rim)]) in found[1]
