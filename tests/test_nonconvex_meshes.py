@@ -26,6 +26,7 @@ from featuregraph.geometry.world import rpy_matrix
 
 from polyhedral_checks import (check_samples, cspace_strata, fcl_hull, minkowski_union,
                                offset_bodies, strata_differences, union_strata)
+from round_parts import bore_mesh, peg_mesh, round_peg_world
 
 __all__: list = []
 
@@ -56,19 +57,6 @@ def _prism(rng, kind):
     T[:3, :3] = rpy_matrix([0.0, 0.0, float(rng.uniform(-np.pi, np.pi))])
     mesh.apply_transform(T)
     return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, int)
-
-
-def _bore(segments):
-    """A 60 x 60 x 30 mm block (top at z = 0) with a round hole of radius 10.5 mm,
-    20 mm deep, its rim chamfered 2 mm at 45 degrees (cube less cylinder less
-    cone, manifold3d, ``segments`` per circle)."""
-    import manifold3d as mf
-    block = mf.Manifold.cube([0.06, 0.06, 0.03], center=True).translate([0, 0, -0.015])
-    hole = mf.Manifold.cylinder(0.04, 0.0105, 0.0105, segments, True).translate([0, 0, 0.0])
-    cone = mf.Manifold.cylinder(0.004, 0.0105 - 0.002, 0.0105 + 0.002, segments, True) \
-        .translate([0, 0, -0.002 + 0.0])
-    m = (block - hole - cone).to_mesh64()
-    return np.asarray(m.vert_properties[:, :3], float), np.asarray(m.tri_verts, int)
 
 
 def _body(rng, kind):
@@ -165,7 +153,7 @@ def test_a_chamfered_bore_under_turned_bodies(seed):
     a turned body: concave round walls, a conical chamfer, and a flat bottom."""
     pytest.importorskip("manifold3d")
     rng = np.random.default_rng(2750 + seed)
-    obV, obF = _bore(8)
+    obV, obF = bore_mesh(8)
     V, F = _body(rng, BODIES[seed % 3])
     _check(obV, obF, V, F, fcl_check=False)
 
@@ -176,18 +164,13 @@ def test_a_round_peg_read_from_stl_compiles_with_independent_constraints(tmp_pat
     comes out as planes 1e-10 apart, which made the pushes' normal matrix
     singular.  The graph compiles, and every node's planes are independent."""
     pytest.importorskip("manifold3d")
-    import manifold3d as mf
-    obV, obF = _bore(8)
-    trimesh.Trimesh(obV, obF).export(str(tmp_path / "block.stl"))
-    peg = mf.Manifold.cylinder(0.03, 0.01, 0.01, 8, True).to_mesh64()
-    trimesh.Trimesh(np.asarray(peg.vert_properties[:, :3]), np.asarray(peg.tri_verts)) \
-        .export(str(tmp_path / "peg.stl"))
+    trimesh.Trimesh(*bore_mesh(8)).export(str(tmp_path / "block.stl"))
+    trimesh.Trimesh(*peg_mesh(8)).export(str(tmp_path / "peg.stl"))
     body = trimesh.load(str(tmp_path / "peg.stl"), force="mesh", process=True)
-    doc = _world(obV, obF, np.asarray(body.vertices, float), np.asarray(body.faces, int))
+    doc = round_peg_world(8)
+    doc["moving"] = {"shape": "polyhedron", "vertices": body.vertices.tolist(),
+                     "faces": body.faces.tolist()}
     doc["obstacles"] = [{"name": "block", "mesh": "block.stl"}]
-    doc["start"]["pose"] = [0.001, 0.0, 0.035]
-    doc["actions"] = [{"name": "insert", "force": [0.0, 0.0, -0.2]},
-                      {"name": "stop", "force": [0.0, 0.0, 0.0]}]
     (tmp_path / "world.json").write_text(json.dumps(doc))
     graph = fg.compile_graph(fg.load_world(tmp_path / "world.json"), rollouts=0)
     models = graph.to_dict()["models"]

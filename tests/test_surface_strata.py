@@ -13,34 +13,13 @@ import pytest
 import featuregraph as fg
 from featuregraph.geometry.surface_strata import SurfaceMap, surface_strata
 
+from round_parts import R_BORE, R_PEG, round_peg_world
 from union_checks import manifold_samples
 
 __all__: list = []
 
-R_BORE, R_PEG = 0.0105, 0.01
-
-
 def _world(segments, chamfer):
-    import manifold3d as mf
-    block = mf.Manifold.cube([0.06, 0.06, 0.03], center=True).translate([0, 0, -0.015])
-    part = block - mf.Manifold.cylinder(0.04, R_BORE, R_BORE, segments, True)
-    if chamfer:
-        part = part - mf.Manifold.cylinder(0.004, R_BORE - 0.002, R_BORE + 0.002, segments,
-                                           True).translate([0, 0, -0.002])
-    m = part.to_mesh64()
-    peg = mf.Manifold.cylinder(0.03, R_PEG, R_PEG, segments, True).to_mesh64()
-    return fg.load_world({
-        "format": "featuregraph.world", "version": 1, "name": "round-peg", "dimension": 3,
-        "moving": {"shape": "polyhedron",
-                   "vertices": np.asarray(peg.vert_properties[:, :3]).tolist(),
-                   "faces": np.asarray(peg.tri_verts).tolist()},
-        "obstacles": [{"name": "block", "vertices": np.asarray(m.vert_properties[:, :3]).tolist(),
-                       "faces": np.asarray(m.tri_verts).tolist()}],
-        "start": {"pose": [0.0005, 0.0, 0.035], "sigma": [0.001] * 3}, "friction": 0.2,
-        "controller": {"type": "generalized-damper", "damping": [1.0] * 3,
-                       "cone_half_angle_deg": 5.0},
-        "actions": [{"name": "insert", "force": [0.0, 0.0, -0.2]}],
-        "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}})
+    return fg.load_world(round_peg_world(segments, chamfer, start=(0.0005, 0.0, 0.035)))
 
 
 def _name(surface):

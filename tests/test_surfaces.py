@@ -14,6 +14,8 @@ import trimesh
 from featuregraph.geometry.surfaces import smooth_surfaces
 from featuregraph.geometry.world import rpy_matrix
 
+from round_parts import bore_mesh
+
 __all__: list = []
 
 TOL = 1e-10
@@ -105,13 +107,7 @@ def test_a_capsule_is_two_spheres_and_a_cylinder():
 
 
 def _bore(segments):
-    import manifold3d as mf
-    block = mf.Manifold.cube([0.06, 0.06, 0.03], center=True).translate([0, 0, -0.015])
-    hole = mf.Manifold.cylinder(0.04, 0.0105, 0.0105, segments, True)
-    cone = mf.Manifold.cylinder(0.004, 0.0085, 0.0125, segments, True).translate([0, 0, -0.002])
-    m = (block - hole - cone).to_mesh64()
-    return trimesh.Trimesh(np.asarray(m.vert_properties[:, :3]), np.asarray(m.tri_verts),
-                           process=False)
+    return trimesh.Trimesh(*bore_mesh(segments), process=False)
 
 
 @pytest.mark.parametrize("segments", [32, 64, 128])
