@@ -203,13 +203,11 @@ def hull_mesh(points) -> tuple:
     hull = ConvexHull(P)
     keep = np.unique(hull.simplices)
     verts = P[keep]
-    remap = {int(k): i for i, k in enumerate(keep)}
-    tris = np.array([[remap[int(k)] for k in s] for s in hull.simplices])
+    tris = np.searchsorted(keep, hull.simplices)
     centre = verts.mean(axis=0)            # Qhull's simplices are not oriented
-    for t in range(len(tris)):
-        a, b, c = verts[tris[t]]
-        if float(np.cross(b - a, c - a) @ (a - centre)) < 0:
-            tris[t] = tris[t][[0, 2, 1]]
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - centre) < 0
+    tris[inward] = tris[inward][:, [0, 2, 1]]
     return verts, tris
 
 

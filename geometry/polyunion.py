@@ -78,17 +78,21 @@ class _Polytope:
     contacts: list              # per facet: tuple of Contact
     edges: np.ndarray           # (E, 2) triangle edges
     inner: frozenset            # facets never on the boundary (a non-convex obstacle's piece)
+    lo: np.ndarray              # the bounding box
+    hi: np.ndarray
 
     @classmethod
     def of(cls, co):
         tris = np.asarray(co.triangles, int)
         edges = np.unique(np.sort(np.vstack([tris[:, [0, 1]], tris[:, [1, 2]],
                                              tris[:, [0, 2]]]), axis=1), axis=0)
-        return cls(np.asarray(co.vertices, float), tris,
+        V = np.asarray(co.vertices, float)
+        return cls(V, tris,
                    np.array([f.normal for f, _ in co.facets], float),
                    np.array([f.offset for f, _ in co.facets], float),
                    [list(f.vertices) for f, _ in co.facets],
-                   [tuple(c) for _, c in co.facets], edges, frozenset(co.inner))
+                   [tuple(c) for _, c in co.facets], edges, frozenset(co.inner),
+                   V.min(axis=0), V.max(axis=0))
 
     def holds(self, X, tau):
         """The boundary facets whose planes hold ``X``, if ``X`` is in the polytope."""
@@ -267,7 +271,9 @@ def _overlap(A, B, min_len):
 
 def _membership(polys, X, tau):
     """Every ``(polytope, facet)`` whose facet holds ``X``."""
-    return frozenset((k, j) for k, P in enumerate(polys) for j in P.holds(X, tau))
+    return frozenset((k, j) for k, P in enumerate(polys)
+                     if np.all(P.lo - tau <= X) and np.all(X <= P.hi + tau)
+                     for j in P.holds(X, tau))
 
 
 def _creases(planes, regions, polys, tau, min_len, same, progress=None):
@@ -313,7 +319,11 @@ def _split_by_membership(polys, X0, t, s0, s1, pair, tau, min_len, same):
     closer than ``min_len`` are one); merge neighbouring sub-pieces whose
     memberships give the same contacts (``same``)."""
     cuts = {s0, s1}
+    A, B = X0 + s0 * t, X0 + s1 * t
+    lo, hi = np.minimum(A, B) - tau, np.maximum(A, B) + tau
     for P in polys:
+        if np.any(P.lo > hi) or np.any(P.hi < lo):       # its box misses the piece
+            continue
         iv = P.line_interval(X0, t, tau)
         if iv is not None:
             cuts.update(c for c in iv if s0 + min_len < c < s1 - min_len)
@@ -381,22 +391,28 @@ def _corners(pieces, planes, polys, tau, reach, same):
 
 def _field(polys):
     """``value(X, reach)``: the distance to the union (``-1`` inside), exact up to
-    ``reach``; beyond it the polytopes' plane distances, a lower bound above
-    ``reach`` (what :func:`.spatial.free_components` needs, at a fraction of
+    ``reach``; beyond it the polytopes' box or plane distances, a lower bound
+    above ``reach`` (what :func:`.spatial.free_components` needs, at a fraction of
     the cost)."""
     tris = [np.stack([P.vertices[P.triangles[:, k]] for k in range(3)]) for P in polys]
-    normals = np.vstack([P.normals for P in polys])
-    offsets = np.concatenate([P.offsets for P in polys])
-    starts = np.cumsum([0] + [len(P.offsets) for P in polys])[:-1]
+
+    lo = np.array([P.lo for P in polys])
+    hi = np.array([P.hi for P in polys])
 
     def value(X, reach):
         X = np.asarray(X, float)
-        # each polytope's largest plane distance, all polytopes in one product
-        # a block of points at a time (the products stay in cache)
+        # per polytope a lower bound of the distance: its box's distance, and
+        # where that is within reach its largest plane distance (exact inside)
         bound = np.empty((len(X), len(polys)))
         for s in range(0, len(X), FIELD_BLOCK):
-            bound[s:s + FIELD_BLOCK] = np.maximum.reduceat(
-                X[s:s + FIELD_BLOCK] @ normals.T - offsets, starts, axis=1)
+            Y = X[s:s + FIELD_BLOCK]
+            gap = np.maximum(np.maximum(lo[None] - Y[:, None], Y[:, None] - hi[None]), 0.0)
+            box = np.sqrt(np.einsum("ijk,ijk->ij", gap, gap))
+            bound[s:s + FIELD_BLOCK] = box
+            for k in np.flatnonzero(np.any(box <= reach, axis=0)):
+                rows = np.flatnonzero(box[:, k] <= reach)
+                P = polys[k]
+                bound[s + rows, k] = np.max(Y[rows] @ P.normals.T - P.offsets, axis=1)
         out = bound.min(axis=1)
         out[out < 0] = -1.0
         near = np.flatnonzero((out >= 0) & (out <= reach))
@@ -461,8 +477,11 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
     tau, grid, thin, one_point = SLACK * tol, tol, PROBE * tol, SOLVE * tol
     polys = [_Polytope.of(co) for co in cobstacles]
 
+    keys = [[frozenset(c.key for c in cs) for cs in P.contacts] for P in polys]
+
     def same(members):
-        return frozenset(c.key for c in _contacts(polys, members))
+        """The contact keys of a set of facets (what makes two cells one)."""
+        return frozenset().union(*(keys[k][j] for k, j in members))
 
     planes = _planes(polys, tau)
     cells, regions = [], []
