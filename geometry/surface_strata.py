@@ -14,9 +14,23 @@ contacts' pairs, and adjacent manifolds with the same features are one
 stratum (:func:`surface_strata`): the same strata whatever the tessellation,
 once the surfaces are recognised (32, 64 and 128 segments give one set).
 
-The strata are exact unions of the exact polyhedral manifolds; what they stand
-for on the smooth part (a peg's side in a bore: a cylinder of radius
-``R - r`` in C-space) is the next stage's business.
+The strata are exact unions of the exact polyhedral manifolds.  What one
+stands for on the smooth parts is :func:`c_surface`: the C-space surface of
+its principal pair (:func:`principal_pair`), where that has a closed form for
+a translating body (Lozano-Perez's C-obstacle of two primitives):
+
+=========================  ==========================  ==========================
+obstacle                   body                        C-space surface
+=========================  ==========================  ==========================
+plane ``n.y = d``          any (its support in -n)     the plane ``n.x = d - min n.b``
+cylinder (R, concave)      parallel cylinder or circle  cylinder ``R - r``, inside free
+                           (r, convex)
+cone (alpha, concave)      coaxial circle (r)          cone of half-angle alpha, apex
+                                                       ``r / tan alpha`` up the axis
+sphere (R)                 sphere (r)                  sphere ``R + r`` or ``R - r``
+=========================  ==========================  ==========================
+
+Other pairs have none here (their strata keep their flat pieces).
 """
 
 from __future__ import annotations
@@ -28,7 +42,8 @@ import numpy as np
 from .polytope import feature_edges, mesh_facets
 from .surfaces import smooth_surfaces
 
-__all__ = ["SurfaceMap", "Stratum", "surface_strata", "contact_features"]
+__all__ = ["SurfaceMap", "Stratum", "surface_strata", "contact_features", "principal_pair",
+           "c_surface"]
 
 
 @dataclass
@@ -193,3 +208,90 @@ def surface_strata(world, manifolds, adjacency, tol=None) -> list:
            for g in groups.values()]
     return sorted(out, key=lambda s: s.members[0])
 
+
+
+def principal_pair(features):
+    """``(obstacle, obstacle surfaces, body surfaces)`` that every contact of a
+    stratum lies on (a strip of a peg's side in a bore also names the rims its
+    ends are on; every contact shares the bore's wall and the peg's side), or
+    None when the contacts share none (several obstacles, or a state of two
+    surfaces of one obstacle: a peg on a hole's bottom and against its wall).
+
+    Examples
+    --------
+    >>> f = frozenset([(0, frozenset([5]), frozenset([1, 2])),
+    ...                (0, frozenset([5, 6]), frozenset([1]))])
+    >>> principal_pair(f)
+    (0, frozenset({5}), frozenset({1}))
+    """
+    if not features or len({o for o, _, _ in features}) != 1:
+        return None
+    o = next(iter(features))[0]
+    common_o = frozenset.intersection(*[a for _, a, _ in features])
+    common_b = frozenset.intersection(*[b for _, _, b in features])
+    return (o, common_o, common_b) if common_o and common_b else None
+
+
+def c_surface(stratum, obstacle_maps, body_map, body_vertices):
+    """The C-space surface a stratum stands for on the smooth parts, as a
+    constraint component (``type`` ``plane``, ``cylinder`` or ``cone``, with
+    ``side``: ``"outside"`` when free space is outside the cylinder or cone,
+    ``"inside"`` when inside), or None (see the module's table).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> w = fg.load_world("box-corner")
+    >>> cs = fg.compute_cspace(w)
+    >>> maps = [SurfaceMap.of(o.vertices, o.faces, w.tol.slack) for o in w.obstacles]
+    >>> body = SurfaceMap.of(w.moving.vertices, w.moving.faces, w.tol.slack)
+    >>> s = next(s for s in surface_strata(w, cs.manifolds, cs.adjacency) if s.dimension == 2)
+    >>> c_surface(s, maps, body, w.moving.vertices)["type"]
+    'plane'
+    """
+    pair = principal_pair(stratum.features)
+    if pair is None:
+        return None
+    o, os_, bs = pair
+    if len(os_) != 1:
+        return None
+    so = obstacle_maps[o].surfaces[next(iter(os_))]
+    body = [body_map.surfaces[k] for k in sorted(bs)]
+    B = np.asarray(body_vertices, float)
+    if so.kind == "plane":
+        n = so.axis
+        return {"type": "plane", "normal": n.tolist(),
+                "offset": float(n @ so.point - np.min(B @ n))}
+    circle = _circle_of(body)
+    if so.kind == "cylinder" and not so.convex and circle is not None and \
+            abs(float(circle[2] @ so.axis)) > 1.0 - 1e-9:
+        centre, r, _ = circle
+        point = so.point - centre
+        return {"type": "cylinder", "axis_point": (point - (point @ so.axis) * so.axis).tolist(),
+                "axis_direction": so.axis.tolist(), "radius": float(so.radius - r),
+                "side": "inside"}
+    if so.kind == "cone" and not so.convex and circle is not None and \
+            abs(float(circle[2] @ so.axis)) > 1.0 - 1e-9:
+        centre, r, _ = circle
+        apex = so.point + (r / np.tan(so.half_angle)) * so.axis - centre
+        return {"type": "cone", "apex": apex.tolist(), "axis_direction": so.axis.tolist(),
+                "half_angle": float(so.half_angle), "side": "inside"}
+    return None
+
+
+def _circle_of(body):
+    """``(centre, radius, axis)`` of a body feature that is a circle about a
+    cylinder's axis: the cylinder itself (any of its cross-sections: the
+    centre is its axis point), or its rim where a plane across the axis cuts it."""
+    cyl = [s for s in body if s.kind == "cylinder" and s.convex]
+    if len(cyl) != 1:
+        return None
+    c = cyl[0]
+    planes = [s for s in body if s.kind == "plane"]
+    if not planes:
+        return c.point, c.radius, c.axis
+    if len(planes) == 1 and abs(float(planes[0].axis @ c.axis)) > 1.0 - 1e-9:
+        p = planes[0]
+        t = float((p.point - c.point) @ p.axis) / float(c.axis @ p.axis)
+        return c.point + t * c.axis, c.radius, c.axis
+    return None

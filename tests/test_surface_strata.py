@@ -90,3 +90,58 @@ def test_the_strata_do_not_depend_on_the_tessellation(chamfer, resolutions):
     rim = frozenset([("cylinder", R_PEG, True), ("plane", (0.0, 0.0, -1.0), 0.015)])
     if chamfer:                                          # the peg's rim on the chamfer
         assert frozenset([(cone, rim)]) in found[1]
+
+
+def _gap(comp, X):
+    """How far ``X`` is from a C-surface component, computed here."""
+    if comp["type"] == "plane":
+        return abs(X @ np.array(comp["normal"]) - comp["offset"])
+    u = np.array(comp["axis_direction"])
+    if comp["type"] == "cylinder":
+        r = X - np.array(comp["axis_point"])
+        return abs(np.linalg.norm(r - np.outer(r @ u, u), axis=1) - comp["radius"])
+    w = X - np.array(comp["apex"])
+    h = w @ u
+    rho = np.linalg.norm(w - np.outer(h, u), axis=1)
+    a = comp["half_angle"]
+    return abs(rho * np.cos(a) - h * np.sin(a))
+
+
+def _check_c_surfaces(world, n):
+    """Every 2-D stratum's samples lie on its C-surface: planes exactly, round
+    ones within the tessellation's chord; returns the component types seen."""
+    from featuregraph.geometry.surface_strata import c_surface
+    cs = fg.compute_cspace(world)
+    tol = world.tol.slack
+    maps = [SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles]
+    body = SurfaceMap.of(world.moving.vertices, world.moving.faces, tol)
+    by_id = cs.by_id()
+    chord = (R_BORE + R_PEG + 0.0125) * (1 - np.cos(np.pi / n))
+    seen = {}
+    for s in surface_strata(world, cs.manifolds, cs.adjacency):
+        comp = c_surface(s, maps, body, world.moving.vertices)
+        if s.dimension != 2 or comp is None:
+            continue
+        bound = 1e-9 if comp["type"] == "plane" else chord
+        for mid in s.members:
+            P, _ = manifold_samples(by_id[mid])
+            assert np.all(_gap(comp, P) <= bound), (comp, mid)
+        seen[comp["type"]] = seen.get(comp["type"], 0) + 1
+    return seen
+
+
+def test_strata_lie_on_their_c_surfaces():
+    """The plain bore at 24 segments: the peg's side in the bore on the
+    C-cylinder of radius R - r (its axis the bore's), the faces on planes."""
+    pytest.importorskip("manifold3d")
+    seen = _check_c_surfaces(_world(24, chamfer=False), 24)
+    assert seen.get("cylinder") == 1 and seen.get("plane", 0) >= 5
+
+
+@pytest.mark.slow
+def test_the_rim_on_the_chamfer_lies_on_its_c_cone():
+    """The chamfered bore at 32 segments: the peg's bottom rim on the chamfer
+    is a cone of the chamfer's half-angle, its apex r / tan(alpha) up the axis."""
+    pytest.importorskip("manifold3d")
+    seen = _check_c_surfaces(_world(32, chamfer=True), 32)
+    assert seen.get("cone") == 1 and seen.get("cylinder") == 1
