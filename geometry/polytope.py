@@ -26,6 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from .bodies import BOX_FACES
 from .contacts import Contact
@@ -84,40 +86,41 @@ def mesh_facets(vertices, faces, tol) -> list:
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
     n /= np.linalg.norm(n, axis=1)[:, None]
     d = np.einsum("ij,ij->i", n, V[F[:, 0]])
-    by_edge = {}
-    for t, tri in enumerate(F):
-        for k in range(3):
-            by_edge.setdefault(tuple(sorted((int(tri[k]), int(tri[(k + 1) % 3])))), []).append(t)
-    group = list(range(len(F)))
-
-    def root(t):
-        while group[t] != t:
-            group[t] = group[group[t]]
-            t = group[t]
-        return t
-
-    for ts in by_edge.values():
-        for a in ts:
-            for b in ts:
-                if a < b and _coplanar(V, F, n, d, a, b, tol):
-                    ra, rb = root(a), root(b)
-                    group[max(ra, rb)] = min(ra, rb)
-    out = {}
-    for t in range(len(F)):
-        out.setdefault(root(t), []).append(t)
+    a, b = _coplanar_pairs(V, F, n, d, tol)
+    graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(len(F), len(F)))
+    _, label = connected_components(graph, directed=False)
+    order = np.lexsort((np.arange(len(F)), label))
+    starts = np.flatnonzero(np.r_[True, label[order][1:] != label[order][:-1]])
+    runs = np.split(order, starts[1:])
     facets = []
-    for r in sorted(out):
-        ts = tuple(sorted(out[r]))
-        verts = tuple(sorted({int(v) for t in ts for v in F[t]}))
-        facets.append(PolyFacet(n[ts[0]].copy(), float(d[ts[0]]), ts, verts))
+    for ts in sorted(runs, key=lambda r: int(r[0])):       # by the smallest triangle
+        t0 = int(ts[0])
+        facets.append(PolyFacet(n[t0].copy(), float(d[t0]), tuple(int(t) for t in ts),
+                                tuple(int(v) for v in np.unique(F[ts]))))
     return facets
 
 
-def _coplanar(V, F, n, d, a, b, tol):
-    """Whether triangle ``b``'s vertices lie on triangle ``a``'s plane and the
-    normals agree (same side)."""
-    return float(n[a] @ n[b]) > 0.0 and \
-        float(np.max(np.abs(V[F[b]] @ n[a] - d[a]))) <= tol
+def _coplanar_pairs(V, F, n, d, tol):
+    """Triangle pairs ``(a, b)``, ``a < b``, that share an edge and lie on one
+    plane: normals on one side, ``b``'s vertices within ``tol`` of ``a``'s
+    plane (every pair of the triangles round an edge)."""
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    T = np.tile(np.arange(len(F)), 3)
+    order = np.lexsort((T, E[:, 1], E[:, 0]))
+    E, T = E[order], T[order]
+    new = np.r_[True, np.any(E[1:] != E[:-1], axis=1)]
+    start = np.flatnonzero(new)
+    count = np.diff(np.r_[start, len(E)])
+    pairs = [(T[s], T[s + 1]) for s in start[count == 2]]
+    for s, c in zip(start[count > 2], count[count > 2]):       # a non-manifold edge
+        pairs += [(T[s + i], T[s + j]) for i in range(c) for j in range(i + 1, c)]
+    if not pairs:
+        return np.zeros(0, int), np.zeros(0, int)
+    P = np.array(pairs)
+    a, b = np.minimum(P[:, 0], P[:, 1]), np.maximum(P[:, 0], P[:, 1])
+    off = np.max(np.abs(np.einsum("ikj,ij->ik", V[F[b]], n[a]) - d[a][:, None]), axis=1)
+    ok = (np.einsum("ij,ij->i", n[a], n[b]) > 0.0) & (off <= tol)
+    return a[ok], b[ok]
 
 
 def convexity_problem(vertices, faces, tol):
@@ -265,6 +268,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     facet_of = {t: f for f in o_facets for t in f.triangles}
     edges = feature_edges(F, facet_of)
     star = _Star(O, F)
+    body_features = {}
     pieces = []
     for t, tri in enumerate(F):
         verts, tris = hull_mesh((O[tri][:, None, :] - M[None, :, :]).reshape(-1, 3))
@@ -277,7 +281,8 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
             feature, ok = _obstacle_feature(O, sup, facet_of[t], edges, star, f.normal, tol)
             if not ok:
                 inner.add(len(facets))
-            facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol)))
+            facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol,
+                                              body_features)))
         pieces.append(CObstacle(obstacle, verts, tris, facets, frozenset(inner)))
     return pieces
 
@@ -457,11 +462,20 @@ def facet_contacts(obstacle, normal, O, o_facets, M, m_facets, tol) -> tuple:
                           M, m_facets, tol)
 
 
-def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol):
+def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=None):
     """The contacts of an obstacle feature ``(kind, feature)`` against the
-    body's support in ``-n`` (see :func:`facet_contacts`)."""
+    body's support in ``-n`` (see :func:`facet_contacts`); ``body_features``
+    (a dict) keeps the body's feature of each support set seen, which every
+    piece of a non-convex obstacle meets again."""
     ko, o = o_feature
-    km, m = _feature(M, support(M, -n, tol), m_facets, -n, tol)
+    idx = support(M, -n, tol)
+    key = idx.tobytes()
+    hit = body_features.get(key) if body_features is not None else None
+    if hit is None:
+        hit = _feature(M, idx, m_facets, -n, tol)
+        if body_features is not None:
+            body_features[key] = hit
+    km, m = hit
     out = []
     if ko == "face":
         verts = m.vertices if km == "face" else (m if km == "edge" else (m,))
