@@ -123,6 +123,12 @@ class Stratum:
         The largest of theirs.
     features : frozenset
         ``(obstacle, obstacle surfaces, body surfaces)`` of each contact.
+
+    Examples
+    --------
+    >>> s = Stratum(("E1", "F1", "F2"), 2, frozenset([(0, frozenset([3]), frozenset([0]))]))
+    >>> s.dimension, len(s.members)
+    (2, 3)
     """
 
     members: tuple
