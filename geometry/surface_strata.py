@@ -9,10 +9,11 @@ bore's wall*.  With each mesh's smooth surfaces recognised
 *surface feature pair*: the obstacle surfaces its obstacle feature lies on
 (one for a face or an edge inside a smooth surface; two for an edge where two
 surfaces meet, such as a bore's rim; more for a corner) against the body
-surfaces its body feature lies on.  A manifold's *features* are the set of its
-contacts' pairs, and adjacent manifolds with the same features are one
-stratum (:func:`surface_strata`): the same strata whatever the tessellation,
-once the surfaces are recognised (32, 64 and 128 segments give one set).
+surfaces its body feature lies on.  A manifold's *features* are, for each of
+its C-space planes, what the contacts on that plane share
+(:func:`plane_features`), and adjacent manifolds with the same features are
+one stratum (:func:`surface_strata`): the same strata whatever the tessellation,
+once the surfaces are recognised (32 and 64 segments give one set; 128 splits one ring of the peg's bottom on the chamfer's top rim in six, a known defect).
 
 The strata are exact unions of the exact polyhedral manifolds.  What one
 stands for on the smooth parts is :func:`c_surface`: the C-space surface of
@@ -39,11 +40,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .polytope import feature_edges, mesh_facets
+from .polytope import contact_plane, feature_edges, mesh_facets
 from .surfaces import smooth_surfaces
 
-__all__ = ["SurfaceMap", "Stratum", "surface_strata", "contact_features", "principal_pair",
-           "c_surface"]
+__all__ = ["SurfaceMap", "Stratum", "surface_strata", "contact_features", "plane_features",
+           "principal_pair", "c_surface"]
 
 
 @dataclass
@@ -162,6 +163,44 @@ def contact_features(contact, obstacle_maps, body_map):
     raise ValueError(f"contact type {j['type']!r} is not a polyhedral contact")
 
 
+def plane_features(contacts, obstacle_maps, body_map, plane, slack, reach) -> frozenset:
+    """A manifold's features, one per C-space plane and obstacle: the surfaces
+    that every contact on that plane shares on each side.  A cube flat on a
+    table holds its corners on the table's face and the table's corners on its
+    bottom, all on one plane: that is one feature, the table's top against the
+    cube's bottom, whichever triangles of the table lie under it (a
+    triangulated face's vertices, far from the cube, are on the plane too).
+    ``plane(contact) -> (n, c)``; planes within ``slack`` over ``reach`` are one.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.geometry.polytope import contact_plane
+    >>> w = fg.load_world("box-corner")
+    >>> maps = [SurfaceMap.of(o.vertices, o.faces, 1e-12) for o in w.obstacles]
+    >>> body = SurfaceMap.of(w.moving.vertices, w.moving.faces, 1e-12)
+    >>> bf = w.kind.body_facets(w)
+    >>> def plane(c):
+    ...     return contact_plane(c, w.obstacles[c.obstacle].vertices, w.moving.vertices, bf)
+    >>> m = next(m for m in fg.compute_cspace(w).manifolds if m.dimension == 2)
+    >>> [(len(o), len(b)) for _, o, b in plane_features(m.contacts, maps, body, plane,
+    ...                                                  1e-9, 1.0)]       # face on face
+    [(1, 1)]
+    """
+    groups = []                                 # [(n, c, obstacle, [features])]
+    for contact in contacts:
+        n, c = plane(contact)
+        f = contact_features(contact, obstacle_maps, body_map)
+        for g in groups:
+            if g[2] == f[0] and float(np.linalg.norm(g[0] - n)) * reach + abs(g[1] - c) <= slack:
+                g[3].append(f)
+                break
+        else:
+            groups.append((np.asarray(n, float), float(c), f[0], [f]))
+    return frozenset((o, frozenset.intersection(*[a for _, a, _ in fs]),
+                      frozenset.intersection(*[b for _, _, b in fs])) for _, _, o, fs in groups)
+
+
 def surface_strata(world, manifolds, adjacency, tol=None) -> list:
     """The strata of a polyhedral C-space (see the module): free components
     are strata of their own, contact manifolds joined across adjacencies
@@ -192,7 +231,13 @@ def surface_strata(world, manifolds, adjacency, tol=None) -> list:
     tol = world.tol.slack if tol is None else tol
     maps = [SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles]
     body = SurfaceMap.of(world.moving.vertices, world.moving.faces, tol)
-    feats = {m.id: frozenset(contact_features(c, maps, body) for c in m.contacts)
+    body_facets = world.kind.body_facets(world)
+
+    def plane(c):
+        return contact_plane(c, world.obstacles[c.obstacle].vertices, world.moving.vertices,
+                             body_facets)
+
+    feats = {m.id: plane_features(m.contacts, maps, body, plane, world.tol.probe, world.scale)
              for m in manifolds}
     parent = {m.id: m.id for m in manifolds}
 
