@@ -13,7 +13,9 @@ surfaces its body feature lies on.  A manifold's *features* are, for each of
 its C-space planes, what the contacts on that plane share
 (:func:`plane_features`), and adjacent manifolds with the same features are
 one stratum (:func:`surface_strata`): the same strata whatever the tessellation,
-once the surfaces are recognised (32 and 64 segments give one set; 128 gives five strata more, a known defect: one state's ring of creases comes out in pieces).
+once the surfaces are recognised (32 and 64 segments give one set; 128 gives
+five strata more, a known defect: one state's ring of creases comes out in
+pieces).
 
 The strata are exact unions of the exact polyhedral manifolds.  What one
 stands for on the smooth parts is :func:`c_surface`: the C-space surface of
