@@ -33,7 +33,8 @@ from .bodies import BOX_FACES
 from .contacts import Contact
 
 __all__ = ["PolyFacet", "mesh_facets", "hull_mesh", "convexity_problem", "support", "CObstacle",
-           "c_obstacle", "piece_c_obstacles", "feature_edges", "facet_contacts", "contact_plane", "box_mesh"]
+           "c_obstacle", "piece_c_obstacles", "feature_edges", "facet_contacts",
+           "contact_plane", "box_mesh"]
 
 @dataclass(frozen=True)
 class PolyFacet:
