@@ -43,10 +43,7 @@ import numpy as np
 from .polytope import mesh_facets
 from .tolerances import PROBE, SMOOTH_TURN_DEG
 
-__all__ = ["Surface", "smooth_surfaces", "SURFACE_KINDS", "LARGE_FACET"]
-
-#: The surface kinds, in the order a smooth run is tried against them.
-SURFACE_KINDS = ("plane", "cylinder", "cone", "sphere")
+__all__ = ["Surface", "smooth_surfaces", "LARGE_FACET"]
 
 #: A facet this many times the run's median area is a flat face the run is
 #: tangent to (tried again without it).

@@ -642,6 +642,14 @@ def _pushes(Ns, fs):
     [1.0, 1.0]
     """
     G = Ns.T @ Ns
-    if Ns.shape[1] == 1 or abs(np.linalg.det(G)) > DEPENDENT_NORMALS * float(np.prod(np.diag(G))):
+    k = Ns.shape[1]
+    if k == 1:
+        return (Ns.T @ fs) / G[0, 0]
+    if k == 2:                         # (this runs for every node on every sample)
+        (a, b), (_, d) = G.tolist()
+        independent = abs(a * d - b * b) > DEPENDENT_NORMALS * a * d
+    else:
+        independent = abs(np.linalg.det(G)) > DEPENDENT_NORMALS * float(np.prod(np.diag(G)))
+    if independent:
         return np.linalg.solve(G, Ns.T @ fs)
     return np.linalg.lstsq(Ns, fs, rcond=1e-9)[0]
