@@ -167,8 +167,23 @@ class PointBuilder(_CornerBuilder):
     type = "point"
 
 
-class SphereBuilder(_CornerBuilder):
-    """A sphere on a corner in space."""
+class _SurfaceBuilder(ComponentBuilder):
+    """A curved contact in space: the kind's C-space surface of it
+    (:meth:`~featuregraph.geometry.kinds.base.WorldKind.contact_surface`), its
+    estimated point (a centre, an axis point, an apex) moving with the
+    obstacle's pose error (a translation)."""
+
+    def build(self, world, c, manifold, curved_pieces=0):
+        surface = world.kind.contact_surface(world, c)
+        out = {k: (canonical(v) if not isinstance(v, str) else v) for k, v in surface.items()}
+        if out.get("side") == "outside":
+            del out["side"]                                   # the default
+        out.update(parameters=self.parameters(), prior_cov=_cov(np.eye(3), _pose_cov(world)))
+        return out
+
+
+class SphereBuilder(_SurfaceBuilder):
+    """A sphere on a corner in space; a ball on a ball or in a socket."""
 
     type = "sphere"
 
@@ -186,17 +201,17 @@ class PlaneBuilder(ComponentBuilder):
                 "parameters": self.parameters(), "prior_cov": _cov(n[None, :], _pose_cov(world))}
 
 
-class CylinderBuilder(ComponentBuilder):
-    """A point or sphere on an edge in space (a point robot's: radius 0, its line)."""
+class CylinderBuilder(_SurfaceBuilder):
+    """A point or sphere on an edge in space (a point robot's: radius 0, its
+    line); a round peg beside an edge or a post, or in a bore."""
 
     type = "cylinder"
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        pa, pb = np.asarray(dict(c.extra)["points"], float).reshape(2, 3)
-        return {"type": "cylinder", "axis_point": canonical(pa),
-                "axis_direction": canonical((pb - pa) / np.linalg.norm(pb - pa)),
-                "radius": canonical(world.moving.radius), "parameters": self.parameters(),
-                "prior_cov": _cov(np.eye(3), _pose_cov(world))}
+
+class ConeBuilder(_SurfaceBuilder):
+    """A round rim in a conical chamfer or seat."""
+
+    type = "cone"
 
 
 class TypeBBuilder(ComponentBuilder):
@@ -239,7 +254,7 @@ class TypeABuilder(ComponentBuilder):
 #: Component type -> its builder.
 BUILDERS = {b.type: b for b in (LineBuilder(), CircleBuilder(), PointBuilder(),
                                 SphereBuilder(), PlaneBuilder(), CylinderBuilder(),
-                                TypeBBuilder(), TypeABuilder())}
+                                ConeBuilder(), TypeBBuilder(), TypeABuilder())}
 
 
 def build_component(world, contact, manifold, curved_pieces=0) -> dict:

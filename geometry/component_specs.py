@@ -21,20 +21,29 @@ started at the nominal parameters, gives the spec's constraint and normal.
 ``point``      the corner (2 or 3)            ``|x - center|``
 ``sphere``     the centre (3)                 ``|x - center| - radius``
 ``cylinder``   a point of the axis (3)        ``|(x - p) x u| - radius``
+``cone``       the apex (3)                   ``h sin(alpha) - rho cos(alpha)``
 ``B``          ``(phi, d, a1, a2)``           ``n.r + a1 sin th + a2 cos th - d`` (8.39)
 ``A``          the obstacle vertex (2)        ``m.R(th)^T (q - r) - d`` (8.35)
 =============  =============================  =====================================
+
+``sphere``, ``cylinder`` and ``cone`` take an optional ``side``:
+``"outside"`` (free space outside: a sphere on a corner or an edge, a peg
+beside a post; the default) or ``"inside"`` (free space inside: a peg in a
+bore, its rim in a chamfer); inside, ``c`` changes sign so that it stays
+positive in free space.  A cone's ``h`` is the height along its axis ``u``
+(from the apex into the cone) and ``rho`` the distance from the axis; near its
+surface ``c`` is the distance to it (positive inside).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
-__all__ = ["ComponentSpec", "SPECS", "spec", "nominal"]
+__all__ = ["ComponentSpec", "SPECS", "SIDES", "spec", "nominal", "side_sign", "cone_gap"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +65,8 @@ class ComponentSpec:
         space; for a rotating polygon it mixes length and angle).
     doc : str
         What the component is.
+    optional : dict
+        Optional field name -> the values it may take.
 
     Examples
     --------
@@ -68,6 +79,7 @@ class ComponentSpec:
     parameters: tuple
     constraint: Callable
     doc: str
+    optional: dict = field(default_factory=dict)
 
     def n_params(self, comp) -> int:
         """Size of ``g`` for one component dict of this type."""
@@ -85,11 +97,23 @@ def _flat(comp, x):
     return float(n @ np.asarray(x, float)[:len(n)]) - float(comp["offset"]), grad
 
 
+def side_sign(comp) -> float:
+    """+1 when free space is outside a curved component (the default), -1 inside.
+
+    Examples
+    --------
+    >>> side_sign({"type": "cylinder"}), side_sign({"type": "cone", "side": "inside"})
+    (1.0, -1.0)
+    """
+    return -1.0 if comp.get("side", "outside") == "inside" else 1.0
+
+
 def _round(comp, x):
     c = np.asarray(comp["center"], float)
     r = np.asarray(x, float)[:len(c)] - c
     L = float(np.linalg.norm(r))
-    return L - float(comp.get("radius", 0.0)), r / (L or 1e-300)
+    s = side_sign(comp)
+    return s * (L - float(comp.get("radius", 0.0))), s * r / (L or 1e-300)
 
 
 def _cylinder(comp, x):
@@ -98,7 +122,36 @@ def _cylinder(comp, x):
     r = np.asarray(x, float) - np.asarray(comp["axis_point"], float)
     radial = r - (r @ u) * u
     L = float(np.linalg.norm(radial))
-    return L - float(comp["radius"]), radial / (L or 1e-300)
+    s = side_sign(comp)
+    return s * (L - float(comp["radius"])), s * radial / (L or 1e-300)
+
+
+def cone_gap(apex, u, alpha, x) -> tuple:
+    """``(c, gradient)`` of a cone with free space inside: ``h sin(alpha) -
+    rho cos(alpha)`` (see the module) and its gradient in ``x``.
+
+    Examples
+    --------
+    >>> c, g = cone_gap(np.zeros(3), np.array([0.0, 0.0, 1.0]), math.pi / 4,
+    ...                 np.array([0.0, 0.0, 1.0]))
+    >>> round(c, 12), g.round(12).tolist()            # on the axis, 1 above the apex
+    (0.707106781187, [0.0, 0.0, 0.707106781187])
+    """
+    w = np.asarray(x, float) - apex
+    h = float(w @ u)
+    radial = w - h * u
+    rho = float(np.linalg.norm(radial))
+    sa, ca = math.sin(alpha), math.cos(alpha)
+    out = radial / rho if rho > 0 else np.zeros(3)
+    return h * sa - rho * ca, sa * u - ca * out
+
+
+def _cone(comp, x):
+    u = np.asarray(comp["axis_direction"], float)
+    c, grad = cone_gap(np.asarray(comp["apex"], float), u / np.linalg.norm(u),
+                       float(comp["half_angle"]), x)
+    s = -side_sign(comp)
+    return s * c, s * grad
 
 
 def _type_b(comp, x):
@@ -120,6 +173,9 @@ def _type_a(comp, x):
     return float(Rm @ rel) - float(comp["d"]), np.array([-Rm[0], -Rm[1], dth])[:len(x)]
 
 
+#: The values of a curved component's ``side``.
+SIDES = ("outside", "inside")
+
 #: Component type -> its spec.
 SPECS = {s.type: s for s in (
     ComponentSpec("line", {"normal": 2, "offset": None}, ("phi", "d"), _flat,
@@ -131,10 +187,15 @@ SPECS = {s.type: s for s in (
     ComponentSpec("point", {"center": (2, 3)}, (), _round,
                   "a point robot on a corner (2-D or 3-D)"),
     ComponentSpec("sphere", {"center": 3, "radius": None}, ("cx", "cy", "cz"), _round,
-                  "a sphere on a corner in space"),
+                  "a sphere on a corner in space; a ball on a ball, or in a socket",
+                  {"side": SIDES}),
     ComponentSpec("cylinder", {"axis_point": 3, "axis_direction": 3, "radius": None},
                   ("px", "py", "pz"), _cylinder,
-                  "a point or sphere on an edge in space: |(x - p) x u| = r"),
+                  "a point or sphere on an edge in space: |(x - p) x u| = r; a round "
+                  "peg beside an edge or post, or in a bore", {"side": SIDES}),
+    ComponentSpec("cone", {"apex": 3, "axis_direction": 3, "half_angle": None},
+                  ("ax", "ay", "az"), _cone,
+                  "a round rim in a conical chamfer or seat", {"side": ("inside",)}),
     ComponentSpec("B", {"n": 2, "d": None, "a": 2, "moving_vertex": 2},
                   ("phi", "d", "a1", "a2"), _type_b,
                   "a moving vertex on an obstacle edge (eq. 8.33, 8.39)"),

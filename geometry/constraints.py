@@ -29,11 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import null_space
 
+from .component_specs import nominal
 from .errors import ParameterTypeError
 from .planar import rotation
 
 __all__ = ["planar_constraint", "spatial_constraint", "ContactConstraint",
-           "SpatialConstraint", "constraint_for", "stacked_constraints", "type_b_cotangent",
+           "SpatialConstraint", "SurfaceConstraint", "constraint_for", "stacked_constraints", "type_b_cotangent",
            "X_MATRIX"]
 
 #: The planar cross-product matrix X of eq. 8.36.
@@ -212,6 +213,45 @@ class SpatialConstraint:
             return self.a.copy()
         u = self.offset_vector(x)
         return u / np.linalg.norm(u)
+
+    def tangent(self, x) -> np.ndarray:
+        """Orthonormal tangent basis (3 x 2), the null space of the cotangent."""
+        return null_space(self.cotangent(x)[None, :])
+
+
+@dataclass(frozen=True)
+class SurfaceConstraint:
+    """The constraint of a curved surface contact (:mod:`.surface_cspace`):
+    its C-space surface's nominal constraint (:func:`.component_specs.nominal`).
+
+    Attributes
+    ----------
+    contact : Contact
+    component : dict
+        The C-space surface as a component's nominal geometry.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> bore = {"type": "cylinder", "axis_point": [0.0, 0.0, 0.0],
+    ...         "axis_direction": [0.0, 0.0, 1.0], "radius": 0.0005, "side": "inside"}
+    >>> c = SurfaceConstraint(None, bore)
+    >>> round(c.value(np.array([0.0002, 0.0, 0.0])), 12), c.cotangent(np.array([0.0002, 0.0, 0.0])).tolist()
+    (0.0003, [-1.0, -0.0, -0.0])
+    """
+
+    contact: object
+    component: dict
+
+    dof = 3
+
+    def value(self, x) -> float:
+        """C(g, x): zero on the surface, positive in free space."""
+        return float(nominal(self.component, np.asarray(x, float))[0])
+
+    def cotangent(self, x) -> np.ndarray:
+        """dC/dx: the contact normal at x."""
+        return np.asarray(nominal(self.component, np.asarray(x, float))[1], float)
 
     def tangent(self, x) -> np.ndarray:
         """Orthonormal tangent basis (3 x 2), the null space of the cotangent."""

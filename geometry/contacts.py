@@ -9,6 +9,7 @@ their canonical ``key`` so manifolds can be compared and sorted.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 __all__ = ["Contact"]
@@ -34,7 +35,11 @@ class Contact:
         ``VF0.10/v1`` (moving vertex 1 on obstacle face 10), ``FV0.3/f8``
         (obstacle vertex 3 on moving face 8), ``EE0.6-7/e0-1`` (obstacle edge
         6-7 against moving edge 0-1).
-    type : {"edge", "vertex", "A", "B", "face", "vertex-face", "face-vertex", "edge-edge"}
+    type : str
+        ``"edge"``, ``"vertex"``, ``"A"``, ``"B"``, ``"face"``, ``"vertex-face"``,
+        ``"face-vertex"``, ``"edge-edge"``, or a surface contact's obstacle
+        feature (``"plane"``, ``"cylinder"``, ``"cone"``, ``"sphere"``,
+        ``"line"``, ``"circle"``: :mod:`.surface_cspace`, key ``S0.3/s1``).
     obstacle : int
     ring : int or None
         Planar obstacles only.
@@ -72,10 +77,19 @@ class Contact:
     point: tuple | None = None
     extra: tuple = ()
 
+    @property
+    def surface(self) -> dict | None:
+        """A surface contact's fields (:mod:`.surface_cspace`), else None."""
+        text = dict(self.extra).get("surface") if self.extra else None
+        return None if text is None else json.loads(text)
+
     def to_json(self) -> dict:
         """The contract's contact object (plus ``key`` and any extras)."""
         if self.type in _POLYHEDRAL:
             return self._polyhedral_json()
+        if self.surface is not None:
+            return {"type": self.type, "obstacle": self.obstacle, **self.surface,
+                    "key": self.key}
         out = {"type": self.type, "obstacle": self.obstacle}
         if self.ring is not None:
             out["ring"] = self.ring

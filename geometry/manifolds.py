@@ -48,6 +48,9 @@ class Manifold:
         Where the manifold is (segment, arc, point, region, surface, ...).
     theta_intervals : list of [lo, hi] or None
         Rotating polygons only: where the manifold is non-empty (radians).
+    members : tuple of Manifold
+        A smooth stratum's exact polyhedral pieces (:mod:`.surface_cspace`);
+        empty for every other manifold.
 
     Examples
     --------
@@ -62,6 +65,7 @@ class Manifold:
     contacts: tuple
     geometry: dict
     theta_intervals: list | None = None
+    members: tuple = ()
 
     @property
     def is_free(self) -> bool:
@@ -70,6 +74,11 @@ class Manifold:
     @property
     def contact_keys(self) -> tuple:
         return tuple(c.key for c in self.contacts)
+
+    @property
+    def pieces(self) -> tuple:
+        """The exact pieces it is made of: its ``members``, or itself."""
+        return self.members or (self,)
 
     def to_json(self) -> dict:
         out = {"id": self.id, "dimension": self.dimension,

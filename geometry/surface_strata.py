@@ -43,6 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .polytope import contact_plane, feature_edges, mesh_facets
+from .surface_pairs import c_surface as pair_surface
+from .surface_pairs import feature_of
 from .surfaces import smooth_surfaces
 
 __all__ = ["SurfaceMap", "Stratum", "surface_strata", "contact_features", "plane_features",
@@ -64,6 +66,10 @@ class SurfaceMap:
         A feature edge's ends ``(a, b)`` (sorted) -> the surfaces of its two faces.
     facets : list of PolyFacet
         The mesh's flat faces (a convex body's edges are found between them).
+    vertices : numpy.ndarray
+        The mesh's vertices.
+    faces : numpy.ndarray
+        Its triangles.
 
     Examples
     --------
@@ -79,6 +85,8 @@ class SurfaceMap:
     of_vertex: dict
     of_edge: dict
     facets: list
+    vertices: np.ndarray
+    faces: np.ndarray
 
     @classmethod
     def of(cls, vertices, faces, tol):
@@ -96,7 +104,24 @@ class SurfaceMap:
         of_edge = {tuple(sorted(ends)): frozenset(int(of_triangle[p]) for p in pair)
                    for ends, pair in feature_edges(F, facet_of).values()}
         return cls(surfaces, of_triangle, {v: frozenset(s) for v, s in of_vertex.items()},
-                   of_edge, facets)
+                   of_edge, facets, V, F)
+
+    @property
+    def curved(self) -> bool:
+        """Whether any surface is not a plane."""
+        return any(s.kind != "plane" for s in self.surfaces)
+
+    def triangles(self, indices) -> list:
+        """The mesh triangles of surfaces ``indices`` (sorted)."""
+        return sorted(int(t) for k in indices for t in self.surfaces[k].triangles)
+
+    def feature(self, indices, tol) -> dict:
+        """The feature (:func:`.surface_pairs.feature_of`) where the surfaces
+        ``indices`` meet, ``tol`` the fit of their shared vertices."""
+        indices = sorted(indices)
+        shared = frozenset.intersection(*[frozenset(self.faces[list(self.surfaces[k].triangles)]
+                                                    .ravel().tolist()) for k in indices])
+        return feature_of([self.surfaces[k] for k in indices], self.vertices, sorted(shared), tol)
 
     def face(self, index):
         return frozenset([int(self.of_triangle[index])])
@@ -203,7 +228,7 @@ def plane_features(contacts, obstacle_maps, body_map, plane, slack, reach) -> fr
                       frozenset.intersection(*[b for _, _, b in fs])) for _, _, o, fs in groups)
 
 
-def surface_strata(world, manifolds, adjacency, tol=None) -> list:
+def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
     """The strata of a polyhedral C-space (see the module): free components
     are strata of their own, contact manifolds joined across adjacencies
     where their feature sets agree.
@@ -216,6 +241,8 @@ def surface_strata(world, manifolds, adjacency, tol=None) -> list:
         Its C-space's (:func:`featuregraph.compute_cspace`).
     tol : float, optional
         The facet coincidence length (default ``world.tol.slack``).
+    maps : tuple, optional
+        ``(obstacle maps, body map)`` already made at ``tol``.
 
     Returns
     -------
@@ -231,8 +258,10 @@ def surface_strata(world, manifolds, adjacency, tol=None) -> list:
     True
     """
     tol = world.tol.slack if tol is None else tol
-    maps = [SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles]
-    body = SurfaceMap.of(world.moving.vertices, world.moving.faces, tol)
+    if maps is None:
+        maps = ([SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles],
+                SurfaceMap.of(world.moving.vertices, world.moving.faces, tol))
+    maps, body = maps
     body_facets = world.kind.body_facets(world)
 
     def plane(c):
@@ -285,11 +314,12 @@ def principal_pair(features):
     return (o, common_o, common_b) if common_o and common_b else None
 
 
-def c_surface(stratum, obstacle_maps, body_map, body_vertices):
-    """The C-space surface a stratum stands for on the smooth parts, as a
-    constraint component (``type`` ``plane``, ``cylinder`` or ``cone``, with
-    ``side``: ``"outside"`` when free space is outside the cylinder or cone,
-    ``"inside"`` when inside), or None (see the module's table).
+def c_surface(stratum, obstacle_maps, body_map, body_vertices, tol):
+    """The C-space surface a stratum stands for on the smooth parts: its
+    principal pair's (:func:`principal_pair`, :func:`.surface_pairs.c_surface`),
+    as a constraint component's nominal geometry (``type`` ``plane``,
+    ``cylinder``, ``cone`` or ``sphere``; curved ones with ``side``), or None;
+    ``tol`` is how far a rim's vertices may lie off its circle.
 
     Examples
     --------
@@ -299,52 +329,12 @@ def c_surface(stratum, obstacle_maps, body_map, body_vertices):
     >>> maps = [SurfaceMap.of(o.vertices, o.faces, w.tol.slack) for o in w.obstacles]
     >>> body = SurfaceMap.of(w.moving.vertices, w.moving.faces, w.tol.slack)
     >>> s = next(s for s in surface_strata(w, cs.manifolds, cs.adjacency) if s.dimension == 2)
-    >>> c_surface(s, maps, body, w.moving.vertices)["type"]
+    >>> c_surface(s, maps, body, w.moving.vertices, w.tol.probe)["type"]
     'plane'
     """
     pair = principal_pair(stratum.features)
     if pair is None:
         return None
     o, os_, bs = pair
-    if len(os_) != 1:
-        return None
-    so = obstacle_maps[o].surfaces[next(iter(os_))]
-    body = [body_map.surfaces[k] for k in sorted(bs)]
-    B = np.asarray(body_vertices, float)
-    if so.kind == "plane":
-        n = so.axis
-        return {"type": "plane", "normal": n.tolist(),
-                "offset": float(n @ so.point - np.min(B @ n))}
-    circle = _circle_of(body)
-    if so.kind == "cylinder" and not so.convex and circle is not None and \
-            abs(float(circle[2] @ so.axis)) > 1.0 - 1e-9:
-        centre, r, _ = circle
-        point = so.point - centre
-        return {"type": "cylinder", "axis_point": (point - (point @ so.axis) * so.axis).tolist(),
-                "axis_direction": so.axis.tolist(), "radius": float(so.radius - r),
-                "side": "inside"}
-    if so.kind == "cone" and not so.convex and circle is not None and \
-            abs(float(circle[2] @ so.axis)) > 1.0 - 1e-9:
-        centre, r, _ = circle
-        apex = so.point + (r / np.tan(so.half_angle)) * so.axis - centre
-        return {"type": "cone", "apex": apex.tolist(), "axis_direction": so.axis.tolist(),
-                "half_angle": float(so.half_angle), "side": "inside"}
-    return None
-
-
-def _circle_of(body):
-    """``(centre, radius, axis)`` of a body feature that is a circle about a
-    cylinder's axis: the cylinder itself (any of its cross-sections: the
-    centre is its axis point), or its rim where a plane across the axis cuts it."""
-    cyl = [s for s in body if s.kind == "cylinder" and s.convex]
-    if len(cyl) != 1:
-        return None
-    c = cyl[0]
-    planes = [s for s in body if s.kind == "plane"]
-    if not planes:
-        return c.point, c.radius, c.axis
-    if len(planes) == 1 and abs(float(planes[0].axis @ c.axis)) > 1.0 - 1e-9:
-        p = planes[0]
-        t = float((p.point - c.point) @ p.axis) / float(c.axis @ p.axis)
-        return c.point + t * c.axis, c.radius, c.axis
-    return None
+    return pair_surface(obstacle_maps[o].feature(os_, tol), body_map.feature(bs, tol),
+                        body_vertices)

@@ -351,11 +351,14 @@ class SpatialLabeller:
     def __init__(self, world, manifolds, tol, features=None):
         self.world, self.tol = world, tol
         self.feats = features if features is not None else spatial_features(world)
+        # a smooth stratum is found by its exact pieces (``Manifold.pieces``)
+        self.owner = {p.id: m.id for m in manifolds for p in m.pieces}
         self.by_set = {}
         for m in manifolds:
-            self.by_set.setdefault(frozenset(m.contact_keys), []).append(m)
+            for p in m.pieces:
+                self.by_set.setdefault(frozenset(p.contact_keys), []).append(p)
         self.free_default = next(m.id for m in manifolds if m.is_free)
-        self.contact = [m for m in manifolds if m.contacts]
+        self.contact = [p for m in manifolds if m.contacts for p in m.pieces]
         self.r = float(world.moving.radius)
         f = self.feats
         self.owners = {}
@@ -406,7 +409,7 @@ class SpatialLabeller:
         if not cands:
             best = max(len(keys & frozenset(m.contact_keys)) for m in self.contact)
             cands = [m for m in self.contact if len(keys & frozenset(m.contact_keys)) == best]
-        return min(cands, key=lambda m: (_distance3(m.geometry, x), m.id)).id
+        return self.owner[min(cands, key=lambda m: (_distance3(m.geometry, x), m.id)).id]
 
 
 class PolyhedralLabeller(SpatialLabeller):

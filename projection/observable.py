@@ -72,7 +72,7 @@ class ObservableTruth:
         noise = cond.noise(psig, fsig)
         self.force_sigma = np.asarray(noise["force"], float)
         self.velocity_sigma = np.asarray(noise["velocity"], float)
-        self.contacts = {c.key: c for m in manifolds for c in m.contacts}
+        self.contacts = {c.key: c for m in manifolds for p in m.pieces for c in p.contacts}
         self._constraints = {}
 
     def vibration_sigmas(self, keys, default) -> float:

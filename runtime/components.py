@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from featuregraph.geometry.component_specs import SPECS
+from featuregraph.geometry.component_specs import SPECS, cone_gap, side_sign
 
 from .kalman import SqrtKalman
 
@@ -103,11 +103,12 @@ class Component:
 
     type = ""
     fields: dict = {}
-    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex")
+    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex", "sign")
 
     def __init__(self, comp, pos_var):
         self.kind = self.type
         self.radius, self.axis, self.n0, self.vertex = 0.0, None, None, None
+        self.sign = side_sign(comp)           # -1: free space inside a curved one
         g = self.initial(comp)
         cov = np.asarray(comp.get("prior_cov", np.eye(len(g)) * 1e-8), float)
         w, V = np.linalg.eigh(0.5 * (cov + cov.T))
@@ -163,8 +164,11 @@ class Component:
     def estimate(self) -> dict:
         """The current estimate of the contact geometry, with its covariance."""
         key = "axis_point" if self.type == "cylinder" else "center"
-        return {"type": self.type, key: self.kf.theta.tolist(), "radius": self.radius,
-                "cov": self.kf.cov.tolist()}
+        out = {"type": self.type, key: self.kf.theta.tolist(), "radius": self.radius,
+               "cov": self.kf.cov.tolist()}
+        if self.sign < 0:
+            out["side"] = "inside"
+        return out
 
 
 class Line(Component):
@@ -221,8 +225,8 @@ class _Round(Component):
     def residual(self, x):
         r = x - self.kf.theta
         L = float(np.linalg.norm(r)) or 1e-300
-        u = r / L
-        return L - self.radius, -u, u
+        u = (self.sign / L) * r
+        return self.sign * (L - self.radius), -u, u
 
 
 class Circle(_Round):
@@ -240,14 +244,17 @@ class Point(_Round):
 
 
 class Sphere(_Round):
-    """A sphere on a corner in space."""
+    """A sphere on a corner in space (``|x - c| = r``); a ball on a ball, or
+    in a socket (``side`` inside: ``r - |x - c|``)."""
 
     type = "sphere"
     __slots__ = ()
 
 
 class Cylinder(Component):
-    """A point or sphere on an edge in space: ``|(x - p) x u| = r``."""
+    """A point or sphere on an edge in space: ``|(x - p) x u| = r``; a round
+    peg beside an edge or a post, or in a bore (``side`` inside:
+    ``r - |(x - p) x u|``)."""
 
     type = "cylinder"
     __slots__ = ()
@@ -262,8 +269,31 @@ class Cylinder(Component):
         r = x - self.kf.theta
         radial = r - (r @ self.axis) * self.axis
         L = float(np.linalg.norm(radial)) or 1e-300
-        u = radial / L
-        return L - self.radius, -u, u
+        u = (self.sign / L) * radial
+        return self.sign * (L - self.radius), -u, u
+
+
+class Cone(Component):
+    """A round rim in a conical chamfer or seat (free space inside): ``h
+    sin(alpha) - rho cos(alpha)`` about the apex ``g`` (the spec's)."""
+
+    type = "cone"
+    __slots__ = ()
+
+    def initial(self, comp):
+        u = np.asarray(comp["axis_direction"], float)
+        self.axis = u / np.linalg.norm(u)
+        self.radius = float(comp["half_angle"])             # the half-angle
+        return np.asarray(comp["apex"], float).copy()
+
+    def residual(self, x):
+        c, grad = cone_gap(self.kf.theta, self.axis, self.radius, x)
+        return c, -grad, grad
+
+    def estimate(self):
+        return {"type": "cone", "apex": self.kf.theta.tolist(),
+                "axis_direction": self.axis.tolist(), "half_angle": self.radius,
+                "side": "inside", "cov": self.kf.cov.tolist()}
 
 
 class TypeB(Component):
@@ -351,7 +381,7 @@ class TypeA(Component):
 
 #: Component type -> its class.
 COMPONENTS = {cls.type: cls for cls in (Line, Plane, Circle, Point, Sphere, Cylinder,
-                                         TypeB, TypeA)}
+                                         Cone, TypeB, TypeA)}
 
 
 def make_component(comp, pos_var) -> Component:

@@ -31,6 +31,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from featuregraph.geometry.component_specs import SPECS
 from featuregraph.geometry.tolerances import DEPENDENT_NORMALS
 
 from .checks import is_number, vector_problem
@@ -290,6 +291,10 @@ def _component_problems(comp, where):
             msg = vector_problem(comp[key], n)
             if msg:
                 out.append((f"{where}.{key}", msg))
+    for key, values in SPECS[t].optional.items():
+        if key in comp and comp[key] not in values:
+            out.append((f"{where}.{key}", f"must be one of {', '.join(map(repr, values))}, "
+                        f"got {comp[key]!r}"))
     if out:
         return out
     nparam = COMPONENTS[t].parameter_count(comp)

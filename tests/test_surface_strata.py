@@ -119,7 +119,7 @@ def _check_c_surfaces(world, n):
     chord = (R_BORE + R_PEG + 0.0125) * (1 - np.cos(np.pi / n))
     seen = {}
     for s in surface_strata(world, cs.manifolds, cs.adjacency):
-        comp = c_surface(s, maps, body, world.moving.vertices)
+        comp = c_surface(s, maps, body, world.moving.vertices, world.tol.probe)
         if s.dimension != 2 or comp is None:
             continue
         bound = 1e-9 if comp["type"] == "plane" else chord

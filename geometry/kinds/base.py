@@ -248,6 +248,19 @@ class WorldKind(ABC):
         """The constraint component type of one contact (``line``, ``circle``,
         ``point``, ``plane``, ``cylinder``, ``sphere``, ``B``, ``A``)."""
 
+    def contact_surface(self, world, contact) -> dict:
+        """A curved contact's C-space surface as a constraint component's
+        nominal geometry (:mod:`..component_specs`): a 3-D edge's cylinder
+        about its line, a corner's sphere, both of the body's radius."""
+        r = float(world.moving.radius)
+        if contact.type == "edge":
+            pa, pb = np.asarray(dict(contact.extra)["points"], float).reshape(2, 3)
+            return {"type": "cylinder", "axis_point": pa.tolist(),
+                    "axis_direction": ((pb - pa) / np.linalg.norm(pb - pa)).tolist(),
+                    "radius": r}
+        return {"type": self.component_type(world, contact),
+                "center": [float(v) for v in contact.point], "radius": r}
+
     def point_jacobian(self, point, centroid) -> np.ndarray:
         """How a point of an obstacle moves with the obstacle's pose error: the
         planar kinds' pose ``(dx, dy, dtheta)`` turns it about the centroid."""

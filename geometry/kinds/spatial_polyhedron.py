@@ -29,12 +29,13 @@ import dataclasses
 import numpy as np
 
 from ..bodies import MovingBody, Obstacle3D
-from ..constraints import SpatialConstraint
+from ..constraints import SpatialConstraint, SurfaceConstraint
 from ..mesh3d import winding_numbers
 from ..polytope import (c_obstacle, contact_plane, convexity_problem, mesh_facets,
                         piece_c_obstacles)
 from ..polyunion import union_cspace
 from ..spatial import spatial_features
+from ..surface_cspace import surface_cspace
 from ..tolerances import SLACK
 from .base import SpatialKind
 from .spatial_point import SpatialPointSphere
@@ -147,10 +148,13 @@ class SpatialPolyhedron(SpatialKind):
 
     # ----------------------------------------------------------- geometry
     def cspace(self, world, progress=None, **options):
-        """The exact strata of the C-obstacles' union (:func:`..polyunion.union_cspace`);
-        ``options`` (the point solver's grid) do not apply."""
-        return union_cspace(world, self.c_obstacles(world), progress=progress,
-                            filled=self._filled(world))
+        """The exact strata of the C-obstacles' union (:func:`..polyunion.union_cspace`),
+        with the strata of smooth surfaces one manifold each
+        (:func:`..surface_cspace.surface_cspace`); ``options`` (the point
+        solver's grid) do not apply."""
+        manifolds, adjacency = union_cspace(world, self.c_obstacles(world), progress=progress,
+                                            filled=self._filled(world))
+        return surface_cspace(world, manifolds, adjacency)
 
     def _filled(self, world):
         """``filled(poses)``: the body wholly inside a non-convex obstacle (its
@@ -171,14 +175,27 @@ class SpatialPolyhedron(SpatialKind):
         return filled
 
     def component_type(self, world, contact):
-        return "plane"
+        """``plane`` for a feature-pair contact; a surface contact's C-space
+        surface's type (``plane``, ``cylinder``, ``cone``, ``sphere``)."""
+        surface = contact.surface
+        return "plane" if surface is None else surface["c_surface"]["type"]
 
     def contact_plane(self, world, contact):
         """``(n, c)``: the contact's plane ``n . x = c`` in the C-space."""
+        surface = contact.surface
+        if surface is not None:
+            c = surface["c_surface"]
+            return np.asarray(c["normal"], float), float(c["offset"])
         return contact_plane(contact, world.obstacles[contact.obstacle].vertices,
                              world.moving.vertices, self.body_facets(world))
 
+    def contact_surface(self, world, contact):
+        """A surface contact's C-space surface (:mod:`..surface_pairs`)."""
+        return contact.surface["c_surface"]
+
     def constraint(self, world, contact):
+        if contact.surface is not None and self.component_type(world, contact) != "plane":
+            return SurfaceConstraint(contact, self.contact_surface(world, contact))
         n, c = self.contact_plane(world, contact)
         return SpatialConstraint(contact, "plane", np.asarray(n, float), float(c), 0.0)
 
