@@ -298,6 +298,7 @@ def spatial_features(world) -> SpatialFeatures:
                 ea, eb = sorted(ends)[:2]
                 local_edges.append((ea, eb, key, cvx, sorted(chain)))
         local_edges.sort(key=lambda e: (e[0], e[1]))
+        ends_of = {}                            # vertex -> this obstacle's edges ending there
         for k, (ea, eb, key, cvx, chain) in enumerate(local_edges):
             gi = len(feats.edges)
             fe = FeatureEdge(oi, k, ea, eb, V[ea].copy(), V[eb].copy(),
@@ -307,6 +308,8 @@ def spatial_features(world) -> SpatialFeatures:
                                         ("points", tuple(_f(x) for x in
                                                          np.concatenate([V[ea], V[eb]])))))
             feats.edges.append(fe)
+            for v in sorted({ea, eb}):
+                ends_of.setdefault(v, []).append(gi)
             for i in range(len(chain)):
                 for j in range(len(chain)):
                     feats.edge_of[(oi, min(chain[i], chain[j]), max(chain[i], chain[j]))] = gi
@@ -320,8 +323,7 @@ def spatial_features(world) -> SpatialFeatures:
         for v in sorted(vfacets):
             if len(vfacets[v]) < 3:
                 continue
-            inc = [gi for gi in range(len(feats.edges)) if feats.edges[gi].obstacle == oi
-                   and v in (feats.edges[gi].a, feats.edges[gi].b)]
+            inc = ends_of.get(v, [])
             convex = all(feats.edges[gi].convex for gi in inc)
             cn = Corner(oi, v, V[v].copy(), sorted(vfacets[v]), inc, convex)
             cn.contact = Contact(f"P{oi}.{v}", "vertex", oi, feature=v,

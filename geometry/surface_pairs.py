@@ -110,8 +110,8 @@ def feature_of(surfaces, vertices, shared, tol) -> dict:
     >>> shared = sorted(set(m.faces[list(side.triangles)].ravel()) &
     ...                 set(m.faces[list(bottom.triangles)].ravel()))
     >>> rim = feature_of([side, bottom], m.vertices, shared, 1e-9)
-    >>> rim["type"], round(rim["radius"], 9), rim["center"]
-    ('circle', 0.01, [0.0, 0.0, -0.015])
+    >>> rim["type"], round(rim["radius"], 9), np.round(rim["center"], 12).tolist()
+    ('circle', 0.01, [-0.0, 0.0, -0.015])
     """
     if len(surfaces) == 1:
         return _surface_feature(surfaces[0], _side)

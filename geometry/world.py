@@ -160,6 +160,20 @@ class World:
         return max(diag, 4.0 * self.moving.radius, 1e-12)
 
     @cached_property
+    def derived(self) -> dict:
+        """What the world's kind computes from it once and keeps (the world is
+        immutable): a translating polyhedron's C-obstacles, the point world
+        among them and its features.
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> fg.load_world("point-hole").derived
+        {}
+        """
+        return {}
+
+    @cached_property
     def tol(self) -> Tolerances:
         """Absolute tolerances for this world."""
         return Tolerances(self.scale)

@@ -429,6 +429,8 @@ class PolyhedralLabeller(SpatialLabeller):
 
     def __init__(self, world, manifolds, tol, features=None):
         self.point_world = world.kind.point_world(world)
+        if features is None:
+            features = world.kind.point_features(world)
         super().__init__(self.point_world, manifolds, tol, features)
         self.rename = world.kind.feature_map(world, self.feats)
         #: the world obstacle of each point-world obstacle (C-obstacle piece)

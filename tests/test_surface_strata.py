@@ -34,8 +34,18 @@ def _name(surface):
     return ("sphere", round(surface.radius, 6), surface.convex)
 
 
+class _Flat:
+    """The exact polyhedral C-space (one manifold per facet pair)."""
+
+    def __init__(self, world):
+        self.manifolds, self.adjacency = world.kind.flat_cspace(world)
+
+    def by_id(self):
+        return {m.id: m for m in self.manifolds}
+
+
 def _strata(world):
-    cs = fg.compute_cspace(world)
+    cs = _Flat(world)
     strata = surface_strata(world, cs.manifolds, cs.adjacency)
     tol = world.tol.slack
     ob = SurfaceMap.of(world.obstacles[0].vertices, world.obstacles[0].faces, tol)
@@ -111,7 +121,7 @@ def _check_c_surfaces(world, n):
     """Every 2-D stratum's samples lie on its C-surface: planes exactly, round
     ones within the tessellation's chord; returns the component types seen."""
     from featuregraph.geometry.surface_strata import c_surface
-    cs = fg.compute_cspace(world)
+    cs = _Flat(world)
     tol = world.tol.slack
     maps = [SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles]
     body = SurfaceMap.of(world.moving.vertices, world.moving.faces, tol)
@@ -126,16 +136,20 @@ def _check_c_surfaces(world, n):
         for mid in s.members:
             P, _ = manifold_samples(by_id[mid])
             assert np.all(_gap(comp, P) <= bound), (comp, mid)
-        seen[comp["type"]] = seen.get(comp["type"], 0) + 1
+        kind = comp["type"] + ("-" + comp["side"] if "side" in comp else "")
+        seen[kind] = seen.get(kind, 0) + 1
     return seen
 
 
 def test_strata_lie_on_their_c_surfaces():
     """The plain bore at 24 segments: the peg's side in the bore on the
-    C-cylinder of radius R - r (its axis the bore's), the faces on planes."""
+    C-cylinder of radius R - r (its axis the bore's), its side against each of
+    the block's four vertical edges on a cylinder of radius r about the edge
+    (free outside), the faces on planes."""
     pytest.importorskip("manifold3d")
     seen = _check_c_surfaces(_world(24, chamfer=False), 24)
-    assert seen.get("cylinder") == 1 and seen.get("plane", 0) >= 5
+    assert seen.get("cylinder-inside") == 1 and seen.get("cylinder-outside") == 4
+    assert seen.get("plane", 0) >= 5
 
 
 @pytest.mark.slow
@@ -144,4 +158,4 @@ def test_the_rim_on_the_chamfer_lies_on_its_c_cone():
     is a cone of the chamfer's half-angle, its apex r / tan(alpha) up the axis."""
     pytest.importorskip("manifold3d")
     seen = _check_c_surfaces(_world(32, chamfer=True), 32)
-    assert seen.get("cone") == 1 and seen.get("cylinder") == 1
+    assert seen.get("cone-inside") == 1 and seen.get("cylinder-inside") == 1

@@ -25,6 +25,7 @@ reports it.  Rotation in 3-D is not covered.
 from __future__ import annotations
 
 import dataclasses
+from operator import attrgetter
 
 import numpy as np
 
@@ -89,7 +90,10 @@ class SpatialPolyhedron(SpatialKind):
     def c_obstacles(self, world) -> list:
         """The :class:`..polytope.CObstacle` pieces, obstacle by obstacle: one
         for a convex obstacle, one per triangle for a non-convex one
-        (:func:`..polytope.piece_c_obstacles`)."""
+        (:func:`..polytope.piece_c_obstacles`); made once per world."""
+        return _derived(world, "c_obstacles", self._c_obstacles)
+
+    def _c_obstacles(self, world) -> list:
         M, Mf = world.moving.vertices, world.moving.faces
         tol = SLACK * world.tol.length
         out = []
@@ -115,7 +119,17 @@ class SpatialPolyhedron(SpatialKind):
 
     def point_world(self, world):
         """The same world with a point among the C-obstacles (its tolerances
-        those of ``world``): what the C-space and the simulation solve."""
+        those of ``world``): what the C-space and the simulation solve (made
+        once per world)."""
+        return _derived(world, "point_world", self._point_world)
+
+    def point_features(self, world):
+        """The :func:`..spatial.spatial_features` of the :meth:`point_world`
+        (made once per world)."""
+        return _derived(world, "point_features",
+                        lambda w: spatial_features(self.point_world(w)))
+
+    def _point_world(self, world):
         cos = self.c_obstacles(world)
         obstacles = [Obstacle3D(world.obstacles[co.obstacle].name + (
             f"#{k}" if len(cos) > len(world.obstacles) else ""), "faces", co.vertices,
@@ -131,8 +145,14 @@ class SpatialPolyhedron(SpatialKind):
     def feature_map(self, world, features=None) -> dict:
         """The point world's contact keys -> the feature-pair contacts they
         stand for: a C-obstacle face its own, an edge its two faces', a
-        corner all of its faces'."""
-        feats = features if features is not None else spatial_features(self.point_world(world))
+        corner all of its faces' (made once per world, for its own
+        :meth:`point_features`)."""
+        if features is None or features is self.point_features(world):
+            return _derived(world, "feature_map",
+                            lambda w: self._feature_map(w, self.point_features(w)))
+        return self._feature_map(world, features)
+
+    def _feature_map(self, world, feats) -> dict:
         cos = self.c_obstacles(world)
         of_facet = []
         for f in feats.facets:
@@ -152,9 +172,13 @@ class SpatialPolyhedron(SpatialKind):
         with the strata of smooth surfaces one manifold each
         (:func:`..surface_cspace.surface_cspace`); ``options`` (the point
         solver's grid) do not apply."""
-        manifolds, adjacency = union_cspace(world, self.c_obstacles(world), progress=progress,
-                                            filled=self._filled(world))
-        return surface_cspace(world, manifolds, adjacency)
+        return surface_cspace(world, *self.flat_cspace(world, progress))
+
+    def flat_cspace(self, world, progress=None):
+        """``(manifolds, adjacency)``: the exact polyhedral strata, one per
+        facet pair, before the smooth ones are merged."""
+        return union_cspace(world, self.c_obstacles(world), progress=progress,
+                            filled=self._filled(world))
 
     def _filled(self, world):
         """``filled(poses)``: the body wholly inside a non-convex obstacle (its
@@ -216,9 +240,17 @@ class SpatialPolyhedron(SpatialKind):
         return out
 
 
+def _derived(world, name, make):
+    """``world.derived[name]``, made by ``make(world)`` the first time."""
+    cache = world.derived
+    if name not in cache:
+        cache[name] = make(world)
+    return cache[name]
+
+
 def _union(groups) -> tuple:
-    """The sorted union of contact tuples."""
-    return tuple(sorted({c for g in groups for c in g}))
+    """The sorted union of contact tuples (by key: a key names one contact)."""
+    return tuple(sorted({c for g in groups for c in g}, key=attrgetter("key")))
 
 
 def _natural(ident):
