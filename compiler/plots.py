@@ -222,7 +222,7 @@ NEAR_START_CORNERS = 12
 def _near_start(world, cs):
     """``(centre, half side)`` of a cube round the corner points nearest the
     start pose, or None if there are too few."""
-    P = np.array([m.geometry["point"] for m in cs.manifolds if m.dimension == 0])
+    P = np.array([geo["point"] for m, geo in _drawn_pieces(cs) if m.dimension == 0])
     if len(P) < NEAR_START_CORNERS:
         return None
     start = np.asarray(world.start_pose, float)[:3]
@@ -251,16 +251,18 @@ def _draw_cspace_3d(ax, world, cs, clip=False):
         seen.add(name)
         return name
 
-    for m in cs.manifolds:
-        geo = m.geometry
+    for m, geo in _drawn_pieces(cs):
         if m.dimension == 2 and m.contacts:
             B = np.asarray(geo["boundary"])
             name, colour = _PATCH_STYLE.get(frozenset(c.type for c in m.contacts),
                                             _MIXED_PATCH)
-            ax.plot(B[:, 0], B[:, 1], B[:, 2], color=colour, lw=0.6, label=lab(name), **kw)
+            if not m.members:              # a smooth stratum's seams are not drawn
+                ax.plot(B[:, 0], B[:, 1], B[:, 2], color=colour, lw=0.6, label=lab(name),
+                        **kw)
             if not clip:
-                ax.add_collection3d(Poly3DCollection([B], facecolor=colour, alpha=0.12,
-                                                     edgecolor="none"))
+                ax.add_collection3d(Poly3DCollection(
+                    [B], facecolor=colour, alpha=0.25 if m.members else 0.12,
+                    edgecolor="none", label=lab(name) if m.members else None))
         elif m.dimension == 1:
             P = np.asarray(geo["points"] if "points" in geo else [geo["start"], geo["end"]])
             ax.plot(P[:, 0], P[:, 1], P[:, 2], color="black", lw=1.6,
@@ -279,6 +281,15 @@ def _draw_cspace_3d(ax, world, cs, clip=False):
             ax.plot(*zip(V[a], V[b]), color="#ff7f0e", lw=0.8, **kw)
 
 
+def _drawn_pieces(cs):
+    """``(manifold, geometry)`` to draw: each manifold's own, or a smooth
+    stratum's pieces of its own dimension (not the seams between them)."""
+    for m in cs.manifolds:
+        for p in m.pieces:
+            if p.dimension == m.dimension:
+                yield m, p.geometry
+
+
 #: A 3-D face manifold's contact types -> its legend entry and colour.
 _PATCH_STYLE = {
     frozenset({"face"}): ("face patch", "#1f77b4"),
@@ -288,6 +299,12 @@ _PATCH_STYLE = {
     frozenset({"face-vertex"}): ("obstacle vertex on a body face", "#9467bd"),
     frozenset({"edge-edge"}): ("edge on edge", "#d62728"),
     frozenset({"vertex-face", "face-vertex"}): ("face on face", "#17becf"),
+    frozenset({"plane"}): ("on a flat surface", "#1f77b4"),
+    frozenset({"cylinder"}): ("round side on a cylinder", "#2ca02c"),
+    frozenset({"cone"}): ("round rim on a cone", "#e377c2"),
+    frozenset({"line"}): ("round side on an edge", "#d62728"),
+    frozenset({"circle"}): ("on a round rim", "#bcbd22"),
+    frozenset({"sphere"}): ("on a sphere", "#ff7f0e"),
 }
 #: ... and of a face where flush obstacles' contacts of different kinds meet.
 _MIXED_PATCH = ("contacts of several kinds on one plane", "#8c564b")

@@ -39,9 +39,10 @@ def peg_mesh(segments):
     return _arrays(mf.Manifold.cylinder(0.03, R_PEG, R_PEG, segments, True))
 
 
-def round_peg_world(segments, chamfer=True, start=(0.001, 0.0, 0.035)):
-    """The world document: the peg 20 mm above the block, 1 mm off the axis
-    (sigma 1 mm), pushed down by ``insert`` (0.2 N) and held by ``stop``."""
+def round_peg_world(segments, chamfer=True, start=(0.001, 0.0, 0.025)):
+    """The world document: the peg 10 mm above the block, 1 mm off the axis
+    (sigma 1 mm), the controller and sensor of the bundled ``square-peg``:
+    ``insert`` (0.2 N down), ``insert-pressed`` (and 0.05 N along +x) and ``stop``."""
     V, F = peg_mesh(segments)
     B, G = bore_mesh(segments, chamfer)
     return {"format": "featuregraph.world", "version": 1, "name": f"round-peg-{segments}",
@@ -50,8 +51,9 @@ def round_peg_world(segments, chamfer=True, start=(0.001, 0.0, 0.035)):
             "obstacles": [{"name": "block", "vertices": B.tolist(), "faces": G.tolist()}],
             "start": {"pose": [float(v) for v in start], "sigma": [0.001] * 3},
             "friction": 0.2,
-            "controller": {"type": "generalized-damper", "damping": [1.0] * 3,
-                           "cone_half_angle_deg": 5.0},
+            "controller": {"type": "generalized-damper", "damping": [20.0] * 3,
+                           "cone_half_angle_deg": 3.0},
             "actions": [{"name": "insert", "force": [0.0, 0.0, -0.2]},
+                        {"name": "insert-pressed", "force": [0.05, 0.0, -0.2]},
                         {"name": "stop", "force": [0.0, 0.0, 0.0]}],
-            "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}}
+            "sensor": {"rate_hz": 1000, "force_sigma": 0.005, "position_sigma": 2e-5}}

@@ -1,0 +1,170 @@
+"""Smooth strata as one manifold each (issue 27): a round peg's C-space has one
+manifold for its side in the bore, with one curved contact, and the curved
+constraint components mean what they say.
+
+Checked against what the code under test does not compute: the exact
+polyhedral pieces (every one in exactly one manifold, adjacency preserved),
+the analytic C-surfaces of a peg of radius r in a bore of radius R (the
+C-cylinder R - r about the bore's axis, r about an outer edge), finite
+differences of each component's constraint, and the distance to a cone found
+by brute force over points of its surface.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import featuregraph as fg
+from featuregraph.compiler.models import ConstraintBuilder
+from featuregraph.geometry.component_specs import nominal
+from featuregraph.runtime.components import make_component
+
+from round_parts import R_BORE, R_PEG, round_peg_world
+
+__all__: list = []
+
+CURVED = [
+    {"type": "cylinder", "axis_point": [0.001, -0.002, 0.0], "axis_direction": [0.0, 0.0, 1.0],
+     "radius": 0.0005, "side": "inside"},
+    {"type": "cylinder", "axis_point": [0.03, 0.03, 0.0], "axis_direction": [0.6, 0.0, 0.8],
+     "radius": 0.01},
+    {"type": "cone", "apex": [0.0, 0.0, -0.0125], "axis_direction": [0.0, 0.0, 1.0],
+     "half_angle": math.pi / 4, "side": "inside"},
+    {"type": "cone", "apex": [0.01, 0.0, 0.0], "axis_direction": [0.0, 0.6, 0.8],
+     "half_angle": 0.3, "side": "inside"},
+    {"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 0.004, "side": "inside"},
+    {"type": "sphere", "center": [0.0, 0.0, 0.0], "radius": 0.004},
+]
+
+
+def _near(comp, rng):
+    """Points near a component's surface (within a tenth of its size)."""
+    if comp["type"] == "cone":
+        u = np.asarray(comp["axis_direction"], float)
+        a = np.cross(u, [1.0, 0.0, 0.0])
+        a /= np.linalg.norm(a)
+        b = np.cross(u, a)
+        h = rng.uniform(0.005, 0.01, 20)
+        phi = rng.uniform(0, 2 * np.pi, 20)
+        rho = h * np.tan(comp["half_angle"]) * rng.uniform(0.9, 1.1, 20)
+        return (np.asarray(comp["apex"]) + np.outer(h, u) +
+                np.outer(rho * np.cos(phi), a) + np.outer(rho * np.sin(phi), b))
+    centre = np.asarray(comp.get("axis_point", comp.get("center")), float)
+    d = rng.normal(size=(20, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    return centre + d * comp["radius"] * rng.uniform(0.8, 1.2, (20, 1))
+
+
+@pytest.mark.parametrize("k", range(len(CURVED)))
+def test_curved_components_are_what_they_say(k):
+    """The runtime estimator at the nominal parameters is the spec's constraint;
+    its gradient is the constraint's finite difference; it is positive where
+    free space is (inside a bore, outside a post)."""
+    comp = dict(CURVED[k], prior_cov=np.eye(3).tolist())
+    est = make_component(comp, 1e-12)
+    rng = np.random.default_rng(k)
+    for X in _near(comp, rng):
+        c, grad = nominal(comp, X)
+        c_rt, _, grad_rt = est.residual(X)
+        assert c_rt == pytest.approx(c, abs=1e-15)
+        np.testing.assert_allclose(grad_rt, grad, atol=1e-12)
+        h = 1e-7
+        fd = [(nominal(comp, X + h * e)[0] - nominal(comp, X - h * e)[0]) / (2 * h)
+              for e in np.eye(3)]
+        np.testing.assert_allclose(grad, fd, atol=1e-6)
+    centre = np.asarray(comp.get("axis_point", comp.get("center", comp.get("apex"))), float)
+    if comp["type"] == "cone":
+        centre = centre + 0.01 * np.asarray(comp["axis_direction"])
+    inside = nominal(comp, centre)[0] > 0
+    assert inside == (comp.get("side") == "inside")
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_the_cone_constraint_is_the_distance_to_the_cone(k):
+    """Near its surface, a cone component's value is the distance to the cone
+    (found by brute force over a fine grid of its surface), positive inside."""
+    comp = CURVED[k]
+    u = np.asarray(comp["axis_direction"], float)
+    a = np.cross(u, [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(u, a)
+    h, phi = np.meshgrid(np.linspace(0.0, 0.03, 1500), np.linspace(0, 2 * np.pi, 720))
+    rho = h * np.tan(comp["half_angle"])
+    S = (np.asarray(comp["apex"]) + h.reshape(-1, 1) * u +
+         (rho * np.cos(phi)).reshape(-1, 1) * a + (rho * np.sin(phi)).reshape(-1, 1) * b)
+    for X in _near(comp, np.random.default_rng(10 + k))[:5]:
+        d = float(np.min(np.linalg.norm(S - X, axis=1)))
+        c = nominal(comp, X)[0]
+        assert abs(abs(c) - d) < 3e-5, (c, d)
+
+
+@pytest.fixture(scope="module")
+def plain24():
+    """The round peg over a plain bore, 24 segments: the flat C-space and the merged one."""
+    pytest.importorskip("manifold3d")
+    world = fg.load_world(round_peg_world(24, chamfer=False, start=(0.0005, 0.0, 0.025)))
+    return world, world.kind.flat_cspace(world), fg.compute_cspace(world)
+
+
+def test_every_piece_is_in_one_manifold_and_adjacency_is_kept(plain24):
+    world, (flat, flat_adj), cs = plain24
+    owner = {}
+    for m in cs.manifolds:
+        for p in m.pieces:
+            assert p.id not in owner
+            owner[p.id] = m.id
+    assert set(owner) == {m.id for m in flat}
+    want = {tuple(sorted((owner[a], owner[b]))) for a, b in flat_adj if owner[a] != owner[b]}
+    assert set(map(tuple, cs.adjacency)) == want
+    assert len(cs.manifolds) < len(flat) / 5
+    cs.to_dict()                                    # validated against its schema
+
+
+def _side_in_bore(cs):
+    found = [m for m in cs.manifolds if m.dimension == 2 and len(m.contacts) == 1 and
+             m.contacts[0].type == "cylinder"]
+    assert len(found) == 1
+    return found[0]
+
+
+def test_the_peg_side_in_the_bore_is_one_manifold_on_the_c_cylinder(plain24):
+    """One manifold, one cylinder contact: the bore's wall (R, free inside)
+    against the peg's side (r); its C-surface the cylinder R - r about the
+    bore's axis, on which every sample of every piece lies (within the chord)."""
+    world, _, cs = plain24
+    m = _side_in_bore(cs)
+    j = m.contacts[0].to_json()
+    assert j["radius"] == pytest.approx(R_BORE, abs=1e-9) and j["side"] == "inside"
+    assert j["moving"]["type"] == "cylinder"
+    assert j["moving"]["radius"] == pytest.approx(R_PEG, abs=1e-9)
+    assert len(j["facets"]["obstacle"]) == 2 * 24 and len(j["facets"]["moving"]) == 2 * 24
+    comp = ConstraintBuilder(world).build(m)["components"]
+    assert [c["type"] for c in comp] == ["cylinder"]
+    c = comp[0]
+    assert c["radius"] == pytest.approx(R_BORE - R_PEG, abs=1e-9) and c["side"] == "inside"
+    np.testing.assert_allclose(np.abs(c["axis_direction"]), [0, 0, 1], atol=1e-9)
+    np.testing.assert_allclose(c["axis_point"][:2], [0, 0], atol=1e-9)
+    chord = (R_BORE - R_PEG) * (1 - np.cos(np.pi / 24))
+    for p in m.pieces:
+        for X in p.geometry.get("samples", []):
+            rho = math.hypot(X[0], X[1])
+            assert abs(rho - (R_BORE - R_PEG)) <= chord + 1e-9
+            assert abs(nominal(c, np.asarray(X))[0]) <= chord + 1e-9
+
+
+def test_the_peg_beside_an_outer_edge_is_a_cylinder_about_the_edge(plain24):
+    """The peg's side against one of the block's vertical edges: a cylinder of
+    radius r about the edge, free outside."""
+    world, _, cs = plain24
+    edges = [m for m in cs.manifolds if m.dimension == 2 and
+             [c.type for c in m.contacts] == ["line"]]
+    assert len(edges) == 4
+    for m in edges:
+        comp = ConstraintBuilder(world).build(m)["components"][0]
+        assert comp["type"] == "cylinder" and "side" not in comp
+        assert comp["radius"] == pytest.approx(R_PEG, abs=1e-9)
+        corner = np.abs(comp["axis_point"][:2])
+        np.testing.assert_allclose(corner, [0.03, 0.03], atol=1e-9)
