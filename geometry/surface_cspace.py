@@ -15,11 +15,10 @@ make (``c_surface``).  The merged manifold keeps its exact pieces
 (``members``: the labeller maps a simulated contact set to its piece, then to
 the manifold) and lists them in its geometry.
 
-What stays as it was: free space, and every group that is a single
-polyhedral piece with flat surfaces only, or that has a surface pair without
-a closed form (its pieces keep their exact flat contacts).  A world whose
-meshes have no curved surface is returned unchanged (the bundled polyhedral
-worlds, real polyhedra).
+What stays as it was: free space, and every group that has a surface pair
+without a closed form (its pieces keep their exact flat contacts).  A world
+whose meshes have no curved surface is returned unchanged (the bundled
+polyhedral worlds, real polyhedra: their contacts stay feature pairs).
 """
 
 from __future__ import annotations
@@ -69,8 +68,7 @@ def surface_cspace(world, manifolds, adjacency):
     for s in surface_strata(world, manifolds, adjacency, maps=(maps, body)):
         members = [by_id[i] for i in s.members]
         contacts = None if members[0].is_free else _contacts(world, s.features, maps, body)
-        if contacts is None or (len(members) == 1 and
-                                all(c.type == "plane" for c in contacts)):
+        if contacts is None:
             kept += members
         else:
             records.append((contacts, s.dimension, (s.members[0],), members))

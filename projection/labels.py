@@ -374,7 +374,8 @@ class SpatialLabeller:
         f = self.feats
         off = np.asarray(offsets, float)[f.tri_obstacle]
         self._cache_offsets = offsets
-        self._cache = (f.tri_A + off, f.tri_B + off, f.tri_C + off)
+        A, B, C = f.tri_A + off, f.tri_B + off, f.tri_C + off
+        self._cache = (A, B, C, np.minimum(np.minimum(A, B), C), np.maximum(np.maximum(A, B), C))
         return self._cache
 
     def touching(self, offsets, pose):
@@ -384,12 +385,16 @@ class SpatialLabeller:
     def touching_many(self, offsets, poses):
         """:meth:`touching` at each of ``poses``: one distance computation for
         the block (point by point the same numbers)."""
-        A, B, C = self._tables(offsets)
+        A, B, C, lo, hi = self._tables(offsets)
         P = np.asarray(poses, float).reshape(len(poses), -1)[:, :3]
-        d, region = closest_on_triangles(P, A, B, C)
+        # only triangles whose boxes come within reach of the block's can touch
+        reach = self.r + self.tol
+        sel = np.nonzero(np.all((lo <= P.max(axis=0) + reach) &
+                                (hi >= P.min(axis=0) - reach), axis=1))[0]
+        d, region = closest_on_triangles(P, A[sel], B[sel], C[sel])
         out = []
         for s_ in range(len(P)):
-            keys = {feature_contact(self.feats, int(t), int(region[s_, t])).key
+            keys = {feature_contact(self.feats, int(sel[t]), int(region[s_, t])).key
                     for t in np.nonzero(d[s_] - self.r < self.tol)[0]}
             out.append({k for k in keys if not (self.owners.get(k, set()) & keys)})
         return out

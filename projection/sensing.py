@@ -272,6 +272,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     labels_g = _GraphLabels(graph_doc) if graph_doc else None
     seen = ObservableTruth(world, cs.manifolds)
     mdim = {m.id: m.dimension for m in cs.manifolds}
+    # a smooth stratum is labelled by its surface contacts, not its flat pieces'
+    stratum_label = {m.id: "+".join(m.contact_keys) for m in cs.manifolds if m.members}
     state = np.zeros((2, dims))                 # sensor spring state per channel
     drift = _drift_per_sample(sensor, kid_noise, fsig, dt)
     last_shake = np.zeros(dims)
@@ -343,7 +345,8 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
                 if imp in labels_g.nodes:
                     label = imp
         else:
-            label = "+".join(sorted(keys)) if (in_contact and keys) else "free"
+            label = (stratum_label.get(mid) or "+".join(sorted(keys))) \
+                if (in_contact and keys) else "free"
         ts.append(t)
         P.append(pose + psig * rng.standard_normal(dims))
         F.append(fm + fsig * rng.standard_normal(dims) + k * drift)
