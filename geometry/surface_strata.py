@@ -19,21 +19,10 @@ pieces).
 
 The strata are exact unions of the exact polyhedral manifolds.  What one
 stands for on the smooth parts is :func:`c_surface`: the C-space surface of
-its principal pair (:func:`principal_pair`), where that has a closed form for
-a translating body (Lozano-Perez's C-obstacle of two primitives):
-
-=========================  ==========================  ==========================
-obstacle                   body                        C-space surface
-=========================  ==========================  ==========================
-plane ``n.y = d``          any (its support in -n)     the plane ``n.x = d - min n.b``
-cylinder (R, concave)      parallel cylinder or circle  cylinder ``R - r``, inside free
-                           (r, convex)
-cone (alpha, concave)      coaxial circle (r)          cone of half-angle alpha, apex
-                                                       ``r / tan alpha`` up the axis
-sphere (R)                 sphere (r)                  sphere ``R + r`` or ``R - r``
-=========================  ==========================  ==========================
-
-Other pairs have none here (their strata keep their flat pieces).
+its principal pair (:func:`principal_pair`), where
+:func:`.surface_pairs.c_surface` has a closed form for it (Lozano-Perez's
+C-obstacle of two primitives); :mod:`.surface_cspace` makes each such stratum
+one manifold.
 """
 
 from __future__ import annotations
