@@ -87,9 +87,9 @@ class Contact:
         """The contract's contact object (plus ``key`` and any extras)."""
         if self.type in _POLYHEDRAL:
             return self._polyhedral_json()
-        if self.surface is not None:
-            return {"type": self.type, "obstacle": self.obstacle, **self.surface,
-                    "key": self.key}
+        surface = self.surface
+        if surface is not None:
+            return {"type": self.type, "obstacle": self.obstacle, **surface, "key": self.key}
         out = {"type": self.type, "obstacle": self.obstacle}
         if self.ring is not None:
             out["ring"] = self.ring

@@ -28,24 +28,9 @@ import json
 from .contacts import Contact
 from .manifolds import Manifold, assign_ids
 from .surface_pairs import c_surface
-from .surface_strata import SurfaceMap, surface_strata
+from .surface_strata import surface_maps, surface_strata
 
-__all__ = ["surface_cspace", "surface_maps"]
-
-
-def surface_maps(world):
-    """``(obstacle maps, body map)``: every mesh's :class:`.surface_strata.SurfaceMap`.
-
-    Examples
-    --------
-    >>> import featuregraph as fg
-    >>> maps, body = surface_maps(fg.load_world("box-corner"))
-    >>> len(maps), any(m.curved for m in maps), body.curved
-    (3, False, False)
-    """
-    tol = world.tol.slack
-    maps = [SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles]
-    return maps, SurfaceMap.of(world.moving.vertices, world.moving.faces, tol)
+__all__ = ["surface_cspace"]
 
 
 def surface_cspace(world, manifolds, adjacency):

@@ -36,8 +36,8 @@ from .surface_pairs import c_surface as pair_surface
 from .surface_pairs import feature_of
 from .surfaces import smooth_surfaces
 
-__all__ = ["SurfaceMap", "Stratum", "surface_strata", "contact_features", "plane_features",
-           "principal_pair", "c_surface"]
+__all__ = ["SurfaceMap", "Stratum", "surface_maps", "surface_strata", "contact_features",
+           "plane_features", "principal_pair", "c_surface"]
 
 
 @dataclass
@@ -153,6 +153,22 @@ class Stratum:
     features: frozenset
 
 
+def surface_maps(world, tol=None) -> tuple:
+    """``(obstacle maps, body map)``: every mesh's :class:`SurfaceMap`, at the
+    facet coincidence length ``tol`` (default ``world.tol.slack``).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> maps, body = surface_maps(fg.load_world("box-corner"))
+    >>> len(maps), any(m.curved for m in maps), body.curved
+    (3, False, False)
+    """
+    tol = world.tol.slack if tol is None else tol
+    return ([SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles],
+            SurfaceMap.of(world.moving.vertices, world.moving.faces, tol))
+
+
 def contact_features(contact, obstacle_maps, body_map):
     """A polyhedral contact's ``(obstacle, obstacle surfaces, body surfaces)``.
 
@@ -246,11 +262,7 @@ def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
     >>> len(surface_strata(w, cs.manifolds, cs.adjacency)) == len(cs.manifolds)   # all flat
     True
     """
-    tol = world.tol.slack if tol is None else tol
-    if maps is None:
-        maps = ([SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles],
-                SurfaceMap.of(world.moving.vertices, world.moving.faces, tol))
-    maps, body = maps
+    maps, body = surface_maps(world, tol) if maps is None else maps
     body_facets = world.kind.body_facets(world)
 
     def plane(c):

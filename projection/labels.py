@@ -359,6 +359,7 @@ class SpatialLabeller:
                 self.by_set.setdefault(frozenset(p.contact_keys), []).append(p)
         self.free_default = next(m.id for m in manifolds if m.is_free)
         self.contact = [p for m in manifolds if m.contacts for p in m.pieces]
+        self._contact_sets = [frozenset(p.contact_keys) for p in self.contact]
         self.r = float(world.moving.radius)
         f = self.feats
         self.owners = {}
@@ -412,8 +413,9 @@ class SpatialLabeller:
         x = np.asarray(pose, float)[:3]
         cands = self.by_set.get(keys)
         if not cands:
-            best = max(len(keys & frozenset(m.contact_keys)) for m in self.contact)
-            cands = [m for m in self.contact if len(keys & frozenset(m.contact_keys)) == best]
+            shared = [len(keys & k) for k in self._contact_sets]
+            best = max(shared)
+            cands = [m for m, n in zip(self.contact, shared) if n == best]
         return self.owner[min(cands, key=lambda m: (_distance3(m.geometry, x), m.id)).id]
 
 

@@ -218,8 +218,9 @@ class SpatialPolyhedron(SpatialKind):
         return contact.surface["c_surface"]
 
     def constraint(self, world, contact):
-        if contact.surface is not None and self.component_type(world, contact) != "plane":
-            return SurfaceConstraint(contact, self.contact_surface(world, contact))
+        surface = contact.surface
+        if surface is not None and surface["c_surface"]["type"] != "plane":
+            return SurfaceConstraint(contact, surface["c_surface"])
         n, c = self.contact_plane(world, contact)
         return SpatialConstraint(contact, "plane", np.asarray(n, float), float(c), 0.0)
 
