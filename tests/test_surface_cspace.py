@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -120,7 +121,36 @@ def test_every_piece_is_in_one_manifold_and_adjacency_is_kept(plain24):
     want = {tuple(sorted((owner[a], owner[b]))) for a, b in flat_adj if owner[a] != owner[b]}
     assert set(map(tuple, cs.adjacency)) == want
     assert len(cs.manifolds) < len(flat) / 5
+    # each manifold's pieces are connected through the flat C-space's own adjacency
+    flat_graph = nx.Graph(list(map(tuple, flat_adj)))
+    flat_graph.add_nodes_from(m.id for m in flat)
+    for m in cs.manifolds:
+        assert nx.is_connected(flat_graph.subgraph(p.id for p in m.pieces)), m.id
     cs.to_dict()                                    # validated against its schema
+
+
+def test_the_labeller_names_the_surface_manifolds(plain24):
+    """Poses placed by hand (the 24-gon's C-polygon: its apothem is (R - r)
+    cos(pi / 24)): above the block, against the bore's wall mid-strip, on the
+    bottom, on the bottom against the wall, on the top face - each labelled
+    with the surface manifold of those surfaces, found through its pieces."""
+    from featuregraph.projection.labels import PolyhedralLabeller
+    world, _, cs = plain24
+    lab = PolyhedralLabeller(world, cs.manifolds, world.tol.label)
+    offsets = np.zeros((len(lab.piece_obstacles), 3))
+    a = math.pi / 24
+    wall = (R_BORE - R_PEG) * math.cos(a) * np.array([math.cos(a), math.sin(a)])
+    by_id = cs.by_id()
+
+    def kinds(pose):
+        m = by_id[lab.label(offsets, np.asarray(pose, float))]
+        return m.dimension, sorted(c.to_json()["c_surface"]["type"] for c in m.contacts)
+
+    assert lab.label(offsets, np.array([0.0, 0.0, 0.03])).startswith("free")
+    assert kinds([*wall, 0.0]) == (2, ["cylinder"])
+    assert kinds([0.0, 0.0, -0.005]) == (2, ["plane"])                  # the bore's bottom
+    assert kinds([*wall, -0.005]) == (1, ["cylinder", "plane"])
+    assert kinds([0.02, 0.0, 0.015]) == (2, ["plane"])                  # the top face
 
 
 def _side_in_bore(cs):
@@ -168,3 +198,73 @@ def test_the_peg_beside_an_outer_edge_is_a_cylinder_about_the_edge(plain24):
         assert comp["radius"] == pytest.approx(R_PEG, abs=1e-9)
         corner = np.abs(comp["axis_point"][:2])
         np.testing.assert_allclose(corner, [0.03, 0.03], atol=1e-9)
+
+
+@pytest.mark.slow
+def test_the_same_manifolds_at_two_tessellations():
+    """The plain bore at 24 and 32 segments: the same surface manifolds (ids,
+    dimensions, contact types), though the flat pieces differ."""
+    pytest.importorskip("manifold3d")
+    found = []
+    for n in (24, 32):
+        world = fg.load_world(round_peg_world(n, chamfer=False))
+        cs = fg.compute_cspace(world)
+        found.append({m.id: (m.dimension, tuple(c.type for c in m.contacts))
+                      for m in cs.manifolds})
+        found[-1]["pieces"] = sum(len(m.pieces) for m in cs.manifolds)
+    assert found[0].pop("pieces") < found[1].pop("pieces")
+    assert found[0] == found[1]
+
+
+@pytest.mark.slow
+def test_a_tilted_peg_keeps_its_flat_pieces_where_no_closed_form_holds():
+    """The peg turned 0.2 rad about x (its axis no longer the bore's): its side
+    against the wall has no closed-form C-surface and keeps its exact pieces;
+    the contacts that have one (its rim on the top face: planes) hold at
+    every sample of their pieces; the document validates."""
+    pytest.importorskip("manifold3d")
+    doc = round_peg_world(24, chamfer=False, start=(0.0, 0.0, 0.03))
+    c, s = math.cos(0.2), math.sin(0.2)
+    V = np.asarray(doc["moving"]["vertices"], float) @ np.array([[1, 0, 0], [0, c, s],
+                                                                  [0, -s, c]])
+    doc["moving"]["vertices"] = V.tolist()
+    world = fg.load_world(doc)
+    cs = fg.compute_cspace(world)
+    types = {c.type for m in cs.manifolds for c in m.contacts}
+    assert {"edge-edge", "vertex-face", "face-vertex"} <= types       # flat pieces kept
+    assert "cylinder" not in types
+    checked = 0
+    for m in cs.manifolds:
+        if len(m.contacts) != 1 or m.contacts[0].surface is None:
+            continue
+        surface = m.contacts[0].surface["c_surface"]
+        for p in m.pieces:
+            for X in p.geometry.get("samples", []):
+                assert abs(nominal(surface, np.asarray(X))[0]) <= 1e-9
+                checked += 1
+    assert checked > 0
+    cs.to_dict()
+
+
+def test_a_graph_file_with_a_bad_side_is_refused_with_its_field_path(corner_graph):
+    """A component's ``side`` is one of the spec's values: anything else is a
+    clear error naming the field; ``inside`` loads and flips the constraint."""
+    import copy
+    from featuregraph.geometry.errors import FormatError
+    from featuregraph.runtime.graphio import graph_from_document
+    _, _, doc = corner_graph
+    doc = copy.deepcopy(doc)
+    where = next((i, k) for i, m in enumerate(doc["models"])
+                 for k, c in enumerate(m.get("components", [])) if c["type"] == "cylinder")
+    comp = doc["models"][where[0]]["components"][where[1]]
+    comp["side"] = "sideways"
+    with pytest.raises(FormatError) as err:
+        graph_from_document(doc)
+    assert f"models[{where[0]}].components[{where[1]}].side" in str(err.value)
+    assert "'outside', 'inside'" in str(err.value)
+    comp["side"] = "inside"
+    graph_from_document(doc)
+    X = np.asarray(comp["axis_point"], float)                         # on the axis
+    inside = make_component(comp, 1e-12).residual(X)[0]
+    outside = make_component(dict(comp, side="outside"), 1e-12).residual(X)[0]
+    assert inside == pytest.approx(-outside) and inside > 0           # free inside
