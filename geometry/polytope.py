@@ -244,9 +244,13 @@ def c_obstacle(obstacle, ob_vertices, ob_faces, body_vertices, body_faces, tol) 
 def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces,
                       tol) -> list:
     """The C-obstacle of a non-convex obstacle, exactly, as convex pieces: one
-    ``t (+) (-M)`` per triangle ``t`` of its mesh, whose union is every pose
-    where the body meets the obstacle's surface (the poses where the body is
-    wholly inside are never on the boundary).  Each piece's facets carry the
+    ``p (+) (-M)`` per convex patch ``p`` of its flat faces
+    (:func:`convex_patches`: a hole's round floor is one patch, not a fan of
+    triangles), whose union is every pose where the body meets the obstacle's
+    surface (the poses where the body is wholly inside are never on the
+    boundary; a Minkowski sum distributes over the union of the patches'
+    triangles, so the patches give the same union as the triangles, with
+    fewer, larger pieces).  Each piece's facets carry the
     obstacle's own features (its vertex ids, edges and flat faces); a facet
     whose features do not support its normal on the whole mesh (the body would
     come at ``t`` from inside the obstacle, or at an edge of ``t`` inside a
@@ -258,8 +262,8 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     >>> L = trimesh.creation.extrude_polygon(shapely.Polygon([(0, 0), (3, 0), (3, 1), (1, 1),
     ...                                                       (1, 3), (0, 3)]), 1.0)   # an L
     >>> pieces = piece_c_obstacles(0, L.vertices, L.faces, *box_mesh([0.5, 0.5, 0.5]), 1e-9)
-    >>> len(pieces) == len(L.faces), all(co.obstacle == 0 for co in pieces)
-    (True, True)
+    >>> len(L.faces), len(pieces), all(co.obstacle == 0 for co in pieces)  # L caps: 2 patches
+    (20, 10, True)
     """
     O = np.asarray(ob_vertices, float)
     F = np.asarray(ob_faces, int)
@@ -271,21 +275,86 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     star = _Star(O, F)
     body_features = {}
     pieces = []
-    for t, tri in enumerate(F):
-        verts, tris = hull_mesh((O[tri][:, None, :] - M[None, :, :]).reshape(-1, 3))
+    patches = [(face, cycle) for face in o_facets
+               for cycle in convex_patches(O, F, face.triangles, face.normal, tol)]
+    for face, cycle in patches:
+        verts, tris = hull_mesh((O[list(cycle)][:, None, :] - M[None, :, :]).reshape(-1, 3))
         tris = tris[np.lexsort(np.sort(tris, axis=1).T[::-1])]
-        idx = np.array([int(v) for v in tri])
+        idx = np.array(cycle, int)
         facets, inner = [], set()
         for f in mesh_facets(verts, tris, tol):
             h = O[idx] @ f.normal
             sup = idx[h >= float(h.max()) - tol]
-            feature, ok = _obstacle_feature(O, sup, facet_of[t], edges, star, f.normal, tol)
+            feature, ok = _obstacle_feature(O, sup, face, edges, star, f.normal, tol)
             if not ok:
                 inner.add(len(facets))
             facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol,
                                               body_features)))
         pieces.append(CObstacle(obstacle, verts, tris, facets, frozenset(inner)))
     return pieces
+
+
+def convex_patches(O, F, triangles, normal, tol) -> list:
+    """A flat face's triangles joined into strictly convex polygons (vertex
+    cycles in the mesh's winding): each shared edge, in order, is dropped
+    where the two polygons it parts make one that is still strictly convex
+    (every vertex more than ``tol`` off the chord of its neighbours), the
+    greedy decomposition of Hertel and Mehlhorn (1983).
+
+    Examples
+    --------
+    >>> v, f = box_mesh([1.0, 1.0, 1.0])
+    >>> top = [t for t in range(len(f)) if np.all(v[f[t], 2] > 0)]       # two triangles
+    >>> [len(c) for c in convex_patches(v, f, top, np.array([0.0, 0.0, 1.0]), 1e-9)]
+    [4]
+    """
+    O = np.asarray(O, float)
+    n = np.asarray(normal, float)
+    cycles = {int(t): [int(v) for v in F[t]] for t in triangles}
+    part = {t: t for t in cycles}
+
+    def find(t):
+        while part[t] != t:
+            t = part[t]
+        return t
+
+    shared = {}
+    for t in cycles:
+        for k in range(3):
+            a, b = cycles[t][k], cycles[t][(k + 1) % 3]
+            shared.setdefault((min(a, b), max(a, b)), []).append(t)
+    for (a, b), ts in sorted(shared.items()):
+        if len(ts) != 2 or find(ts[0]) == find(ts[1]):
+            continue
+        p, q = find(ts[0]), find(ts[1])
+        joined = _joined(cycles[p], cycles[q], a, b)
+        if joined is not None and _strictly_convex(O[joined], n, tol):
+            cycles[p] = joined
+            part[q] = p
+            del cycles[q]
+    return [tuple(c) for _, c in sorted(cycles.items())]
+
+
+def _joined(P, Q, a, b):
+    """Two cycles that share the edge ``a``-``b`` (opposite ways) as one, or None."""
+    if _follows(Q, a, b):
+        P, Q = Q, P
+    if not (_follows(P, a, b) and _follows(Q, b, a)):
+        return None
+    i, j = P.index(b), Q.index(a)
+    out = P[i:] + P[:i] + (Q[j:] + Q[:j])[1:-1]     # b .. a along P, then a .. b along Q
+    return out if len(set(out)) == len(out) else None
+
+
+def _follows(C, a, b):
+    return C[(C.index(a) + 1) % len(C)] == b if a in C else False
+
+
+def _strictly_convex(X, n, tol):
+    prev, nxt = np.roll(X, 1, axis=0), np.roll(X, -1, axis=0)
+    chord = nxt - prev
+    turn = np.cross(X - prev, nxt - X) @ n           # > 0 where the cycle turns left
+    return bool(np.all(turn > tol * np.linalg.norm(chord, axis=1)))
 
 
 def feature_edges(F, facet_of):

@@ -53,7 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiPoint, Point
+from shapely.geometry import LineString, Point
 
 from .manifolds import Manifold, assign_ids
 from .mesh3d import closest_on_triangles
@@ -64,6 +64,8 @@ __all__ = ["union_cspace"]
 
 #: Grid points per block when the free-space field is evaluated (memory bound).
 FIELD_BLOCK = 2048
+#: Facet-by-point entries per block when polytopes are tested against a point set.
+MEET_BLOCK = 1 << 22
 
 
 @dataclass
@@ -105,15 +107,12 @@ class _Polytope:
         """``(lo, hi)`` of the parameters ``s`` with ``X0 + s t`` in the polytope, or None."""
         A = self.normals @ t
         b = self.offsets - self.normals @ X0 + tau
-        lo, hi = -np.inf, np.inf
-        for a, c in zip(A, b):
-            if abs(a) <= ANGLE_TOL:
-                if c < 0:
-                    return None
-            elif a > 0:
-                hi = min(hi, c / a)
-            else:
-                lo = max(lo, c / a)
+        flat = np.abs(A) <= ANGLE_TOL
+        if np.any(b[flat] < 0):
+            return None
+        up, down = (A > 0) & ~flat, (A < 0) & ~flat
+        hi = float(np.min(b[up] / A[up])) if np.any(up) else np.inf
+        lo = float(np.max(b[down] / A[down])) if np.any(down) else -np.inf
         return (lo, hi) if lo <= hi else None
 
     def section(self, normal, offset, tau):
@@ -131,6 +130,108 @@ class _Polytope:
         a, b = a[cross], b[cross]
         w = (h[a] / (h[a] - h[b]))[:, None]
         return np.vstack([on, self.vertices[a] + w * (self.vertices[b] - self.vertices[a])])
+
+
+class _Polytopes(list):
+    """The C-obstacles as a list, with their bounding boxes and facet planes
+    stacked so that the ones that can meet a point set are found in a few
+    array operations, not one Python test per polytope."""
+
+    def __init__(self, polys):
+        super().__init__(polys)
+        self.lo = np.array([P.lo for P in polys], float).reshape(-1, 3)
+        self.hi = np.array([P.hi for P in polys], float).reshape(-1, 3)
+        counts = np.array([len(P.offsets) for P in polys], int)
+        self.first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        self.count = counts
+        self.normals = np.vstack([P.normals for P in polys]) if polys else np.zeros((0, 3))
+        self.offsets = np.concatenate([P.offsets for P in polys]) if polys else np.zeros(0)
+        self.vertex_first, self.vertex_count, self.vertices = _stacked(
+            [P.vertices for P in polys], 3)
+        self.edge_first, self.edge_count, self.edges = _stacked(
+            [P.edges + f for P, f in zip(polys, self.vertex_first)], 2)
+
+    def rows(self, ks, first, count):
+        """The stacked rows of the polytopes ``ks`` and, per row, its place in ``ks``."""
+        counts = count[ks]
+        rows = np.repeat(first[ks] - (np.cumsum(counts) - counts), counts) + \
+            np.arange(int(counts.sum()))
+        return rows, np.repeat(np.arange(len(ks)), counts)
+
+    def near(self, lo, hi):
+        """Indices of the polytopes whose boxes meet the box ``[lo, hi]``."""
+        return np.flatnonzero(np.all(self.lo <= hi, axis=1) & np.all(self.hi >= lo, axis=1))
+
+    def meeting(self, points, tau):
+        """Indices of the polytopes that may meet the convex hull of ``points``:
+        those whose boxes meet its box and none of whose facet planes has every
+        point more than ``tau`` outside (such a plane separates them)."""
+        points = np.atleast_2d(points)
+        box = np.all(self.lo <= points.max(axis=0) + tau, axis=1) & \
+            np.all(self.hi >= points.min(axis=0) - tau, axis=1)
+        ks = np.flatnonzero(box)
+        if len(ks) == 0:
+            return ks
+        if 4 * len(ks) < len(self):                  # a few: their facets only
+            rows, owner = self.rows(ks, self.first, self.count)
+        else:                                         # most: every facet, no gathering
+            rows, owner = slice(None), None
+        normals, offsets = self.normals[rows], self.offsets[rows]
+        lowest = np.full(len(offsets), np.inf)
+        step = max(1, MEET_BLOCK // max(len(offsets), 1))
+        for s in range(0, len(points), step):
+            P = points[s:s + step]
+            lowest = np.minimum(lowest, np.min(normals @ P.T - offsets[:, None], axis=1))
+        if owner is None:
+            separated = np.logical_or.reduceat(lowest > tau, self.first)
+            return ks[~separated[ks]]
+        separated = np.zeros(len(ks), bool)
+        separated[owner[lowest > tau]] = True
+        return ks[~separated]
+
+    def sections(self, ks, normal, offset, tau):
+        """:meth:`_Polytope.section` of each polytope ``ks`` at once: a list of
+        point arrays (``None`` where it lies below the plane), each in the
+        order the single-polytope call gives."""
+        vrows, vowner = self.rows(ks, self.vertex_first, self.vertex_count)
+        h = np.full(len(self.vertices), np.nan)
+        h[vrows] = self.vertices[vrows] @ normal - offset
+        top = np.full(len(ks), -np.inf)
+        low = np.full(len(ks), np.inf)
+        np.maximum.at(top, vowner, h[vrows])
+        np.minimum.at(low, vowner, h[vrows])
+        on = vrows[np.abs(h[vrows]) <= tau]
+        erows, eowner = self.rows(ks, self.edge_first, self.edge_count)
+        a, b = self.edges[erows, 0], self.edges[erows, 1]
+        cross = ((h[a] < -tau) & (h[b] > tau)) | ((h[b] < -tau) & (h[a] > tau))
+        cross &= low[eowner] < -tau
+        a, b, eowner = a[cross], b[cross], eowner[cross]
+        w = (h[a] / (h[a] - h[b]))[:, None]
+        V = self.vertices
+        X = np.vstack([V[on], V[a] + w * (V[b] - V[a])])
+        owner = np.concatenate([vowner[np.abs(h[vrows]) <= tau], eowner])
+        order = np.argsort(owner, kind="stable")
+        split = np.searchsorted(owner[order], np.arange(len(ks) + 1))
+        return [X[order[split[i]:split[i + 1]]] if top[i] > tau else None
+                for i in range(len(ks))]
+
+
+def _stacked(arrays, width):
+    """``(first, count, stacked)`` of a list of row arrays."""
+    count = np.array([len(a) for a in arrays], int)
+    first = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(int)
+    stacked = np.vstack(arrays) if arrays else np.zeros((0, width))
+    return first, count, stacked
+
+
+def _hulls(groups, grid):
+    """The convex hull of each point group (in plane coordinates), on the ``grid``."""
+    if not groups:
+        return []
+    coords = np.vstack(groups)
+    index = np.repeat(np.arange(len(groups)), [len(g) for g in groups])
+    hulls = shapely.convex_hull(shapely.multipoints(coords, indices=index))
+    return list(shapely.set_precision(hulls, grid))
 
 
 @dataclass
@@ -157,21 +258,22 @@ class _Plane:
 
 
 def _planes(polys, tau):
-    """Group every facet with the facets of other polytopes on its plane, same side."""
-    planes = []
+    """Group every facet with the facets of other polytopes on its plane, same
+    side (the first plane found that holds it, in the facets' order)."""
+    planes, normals, offsets = [], np.zeros((0, 3)), np.zeros(0)
     for k, P in enumerate(polys):
         for j, (n, d) in enumerate(zip(P.normals, P.offsets)):
             if j in P.inner:
                 continue
             V = P.vertices[P.facet_vertices[j]]
-            for pl in planes:
-                if float(n @ pl.normal) > 0 and \
-                        float(np.max(np.abs(V @ pl.normal - pl.offset))) <= tau:
-                    pl.members.append((k, j))
-                    break
-            else:
-                e1, e2 = plane_basis(n)
-                planes.append(_Plane(n.copy(), float(d), e1, e2, [(k, j)]))
+            held = (normals @ n > 0) & \
+                (np.max(np.abs(V @ normals.T - offsets), axis=0, initial=0.0) <= tau)
+            if np.any(held):
+                planes[int(np.argmax(held))].members.append((k, j))
+                continue
+            e1, e2 = plane_basis(n)
+            planes.append(_Plane(n.copy(), float(d), e1, e2, [(k, j)]))
+            normals, offsets = np.vstack([normals, n]), np.append(offsets, float(d))
     return planes
 
 
@@ -195,17 +297,15 @@ def _face_cells(plane, polys, tau, grid, thin, same):
     polygonised), each labelled by the facets that hold its interior point:
     linear in the arrangement's size, where cutting each facet out of every
     earlier cell grew with its square."""
-    facet_polys = [shapely.set_precision(MultiPoint(plane.uv(
-        polys[k].vertices[polys[k].facet_vertices[j]])).convex_hull, grid)
-        for k, j in plane.members]
+    corners = [polys[k].vertices[polys[k].facet_vertices[j]] for k, j in plane.members]
+    facet_polys = _hulls([plane.uv(V) for V in corners], grid)
     cover = _areal(shapely.union_all(facet_polys))
-    cuts = []
-    for P in polys:
-        pts = P.section(plane.normal, plane.offset, tau)
-        if pts is not None and len(pts) >= 3:
-            cut = MultiPoint(plane.uv(pts)).convex_hull
-            if cut.geom_type == "Polygon":
-                cuts.append(shapely.set_precision(cut, grid))
+    hull = shapely.convex_hull(shapely.multipoints(plane.uv(np.vstack(corners))))
+    ks = polys.meeting(plane.to3d(shapely.get_coordinates(hull)), tau)   # the others miss it
+    sections = [pts for pts in polys.sections(ks, plane.normal, plane.offset, tau)
+                if pts is not None and len(pts) >= 3]
+    cuts = [c for c in _hulls([plane.uv(pts) for pts in sections], grid)
+            if c.geom_type == "Polygon"]
     kept = _areal(shapely.difference(cover, shapely.union_all(cuts), grid_size=grid)
                   if cuts else cover)
     if kept.area <= 0:
@@ -271,9 +371,8 @@ def _overlap(A, B, min_len):
 
 def _membership(polys, X, tau):
     """Every ``(polytope, facet)`` whose facet holds ``X``."""
-    return frozenset((k, j) for k, P in enumerate(polys)
-                     if np.all(P.lo - tau <= X) and np.all(X <= P.hi + tau)
-                     for j in P.holds(X, tau))
+    return frozenset((int(k), j) for k in polys.meeting(X, tau)
+                     for j in polys[k].holds(X, tau))
 
 
 def _creases(planes, regions, polys, tau, min_len, same, progress=None):
@@ -320,11 +419,8 @@ def _split_by_membership(polys, X0, t, s0, s1, pair, tau, min_len, same):
     memberships give the same contacts (``same``)."""
     cuts = {s0, s1}
     A, B = X0 + s0 * t, X0 + s1 * t
-    lo, hi = np.minimum(A, B) - tau, np.maximum(A, B) + tau
-    for P in polys:
-        if np.any(P.lo > hi) or np.any(P.hi < lo):       # its box misses the piece
-            continue
-        iv = P.line_interval(X0, t, tau)
+    for k in polys.meeting(np.array([A, B]), tau):   # the others miss the piece
+        iv = polys[k].line_interval(X0, t, tau)
         if iv is not None:
             cuts.update(c for c in iv if s0 + min_len < c < s1 - min_len)
     kept = [s0]
@@ -432,7 +528,9 @@ def _field(polys):
 
 
 def _contacts(polys, members):
-    return tuple(sorted({c for k, j in members for c in polys[k].contacts[j]}))
+    """The facets' contacts, once each, in order (a contact's key names it)."""
+    by_key = {c.key: c for k, j in members for c in polys[k].contacts[j]}
+    return tuple(by_key[key] for key in sorted(by_key))
 
 
 def union_cspace(world, cobstacles, progress=None, filled=None):
@@ -475,7 +573,7 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
     """
     tol = world.tol.length
     tau, grid, thin, one_point = SLACK * tol, tol, PROBE * tol, SOLVE * tol
-    polys = [_Polytope.of(co) for co in cobstacles]
+    polys = _Polytopes([_Polytope.of(co) for co in cobstacles])
 
     keys = [[frozenset(c.key for c in cs) for cs in P.contacts] for P in polys]
 
