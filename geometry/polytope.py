@@ -34,7 +34,7 @@ from .contacts import Contact
 
 __all__ = ["PolyFacet", "mesh_facets", "hull_mesh", "convexity_problem", "support", "CObstacle",
            "c_obstacle", "piece_c_obstacles", "feature_edges", "facet_contacts",
-           "contact_plane", "box_mesh"]
+           "contact_plane", "box_mesh", "convex_patches"]
 
 @dataclass(frozen=True)
 class PolyFacet:
