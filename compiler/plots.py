@@ -196,14 +196,17 @@ def _plot_cspace_3d(world, path, theta=None):
     hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0)
     views = [((lo + hi) / 2, (hi - lo).max() / 2, "")]
     near = _near_start(world, cs)
-    if near is not None and near[1] < views[0][1] / 2:     # small features: zoom in too
-        views.append((*near, " near the start"))
+    if near is not None and np.min(near[1]) < views[0][1] / 2:   # small features: zoom in too
+        scaled = np.ptp(np.broadcast_to(near[1], (3,))) > 0
+        views.append((*near, " near the start" + (" (axes not to scale)" if scaled else "")))
     fig = plt.figure(figsize=(8 * len(views), 6.5), dpi=120 if len(views) == 1 else 100)
     for k, (centre, half, where) in enumerate(views):
         ax = fig.add_subplot(1, len(views), k + 1, projection="3d")
-        _draw_cspace_3d(ax, world, cs, clip=k > 0)
-        for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
-            set_lim(c - half, c + half)
+        box = (centre - half, centre + half) if k > 0 else None
+        _draw_cspace_3d(ax, world, cs, clip=box)
+        for set_lim, c, h in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre,
+                                 np.broadcast_to(half, (3,))):
+            set_lim(c - h, c + h)
         ax.set_xlabel("x")
         ax.set_ylabel("y")
         ax.set_zlabel("z")
@@ -219,27 +222,47 @@ def _plot_cspace_3d(world, path, theta=None):
 NEAR_START_CORNERS = 12
 
 
+#: With too few corners (round parts have curves instead), the zoomed view
+#: holds the curves' ends up to this many times the nearest one's distance.
+NEAR_START_REACH = 3.0
+#: ... each axis at least this fraction of the longest (not to scale).
+NEAR_START_ASPECT = 6.0
+
+
 def _near_start(world, cs):
     """``(centre, half side)`` of a cube round the corner points nearest the
-    start pose, or None if there are too few."""
-    P = np.array([geo["point"] for m, geo in _drawn_pieces(cs) if m.dimension == 0])
-    if len(P) < NEAR_START_CORNERS:
-        return None
+    start pose; with too few corners, round the ends of the two-contact curves
+    within ``NEAR_START_REACH`` of the nearest; None if there are none."""
     start = np.asarray(world.start_pose, float)[:3]
-    P = P[np.argsort(np.linalg.norm(P - start, axis=1))[:NEAR_START_CORNERS]]
+    P = np.array([geo["point"] for m, geo in _drawn_pieces(cs) if m.dimension == 0])
+    if len(P) >= NEAR_START_CORNERS:
+        P = P[np.argsort(np.linalg.norm(P - start, axis=1))[:NEAR_START_CORNERS]]
+    else:
+        P = np.array([geo[k] for m, geo in _drawn_pieces(cs) if m.dimension == 1
+                      for k in ("start", "end") if k in geo] + list(P)).reshape(-1, 3)
+        if len(P) < 2:
+            return None
+        d = np.linalg.norm(P - start, axis=1)
+        P = np.vstack([P[d <= NEAR_START_REACH * d.min()], start])
+        lo, hi = P.min(axis=0), P.max(axis=0)      # a bore is tall and thin: per axis
+        return (lo + hi) / 2, 0.6 * np.maximum(hi - lo, (hi - lo).max() / NEAR_START_ASPECT)
     P = np.vstack([P, start])
     lo, hi = P.min(axis=0), P.max(axis=0)
     return (lo + hi) / 2, 0.6 * float((hi - lo).max())
 
 
-def _draw_cspace_3d(ax, world, cs, clip=False):
+def _draw_cspace_3d(ax, world, cs, clip=None):
     """Obstacles, manifolds (faces, creases, corners), start and body on ``ax``;
-    ``clip`` (a zoomed view) keeps the lines inside the axes' limits and fills
-    no faces."""
+    ``clip``, the ``(lo, hi)`` corners of a zoomed view, keeps the lines inside
+    the axes' limits and fills only the face pieces wholly inside them."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    kw = {"axlim_clip": True} if clip else {}
-    for ob in [] if clip else world.obstacles:
+    kw = {"axlim_clip": True} if clip is not None else {}
+
+    def fill(B):
+        return clip is None or bool(np.all((B >= clip[0]) & (B <= clip[1])))
+
+    for ob in [] if clip is not None else world.obstacles:
         tris = ob.vertices[ob.faces]
         ax.add_collection3d(Poly3DCollection(tris, facecolor="#bbbbbb", alpha=0.18,
                                              edgecolor="#999999", linewidths=0.2), **kw)
@@ -259,7 +282,7 @@ def _draw_cspace_3d(ax, world, cs, clip=False):
             if not m.members:              # a smooth stratum's seams are not drawn
                 ax.plot(B[:, 0], B[:, 1], B[:, 2], color=colour, lw=0.6, label=lab(name),
                         **kw)
-            if not clip:
+            if fill(B):
                 ax.add_collection3d(Poly3DCollection(
                     [B], facecolor=colour, alpha=0.25 if m.members else 0.12,
                     edgecolor="none", label=lab(name) if m.members else None))

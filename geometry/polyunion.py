@@ -29,7 +29,7 @@ line) come out right:
   meet of their planes, with the contacts of every facet through it.
 * **Free space**: voxel flood fill (:func:`.spatial.free_components`).
 
-Cells thinner and creases shorter than ``PROBE`` lengths (the smallest
+Cells thinner and creases shorter than the probe length (``Tolerances.probe``, the smallest
 feature a world may have) are rounding, and dropped; crease ends are moved
 along their line onto the plane that ends them, and ends within ``SOLVE``
 lengths are one point.
@@ -58,7 +58,7 @@ from shapely.geometry import LineString, Point
 from .manifolds import Manifold, assign_ids
 from .mesh3d import closest_on_triangles
 from .spatial import free_components, free_records, interior_samples, plane_basis
-from .tolerances import ANGLE_TOL, PROBE, SLACK, SOLVE
+from .tolerances import ANGLE_TOL, SLACK, SOLVE
 
 __all__ = ["union_cspace"]
 
@@ -572,7 +572,7 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
     [[0], [0, 1], [1]]
     """
     tol = world.tol.length
-    tau, grid, thin, one_point = SLACK * tol, tol, PROBE * tol, SOLVE * tol
+    tau, grid, thin, one_point = SLACK * tol, tol, world.tol.probe, SOLVE * tol
     polys = _Polytopes([_Polytope.of(co) for co in cobstacles])
 
     keys = [[frozenset(c.key for c in cs) for cs in P.contacts] for P in polys]

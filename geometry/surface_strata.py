@@ -78,9 +78,9 @@ class SurfaceMap:
     faces: np.ndarray
 
     @classmethod
-    def of(cls, vertices, faces, tol):
+    def of(cls, vertices, faces, tol, fit_tol=None):
         V, F = np.asarray(vertices, float), np.asarray(faces, int)
-        surfaces = smooth_surfaces(V, F, tol)
+        surfaces = smooth_surfaces(V, F, tol, fit_tol=fit_tol)
         of_triangle = np.empty(len(F), int)
         for k, s in enumerate(surfaces):
             of_triangle[list(s.triangles)] = k
@@ -165,8 +165,9 @@ def surface_maps(world, tol=None) -> tuple:
     (3, False, False)
     """
     tol = world.tol.slack if tol is None else tol
-    return ([SurfaceMap.of(o.vertices, o.faces, tol) for o in world.obstacles],
-            SurfaceMap.of(world.moving.vertices, world.moving.faces, tol))
+    fit = world.tol.fit
+    return ([SurfaceMap.of(o.vertices, o.faces, tol, fit) for o in world.obstacles],
+            SurfaceMap.of(world.moving.vertices, world.moving.faces, tol, fit))
 
 
 def contact_features(contact, obstacle_maps, body_map):

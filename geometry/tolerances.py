@@ -73,6 +73,15 @@ DEPENDENT_NORMALS : float
 RELATIVE_POINT_RADIUS : float
     A point body is simulated as a disk of this radius (times the scale)
     among obstacles shrunk by it, so that it cannot tunnel through a corner.
+INPUT_NOISE : float
+    A world whose coordinates come rounded (a binary STL stores single
+    precision: 6e-8 of a coordinate, 2e-9 m at 30 mm, twenty times the 1e-10
+    m that ``RELATIVE_LENGTH_TOL`` gives a 0.1 m world) makes the planes and
+    points derived from them wrong by up to this many roundings: facets of
+    one flat face no longer coplanar, a peg's side no longer parallel to the
+    bore's.  The coincidence length is then this many roundings, and the
+    probe (the thinnest cell, the shortest crease) ``SOLVE`` of those, no
+    longer ``PROBE``: the 25 um wall strips of a 128-segment bore must stay.
 ARC_SEGMENTS_PER_RADIAN : int
     Chords per radian when an exact arc must be turned into a polyline (only
     for polygonising free-space faces and for pictures; manifolds stay exact).
@@ -105,6 +114,7 @@ __all__ = [
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
     "MAX_RATE_HZ",
+    "INPUT_NOISE",
     "Tolerances",
 ]
 
@@ -130,6 +140,7 @@ RELATIVE_MIN_FEATURE = 1e-6
 MAX_MAGNITUDE = 1e9
 MIN_POSITIVE = 1e-100
 MAX_RATE_HZ = 1e6
+INPUT_NOISE = 16.0
 
 
 @dataclass(frozen=True)
@@ -140,17 +151,28 @@ class Tolerances:
     ----------
     scale : float
         Characteristic length of the world (metres or the world's units).
+    input_rounding : float, optional
+        How far the world's coordinates may be off what they stand for (0:
+        exact; a binary STL's single precision, :attr:`.World.input_rounding`).
 
     Attributes
     ----------
     length : float
-        Coincidence tolerance (same point, contact holds).
+        Coincidence tolerance (same point, contact holds): ``RELATIVE_LENGTH_TOL``
+        of the scale, or ``INPUT_NOISE`` roundings where that is more.
     sample : float
         Tolerance for independent checks of sampled points.
     angle : float
         Parallelism tolerance in radians.
-    slack, probe : float
-        ``SLACK`` and ``PROBE`` times ``length``.
+    slack : float
+        ``SLACK`` times ``length``.
+    probe : float
+        ``PROBE`` times ``length`` for exact input; ``SOLVE`` times it where
+        the input's rounding widened ``length``, and never less than for
+        exact input.
+    fit : float
+        How far a mesh vertex may lie off a smooth primitive it is taken to
+        be on (``SLACK`` times ``probe``).
     label, margin, collision_slop, rounding, newton_step : float
         The ``RELATIVE_*`` ones times the scale.
 
@@ -159,13 +181,21 @@ class Tolerances:
     >>> t = Tolerances(2.0)
     >>> t.length, t.label
     (2e-09, 0.0002)
+    >>> s = Tolerances(0.1, input_rounding=0.03 * 2.0 ** -24)     # float32 at 30 mm
+    >>> f"{s.length:.2e}", round(s.probe / s.length), round(t.probe / t.length)
+    ('2.86e-08', 100, 1000)
     """
 
     scale: float
+    input_rounding: float = 0.0
+
+    @property
+    def _exact_length(self) -> float:
+        return RELATIVE_LENGTH_TOL * self.scale
 
     @property
     def length(self) -> float:
-        return RELATIVE_LENGTH_TOL * self.scale
+        return max(self._exact_length, INPUT_NOISE * self.input_rounding)
 
     @property
     def sample(self) -> float:
@@ -181,7 +211,11 @@ class Tolerances:
 
     @property
     def probe(self) -> float:
-        return PROBE * self.length
+        return max(PROBE * self._exact_length, SOLVE * self.length)
+
+    @property
+    def fit(self) -> float:
+        return SLACK * self.probe
 
     @property
     def label(self) -> float:

@@ -49,6 +49,7 @@ __all__ = [
     "world_from_dict",
     "world_document_problems",
     "rpy_matrix",
+    "single_precision_rounding",
 ]
 
 @dataclass(frozen=True)
@@ -174,9 +175,27 @@ class World:
         return {}
 
     @cached_property
+    def input_rounding(self) -> float:
+        """How far the world's mesh coordinates may be off what they stand
+        for: half a single-precision step of the largest where every vertex
+        of a polyhedron is a float32 (a binary STL), else 0
+        (:func:`single_precision_rounding`; a box's corners are short decimals).
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> fg.load_world("square-peg").input_rounding
+        0.0
+        """
+        bodies = [*self.obstacles, self.moving]
+        return max((single_precision_rounding(b.vertices) for b in bodies
+                    if getattr(b, "faces", None) is not None), default=0.0)
+
+    @cached_property
     def tol(self) -> Tolerances:
-        """Absolute tolerances for this world."""
-        return Tolerances(self.scale)
+        """Absolute tolerances for this world (widened for rounded input,
+        :attr:`input_rounding`)."""
+        return Tolerances(self.scale, self.input_rounding)
 
 
 # --------------------------------------------------------------------------- loading
@@ -422,12 +441,15 @@ class _Checker:
         if mv["shape"] == "box":
             bits = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(8)], float)
             return (bits - 0.5) * np.asarray(mv["size"], float), BOX_FACES.copy()
-        bad_len = [i for i, v in enumerate(mv["vertices"]) if len(v) != 3]
-        for i in bad_len:
-            self.bad(["moving", "vertices", i], "needs [x, y, z]")
-        if bad_len:
-            return None
-        got = self.polyhedron(mv["vertices"], mv["faces"], ["moving"])
+        if "mesh" in mv:
+            got = self.mesh_file(mv["mesh"], ["moving", "mesh"])
+        else:
+            bad_len = [i for i, v in enumerate(mv["vertices"]) if len(v) != 3]
+            for i in bad_len:
+                self.bad(["moving", "vertices", i], "needs [x, y, z]")
+            if bad_len:
+                return None
+            got = self.polyhedron(mv["vertices"], mv["faces"], ["moving"])
         if got is None:
             return None
         v, f = got
@@ -682,6 +704,28 @@ class _Checker:
     def start_collision(self, world):
         for path, message in world.kind.start_problems(world, world.tol.length * 10):
             self.bad(path, message)
+
+def single_precision_rounding(points) -> float:
+    """Half a float32 step of the largest coordinate when every coordinate is
+    a float32 and not all are short decimals (a binary STL; ``0.5`` or
+    ``0.02`` typed by hand is exact), else 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cube = np.array([[0.0, 0.0, 0.0], [0.5, 0.25, 1.0]])
+    >>> single_precision_rounding(cube), single_precision_rounding([[0.03, 0.01, 0.0]])
+    (0.0, 0.0)
+    >>> f"{single_precision_rounding(np.float32([[0.03, 0.01, 0.0]])):.2e}"
+    '1.79e-09'
+    """
+    v = np.asarray(points, float).ravel()
+    if v.size == 0 or not np.array_equal(v.astype(np.float32).astype(float), v):
+        return 0.0
+    if all(float(f"{x:.8g}") == x for x in v.tolist()):
+        return 0.0
+    return float(np.abs(v).max()) * 2.0 ** -24
+
 
 def _num(v) -> str:
     """A number for a message: plain Python formatting, never a numpy repr."""

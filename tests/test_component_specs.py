@@ -15,11 +15,10 @@ from featuregraph.compiler.components import BUILDERS
 from featuregraph.compiler.models import ConstraintBuilder
 from featuregraph.geometry.component_specs import SPECS, nominal
 from featuregraph.runtime.components import COMPONENTS, make_component
-from featuregraph.worlds import bundled_world_paths
+
+from world_params import bundled_world_params
 
 __all__: list = []
-
-WORLDS = sorted(bundled_world_paths())
 
 
 def test_the_registries_agree():
@@ -33,6 +32,9 @@ def _poses(m, dof):
     kind rotates); empty where its geometry gives none of those."""
     g = m.geometry
     t = g.get("type")
+    if t == "stratum":               # a smooth stratum: poses on its exact pieces
+        P = [_poses(p, dof) for p in m.pieces if p.dimension == m.dimension]
+        return np.vstack(P) if P else np.zeros((0, dof))
     if t == "segment":
         a, b = np.array(g["start"], float), np.array(g["end"], float)
         P = a + np.linspace(0.2, 0.8, 3)[:, None] * (b - a)
@@ -51,7 +53,7 @@ def _poses(m, dof):
     return np.zeros((0, dof))
 
 
-@pytest.mark.parametrize("name", WORLDS)
+@pytest.mark.parametrize("name", bundled_world_params())
 def test_bundled_components_match_their_specs(name):
     world = fg.load_world(name)
     cs = fg.compute_cspace(world)
@@ -63,6 +65,11 @@ def test_bundled_components_match_their_specs(name):
             continue
         model = builder.build(m)
         poses = _poses(m, world.dof)
+        # the exact pieces of a tessellated surface's stratum lie off its smooth
+        # C-surface by the sagitta, 1 - cos(pi / 64) = 1.2e-3 of its radius (the
+        # curve's own spread where the component has none)
+        curved = m.geometry.get("type") == "stratum" and len(poses)
+        spread = float(np.max(np.linalg.norm(poses - poses.mean(0), axis=1))) if curved else 0
         for comp in model["components"]:
             sp = SPECS[comp["type"]]
             assert set(sp.fields) <= set(comp), (m.id, comp["type"])
@@ -71,10 +78,12 @@ def test_bundled_components_match_their_specs(name):
             if sp.parameters:
                 assert tuple(comp["parameters"]) == sp.parameters
             # the constraint holds where the C-space put the manifold
+            held_tol = 1e-6 * world.scale + \
+                (1.5e-3 * max(spread, float(comp.get("radius", 0.0))) if curved else 0.0)
             for X in poses:
                 if len(X) == world.dof:
                     c, _ = nominal(comp, X)
-                    assert abs(c) < 1e-6 * world.scale, (m.id, comp["type"], c)
+                    assert abs(c) < held_tol, (m.id, comp["type"], c)
                     held += 1
             # the runtime estimator at the nominal parameters is the spec
             est = make_component(comp, 1e-12)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from geometry_checks import world_doc
+from world_params import bundled_world_params
 
 from featuregraph.compiler.cli import main
 from featuregraph.compiler.graph import build_graph_document
@@ -97,7 +98,7 @@ def test_point_hole_hand_counts_and_cli(tmp_path, capsys):
     assert "56 nodes" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("name", sorted(bundled_world_paths()))
+@pytest.mark.parametrize("name", bundled_world_params())
 def test_compile_every_bundled_world(tmp_path, name):
     out = tmp_path / f"{name}.json"
     assert main(["compile", name, "-o", str(out), "--quiet", "--rollouts", "8", "--chain", "3",

@@ -94,7 +94,10 @@ def _check(obV, obF, V, F, fcl_check=True):
     tol = 1e-7 * world.scale
     want = union_strata(*minkowski_union([(obV, obF)], M, Mf), tol)
     got = cspace_strata(cs, tol)
-    assert strata_differences(want, got, 10 * tol) == []
+    # a mesh in single precision (manifold3d's) widens the coincidence length
+    # (Tolerances.length): faces are exact to ten of those of the scale
+    area_rtol = max(1e-6, 10 * world.tol.length / world.scale)
+    assert strata_differences(want, got, 10 * tol, area_rtol) == []
     if fcl_check:
         import fcl
         bvh = fcl.BVHModel()

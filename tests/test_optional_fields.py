@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+from world_params import bundled_world_params
+
 from featuregraph.compiler.cli import main
 from featuregraph.geometry.formats import validate_document
 from featuregraph.worlds import bundled_world_paths
@@ -56,7 +58,7 @@ def _pipeline(doc, folder: Path):
     return json.loads(Path(g).read_text())
 
 
-@pytest.mark.parametrize("name", sorted(bundled_world_paths()))
+@pytest.mark.parametrize("name", bundled_world_params())
 def test_bundled_world_without_optional_fields(name, tmp_path):
     doc = json.loads(Path(bundled_world_paths()[name]).read_text())
     for drop in OPTIONAL.values():
@@ -71,7 +73,7 @@ def test_bundled_world_without_optional_fields(name, tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("field", sorted(OPTIONAL))
-@pytest.mark.parametrize("name", sorted(bundled_world_paths()))
+@pytest.mark.parametrize("name", bundled_world_params())
 def test_bundled_world_each_optional_field(name, field, tmp_path):
     doc = json.loads(Path(bundled_world_paths()[name]).read_text())
     OPTIONAL[field](doc)

@@ -355,7 +355,8 @@ def test_non_convex_obstacles_match_the_grid_and_fcl(seed):
                         "faces": mesh.faces.tolist()}], 0.0)
     doc["moving"] = {"shape": "box", "size": [float(rng.integers(1, 3) * g), 0.01, 0.01]}
     world = fg.load_world(doc)
-    assert world.kind.decomposed(world) == {"bracket": len(mesh.faces)}
+    flat = len(mesh.facets) + len(mesh.faces) - sum(len(f) for f in mesh.facets)  # trimesh's
+    assert flat <= world.kind.decomposed(world)["bracket"] < len(mesh.faces)   # convex patches
     half = np.ptp(world.moving.vertices, axis=0) / 2
     floor = world.obstacles[0]
     boxes = [((floor.vertices.min(0) - half).round(12), (floor.vertices.max(0) + half).round(12))]
@@ -396,8 +397,9 @@ def test_a_dented_obstacle_is_decomposed_and_says_so(tmp_path, capsys):
     out = tmp_path / "cs.json"
     assert main(["cspace", str(path), "-o", str(out)]) == 0
     line = capsys.readouterr().err
-    assert "obstacle 'dented' is not convex: its C-obstacle is 12 convex pieces" in line
-    assert json.loads(out.read_text())["summary"]["decomposed"] == {"dented": 12}
+    # three flat square sides one piece each, the six triangles round the dent one each
+    assert "obstacle 'dented' is not convex: its C-obstacle is 9 convex pieces" in line
+    assert json.loads(out.read_text())["summary"]["decomposed"] == {"dented": 9}
 
 
 @pytest.mark.slow

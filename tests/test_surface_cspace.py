@@ -12,6 +12,7 @@ by brute force over points of its surface.
 
 from __future__ import annotations
 
+import json
 import math
 
 import networkx as nx
@@ -214,6 +215,47 @@ def test_the_same_manifolds_at_two_tessellations():
         found[-1]["pieces"] = sum(len(m.pieces) for m in cs.manifolds)
     assert found[0].pop("pieces") < found[1].pop("pieces")
     assert found[0] == found[1]
+
+
+def test_a_binary_stl_gives_the_same_states_as_the_exact_mesh(tmp_path):
+    """The chamfered bore and the peg at 24 segments written as binary STL
+    (single precision, as CAD exports them: the vertices 1e-9 m off, ten times
+    the exact coincidence length) give the same manifolds, dimensions and
+    contact types as the double-precision meshes; with the coincidence length
+    not widened for the rounding they came out in 88 pieces, not 57."""
+    pytest.importorskip("manifold3d")
+    import trimesh
+    doc = round_peg_world(24)
+    exact = fg.load_world(doc)
+    for key, mesh in (("peg", doc["moving"]), ("block", doc["obstacles"][0])):
+        tm = trimesh.Trimesh(mesh["vertices"], mesh["faces"], process=False)
+        (tmp_path / f"{key}.stl").write_bytes(tm.export(file_type="stl"))
+    doc["moving"] = {"shape": "polyhedron", "mesh": "peg.stl"}
+    doc["obstacles"] = [{"name": "block", "mesh": "block.stl"}]
+    (tmp_path / "w.json").write_text(json.dumps(doc))
+    rounded = fg.load_world(tmp_path / "w.json")
+    assert exact.input_rounding == 0.0
+    assert 1e-9 < rounded.input_rounding < 2e-9          # half a float32 step at 30 mm
+    found = [{m.id: (m.dimension, sorted(c.type for c in m.contacts))
+              for m in fg.compute_cspace(w).manifolds} for w in (exact, rounded)]
+    assert found[0] == found[1]
+    assert len(found[1]) == 57
+
+
+def test_a_body_mesh_file_is_checked_like_an_obstacle_mesh(tmp_path):
+    """``moving.mesh``: a missing file, a path out of the folder and a mesh
+    given with vertices as well are refused, each with its field path."""
+    doc = round_peg_world(8)
+    doc["moving"] = {"shape": "polyhedron", "mesh": "nowhere.stl"}
+    path = tmp_path / "w.json"
+    for mesh, extra, says in (("nowhere.stl", {}, "moving.mesh"),
+                              ("../up.stl", {}, "leaves the world file's folder"),
+                              ("peg.stl", {"vertices": [[0.0, 0.0, 0.0]] * 4}, "moving")):
+        doc["moving"] = {"shape": "polyhedron", "mesh": mesh, **extra}
+        path.write_text(json.dumps(doc))
+        with pytest.raises(fg.InputError) as err:
+            fg.load_world(path)
+        assert says in str(err.value)
 
 
 @pytest.mark.slow

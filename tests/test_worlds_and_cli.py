@@ -57,7 +57,7 @@ def mutate(fn):
 
 EXPECTED_BUNDLED = {"gearshift-maze": 2, "point-hole": 2, "planar-assembly": 2,
                     "triangle-block": 2, "peg-in-hole": 2, "guarded-corner": 3,
-                    "wedge-ramp": 3, "box-corner": 3, "square-peg": 3}
+                    "wedge-ramp": 3, "box-corner": 3, "square-peg": 3, "round-peg": 3}
 
 
 def test_bundled_worlds_load():
@@ -76,6 +76,15 @@ def test_bundled_worlds_load():
     wedge = load_world(paths["wedge-ramp"])
     assert wedge.obstacles[1].kind == "mesh"
     assert wedge.obstacles[1].trimesh().volume == pytest.approx(0.06 * 0.04 * 0.02 / 2)
+    peg = load_world(paths["round-peg"])             # two binary STL files, 64 segments
+    assert peg.moving.shape == "polyhedron" and peg.obstacles[0].kind == "mesh"
+    assert (len(peg.moving.faces), len(peg.obstacles[0].faces)) == (252, 396)
+    # a 20 mm peg, 30 mm long, and a 60 mm block 30 mm high less a 21 mm bore with a
+    # 2 mm chamfer (within the 64-gon's sagitta, 1.2e-3 of the radius)
+    import trimesh
+    body = trimesh.Trimesh(peg.moving.vertices, peg.moving.faces, process=False)
+    assert body.volume == pytest.approx(math.pi * 0.01 ** 2 * 0.03, rel=3e-3)
+    assert peg.input_rounding > 0                    # single precision: the tolerance says so
 
 
 def test_worlds_verb_lists_everything(capsys):

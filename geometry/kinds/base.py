@@ -82,7 +82,7 @@ def solid_field_problems(doc: dict) -> list:
     [(['moving', 'size'], "only a box body has 'size'")]
     """
     mv = doc["moving"]
-    owner = {"faces": "polyhedron", "size": "box"}
+    owner = {"faces": "polyhedron", "mesh": "polyhedron", "size": "box"}
     return [(["moving", k], f"only a {shape} body has {k!r}")
             for k, shape in owner.items() if k in mv and mv["shape"] != shape]
 

@@ -71,7 +71,7 @@ class SpatialPolyhedron(SpatialKind):
     @classmethod
     def moving_problems(cls, doc):
         mv = doc["moving"]
-        foreign = {"radius", "rotation"} | ({"vertices", "faces"} if mv["shape"] == "box"
+        foreign = {"radius", "rotation"} | ({"vertices", "faces", "mesh"} if mv["shape"] == "box"
                                             else {"size"})
         return [(["moving", k], f"a {mv['shape']} body has no {k!r}")
                 for k in sorted(foreign) if k in mv]
@@ -113,9 +113,10 @@ class SpatialPolyhedron(SpatialKind):
         >>> fg.load_world("box-corner").kind.decomposed(fg.load_world("box-corner"))
         {}
         """
-        tol = SLACK * world.tol.length
-        return {ob.name: len(ob.faces) for ob in world.obstacles
-                if convexity_problem(ob.vertices, ob.faces, tol) is not None}
+        counts = {}
+        for co in self.c_obstacles(world):
+            counts[co.obstacle] = counts.get(co.obstacle, 0) + 1
+        return {world.obstacles[i].name: k for i, k in counts.items() if k > 1}
 
     def point_world(self, world):
         """The same world with a point among the C-obstacles (its tolerances
