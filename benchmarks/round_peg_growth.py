@@ -29,11 +29,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from child import timed_child
 
 __all__ = ["main"]
 
@@ -67,17 +67,7 @@ GOALS = {"64": "cspace_s <= 30", "128": "cspace_s <= 60", "doubling_ratio": "<= 
 def _run(n, folder, limit):
     sys.path.insert(0, str(TESTS))
     from round_parts import round_peg_world
-    path = Path(folder) / f"round-peg-{n}.json"
-    path.write_text(json.dumps(round_peg_world(n)))
-    t0 = time.perf_counter()
-    try:
-        out = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True,
-                             text=True, timeout=limit, check=True)
-    except subprocess.TimeoutExpired:
-        return {"stopped_after_s": limit}
-    res = json.loads(out.stdout)
-    res["process_s"] = round(time.perf_counter() - t0, 2)
-    return res
+    return timed_child(CHILD, round_peg_world(n), Path(folder) / f"round-peg-{n}.json", limit)
 
 
 def main(argv=None):

@@ -273,7 +273,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     facet_of = {t: f for f in o_facets for t in f.triangles}
     edges = feature_edges(F, facet_of)
     star = _Star(O, F)
-    body_features = {}
+    body_features, kinds = {}, {}
     pieces = []
     patches = [(face, cycle) for face in o_facets
                for cycle in convex_patches(O, F, face.triangles, face.normal, tol)]
@@ -285,7 +285,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
         for f in mesh_facets(verts, tris, tol):
             h = O[idx] @ f.normal
             sup = idx[h >= float(h.max()) - tol]
-            feature, ok = _obstacle_feature(O, sup, face, edges, star, f.normal, tol)
+            feature, ok = _obstacle_feature(O, sup, face, edges, star, f.normal, tol, kinds)
             if not ok:
                 inner.add(len(facets))
             facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol,
@@ -404,7 +404,7 @@ def feature_edges(F, facet_of):
     return out
 
 
-def _obstacle_feature(O, support_set, own, edges, star, normal, tol):
+def _obstacle_feature(O, support_set, own, edges, star, normal, tol, kinds=None):
     """A triangle's support in ``normal`` as the obstacle's own feature,
     ``((kind, feature), ok)``: ``ok`` when a body may touch that feature from
     ``normal``'s side, decided *locally* (from the mesh's triangles that meet
@@ -413,9 +413,17 @@ def _obstacle_feature(O, support_set, own, edges, star, normal, tol):
     convex, with both triangles round it at or below it along ``normal``; a
     vertex with every neighbour at or below it and ``normal`` outside the
     solid there (:meth:`_Star.vertex_supports`).  What lies farther off is
-    the other pieces' business: their union covers it."""
+    the other pieces' business: their union covers it.  ``kinds`` (a dict)
+    keeps what each support set of each face is, which the pieces of one
+    face and of its neighbours meet again."""
     n = np.asarray(normal, float)
-    kind, feat = _feature(O, support_set, [own], n, tol)
+    key = (support_set.tobytes(), own.index)
+    hit = None if kinds is None else kinds.get(key)
+    if hit is None:
+        hit = _feature(O, support_set, [own], n, tol)
+        if kinds is not None:
+            kinds[key] = hit
+    kind, feat = hit
     if kind == "face":
         return (kind, feat), float(n @ own.normal) > 0.0
     if kind == "edge":
@@ -459,7 +467,7 @@ class _Star:
             return False
         A = self.V[a]
         top = float(A @ n)
-        n1 = np.cross(self.V[b] - A, self.V[w1] - A)
+        n1 = _cross3(self.V[b] - A, self.V[w1] - A)
         return bool(float(n1 @ (self.V[w2] - A)) < 0.0 and
                     float(self.V[w1] @ n) <= top + tol and float(self.V[w2] @ n) <= top + tol)
 
@@ -492,9 +500,22 @@ class _Star:
             D = self.V[cycle] - P
             D = D - np.outer(D @ n, n)
             D = D[np.linalg.norm(D, axis=1) > tol]
-            for d0, d1 in zip(D, np.roll(D, -1, axis=0)):
-                total += float(np.arctan2(n @ np.cross(d0, d1), d0 @ d1))
+            E = np.roll(D, -1, axis=0)
+            # summed from +0.0 as a dot product is: a ring edge straight across
+            # gives sine 0, and arctan2's sign of it is the turn's (+pi)
+            sines = 0.0 + (D[:, 1] * E[:, 2] - D[:, 2] * E[:, 1]) * n[0] + \
+                (D[:, 2] * E[:, 0] - D[:, 0] * E[:, 2]) * n[1] + \
+                (D[:, 0] * E[:, 1] - D[:, 1] * E[:, 0]) * n[2]
+            cosines = ((0.0 + D[:, 0] * E[:, 0]) + D[:, 1] * E[:, 1]) + D[:, 2] * E[:, 2]
+            for sine, cosine in zip(sines.tolist(), cosines.tolist()):   # in order, as ever
+                total += float(np.arctan2(sine, cosine))
         return total / (2.0 * np.pi)
+
+
+def _cross3(a, b):
+    """``a x b`` of two 3-vectors (``np.cross`` costs 20 times more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _feature(points, idx, facets, normal, tol):

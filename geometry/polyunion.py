@@ -387,15 +387,23 @@ def _creases(planes, regions, polys, tau, min_len, same, progress=None):
         C = pl.to3d(np.array([[minx, miny], [minx, maxy], [maxx, miny], [maxx, maxy]]))
         boxes.append((C.min(axis=0) - tau, C.max(axis=0) + tau))
     pieces = []
+    has = np.array([b is not None for b in boxes], bool)
+    los = np.array([b[0] if b is not None else np.full(3, np.inf) for b in boxes]).reshape(-1, 3)
+    his = np.array([b[1] if b is not None else np.full(3, -np.inf) for b in boxes]).reshape(-1, 3)
+    normals = np.array([pl.normal for pl in planes]).reshape(-1, 3)
     for a, pa in enumerate(planes):
-        for b in range(a + 1, len(planes)):
+        if not has[a]:
+            if progress is not None:
+                progress(a)
+            continue
+        meet = has[a + 1:] & np.all(np.maximum(los[a], los[a + 1:]) <=
+                                    np.minimum(his[a], his[a + 1:]), axis=1)
+        meet &= np.linalg.norm(np.cross(pa.normal, normals[a + 1:]), axis=1) > ANGLE_TOL
+        for b in a + 1 + np.flatnonzero(meet):
+            b = int(b)
             pb = planes[b]
-            if boxes[a] is None or boxes[b] is None:
-                continue
             lo, hi = np.maximum(boxes[a][0], boxes[b][0]), np.minimum(boxes[a][1], boxes[b][1])
             cr = np.cross(pa.normal, pb.normal)
-            if np.any(lo > hi) or np.linalg.norm(cr) <= ANGLE_TOL:
-                continue
             t = cr / np.linalg.norm(cr)
             N = np.array([pa.normal, pb.normal])
             X0 = np.linalg.pinv(N) @ np.array([pa.offset, pb.offset])
@@ -440,19 +448,29 @@ def _split_by_membership(polys, X0, t, s0, s1, pair, tau, min_len, same):
     return [(X0 + u * t, X0 + v * t, t, pair, mem) for u, v, mem in runs if mem]
 
 
-def _snap_end(X, t, pair, planes, reach):
+def _dots(N, x):
+    """``N @ x`` row by row, summed as one 3-vector's ``n @ x`` is (the same
+    bits; a matrix product may add in another order)."""
+    return (N[:, 0] * x[0] + N[:, 1] * x[1]) + N[:, 2] * x[2]
+
+
+def _snap_end(X, t, pair, stacked, reach):
     """A crease end moved along its line ``t`` onto the nearest plane that
-    crosses the line within ``reach`` of it (the corner it ends at); else unchanged."""
-    best = None
-    for q, pl in enumerate(planes):
-        dot = float(pl.normal @ t)
-        gap = float(pl.normal @ X) - pl.offset
-        if q in pair or abs(gap) > reach or abs(dot) <= ANGLE_TOL:
-            continue
-        step = -gap / dot
-        if abs(step) <= reach and (best is None or abs(step) < abs(best)):
-            best = step
-    return X if best is None else X + best * t
+    crosses the line within ``reach`` of it (the corner it ends at); else
+    unchanged.  ``stacked``: the planes' ``(normals, offsets)`` as arrays."""
+    N, c = stacked
+    dot = _dots(N, t)
+    gap = _dots(N, X) - c
+    ok = (np.abs(gap) <= reach) & (np.abs(dot) > ANGLE_TOL)
+    ok[list(pair)] = False
+    q = np.flatnonzero(ok)
+    if len(q) == 0:
+        return X
+    step = -gap[q] / dot[q]
+    step = step[np.abs(step) <= reach]
+    if len(step) == 0:
+        return X
+    return X + step[int(np.argmin(np.abs(step)))] * t
 
 
 def _corners(pieces, planes, polys, tau, reach, same):
@@ -463,15 +481,18 @@ def _corners(pieces, planes, polys, tau, reach, same):
     clusters as ``[point, [(piece, end 0 or 1)]]``, and the corner of each
     cluster that is one."""
     clusters = []
+    stacked = (np.array([pl.normal for pl in planes]).reshape(-1, 3),
+               np.array([pl.offset for pl in planes], float))
+    at = np.empty((2 * len(pieces), 3))          # the clusters' points, in order
     for p, piece in enumerate(pieces):
         for e in (0, 1):
-            X = _snap_end(piece[e], piece[2], piece[3], planes, reach)
+            X = _snap_end(piece[e], piece[2], piece[3], stacked, reach)
             piece[e] = X
-            for cl in clusters:
-                if np.linalg.norm(cl[0] - X) <= same:
-                    cl[1].append((p, e))
-                    break
+            near = np.flatnonzero(np.linalg.norm(at[:len(clusters)] - X, axis=1) <= same)
+            if len(near):
+                clusters[int(near[0])][1].append((p, e))
             else:
+                at[len(clusters)] = X
                 clusters.append([X, [(p, e)]])
     corners, corner_of = [], {}
     for ci, (X, members) in enumerate(clusters):
@@ -575,11 +596,20 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
     tau, grid, thin, one_point = SLACK * tol, tol, world.tol.probe, SOLVE * tol
     polys = _Polytopes([_Polytope.of(co) for co in cobstacles])
 
-    keys = [[frozenset(c.key for c in cs) for cs in P.contacts] for P in polys]
+    interned = {}                 # each facet's contact set, numbered once
+    kid = [[interned.setdefault(frozenset(c.key for c in cs), len(interned))
+            for cs in P.contacts] for P in polys]
+    key_sets = list(interned)
+    unions = {}
 
     def same(members):
-        """The contact keys of a set of facets (what makes two cells one)."""
-        return frozenset().union(*(keys[k][j] for k, j in members))
+        """The contact keys of a set of facets (what makes two cells one);
+        the union is made once per set of distinct contact sets."""
+        ids = frozenset(kid[k][j] for k, j in members)
+        got = unions.get(ids)
+        if got is None:
+            got = unions[ids] = frozenset().union(*(key_sets[i] for i in ids))
+        return got
 
     planes = _planes(polys, tau)
     cells, regions = [], []

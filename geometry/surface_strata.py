@@ -196,14 +196,16 @@ def contact_features(contact, obstacle_maps, body_map):
     raise ValueError(f"contact type {j['type']!r} is not a polyhedral contact")
 
 
-def plane_features(contacts, obstacle_maps, body_map, plane, slack, reach) -> frozenset:
+def plane_features(contacts, obstacle_maps, body_map, plane, slack, reach,
+                   features=None) -> frozenset:
     """A manifold's features, one per C-space plane and obstacle: the surfaces
     that every contact on that plane shares on each side.  A cube flat on a
     table holds its corners on the table's face and the table's corners on its
     bottom, all on one plane: that is one feature, the table's top against the
     cube's bottom, whichever triangles of the table lie under it (a
     triangulated face's vertices, far from the cube, are on the plane too).
-    ``plane(contact) -> (n, c)``; planes within ``slack`` over ``reach`` are one.
+    ``plane(contact) -> (n, c)``; planes within ``slack`` over ``reach`` are one;
+    ``features(contact)``, if given, is :func:`contact_features` (kept per contact).
 
     Examples
     --------
@@ -223,7 +225,8 @@ def plane_features(contacts, obstacle_maps, body_map, plane, slack, reach) -> fr
     groups = []                                 # [(n, c, obstacle, [features])]
     for contact in contacts:
         n, c = plane(contact)
-        f = contact_features(contact, obstacle_maps, body_map)
+        f = features(contact) if features is not None else \
+            contact_features(contact, obstacle_maps, body_map)
         for g in groups:
             if g[2] == f[0] and float(np.linalg.norm(g[0] - n)) * reach + abs(g[1] - c) <= slack:
                 g[3].append(f)
@@ -266,12 +269,23 @@ def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
     maps, body = surface_maps(world, tol) if maps is None else maps
     body_facets = world.kind.body_facets(world)
 
-    def plane(c):
-        return contact_plane(c, world.obstacles[c.obstacle].vertices, world.moving.vertices,
-                             body_facets)
+    planes, features = {}, {}                   # per contact key: a contact is in many manifolds
 
-    feats = {m.id: plane_features(m.contacts, maps, body, plane, world.tol.probe, world.scale)
-             for m in manifolds}
+    def plane(c):
+        got = planes.get(c.key)
+        if got is None:
+            got = planes[c.key] = contact_plane(c, world.obstacles[c.obstacle].vertices,
+                                                world.moving.vertices, body_facets)
+        return got
+
+    def feature(c):
+        got = features.get(c.key)
+        if got is None:
+            got = features[c.key] = contact_features(c, maps, body)
+        return got
+
+    feats = {m.id: plane_features(m.contacts, maps, body, plane, world.tol.probe, world.scale,
+                                  feature) for m in manifolds}
     parent = {m.id: m.id for m in manifolds}
 
     def root(x):
