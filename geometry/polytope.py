@@ -273,7 +273,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     facet_of = {t: f for f in o_facets for t in f.triangles}
     edges = feature_edges(F, facet_of)
     star = _Star(O, F)
-    body_features, kinds = {}, {}
+    body_features, kinds, same = {}, {}, {}
     pieces = []
     patches = [(face, cycle) for face in o_facets
                for cycle in convex_patches(O, F, face.triangles, face.normal, tol)]
@@ -288,8 +288,8 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
             feature, ok = _obstacle_feature(O, sup, face, edges, star, f.normal, tol, kinds)
             if not ok:
                 inner.add(len(facets))
-            facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol,
-                                              body_features)))
+            made = _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol, body_features)
+            facets.append((f, tuple(same.setdefault(c, c) for c in made)))   # one object each
         pieces.append(CObstacle(obstacle, verts, tris, facets, frozenset(inner)))
     return pieces
 
