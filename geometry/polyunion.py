@@ -49,6 +49,8 @@ Faces are polygons in plane coordinates rounded to the coincidence tolerance
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +68,8 @@ __all__ = ["union_cspace"]
 FIELD_BLOCK = 2048
 #: Facet-by-point entries per block when polytopes are tested against a point set.
 MEET_BLOCK = 1 << 22
+#: Contact-set unions kept while cells are merged (each may hold thousands of keys).
+SAME_CACHE = 1024
 
 
 @dataclass
@@ -600,16 +604,16 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
     kid = [[interned.setdefault(frozenset(c.key for c in cs), len(interned))
             for cs in P.contacts] for P in polys]
     key_sets = list(interned)
-    unions = {}
+
+    @functools.lru_cache(maxsize=SAME_CACHE)
+    def union_of(ids):
+        return frozenset().union(*(key_sets[i] for i in ids))
 
     def same(members):
         """The contact keys of a set of facets (what makes two cells one);
-        the union is made once per set of distinct contact sets."""
-        ids = frozenset(kid[k][j] for k, j in members)
-        got = unions.get(ids)
-        if got is None:
-            got = unions[ids] = frozenset().union(*(key_sets[i] for i in ids))
-        return got
+        the union is made once per set of distinct contact sets (the last
+        ``SAME_CACHE`` kept: a large plane's unions hold thousands of keys)."""
+        return union_of(frozenset(kid[k][j] for k, j in members))
 
     planes = _planes(polys, tau)
     cells, regions = [], []
