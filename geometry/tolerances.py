@@ -75,7 +75,7 @@ RELATIVE_POINT_RADIUS : float
     among obstacles shrunk by it, so that it cannot tunnel through a corner.
 INPUT_NOISE : float
     A world whose coordinates come rounded (a binary STL stores single
-    precision: 6e-8 of a coordinate, 2e-9 m at 30 mm, twenty times the 1e-10
+    precision: 6e-8 of a coordinate, 1.8e-9 m at 30 mm, 18 times the 1e-10
     m that ``RELATIVE_LENGTH_TOL`` gives a 0.1 m world) makes the planes and
     points derived from them wrong by up to this many roundings: facets of
     one flat face no longer coplanar, a peg's side no longer parallel to the
