@@ -196,7 +196,7 @@ def _plot_cspace_3d(world, path, theta=None):
     hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0)
     views = [((lo + hi) / 2, (hi - lo).max() / 2, "")]
     near = _near_start(world, cs)
-    if near is not None and np.min(near[1]) < views[0][1] / 2:   # small features: zoom in too
+    if near is not None and _zoom_worth(near[1], views[0][1]):    # small features: zoom in too
         scaled = np.ptp(np.broadcast_to(near[1], (3,))) > 0
         views.append((*near, " near the start" + (" (axes not to scale)" if scaled else "")))
     fig = plt.figure(figsize=(8 * len(views), 6.5), dpi=120 if len(views) == 1 else 100)
@@ -218,37 +218,40 @@ def _plot_cspace_3d(world, path, theta=None):
     plt.close(fig)
 
 
-#: Corner points that frame the zoomed view of a 3-D C-space round its start.
-NEAR_START_CORNERS = 12
-
-
-#: With too few corners (round parts have curves instead), the zoomed view
-#: holds the curves' ends up to this many times the nearest one's distance.
+#: The zoomed view of a 3-D C-space holds the corners and the two-contact
+#: curves' ends up to this many times the nearest one's distance from the start.
 NEAR_START_REACH = 3.0
 #: ... each axis at least this fraction of the longest (not to scale).
 NEAR_START_ASPECT = 6.0
 
 
+#: Zoom in where the box round the start is, in volume, below the scene's
+#: cube shrunk this many times per side.
+NEAR_START_ZOOM = 4.0
+
+
+def _zoom_worth(half, scene_half) -> bool:
+    """Whether a zoomed view of half sides ``half`` shows more than the scene's:
+    their geometric mean below ``scene_half / NEAR_START_ZOOM``."""
+    return float(np.prod(np.broadcast_to(half, (3,)))) ** (1 / 3) < scene_half / NEAR_START_ZOOM
+
+
 def _near_start(world, cs):
-    """``(centre, half side)`` of a cube round the corner points nearest the
-    start pose; with too few corners, round the ends of the two-contact curves
-    within ``NEAR_START_REACH`` of the nearest; None if there are none."""
+    """``(centre, half sides per axis)`` of a box round the corners and the
+    ends of the two-contact curves within ``NEAR_START_REACH`` of the nearest
+    one to the start pose (round parts meet in curves, not corners), or None
+    if there are none."""
     start = np.asarray(world.start_pose, float)[:3]
-    P = np.array([geo["point"] for m, geo in _drawn_pieces(cs) if m.dimension == 0])
-    if len(P) >= NEAR_START_CORNERS:
-        P = P[np.argsort(np.linalg.norm(P - start, axis=1))[:NEAR_START_CORNERS]]
-    else:
-        P = np.array([geo[k] for m, geo in _drawn_pieces(cs) if m.dimension == 1
-                      for k in ("start", "end") if k in geo] + list(P)).reshape(-1, 3)
-        if len(P) < 2:
-            return None
-        d = np.linalg.norm(P - start, axis=1)
-        P = np.vstack([P[d <= NEAR_START_REACH * d.min()], start])
-        lo, hi = P.min(axis=0), P.max(axis=0)      # a bore is tall and thin: per axis
-        return (lo + hi) / 2, 0.6 * np.maximum(hi - lo, (hi - lo).max() / NEAR_START_ASPECT)
-    P = np.vstack([P, start])
-    lo, hi = P.min(axis=0), P.max(axis=0)
-    return (lo + hi) / 2, 0.6 * float((hi - lo).max())
+    P = np.array([geo[k] for m, geo in _drawn_pieces(cs) if m.dimension == 1
+                  for k in ("start", "end") if k in geo] +
+                 [geo["point"] for m, geo in _drawn_pieces(cs) if m.dimension == 0],
+                 float).reshape(-1, 3)
+    if len(P) < 2:
+        return None
+    d = np.linalg.norm(P - start, axis=1)
+    P = np.vstack([P[d <= NEAR_START_REACH * d.min()], start])
+    lo, hi = P.min(axis=0), P.max(axis=0)          # a bore is tall and thin: per axis
+    return (lo + hi) / 2, 0.6 * np.maximum(hi - lo, (hi - lo).max() / NEAR_START_ASPECT)
 
 
 def _draw_cspace_3d(ax, world, cs, clip=None):

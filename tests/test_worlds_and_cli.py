@@ -12,11 +12,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from featuregraph.compiler.cli import main
 from featuregraph.geometry.errors import InputError, WorldError
 from featuregraph.geometry.formats import validate_document
+from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.world import load_world
 from featuregraph.worlds import bundled_world_paths
 
@@ -279,6 +281,29 @@ def test_cli_plot_zooms_in_on_small_features(tmp_path):
         assert main(["plot", "cspace", name, "-o", str(out)]) == 0
         widths[name] = struct.unpack(">I", out.read_bytes()[16:20])[0]
     assert widths["square-peg"] > 1.5 * widths["box-corner"]
+
+
+def test_cli_plot_zooms_in_on_a_round_bore(tmp_path):
+    """Round parts meet in curves, not corners: the round peg's zoomed view
+    frames the two-contact curves near the start (the chamfer's rings down to
+    the bore's floor, 30 mm below the start) per axis, well inside the 60 mm
+    block, beside the whole view."""
+    pytest.importorskip("manifold3d")
+    import struct
+
+    from round_parts import round_peg_world
+
+    from featuregraph.compiler.plots import _near_start
+    path = tmp_path / "round.json"
+    path.write_text(json.dumps(round_peg_world(24)))
+    out = tmp_path / "round.png"
+    assert main(["plot", "cspace", str(path), "-o", str(out)]) == 0
+    width, height = struct.unpack(">II", out.read_bytes()[16:24])
+    assert width > 2 * height                                   # two views side by side
+    world = load_world(path)
+    centre, half = _near_start(world, compute_cspace(world))
+    assert np.all(np.abs(centre[:2]) < 0.002)                   # on the bore's axis
+    assert half[2] >= 0.5 * 0.030 and np.all(half[:2] < 0.01)   # the floor to the start
 
 
 # ----------------------------------------------------------------------------- layout
