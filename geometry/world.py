@@ -456,7 +456,8 @@ class _Checker:
         scale = float(np.linalg.norm(v.max(0) - v.min(0)))
         why = convexity_problem(v, f, SLACK * RELATIVE_LENGTH_TOL * scale)
         if why is not None:
-            self.bad(["moving", "faces"], f"{why} (a moving polyhedron must be convex)")
+            where = ["moving", "mesh"] if "mesh" in mv else ["moving", "faces"]
+            self.bad(where, f"{why} (a moving polyhedron must be convex)")
             return None
         return v, f
 

@@ -243,19 +243,32 @@ def test_a_binary_stl_gives_the_same_states_as_the_exact_mesh(tmp_path):
 
 
 def test_a_body_mesh_file_is_checked_like_an_obstacle_mesh(tmp_path):
-    """``moving.mesh``: a missing file, a path out of the folder and a mesh
-    given with vertices as well are refused, each with its field path."""
+    """``moving.mesh``: a missing file, a path out of the folder, a file that is
+    not a mesh, a non-convex mesh (an L), a mesh given with vertices as well and
+    a polyhedron with neither are refused, each with its field path and why."""
+    import trimesh
+    L = trimesh.boolean.union([trimesh.creation.box(bounds=[[0, 0, 0], [0.06, 0.02, 0.02]]),
+                               trimesh.creation.box(bounds=[[0, 0, 0], [0.02, 0.06, 0.02]])],
+                              engine="manifold")
+    (tmp_path / "L.stl").write_bytes(L.export(file_type="stl"))
+    (tmp_path / "junk.stl").write_text("solid junk\nfacet nonsense\n")
     doc = round_peg_world(8)
-    doc["moving"] = {"shape": "polyhedron", "mesh": "nowhere.stl"}
     path = tmp_path / "w.json"
-    for mesh, extra, says in (("nowhere.stl", {}, "moving.mesh"),
-                              ("../up.stl", {}, "leaves the world file's folder"),
-                              ("peg.stl", {"vertices": [[0.0, 0.0, 0.0]] * 4}, "moving")):
-        doc["moving"] = {"shape": "polyhedron", "mesh": mesh, **extra}
+    for moving, says in (
+            ({"mesh": "nowhere.stl"}, "moving.mesh: mesh file 'nowhere.stl' does not exist"),
+            ({"mesh": "../up.stl"}, "moving.mesh: mesh path '../up.stl' leaves the world"),
+            ({"mesh": "junk.stl"}, "moving.mesh: mesh 'junk.stl' has no faces"),
+            ({"mesh": "L.stl"}, "must be convex"),
+            ({"mesh": "L.stl", "vertices": [[0.0, 0.0, 0.0]] * 4},
+             "moving.vertices: a body read from a mesh file has no 'vertices'"),
+            ({}, "moving: a polyhedron body needs 'vertices' and 'faces', or a 'mesh' file")):
+        doc["moving"] = {"shape": "polyhedron", **moving}
         path.write_text(json.dumps(doc))
         with pytest.raises(fg.InputError) as err:
             fg.load_world(path)
-        assert says in str(err.value)
+        assert says in str(err.value), str(err.value)
+        if moving.get("mesh") == "L.stl" and len(moving) == 1:
+            assert "moving.mesh:" in str(err.value)          # the file, not 'faces'
 
 
 @pytest.mark.slow

@@ -73,8 +73,17 @@ class SpatialPolyhedron(SpatialKind):
         mv = doc["moving"]
         foreign = {"radius", "rotation"} | ({"vertices", "faces", "mesh"} if mv["shape"] == "box"
                                             else {"size"})
-        return [(["moving", k], f"a {mv['shape']} body has no {k!r}")
-                for k in sorted(foreign) if k in mv]
+        out = [(["moving", k], f"a {mv['shape']} body has no {k!r}")
+               for k in sorted(foreign) if k in mv]
+        if mv["shape"] == "polyhedron":
+            given = [k for k in ("vertices", "faces") if k in mv]
+            if "mesh" in mv:
+                out += [(["moving", k], f"a body read from a mesh file has no {k!r}")
+                        for k in given]
+            elif len(given) < 2:
+                out.append((["moving"], "a polyhedron body needs 'vertices' and 'faces', "
+                            "or a 'mesh' file"))
+        return out
 
     def rim(self, world):
         return float(np.max(np.linalg.norm(np.asarray(world.moving.vertices), axis=1)))
