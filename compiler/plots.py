@@ -242,11 +242,10 @@ def _near_start(world, cs):
     one to the start pose (round parts meet in curves, not corners), or None
     if there are none."""
     start = np.asarray(world.start_pose, float)[:3]
-    P = np.array([geo[k] for m, geo in _drawn_pieces(cs) if m.dimension == 1
-                  for k in ("start", "end") if k in geo] +
-                 [geo["point"] for m, geo in _drawn_pieces(cs) if m.dimension == 0],
-                 float).reshape(-1, 3)
-    if len(P) < 2:
+    ends = {0: ("point",), 1: ("start", "end")}
+    P = np.array([geo[k] for m, geo in _drawn_pieces(cs) for k in ends.get(m.dimension, ())
+                  if k in geo], float).reshape(-1, 3)
+    if not len(P):
         return None
     d = np.linalg.norm(P - start, axis=1)
     P = np.vstack([P[d <= NEAR_START_REACH * d.min()], start])
