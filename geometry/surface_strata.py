@@ -269,19 +269,19 @@ def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
     maps, body = surface_maps(world, tol) if maps is None else maps
     body_facets = world.kind.body_facets(world)
 
-    planes, features = {}, {}                   # per contact key: a contact is in many manifolds
+    planes, features = {}, {}       # per contact (equal ones share): each is in many manifolds
 
     def plane(c):
-        got = planes.get(c.key)
+        got = planes.get(c)
         if got is None:
-            got = planes[c.key] = contact_plane(c, world.obstacles[c.obstacle].vertices,
-                                                world.moving.vertices, body_facets)
+            got = planes[c] = contact_plane(c, world.obstacles[c.obstacle].vertices,
+                                            world.moving.vertices, body_facets)
         return got
 
     def feature(c):
-        got = features.get(c.key)
+        got = features.get(c)
         if got is None:
-            got = features[c.key] = contact_features(c, maps, body)
+            got = features[c] = contact_features(c, maps, body)
         return got
 
     feats = {m.id: plane_features(m.contacts, maps, body, plane, world.tol.probe, world.scale,
