@@ -108,11 +108,17 @@ class _Polytope:
         return [int(j) for j in np.flatnonzero(np.abs(h) <= tau) if j not in self.inner]
 
     def line_interval(self, X0, t, tau):
-        """``(lo, hi)`` of the parameters ``s`` with ``X0 + s t`` in the polytope, or None."""
+        """``(lo, hi)`` of the parameters ``s`` with ``X0 + s t`` in the polytope, or None.
+
+        A facet parallel to the line holds it within ``tau``; a facet that
+        crosses the line bounds the interval where it crosses, with no slack: a
+        facet at a grazing angle ``a`` to the line would otherwise stretch the
+        interval by ``tau / sin a`` (6 um at the 2.8 degrees of a 64-gon's
+        facets and a float32 mesh's ``tau``), past the corner where it ends."""
         A = self.normals @ t
-        b = self.offsets - self.normals @ X0 + tau
+        b = self.offsets - self.normals @ X0
         flat = np.abs(A) <= ANGLE_TOL
-        if np.any(b[flat] < 0):
+        if np.any(b[flat] < -tau):
             return None
         up, down = (A > 0) & ~flat, (A < 0) & ~flat
         hi = float(np.min(b[up] / A[up])) if np.any(up) else np.inf

@@ -242,6 +242,44 @@ def test_a_binary_stl_gives_the_same_states_as_the_exact_mesh(tmp_path):
     assert len(found[1]) == 57
 
 
+def test_a_crossing_facet_ends_a_line_where_it_crosses_it():
+    """A polytope's interval on a line: a facet parallel to the line holds it
+    within the slack, but a facet crossing it at a grazing angle ends the
+    interval where it crosses, not ``tau / sin a`` further (the slack there
+    put a 6 um crease piece of the corner's contacts past each outer corner of
+    the binary-STL round peg's block)."""
+    from featuregraph.geometry.polyunion import _Polytope
+    a, tau = 0.05, 1e-7
+    normals = np.array([[0, 0, -1], [0, -1, 0], [0, 1, 0], [-1, 0, 0],
+                        [math.sin(a), 0, math.cos(a)]], float)
+    offsets = np.array([0, 0, 1, 0, 0.5 * math.sin(a)])
+    empty = np.zeros((0, 3))
+    P = _Polytope(empty, empty.astype(int), normals, offsets, [[]] * 5, [()] * 5,
+                  empty.astype(int), frozenset(), empty, empty)
+    t = np.array([1.0, 0, 0])
+    lo, hi = P.line_interval(np.zeros(3), t, tau)
+    assert lo == pytest.approx(0.0, abs=1e-15) and hi == pytest.approx(0.5, abs=1e-12)
+    assert P.line_interval(np.array([0, 0, -0.5 * tau]), t, tau) is not None  # on the face
+    assert P.line_interval(np.array([0, 0, -2 * tau]), t, tau) is None        # below it
+
+
+@pytest.mark.slow
+def test_the_bundled_binary_stl_round_peg_has_the_exact_meshes_states():
+    """The bundled round peg (binary STL, 64 segments) and the same parts in
+    double precision give the same manifolds with the same dimensions and
+    contact types, and the same adjacency (the block's 16 outer-corner
+    states were 1-D from single precision before crossings lost their
+    slack)."""
+    found = []
+    for world in (fg.load_world("round-peg"), fg.load_world(round_peg_world(64))):
+        cs = fg.compute_cspace(world)
+        found.append(({m.id: (m.dimension, sorted(c.type for c in m.contacts))
+                       for m in cs.manifolds}, sorted(cs.adjacency)))
+    assert found[0] == found[1]
+    dims = [d for d, _ in found[0][0].values()]
+    assert (len(dims), dims.count(0), dims.count(1), dims.count(2)) == (57, 16, 27, 13)
+
+
 def test_a_body_mesh_file_is_checked_like_an_obstacle_mesh(tmp_path):
     """``moving.mesh``: a missing file, a path out of the folder, a file that is
     not a mesh, a non-convex mesh (an L), a mesh given with vertices as well and
