@@ -40,7 +40,10 @@ from featuregraph.geometry.mesh3d import closest_on_triangles
 from featuregraph.geometry.spatial import feature_contact, spatial_features
 from featuregraph.geometry.tolerances import RELATIVE_POINT_RADIUS
 
-__all__ = ["QuasiStaticSimulation", "REST_GAP", "PGS_ITERATIONS", "STEP_FRACTION"]
+from .pgs import pgs_velocity
+
+__all__ = ["QuasiStaticSimulation", "REST_GAP", "PGS_ITERATIONS", "STEP_FRACTION",
+           "CANDIDATE_REACH"]
 
 #: Gap (fraction of the world's scale) at which a body pressed onto a contact rests.
 REST_GAP = 1e-6
@@ -50,20 +53,12 @@ REST_GAP = 1e-6
 #: curved contact and the resolution of the labels).
 STEP_FRACTION = 0.25
 
+#: The candidate triangles of the contact search are those within this many
+#: reaches beyond the reach, kept while the body moves less than that.
+CANDIDATE_REACH = 4.0
+
 #: Cap on projected Gauss-Seidel sweeps per step.
 PGS_ITERATIONS = 200
-
-
-def _tangent_basis(n):
-    """Two unit tangents orthogonal to the unit normal ``n``, as columns (3, 2)."""
-    nx, ny, nz = float(n[0]), float(n[1]), float(n[2])
-    if abs(nx) < 0.9:          # t1 = n x (1, 0, 0)
-        t1 = (0.0, nz, -ny)
-    else:                      # t1 = n x (0, 1, 0)
-        t1 = (-nz, 0.0, nx)
-    s = math.sqrt(t1[0] ** 2 + t1[1] ** 2 + t1[2] ** 2)
-    a, b, c = t1[0] / s, t1[1] / s, t1[2] / s
-    return np.array([[a, ny * c - nz * b], [b, nz * a - nx * c], [c, nx * b - ny * a]])
 
 
 class QuasiStaticSimulation:
@@ -130,6 +125,8 @@ class QuasiStaticSimulation:
         self.lam = {}                       # warm start: feature key -> (normal, tangent)
         self.fixed_step = bool(fixed_step)
         self.last_contacts = []
+        self._near = None                   # (reach, where, slack, candidate triangles)
+        self._keys = {}                     # (triangle, region) -> feature key
 
     def set_force(self, force):
         """Command another force from now on (a new action)."""
@@ -166,26 +163,49 @@ class QuasiStaticSimulation:
         smallest gap to any triangle."""
         x = self.x
         reach = self.r + band
-        sel = np.nonzero(np.all((self.lo <= x + reach) & (self.hi >= x - reach), axis=1))[0]
+        cand = self._candidates(reach)
+        lo, hi = self.lo[cand], self.hi[cand]
+        sel = cand[np.all((lo <= x + reach) & (hi >= x - reach), axis=1)]
         if len(sel) == 0:
             return [], math.inf
         d, region = closest_on_triangles(x[None], self.A[sel], self.B[sel], self.C[sel])
         d, region = d[0], region[0]
         gaps = d - self.r
-        out = {}
-        for j in np.nonzero(gaps < band)[0]:
+        nearest = {}                        # key -> the first of its nearest triangles
+        for j in np.flatnonzero(gaps < band).tolist():
+            key = self._key(int(sel[j]), int(region[j]))
+            if key not in nearest or gaps[nearest[key]] > gaps[j]:
+                nearest[key] = j
+        out = []
+        for key in sorted(nearest):
+            j = nearest[key]
             t = int(sel[j])
-            key = feature_contact(self.feats, t, int(region[j])).key
-            g = float(gaps[j])
-            if key in out and out[key][2] <= g:
-                continue
-            if d[j] > self.world.tol.length:
-                # the closest point, recomputed from the region's own geometry
-                n = self._normal(t, int(region[j]))
-            else:
-                n = self.tri_normal[t]
-            out[key] = (key, n, g)
-        return [out[k] for k in sorted(out)], float(gaps.min())
+            # the closest point's normal, from the region's own geometry
+            n = self._normal(t, int(region[j])) if d[j] > self.world.tol.length \
+                else self.tri_normal[t]
+            out.append((key, n, float(gaps[j])))
+        return out, float(gaps.min())
+
+    def _candidates(self, reach):
+        """Triangles whose boxes come within ``reach`` of the body: those within
+        ``reach + CANDIDATE_REACH * reach`` of where the list was made, kept
+        while the body stays within ``CANDIDATE_REACH * reach`` of there (the
+        same triangles, in the same order, as a search of all of them)."""
+        x = self.x
+        near = self._near
+        if near is None or near[0] != reach or np.any(np.abs(x - near[1]) > near[2]):
+            slack = CANDIDATE_REACH * reach
+            wide = reach + slack
+            cand = np.flatnonzero(np.all((self.lo <= x + wide) & (self.hi >= x - wide), axis=1))
+            near = self._near = (reach, x.copy(), slack, cand)
+        return near[3]
+
+    def _key(self, t, region):
+        """The key of the feature holding the closest point of triangle ``t``."""
+        key = self._keys.get((t, region))
+        if key is None:
+            key = self._keys[(t, region)] = feature_contact(self.feats, t, region).key
+        return key
 
     def _normal(self, t, region):
         x = self.x
@@ -204,7 +224,8 @@ class QuasiStaticSimulation:
 
     # ------------------------------------------------------------------ motion
     def solve(self, contacts, dt):
-        """Velocity of one step: projected Gauss-Seidel on the contact forces.
+        """Velocity of one step: projected Gauss-Seidel on the contact forces
+        (:func:`~.pgs.pgs_velocity`).
 
         Parameters
         ----------
@@ -216,45 +237,17 @@ class QuasiStaticSimulation:
         numpy.ndarray
             The velocity; the contact forces are kept for the next step's warm start.
         """
-        w = self.w
-        v = self.v_d.copy()
-        rows = []
-        lam = {}
-        for key, n, g in contacts:
-            T = _tangent_basis(n)
-            ln, lt = self.lam.get(key, (0.0, np.zeros(3)))
-            ltv = T.T @ lt                       # warm start in this step's basis
-            c = (g - self.rest_gap) / dt         # allowed approach speed
-            wn = float(n @ (w * n))
-            M = T.T @ (w[:, None] * T)
-            rows.append([key, n, T, c, wn, np.linalg.inv(M), ln, ltv])
-            v += w * (n * ln + T @ ltv)
-        scale = float(np.linalg.norm(self.force)) + 1e-300
-        for _ in range(PGS_ITERATIONS):
-            change = 0.0
-            for row in rows:
-                key, n, T, c, wn, Minv, ln, ltv = row
-                new = max(0.0, ln - (float(n @ v) + c) / wn)
-                if new != ln:
-                    v += w * n * (new - ln)
-                    change = max(change, abs(new - ln))
-                    row[6] = ln = new
-                if self.mu > 0:
-                    lt_new = ltv - Minv @ (T.T @ v)
-                    lim = self.mu * ln
-                    mag = float(np.linalg.norm(lt_new))
-                    if mag > lim:
-                        lt_new *= lim / mag if mag > 0 else 0.0
-                    dl = lt_new - ltv
-                    if dl.any():
-                        v += w * (T @ dl)
-                        change = max(change, float(np.abs(dl).max()))
-                        row[7] = lt_new
-            if change <= 1e-12 * scale:
-                break
-        for key, n, T, c, wn, Minv, ln, ltv in rows:
-            lam[key] = (ln, T @ ltv)
-        self.lam = lam
+        k = len(contacts)
+        normals = np.array([n for _, n, _ in contacts], float).reshape(k, 3)
+        approach = (np.array([g for _, _, g in contacts], float) - self.rest_gap) / dt
+        warm_n, warm_t = np.zeros(k), np.zeros((k, 3))
+        for i, (key, _, _) in enumerate(contacts):
+            if key in self.lam:
+                warm_n[i], warm_t[i] = self.lam[key]
+        stop = 1e-12 * (float(np.linalg.norm(self.force)) + 1e-300)
+        v, ln, lt = pgs_velocity(self.v_d, self.w, normals, approach, warm_n, warm_t,
+                                 self.mu, stop, PGS_ITERATIONS)
+        self.lam = {key: (float(ln[i]), lt[i]) for i, (key, _, _) in enumerate(contacts)}
         return v
 
     def step(self):

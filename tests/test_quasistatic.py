@@ -263,3 +263,71 @@ def test_spatial_compile_is_deterministic_whatever_the_workers(tmp_path):
                      "--rollouts", "6", "--seed", "3", "--chain", "2"]) == 0
     assert a.read_bytes() == b.read_bytes()
     assert any(e["kind"] == "action" for e in __import__("json").loads(a.read_text())["edges"])
+
+
+def _damper_qp(v_d, b, N, c):
+    """The velocity nearest ``v_d`` in the damper's metric with ``N v >= -c``,
+    by trying every active set (a few contacts): the equality-constrained
+    minimum of each set, kept where it is feasible with multipliers >= 0."""
+    import itertools
+    k = len(N)
+    for size in range(k + 1):
+        for S in itertools.combinations(range(k), size):
+            S = list(S)
+            if S:
+                A = N[S]
+                lam = np.linalg.solve(A @ (A / b).T, -c[S] - A @ v_d)
+                v = v_d + (A.T @ lam) / b
+            else:
+                lam, v = np.zeros(0), v_d
+            if np.all(lam >= -1e-12) and np.all(N @ v + c >= -1e-12):
+                return v
+    raise AssertionError("no active set")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_frictionless_pgs_is_the_damper_qp_solution(seed):
+    """Without friction a step's velocity minimises the damper's power
+    ``(v - v_d)' B (v - v_d)`` over the velocities that approach no contact
+    faster than allowed (``n_i . v >= -c_i``): the KKT point of that
+    quadratic programme found by trying every active set, and the
+    multipliers' conditions on the forces found."""
+    from featuregraph.projection.pgs import pgs_velocity
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(1, 6))
+    N = rng.normal(size=(k, 3))
+    N[:, 2] = np.abs(N[:, 2]) + 0.5                       # all facing up: a feasible cone
+    N /= np.linalg.norm(N, axis=1)[:, None]
+    c = rng.uniform(0.0, 0.05, k)
+    b = rng.uniform(5.0, 40.0, 3)
+    v_d = rng.normal(size=3) / b + np.array([0, 0, -0.2])
+    v, lam, ft = pgs_velocity(v_d, 1 / b, N, c, np.zeros(k), np.zeros((k, 3)), 0.0,
+                              1e-15, 20000)
+    assert np.allclose(v, _damper_qp(v_d, b, N, c), atol=1e-9)
+    assert np.all(N @ v + c >= -1e-9) and np.all(lam >= 0)
+    assert np.allclose(b * (v - v_d), N.T @ lam, atol=1e-9)          # eq. 4.36
+    assert np.all(np.abs(lam * (N @ v + c)) < 1e-9) and not ft.any()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pgs_forces_obey_coulomb(seed):
+    """With friction, the forces found satisfy what Coulomb's law asks of
+    them (eq. 4.46): each friction force tangent to its contact and within
+    ``mu`` of the normal force; a contact that slides has friction at the
+    cone's edge, opposing its sliding velocity; no contact is approached too
+    fast; and the velocity is the damper's under the push and the forces."""
+    from featuregraph.projection.pgs import pgs_velocity
+    rng = np.random.default_rng(100 + seed)
+    mu = float(rng.uniform(0.1, 0.8))
+    n = np.array([0.0, 0.0, 1.0]) + 0.3 * rng.normal(size=3)
+    N = (n / np.linalg.norm(n))[None]
+    b = np.full(3, rng.uniform(5.0, 40.0))      # isotropic (the sweep's friction
+    v_d = np.array([*rng.normal(size=2), -1.0]) / b     # is Coulomb's in that case)
+    v, lam, ft = pgs_velocity(v_d, 1 / b, N, np.zeros(1), np.zeros(1), np.zeros((1, 3)), mu,
+                              1e-15, 20000)
+    assert lam[0] > 0 and abs(N[0] @ v) < 1e-12
+    assert abs(ft[0] @ N[0]) < 1e-12 and np.linalg.norm(ft[0]) <= mu * lam[0] * (1 + 1e-9)
+    assert np.allclose(b * (v - v_d), N[0] * lam[0] + ft[0], atol=1e-12)
+    if np.linalg.norm(v) > 1e-9:                              # sliding
+        assert np.linalg.norm(ft[0]) == pytest.approx(mu * lam[0], rel=1e-9)
+        assert ft[0] @ v / (np.linalg.norm(ft[0]) * np.linalg.norm(v)) == pytest.approx(-1, abs=1e-6)
