@@ -16,8 +16,9 @@ import math
 import numpy as np
 import shapely
 
-from featuregraph.geometry.mesh3d import closest_on_triangles
-from featuregraph.geometry.spatial import feature_contact, spatial_features
+from featuregraph.geometry.spatial import spatial_features
+
+from .nearest import near_triangles
 
 __all__ = ["PolyhedralLabeller", "Labeller", "SpatialLabeller", "labelled_steps"]
 
@@ -361,6 +362,8 @@ class SpatialLabeller:
         self.contact = [p for m in manifolds if m.contacts for p in m.pieces]
         self._contact_sets = [frozenset(p.contact_keys) for p in self.contact]
         self.r = float(world.moving.radius)
+        self._stacks = {}                    # id(candidate list) -> (it, points, starts, has)
+        self._nearest_sets = {}              # contact set -> the pieces sharing most
         f = self.feats
         self.owners = {}
         for fe in f.edges:
@@ -384,19 +387,20 @@ class SpatialLabeller:
         return self.touching_many(offsets, [pose])[0]
 
     def touching_many(self, offsets, poses):
-        """:meth:`touching` at each of ``poses``: one distance computation for
-        the block (point by point the same numbers)."""
+        """:meth:`touching` at each of ``poses``: the triangles near the block's
+        box, searched pose by pose (:func:`~.nearest.near_triangles`)."""
         A, B, C, lo, hi = self._tables(offsets)
         P = np.asarray(poses, float).reshape(len(poses), -1)[:, :3]
         # only triangles whose boxes come within reach of the block's can touch
         reach = self.r + self.tol
         sel = np.nonzero(np.all((lo <= P.max(axis=0) + reach) &
                                 (hi >= P.min(axis=0) - reach), axis=1))[0]
-        d, region = closest_on_triangles(P, A[sel], B[sel], C[sel])
+        ids, names = self.feats.feature_table()
+        unused = np.zeros_like(A)             # (normals: not asked for)
         out = []
-        for s_ in range(len(P)):
-            keys = {feature_contact(self.feats, int(sel[t]), int(region[s_, t])).key
-                    for t in np.nonzero(d[s_] - self.r < self.tol)[0]}
+        for x in P:
+            tris, region = near_triangles(x, A, B, C, unused, sel, self.r, self.tol, 0.0)[:2]
+            keys = {names[i] for i in ids[tris, region].tolist()}
             out.append({k for k in keys if not (self.owners.get(k, set()) & keys)})
         return out
 
@@ -410,13 +414,41 @@ class SpatialLabeller:
         keys = frozenset(keys)
         if not keys:
             return self.free_default
-        x = np.asarray(pose, float)[:3]
         cands = self.by_set.get(keys)
         if not cands:
+            cands = self._sharing_most(keys)
+        owners = {self.owner[m.id] for m in cands}
+        if len(owners) == 1:                 # the pieces of one manifold: no need to look
+            return owners.pop()
+        return self.owner[self._nearest_piece(cands, np.asarray(pose, float)[:3])]
+
+    def _sharing_most(self, keys):
+        """The pieces that share most contacts with ``keys`` (kept per set)."""
+        cands = self._nearest_sets.get(keys)
+        if cands is None:
             shared = [len(keys & k) for k in self._contact_sets]
             best = max(shared)
-            cands = [m for m, n in zip(self.contact, shared) if n == best]
-        return self.owner[min(cands, key=lambda m: (_distance3(m.geometry, x), m.id)).id]
+            cands = self._nearest_sets[keys] = [m for m, n in zip(self.contact, shared)
+                                                if n == best]
+        return cands
+
+    def _nearest_piece(self, cands, x):
+        """The id of the candidate piece nearest ``x`` (by its nearest point; the
+        smallest id of equals).  The candidates' points are stacked once per
+        candidate list."""
+        stack = self._stacks.get(id(cands))
+        if stack is None:
+            pts = [_points3(m.geometry) for m in cands]
+            rows = [p for p in pts if p is not None]
+            stack = self._stacks[id(cands)] = (
+                cands, np.vstack(rows) if rows else np.zeros((0, 3)),
+                np.cumsum([0] + [len(p) for p in rows])[:-1],
+                np.array([p is not None for p in pts], bool))
+        _, P, starts, has = stack
+        dist = np.full(len(cands), math.inf)
+        if len(P):
+            dist[has] = np.minimum.reduceat(np.linalg.norm(P - x, axis=1), starts)
+        return min(zip(dist.tolist(), (m.id for m in cands)))[1]
 
 
 class PolyhedralLabeller(SpatialLabeller):
@@ -440,18 +472,25 @@ class PolyhedralLabeller(SpatialLabeller):
             features = world.kind.point_features(world)
         super().__init__(self.point_world, manifolds, tol, features)
         self.rename = world.kind.feature_map(world, self.feats)
+        known = world.derived.get("feature_key_map")       # made once per feature map
+        if known is None or known[0] is not self.rename:
+            known = world.derived["feature_key_map"] = (
+                self.rename, {k: frozenset(c.key for c in cs) for k, cs in self.rename.items()})
+        self._renamed = known[1]
         #: the world obstacle of each point-world obstacle (C-obstacle piece)
         self.piece_obstacles = [co.obstacle for co in world.kind.c_obstacles(world)]
 
     def touching_many(self, offsets, poses):
-        return [{c.key for k in keys for c in self.rename[k]}
+        return [set().union(*(self._renamed[k] for k in keys))
                 for keys in super().touching_many(offsets, poses)]
 
 
-def _distance3(geo, x):
+def _points3(geo):
+    """A piece's points (its point, points, samples and boundary) as an (N, 3)
+    array, or None."""
     pts = [geo["point"]] if "point" in geo else []
     for k in ("points", "samples", "boundary"):
         pts += list(geo.get(k, []))
     if not pts:
-        return math.inf
-    return float(np.min(np.linalg.norm(np.asarray(pts, float)[:, :3] - x, axis=1)))
+        return None
+    return np.asarray(pts, float)[:, :3]

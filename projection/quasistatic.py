@@ -37,9 +37,10 @@ import numpy as np
 
 from featuregraph.geometry.errors import GeometryError
 from featuregraph.geometry.mesh3d import closest_on_triangles
-from featuregraph.geometry.spatial import feature_contact, spatial_features
+from featuregraph.geometry.spatial import spatial_features
 from featuregraph.geometry.tolerances import RELATIVE_POINT_RADIUS
 
+from .nearest import near_features
 from .pgs import pgs_velocity
 
 __all__ = ["QuasiStaticSimulation", "REST_GAP", "PGS_ITERATIONS", "STEP_FRACTION",
@@ -126,7 +127,6 @@ class QuasiStaticSimulation:
         self.fixed_step = bool(fixed_step)
         self.last_contacts = []
         self._near = None                   # (reach, where, slack, candidate triangles)
-        self._keys = {}                     # (triangle, region) -> feature key
 
     def set_force(self, force):
         """Command another force from now on (a new action)."""
@@ -168,23 +168,12 @@ class QuasiStaticSimulation:
         sel = cand[np.all((lo <= x + reach) & (hi >= x - reach), axis=1)]
         if len(sel) == 0:
             return [], math.inf
-        d, region = closest_on_triangles(x[None], self.A[sel], self.B[sel], self.C[sel])
-        d, region = d[0], region[0]
-        gaps = d - self.r
-        nearest = {}                        # key -> the first of its nearest triangles
-        for j in np.flatnonzero(gaps < band).tolist():
-            key = self._key(int(sel[j]), int(region[j]))
-            if key not in nearest or gaps[nearest[key]] > gaps[j]:
-                nearest[key] = j
-        out = []
-        for key in sorted(nearest):
-            j = nearest[key]
-            t = int(sel[j])
-            # the closest point's normal, from the region's own geometry
-            n = self._normal(t, int(region[j])) if d[j] > self.world.tol.length \
-                else self.tri_normal[t]
-            out.append((key, n, float(gaps[j])))
-        return out, float(gaps.min())
+        ids, keys = self.feats.feature_table()
+        found, gaps, normals, gap_min = near_features(
+            x, self.A, self.B, self.C, self.tri_normal, sel, self.r, band,
+            self.world.tol.length, ids)
+        return [(keys[f], normals[i], float(gaps[i])) for i, f in enumerate(found.tolist())], \
+            gap_min
 
     def _candidates(self, reach):
         """Triangles whose boxes come within ``reach`` of the body: those within
@@ -193,34 +182,13 @@ class QuasiStaticSimulation:
         same triangles, in the same order, as a search of all of them)."""
         x = self.x
         near = self._near
-        if near is None or near[0] != reach or np.any(np.abs(x - near[1]) > near[2]):
+        if near is None or near[0] != reach or max(abs(a - b) for a, b in
+                                                  zip(x.tolist(), near[1])) > near[2]:
             slack = CANDIDATE_REACH * reach
             wide = reach + slack
             cand = np.flatnonzero(np.all((self.lo <= x + wide) & (self.hi >= x - wide), axis=1))
-            near = self._near = (reach, x.copy(), slack, cand)
+            near = self._near = (reach, x.tolist(), slack, cand)
         return near[3]
-
-    def _key(self, t, region):
-        """The key of the feature holding the closest point of triangle ``t``."""
-        key = self._keys.get((t, region))
-        if key is None:
-            key = self._keys[(t, region)] = feature_contact(self.feats, t, region).key
-        return key
-
-    def _normal(self, t, region):
-        x = self.x
-        a, b, c = self.A[t], self.B[t], self.C[t]
-        if region == 6:
-            n = self.tri_normal[t]
-            return n if (x - a) @ n >= 0 else -n
-        if region < 3:
-            p = (a, b, c)[region]
-        else:
-            p0, p1 = {3: (a, b), 4: (a, c), 5: (b, c)}[region]
-            e = p1 - p0
-            p = p0 + np.clip((x - p0) @ e / (e @ e), 0.0, 1.0) * e
-        n = x - p
-        return n / np.linalg.norm(n)
 
     # ------------------------------------------------------------------ motion
     def solve(self, contacts, dt):

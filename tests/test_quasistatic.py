@@ -331,3 +331,48 @@ def test_pgs_forces_obey_coulomb(seed):
     if np.linalg.norm(v) > 1e-9:                              # sliding
         assert np.linalg.norm(ft[0]) == pytest.approx(mu * lam[0], rel=1e-9)
         assert ft[0] @ v / (np.linalg.norm(ft[0]) * np.linalg.norm(v)) == pytest.approx(-1, abs=1e-6)
+
+
+def test_near_triangles_agree_with_brute_force_distances():
+    """The compiled search gives the gaps of dense samples of each triangle
+    (brute force over barycentric points, to their spacing), numpy's regions
+    (:func:`closest_on_triangles`), normals of unit length pointing from the
+    closest point to the body, and only the triangles within the band."""
+    from featuregraph.geometry.mesh3d import closest_on_triangles
+    from featuregraph.projection.nearest import near_triangles
+    rng = np.random.default_rng(7)
+    A, B, C = (rng.uniform(-1, 1, (40, 3)) for _ in range(3))
+    n = np.cross(B - A, C - A)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    u, v = np.meshgrid(np.linspace(0, 1, 201), np.linspace(0, 1, 201))
+    keep = u + v <= 1
+    u, v = u[keep], v[keep]
+    for x in rng.uniform(-1.5, 1.5, (25, 3)):
+        tris, region, gap, normal, gmin = near_triangles(x, A, B, C, n, np.arange(40), 0.1,
+                                                         0.8, 1e-12)
+        d, reg = closest_on_triangles(x[None], A, B, C)
+        assert gmin == pytest.approx(d.min() - 0.1, abs=1e-14)
+        assert tris.tolist() == np.flatnonzero(d[0] - 0.1 < 0.8).tolist()
+        assert region.tolist() == reg[0, tris].tolist()
+        for t, g, m in zip(tris, gap, normal):
+            P = A[t] + u[:, None] * (B[t] - A[t]) + v[:, None] * (C[t] - A[t])
+            dist = np.linalg.norm(P - x, axis=1)
+            assert g + 0.1 == pytest.approx(dist.min(), abs=0.02)
+            assert np.linalg.norm(m) == pytest.approx(1.0)
+            q = x - (g + 0.1) * m                                # the closest point
+            assert np.linalg.norm(P - q, axis=1).min() < 0.02
+
+
+@pytest.mark.parametrize("name", ["guarded-corner", "square-peg", "wedge-ramp"])
+def test_feature_table_names_what_feature_contact_names(name):
+    """The numbered table of every triangle's region features gives the key
+    :func:`feature_contact` gives, for every triangle and region (the point
+    world of a polyhedron's C-obstacles for the square peg)."""
+    from featuregraph.geometry.spatial import feature_contact, spatial_features
+    world = load_world(bundled_world_paths()[name])
+    feats = (world.kind.point_features(world) if hasattr(world.kind, "point_features")
+             else spatial_features(world))
+    ids, keys = feats.feature_table()
+    assert keys == sorted(set(keys))
+    assert [[keys[i] for i in row] for row in ids] == \
+        [[feature_contact(feats, t, r).key for r in range(7)] for t in range(len(ids))]

@@ -25,7 +25,6 @@ reports it.  Rotation in 3-D is not covered.
 from __future__ import annotations
 
 import dataclasses
-from operator import attrgetter
 
 import numpy as np
 
@@ -164,11 +163,11 @@ class SpatialPolyhedron(SpatialKind):
 
     def _feature_map(self, world, feats) -> dict:
         cos = self.c_obstacles(world)
+        normals = [np.array([fc[0].normal for fc in co.facets], float) for co in cos]
         of_facet = []
-        for f in feats.facets:
-            facets = cos[f.obstacle].facets
-            own = max(facets, key=lambda fc: float(fc[0].normal @ f.normal))
-            of_facet.append(own[1])
+        for f in feats.facets:             # the C-obstacle facet it lies on (the first of ties)
+            own = int(np.argmax(normals[f.obstacle] @ np.asarray(f.normal, float)))
+            of_facet.append(cos[f.obstacle].facets[own][1])
         out = {f.contact.key: of_facet[i] for i, f in enumerate(feats.facets)}
         for e in feats.edges:
             out[e.contact.key] = _union(of_facet[k] for k in e.facets)
@@ -261,7 +260,8 @@ def _derived(world, name, make):
 
 def _union(groups) -> tuple:
     """The sorted union of contact tuples (by key: a key names one contact)."""
-    return tuple(sorted({c for g in groups for c in g}, key=attrgetter("key")))
+    by_key = {c.key: c for g in groups for c in g}
+    return tuple(by_key[k] for k in sorted(by_key))
 
 
 def _natural(ident):
