@@ -423,13 +423,24 @@ class SpatialLabeller:
         return self.owner[self._nearest_piece(cands, np.asarray(pose, float)[:3])]
 
     def _sharing_most(self, keys):
-        """The pieces that share most contacts with ``keys`` (kept per set)."""
+        """The pieces that share most contacts with ``keys`` (an edge or corner
+        with its faces) and, of those, lack fewest of their own (kept per set).  A body pressed into a crease of a
+        finely tessellated surface touches three or four facets within the
+        label tolerance, a set no piece has: the crease of the wall it is on
+        shares all of them that it has and lacks none, where the ring at the
+        wall's end shares as many but holds the rim's contacts besides."""
         cands = self._nearest_sets.get(keys)
         if cands is None:
-            shared = [len(keys & k) for k in self._contact_sets]
+            # an edge or corner touched stands for its faces too (an obstacle moved
+            # off its nominal pose is met at the edge of the face it would be met on)
+            wide = keys.union(*(self.owners.get(k, ()) for k in keys))
+            shared = [len(wide & k) for k in self._contact_sets]
             best = max(shared)
-            cands = self._nearest_sets[keys] = [m for m, n in zip(self.contact, shared)
-                                                if n == best]
+            tied = [i for i, n in enumerate(shared) if n == best]
+            lacking = {i: len(self._contact_sets[i] - wide) for i in tied}
+            fewest = min(lacking.values())
+            cands = self._nearest_sets[keys] = [self.contact[i] for i in tied
+                                                if lacking[i] == fewest]
         return cands
 
     def _nearest_piece(self, cands, x):

@@ -209,3 +209,42 @@ def test_pruned_nearest_manifold_is_the_full_minimum(name):
     for x in rng.uniform(lo, hi, (400, 2)):
         full = min(lab.contact, key=lambda m: (_distance(m.geometry, x), m.id)).id
         assert lab._nearest(lab.contact, x) == full
+
+
+def test_a_body_in_a_crease_of_a_tessellated_wall_is_on_the_wall():
+    """Pressed into a crease of a 64-gon bore, the peg is within the label
+    tolerance of three wall facets: no piece has that contact set.  The crease
+    of the wall it is on shares as many contacts as the rings at the wall's
+    ends and lacks none of its own, so the label is the wall; the rings were
+    chosen before, by the nearer of their points, and a rollout sliding down
+    the bore was the top ring, then the bottom one."""
+    from round_parts import round_peg_world
+    from featuregraph.projection.engines import make_labeller
+    world = world_from_dict(round_peg_world(24))
+    cs = compute_cspace(world)
+    lab = make_labeller(world, cs.manifolds, world.tol.label)
+    wall = next(m for m in cs.manifolds if m.id == "S0.0/s0")
+    creases = [p for p in wall.pieces if p.dimension == 1]
+    cells = [p for p in wall.pieces if p.dimension == 2]
+    crease = creases[0]
+    K = frozenset(crease.contact_keys)
+    third = next(c for c in cells if not set(c.contact_keys) <= K)     # a facet beyond it
+    keys = K | frozenset(third.contact_keys)
+    assert all(frozenset(p.contact_keys) != keys for m in cs.manifolds for p in m.pieces)
+    g = crease.geometry
+    for s in (0.1, 0.5, 0.9):                      # high, half way and low in the bore
+        pose = (1 - s) * np.asarray(g["start"]) + s * np.asarray(g["end"])
+        assert lab.manifold_of(keys, pose) == "S0.0/s0"
+
+
+def test_an_edge_met_off_the_nominal_pose_counts_for_its_face():
+    """A wedge lifted off the table by its pose error: the sphere rolling on
+    the table meets the wedge's toe edge, not its ramp, a contact set no piece
+    has; it is on the table against the ramp (the edge stands for its faces),
+    not on the table alone."""
+    world = load_world(bundled_world_paths()["wedge-ramp"])
+    cs = compute_cspace(world)
+    lab = SpatialLabeller(world, cs.manifolds, world.tol.label)
+    pose = np.array([-0.00184293, -0.00079787, 0.00405514])
+    assert lab.manifold_of({"F0.10", "L1.0-5"}, pose) == "F0.10+F1.4"
+    assert lab.manifold_of({"F0.10"}, pose) == "F0.10"
