@@ -86,6 +86,7 @@ from featuregraph.projection.quasistatic import QuasiStaticSimulation
 from featuregraph.worlds import bundled_world_paths
 world = load_world(bundled_world_paths()["guarded-corner"])
 feats = spatial_features(world)
+QuasiStaticSimulation(world, sample_rollout(world, "combined", 0), features=feats).step()
 best = 0.0
 for _ in range(int(sys.argv[2])):
     steps, t0 = 0, time.perf_counter()

@@ -128,10 +128,13 @@ def _worker_scaling(quick):
 def _quasistatic_rate(n):
     """Steps per second of the spatial damper on the guarded corner's combined
     command: as the projection runs it (the world's features shared by every
-    rollout) and with each rollout's set-up counted (how 8f34057 was measured)."""
+    rollout) and with each rollout's set-up counted (how 8f34057 was measured);
+    numba's one load per process is made before the clock starts."""
     from featuregraph.geometry.spatial import spatial_features
     from featuregraph.projection.quasistatic import QuasiStaticSimulation
     world = load_world(bundled_world_paths()["guarded-corner"])
+    # the compiled sweep and contact search load once per process: not the work
+    QuasiStaticSimulation(world, sample_rollout(world, "combined", 0)).step()
     out = {}
     for key, shared in (("steps_per_s", True), ("steps_per_s_with_setup", False)):
         feats = spatial_features(world) if shared else None

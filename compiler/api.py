@@ -21,6 +21,7 @@ from featuregraph.geometry.errors import FeatureGraphWarning, InputError, Proble
 from featuregraph.geometry.formats import check_output_path, validate_document
 from featuregraph.geometry.progress import ProgressBar, progress_bar
 from featuregraph.geometry.world import World, trace_columns, world_from_dict
+from featuregraph.projection.engines import engine_for
 from featuregraph.projection.forward import ForwardProjection
 from featuregraph.projection.pool import worker_count
 from featuregraph.projection.sensing import simulate_trace
@@ -178,6 +179,12 @@ def _projection_progress(show):
     return factory
 
 
+def _prepare(world, progress):
+    """What the world's engine makes once before its rollouts, with a bar."""
+    with progress_bar(progress, "contact features", "piece") as prog:
+        engine_for(world).prepare(world, prog)
+
+
 def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, actions=None,
                   progress=False, chain=20, backprojection_cells=64, curved_pieces=0,
                   loss_impacts=False, coarse=False, cspace: CSpace | None = None
@@ -252,6 +259,8 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
     if cspace is None:
         with progress_bar(progress, "C-space", "step") as prog:
             cspace = compute_cspace(world, progress=prog)
+    if rollouts > 0:
+        _prepare(world, progress)
     with _executor(scheduler if rollouts > 0 else None, workers) as (executor, workers):
         projection = None
         if rollouts > 0:
@@ -492,6 +501,7 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
         sim_engine = MujocoEngine(world)
     with progress_bar(progress, "C-space", "step") as prog:
         cs = compute_cspace(world, progress=prog)
+    _prepare(world, progress)
     with progress_bar(progress, "trials", "trial") as prog:
         report, typical = evaluate_graph(graph, world, cs, trials, seed=seed,
                                          actions=actions, context_free=context_free,

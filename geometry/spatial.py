@@ -271,8 +271,9 @@ def _loops(edges):
     return loops
 
 
-def spatial_features(world) -> SpatialFeatures:
-    """Read facets, feature edges and corners of every obstacle of a 3-D world.
+def spatial_features(world, progress=None) -> SpatialFeatures:
+    """Read facets, feature edges and corners of every obstacle of a 3-D world;
+    ``progress(done, total)`` after each obstacle.
 
     Examples
     --------
@@ -394,6 +395,8 @@ def spatial_features(world) -> SpatialFeatures:
         tf.append(base + facet_local)
         to.append(np.full(len(F), oi))
         tv.append(F.copy())
+        if progress is not None:
+            progress(oi + 1, len(world.obstacles))
     feats.edge_by_key = {e.contact.key: e for e in feats.edges}
     feats.facet_by_key = {f.contact.key: i for i, f in enumerate(feats.facets)}
     feats.tri_A, feats.tri_B, feats.tri_C = np.vstack(A), np.vstack(B), np.vstack(C)

@@ -72,6 +72,10 @@ class PlanarEngine:
         """None: planar obstacles go to MuJoCo as their rings."""
         return None
 
+    @staticmethod
+    def prepare(world, progress=None):
+        """Nothing to make before the rollouts (the labeller is quick)."""
+
 
 class SpatialEngine:
     """The quasi-static damper among polyhedra and the spatial labeller.
@@ -108,6 +112,11 @@ class SpatialEngine:
         """The simulation's features of the world's own obstacles (for MuJoCo's
         model of them), or None."""
         return getattr(sim, "feats", None)
+
+    @staticmethod
+    def prepare(world, progress=None):
+        """Nothing to make before the rollouts (each labeller reads the few
+        obstacles' features itself)."""
 
 
 class PolyhedralEngine:
@@ -152,6 +161,24 @@ class PolyhedralEngine:
         """None: the simulation's features are the C-obstacles', not the
         world's obstacles."""
         return None
+
+    @staticmethod
+    def prepare(world, progress=None):
+        """Make the point world's features and their renaming once, before the
+        rollouts (a round peg's 200 C-obstacle pieces take 15 s), with
+        ``progress(done, total)`` per piece; the world keeps them.
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> world = fg.load_world("box-corner")
+        >>> done = []
+        >>> PolyhedralEngine.prepare(world, lambda k, n: done.append((k, n)))
+        >>> done[-1], "point_features" in world.derived
+        ((3, 3), True)
+        """
+        world.kind.point_features(world, progress)
+        world.kind.feature_map(world)
 
 
 #: Engine name -> engine.

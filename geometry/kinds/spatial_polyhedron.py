@@ -132,11 +132,12 @@ class SpatialPolyhedron(SpatialKind):
         once per world)."""
         return _derived(world, "point_world", self._point_world)
 
-    def point_features(self, world):
+    def point_features(self, world, progress=None):
         """The :func:`..spatial.spatial_features` of the :meth:`point_world`
-        (made once per world)."""
+        (made once per world; ``progress(done, total)`` per C-obstacle piece
+        while it is made)."""
         return _derived(world, "point_features",
-                        lambda w: spatial_features(self.point_world(w)))
+                        lambda w: spatial_features(self.point_world(w), progress))
 
     def _point_world(self, world):
         cos = self.c_obstacles(world)
