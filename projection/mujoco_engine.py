@@ -426,7 +426,10 @@ class _ForceFilteredLabeller:
     def __init__(self, inner, manifolds):
         self.inner = inner
         self.sim = None
-        self.obstacle_of = {c.key: c.obstacle for m in manifolds for c in m.contacts}
+        # the labeller names the exact pieces' contacts (a smooth stratum's own
+        # contacts are its surfaces', which it never touches by name)
+        self.obstacle_of = {c.key: c.obstacle for m in manifolds
+                            for p in (m, *m.pieces) for c in p.contacts}
 
     def touching(self, obstacles, pose):
         keys = self.inner.touching(obstacles, pose)

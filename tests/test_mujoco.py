@@ -243,3 +243,36 @@ def test_evaluate_a_polyhedral_body_on_mujoco(tmp_path):
     report = json.loads(out.read_text())
     assert report["engine"] == "mujoco" and report["accuracy"] >= 0.95
     assert report["final_node_correct"] == 1.0
+
+
+def test_the_force_filter_knows_every_piece_contact():
+    """MuJoCo's truth keeps a contact the labeller touches when MuJoCo has its
+    obstacle pushing: the filter must know the obstacle of every exact piece's
+    contacts (the labeller's names), not only a smooth stratum's surfaces."""
+    from round_parts import round_peg_world
+    from featuregraph.projection.mujoco_engine import _ForceFilteredLabeller
+    world = fg.load_world(round_peg_world(24))
+    cs = fg.compute_cspace(world)
+    filt = _ForceFilteredLabeller(None, cs.manifolds)
+    wall = next(m for m in cs.manifolds if m.id == "S0.0/s0")
+    keys = {c.key for p in wall.pieces for c in p.contacts}
+    assert len(keys) > 40 and all(filt.obstacle_of[k] == 0 for k in keys)
+
+
+@pytest.mark.slow
+def test_a_round_peg_on_mujoco_is_labelled_by_its_surfaces():
+    """A 24-gon peg straight down a 24-gon bore in MuJoCo: the truth labels
+    name the wall and, at rest, the wall and the bottom.  The force filter
+    knew only a smooth stratum's surface contacts, never touched by name, and
+    every label was free, the peg at rest on the bottom included."""
+    from round_parts import round_peg_world
+    from featuregraph.projection.mujoco_engine import MujocoEngine
+    from featuregraph.projection.sensing import simulate_trace
+    world = fg.load_world(round_peg_world(24, start=(0.0005, 0.0, 0.02)))
+    cs = fg.compute_cspace(world)
+    graph = fg.compile_graph(world, rollouts=0, seed=1)
+    tr = simulate_trace(world, cs, [("insert", 0.0)], seed=3, duration=4.0,
+                        graph_doc=graph.document, engine=MujocoEngine(world))
+    labels = list(tr["label"])
+    assert labels[-1] == "S0.0/s0+S0.4/s1|f"
+    assert sum(label.startswith("S0.0/s0|") for label in labels) > 100
