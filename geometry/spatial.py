@@ -167,42 +167,7 @@ class SpatialFeatures:
     meshes: list = field(default_factory=list)
     edge_by_key: dict = field(default_factory=dict)   # contact key -> FeatureEdge
     facet_by_key: dict = field(default_factory=dict)  # contact key -> global facet index
-    key_cache: dict = field(default_factory=dict, repr=False, compare=False)
     table_cache: tuple = field(default=None, repr=False, compare=False)
-
-    def contact_key(self, t, region):
-        """The key of :func:`feature_contact` ``(self, t, region)``, kept once found
-        (a rollout asks for the same few hundred triangles' keys at every step).
-
-        Examples
-        --------
-        >>> import featuregraph as fg
-        >>> feats = spatial_features(fg.load_world("guarded-corner"))
-        >>> feats.contact_key(0, 6) == feature_contact(feats, 0, 6).key
-        True
-        """
-        key = self.key_cache.get((t, region))
-        if key is None:
-            key = self.key_cache[(t, region)] = feature_contact(self, t, region).key
-        return key
-
-    def _region_keys(self, t):
-        """The keys of :func:`feature_contact` ``(self, t, region)`` for the 7 regions."""
-        oi = int(self.tri_obstacle[t])
-        face = self.facets[self.tri_facet[t]].contact.key
-        verts = [int(v) for v in self.tri_verts[t]]
-        out = []
-        for v in verts:
-            ci = self.corner_of.get((oi, v))
-            gi = self.vertex_edge.get((oi, v)) if ci is None else None
-            out.append(self.corners[ci].contact.key if ci is not None else
-                       self.edges[gi].contact.key if gi is not None else face)
-        for i, j in ((0, 1), (0, 2), (1, 2)):
-            a, b = sorted((verts[i], verts[j]))
-            gi = self.edge_of.get((oi, a, b))
-            out.append(self.edges[gi].contact.key if gi is not None else face)
-        out.append(face)
-        return out
 
     def feature_table(self):
         """Every triangle's features as numbers: ``(ids, keys)``, ``ids[t, region]``
@@ -219,7 +184,7 @@ class SpatialFeatures:
         """
         if self.table_cache is None:
             M = len(self.tri_A)
-            names = [self._region_keys(t) for t in range(M)]
+            names = [[feature_contact(self, t, r).key for r in range(7)] for t in range(M)]
             keys = sorted({k for row in names for k in row})
             number = {k: i for i, k in enumerate(keys)}
             ids = np.array([[number[k] for k in row] for row in names], np.int64).reshape(M, 7)

@@ -363,6 +363,7 @@ class SpatialLabeller:
         self._contact_sets = [frozenset(p.contact_keys) for p in self.contact]
         self.r = float(world.moving.radius)
         self._stacks = {}                    # id(candidate list) -> (it, points, starts, has)
+        self._no_normals = np.zeros((len(self.feats.tri_A), 3))   # (not asked for)
         self._nearest_sets = {}              # contact set -> the pieces sharing most
         f = self.feats
         self.owners = {}
@@ -396,10 +397,10 @@ class SpatialLabeller:
         sel = np.nonzero(np.all((lo <= P.max(axis=0) + reach) &
                                 (hi >= P.min(axis=0) - reach), axis=1))[0]
         ids, names = self.feats.feature_table()
-        unused = np.zeros_like(A)             # (normals: not asked for)
         out = []
         for x in P:
-            tris, region = near_triangles(x, A, B, C, unused, sel, self.r, self.tol, 0.0)[:2]
+            tris, region = near_triangles(x, A, B, C, self._no_normals, sel, self.r,
+                                          self.tol, 0.0)[:2]
             keys = {names[i] for i in ids[tris, region].tolist()}
             out.append({k for k in keys if not (self.owners.get(k, set()) & keys)})
         return out

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from .jit import compiled
 
 __all__ = ["near_triangles", "near_features"]
 
 
-@numba.njit(cache=True)
+@compiled
 def _closest(px, py, pz, a, b, c):
     """Closest point of triangle ``abc`` to ``p`` and its region (0-2 vertex,
     3 edge ab, 4 edge ac, 5 edge bc, 6 face)."""
@@ -59,7 +60,7 @@ def _closest(px, py, pz, a, b, c):
             a[2] + v * abz + w * acz, 6)
 
 
-@numba.njit(cache=True)
+@compiled
 def _near(x, A, B, C, tri_normal, sel, r, band, touch):
     m = sel.shape[0]
     keep = np.empty(m, np.int64)
@@ -143,7 +144,7 @@ def near_triangles(x, A, B, C, tri_normal, sel, r, band, touch):
                  np.ascontiguousarray(sel, np.int64), float(r), float(band), float(touch))
 
 
-@numba.njit(cache=True)
+@compiled
 def _nearest_per_feature(tris, region, gap, normal, feature_ids):
     fid = np.empty(tris.shape[0], np.int64)
     for j in range(tris.shape[0]):

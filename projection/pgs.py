@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from .jit import compiled
 
 __all__ = ["pgs_velocity", "tangent_basis"]
 
 
-@numba.njit(cache=True)
+@compiled
 def _basis(nx, ny, nz):
     """Two unit tangents orthogonal to the unit normal ``(nx, ny, nz)``, as the
     rows ``(t1, t2)`` (t1 = n x e1, or n x e2 when n is near e1)."""
@@ -46,7 +47,7 @@ def tangent_basis(n):
     return np.array([[a, d], [b, e], [c, f]])
 
 
-@numba.njit(cache=True)
+@compiled
 def _pgs(v_d, w, normals, approach, warm_n, warm_t, mu, stop, iterations):
     k = normals.shape[0]
     T = np.empty((k, 2, 3))

@@ -376,3 +376,27 @@ def test_feature_table_names_what_feature_contact_names(name):
     assert keys == sorted(set(keys))
     assert [[keys[i] for i in row] for row in ids] == \
         [[feature_contact(feats, t, r).key for r in range(7)] for t in range(len(ids))]
+
+
+def test_a_kernel_imported_under_another_name_leaves_the_cache_usable(tmp_path):
+    """numba's disk cache records the module name a kernel was compiled under;
+    ``pytest --doctest-modules`` from the source tree imports ``pgs.py`` as
+    another module, whose cached entries then failed to load in the package
+    (``ModuleNotFoundError: No module named 'main'``).  Such an import compiles
+    without the cache, and the package's next process still runs."""
+    import subprocess
+    import sys
+    import featuregraph.projection.pgs as pgs
+    call = ("print(m.pgs_velocity(np.array([1.0, 0, -1]), np.ones(3), np.array([[0, 0, 1.0]]),"
+            " np.zeros(1), np.zeros(1), np.zeros((1, 3)), 0.5, 1e-12, 200)[0][0])\n")
+    folder = str(__import__("pathlib").Path(pgs.__file__).parent)
+    alias = ("import sys, types, numpy as np\n"
+             "pkg = types.ModuleType('elsewhere'); pkg.__path__ = [" + repr(folder) + "]\n"
+             "sys.modules['elsewhere'] = pkg\n"
+             "import elsewhere.pgs as m\n" + call)
+    own = "import numpy as np\nimport featuregraph.projection.pgs as m\n" + call
+    for code in (alias, own):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             cwd=tmp_path, timeout=300)
+        assert out.returncode == 0, out.stderr[-2000:]
+        assert float(out.stdout.split()[-1]) == pytest.approx(0.5)
