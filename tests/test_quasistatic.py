@@ -309,10 +309,13 @@ def test_frictionless_pgs_is_the_damper_qp_solution(seed):
     assert np.all(np.abs(lam * (N @ v + c)) < 1e-9) and not ft.any()
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_pgs_forces_obey_coulomb(seed):
+@pytest.mark.parametrize("seed,lateral", [(s, 1.0) for s in range(6)] +
+                         [(s, 0.02) for s in range(6)])
+def test_pgs_forces_obey_coulomb(seed, lateral):
     """With friction, the forces found satisfy what Coulomb's law asks of
-    them (eq. 4.46): each friction force tangent to its contact and within
+    them (eq. 4.46): the body slides exactly when the push leaves its
+    friction cone (a light sideways push sticks on three of the tilted
+    faces); each friction force tangent to its contact and within
     ``mu`` of the normal force; a contact that slides has friction at the
     cone's edge, opposing its sliding velocity; no contact is approached too
     fast; and the velocity is the damper's under the push and the forces."""
@@ -322,9 +325,14 @@ def test_pgs_forces_obey_coulomb(seed):
     n = np.array([0.0, 0.0, 1.0]) + 0.3 * rng.normal(size=3)
     N = (n / np.linalg.norm(n))[None]
     b = np.full(3, rng.uniform(5.0, 40.0))      # isotropic (the sweep's friction
-    v_d = np.array([*rng.normal(size=2), -1.0]) / b     # is Coulomb's in that case)
+    F = np.array([*(lateral * rng.normal(size=2)), -1.0])  # is Coulomb's in that case)
+    v_d = F / b
     v, lam, ft = pgs_velocity(v_d, 1 / b, N, np.zeros(1), np.zeros(1), np.zeros((1, 3)), mu,
                               1e-15, 20000)
+    # sliding or sticking as the push's own cone says: tangential against mu normal
+    push_n = -float(F @ N[0])
+    push_t = float(np.linalg.norm(F + push_n * N[0]))
+    assert (np.linalg.norm(v) > 1e-9) == (push_t > mu * push_n)
     assert lam[0] > 0 and abs(N[0] @ v) < 1e-12
     assert abs(ft[0] @ N[0]) < 1e-12 and np.linalg.norm(ft[0]) <= mu * lam[0] * (1 + 1e-9)
     assert np.allclose(b * (v - v_d), N[0] * lam[0] + ft[0], atol=1e-12)
