@@ -30,6 +30,7 @@ def run(name, tmp_path, *extra):
     return d
 
 
+@pytest.mark.slow          # a docs/scripts run end to end (the suite's 10 minutes)
 def test_page_hinkley_beats_the_low_pass_filter(tmp_path):
     d = run("ph_vs_lowpass", tmp_path)
     eq = d["equal_false_alarm"]
@@ -64,6 +65,7 @@ def test_constraint_tables(tmp_path):
         assert rows["flat"][m][0]["mu"] is None and rows["flat"][m][3]["mu"] is None
 
 
+@pytest.mark.slow          # a docs/scripts run end to end (the suite's 10 minutes)
 def test_degree_of_constraint_script(tmp_path):
     d = run("degree_of_constraint", tmp_path)
     C = d["true_velocity"]["confusion"]
@@ -82,6 +84,7 @@ def test_drift_script(tmp_path):
     assert all(0.0 <= r["held_accuracy"] <= 1.0 for rs in runs.values() for r in rs)
 
 
+@pytest.mark.slow          # a docs/scripts run end to end (the suite's 10 minutes)
 def test_frame_discrimination_script(tmp_path):
     d = run("frame_discrimination", tmp_path)
     for k in ("1", "2"):
@@ -100,6 +103,7 @@ def test_polygon_accuracy_script(tmp_path):
     assert all(r["median_angle_deg"] < 0.05 for r in d["B"] if r["snr"] == 1000.0)
 
 
+@pytest.mark.slow          # a docs/scripts run end to end (the suite's 10 minutes)
 def test_guarded_moves_script(tmp_path, corner_graph):
     _, _, doc = corner_graph
     g = tmp_path / "corner.graph.json"
@@ -118,6 +122,7 @@ def test_guarded_moves_script(tmp_path, corner_graph):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow          # a docs/scripts run end to end (the suite's 10 minutes)
 def test_maze_script(tmp_path):
     d = run("maze", tmp_path)
     r = d["report"]

@@ -318,7 +318,7 @@ def _world3(obstacles, r, start):
         "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}})
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", [0, 1] + [pytest.param(s, marks=pytest.mark.slow) for s in (2, 3)])
 def test_random_boxes(seed):
     """Seeded random boxes, some overlapping, randomly rotated."""
     rng = np.random.default_rng(40 + seed)

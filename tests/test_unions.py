@@ -107,6 +107,7 @@ def test_union_given_as_one_nonconvex_mesh(radius):
             assert np.all(np.abs(sd[inner]) < tol), (m.id, sd)
 
 
+@pytest.mark.slow
 def test_subdivided_box_meshes_match_boxes():
     """Boxes given as finely triangulated closed meshes (facets of many triangles)
     give the same corner points as the box obstacles."""

@@ -77,7 +77,7 @@ def _brute_force(graph, obs, samples):
     return best
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in (1, 2)])
 def test_exhaustive_search_equals_brute_force_viterbi(small, seed):
     rng = np.random.default_rng(seed)
     samples = _samples(rng, 9)
