@@ -556,8 +556,9 @@ def facet_contacts(obstacle, normal, O, o_facets, M, m_facets, tol) -> tuple:
 def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=None):
     """The contacts of an obstacle feature ``(kind, feature)`` against the
     body's support in ``-n`` (see :func:`facet_contacts`); ``body_features``
-    (a dict) keeps the body's feature of each support set seen, which every
-    piece of a non-convex obstacle meets again."""
+    (a dict) keeps the body's feature of each support set seen, and the
+    contacts of each pair of flat faces, which every piece of a non-convex
+    obstacle meets again."""
     ko, o = o_feature
     idx = support(M, -n, tol)
     key = idx.tobytes()
@@ -568,6 +569,11 @@ def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=No
             body_features[key] = hit
     km, m = hit
     out = []
+    if ko == "face" and km == "face" and body_features is not None:
+        key = ("face-face", o.index, m.index)     # a large flat face meets each piece again
+        if key not in body_features:
+            body_features[key] = tuple(sorted(set(_face_face(obstacle, O, o, m))))
+        return body_features[key]
     if ko == "face":
         verts = m.vertices if km == "face" else (m if km == "edge" else (m,))
         out += [_vertex_face(obstacle, o, v) for v in verts]
@@ -580,6 +586,12 @@ def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=No
         raise ValueError(f"a C-obstacle facet of normal {n.tolist()} is made by an obstacle "
                          f"{ko} and a body {km}")
     return tuple(sorted(set(out)))
+
+
+def _face_face(obstacle, O, face, moving_face):
+    """A flat face against a flat face: each one's vertices on the other."""
+    return ([_vertex_face(obstacle, face, v) for v in moving_face.vertices] +
+            [_face_vertex(obstacle, v, O[v], moving_face) for v in face.vertices])
 
 
 def _r(v):

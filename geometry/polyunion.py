@@ -240,7 +240,9 @@ def _hulls(groups, grid):
         return []
     coords = np.vstack(groups)
     index = np.repeat(np.arange(len(groups)), [len(g) for g in groups])
-    hulls = shapely.convex_hull(shapely.multipoints(coords, indices=index))
+    # a line through each group's points has their hull, and is made without
+    # a geometry per point (every group has two points or more)
+    hulls = shapely.convex_hull(shapely.linestrings(coords, indices=index))
     return list(shapely.set_precision(hulls, grid))
 
 
@@ -297,51 +299,104 @@ def _areal(geom):
     return shapely.MultiPolygon(parts) if parts else shapely.Polygon()
 
 
-def _face_cells(plane, polys, tau, grid, thin, same):
+def _face_cells(plane, polys, tau, grid, thin, contact_set, contact_keys):
     """The kept region of a plane, cut into ``(polygon, covering facets)``
-    cells; cells whose facets give the same contacts (``same(S)``: triangles
-    of one flat face of a non-convex obstacle) are one.
+    cells; cells whose facets give the same contacts are one.
 
-    The cells are the faces of the arrangement of every facet's outline and
-    the kept region's border (their linework noded on the ``grid`` and
-    polygonised), each labelled by the facets that hold its interior point:
-    linear in the arrangement's size, where cutting each facet out of every
-    earlier cell grew with its square."""
+    ``contact_set(k, j)`` numbers facet ``j`` of polytope ``k`` by its set of
+    contacts, ``contact_keys(numbers)`` is the union of those sets.  Facets
+    with one number (triangles of one flat face of a non-convex obstacle, cut
+    into many pieces) are one outline first: a cell's
+    contacts are the union of its outlines' sets either way, and the outlines
+    of the pieces of a large face would otherwise cross one another
+    quadratically often.  The cells are then the faces of the arrangement of
+    the outlines and the kept region's border (their linework noded on the
+    ``grid`` and polygonised), each labelled by the outlines that hold its
+    interior point."""
     corners = [polys[k].vertices[polys[k].facet_vertices[j]] for k, j in plane.members]
     facet_polys = _hulls([plane.uv(V) for V in corners], grid)
+    kept = _kept_region(plane, polys, tau, grid, corners, facet_polys)
+    if kept.area <= 0:
+        return []
+    outlines, owners, numbers = _outlines(plane, facet_polys, grid, contact_set,
+                                          contact_keys)
+    lines = shapely.union_all([o.boundary for o in outlines] + [kept.boundary], grid_size=grid)
+    faces = _polygons(shapely.polygonize(shapely.get_parts(lines)))
+    points = [f.representative_point() for f in faces]
+    inside = shapely.contains(kept, points)
+    pairs = shapely.STRtree(outlines).query(points, predicate="within")
+    held = {}
+    for f, i in zip(*pairs):
+        held.setdefault(int(f), set()).add(int(i))
+    merged = {}
+    for f, face in enumerate(faces):
+        if not inside[f] or f not in held:
+            continue
+        label = contact_keys(frozenset(numbers[i] for i in held[f]))
+        geoms, used = merged.setdefault(label, ([], set()))
+        geoms.append(face)
+        used.update(held[f])
+    out = []
+    for geoms, used in merged.values():
+        members = frozenset(m for i in used for m in owners[i])
+        out += [(p, members) for p in _polygons(shapely.union_all(geoms, grid_size=grid))
+                if 2 * p.area / p.length >= thin]    # slivers are rounding, not faces
+    return out
+
+
+def _kept_region(plane, polys, tau, grid, corners, facet_polys):
+    """The plane's facets less every other polytope's section through it."""
     cover = _areal(shapely.union_all(facet_polys))
     hull = shapely.convex_hull(shapely.multipoints(plane.uv(np.vstack(corners))))
     ks = polys.meeting(plane.to3d(shapely.get_coordinates(hull)), tau)   # the others miss it
     sections = [pts for pts in polys.sections(ks, plane.normal, plane.offset, tau)
                 if pts is not None and len(pts) >= 3]
-    cuts = [c for c in _hulls([plane.uv(pts) for pts in sections], grid)
-            if c.geom_type == "Polygon"]
-    kept = _areal(shapely.difference(cover, shapely.union_all(cuts), grid_size=grid)
-                  if cuts else cover)
-    if kept.area <= 0:
-        return []
-    areal = [i for i, fp in enumerate(facet_polys) if fp.geom_type == "Polygon" and fp.area > 0]
-    lines = shapely.union_all([facet_polys[i].boundary for i in areal] + [kept.boundary],
-                              grid_size=grid)
-    faces = _polygons(shapely.polygonize(shapely.get_parts(lines)))
-    points = [f.representative_point() for f in faces]
-    inside = shapely.contains(kept, points)
-    tree = shapely.STRtree([facet_polys[i] for i in areal])
-    pairs = tree.query(points, predicate="within")       # (point, facet) with the point inside
-    held = {}
-    for f, i in zip(*pairs):
-        held.setdefault(int(f), set()).add(plane.members[areal[int(i)]])
-    merged = {}
-    for f, face in enumerate(faces):
-        S = held.get(f)
-        if not inside[f] or not S:
-            continue
-        geoms, members = merged.setdefault(same(frozenset(S)), ([], set()))
-        geoms.append(face)
-        members.update(S)
-    return [(p, frozenset(S)) for geoms, S in merged.values()
-            for p in _polygons(shapely.union_all(geoms, grid_size=grid))
-            if 2 * p.area / p.length >= thin]       # slivers are rounding, not faces
+    cuts = np.array([c for c in _hulls([plane.uv(pts) for pts in sections], grid)
+                     if c.geom_type == "Polygon"], dtype=object)
+    if len(cuts) == 0 or cover.is_empty:
+        return cover
+    shapely.prepare(cover)
+    cuts = cuts[shapely.intersects(cover, cuts)]
+    # only their part over the cover's box matters (a rectangle's cut of a
+    # convex polygon is convex, and its new edges are ``tau``, many grid steps,
+    # outside the cover): the union then grows with the cover, not with the
+    # sections, which reach far beyond a narrow facet
+    lo_u, lo_v, hi_u, hi_v = cover.bounds
+    cuts = shapely.clip_by_rect(cuts, lo_u - tau, lo_v - tau, hi_u + tau, hi_v + tau)
+    return _areal(shapely.difference(cover, shapely.union_all(cuts), grid_size=grid)
+                  if len(cuts) else cover)
+
+
+def _outlines(plane, facet_polys, grid, contact_set, contact_keys):
+    """The plane's facets joined by contact set: ``(outlines, owners, numbers)``,
+    per outline its region, its facets ``(polytope, facet)`` and its number.
+
+    An outline inside another whose contacts include its own is dropped (its
+    facets go to the other): it changes no cell's contacts.  On a non-convex
+    obstacle's flat face, each piece's facet holds the contacts of its own
+    triangle and the face's large pieces those of the whole face."""
+    by_number = {}
+    for i, (k, j) in enumerate(plane.members):
+        fp = facet_polys[i]
+        if fp.geom_type == "Polygon" and fp.area > 0:
+            by_number.setdefault(contact_set(k, j), []).append(i)
+    outlines, owners, numbers = [], [], []
+    for number, idx in by_number.items():
+        region = facet_polys[idx[0]] if len(idx) == 1 else \
+            _areal(shapely.union_all([facet_polys[i] for i in idx], grid_size=grid))
+        if region.area > 0:
+            outlines.append(region)
+            owners.append([plane.members[i] for i in idx])
+            numbers.append(number)
+    keys = [contact_keys(frozenset([n])) for n in numbers]
+    inner, outer = shapely.STRtree(outlines).query(outlines, predicate="within")
+    dropped = set()
+    for i, j in zip(inner.tolist(), outer.tolist()):
+        if i != j and i not in dropped and j not in dropped and keys[i] <= keys[j]:
+            dropped.add(i)
+            owners[j] = owners[j] + owners[i]
+    kept = [i for i in range(len(outlines)) if i not in dropped]
+    return [outlines[i] for i in kept], [owners[i] for i in kept], [numbers[i] for i in kept]
 
 
 def _line_pieces(plane, region, X0, t, s_lo, s_hi):
@@ -546,12 +601,11 @@ def _field(polys):
         for s in range(0, len(near), FIELD_BLOCK):
             rows = near[s:s + FIELD_BLOCK]
             best = np.full(len(rows), np.inf)
-            for k in range(len(polys)):
+            for k in np.flatnonzero(np.any(bound[rows] <= reach, axis=0)):
                 close = bound[rows, k] <= reach
-                if np.any(close):
-                    A, B, C = tris[k]
-                    d, _ = closest_on_triangles(X[rows[close]], A, B, C)
-                    best[close] = np.minimum(best[close], d.min(axis=1))
+                A, B, C = tris[k]
+                d, _ = closest_on_triangles(X[rows[close]], A, B, C)
+                best[close] = np.minimum(best[close], d.min(axis=1))
             out[rows] = np.minimum(best, np.maximum(out[rows], np.nextafter(reach, np.inf)))
         return out
 
@@ -624,7 +678,7 @@ def union_cspace(world, cobstacles, progress=None, filled=None):
     planes = _planes(polys, tau)
     cells, regions = [], []
     for q, pl in enumerate(planes):
-        found = _face_cells(pl, polys, tau, grid, thin, same)
+        found = _face_cells(pl, polys, tau, grid, thin, lambda k, j: kid[k][j], union_of)
         if filled is not None and found:
             inside = filled(np.array([pl.to3d([p.representative_point().coords[0]])[0]
                                       for p, _ in found]))

@@ -12,10 +12,12 @@ surfaces meet, such as a bore's rim; more for a corner) against the body
 surfaces its body feature lies on.  A manifold's *features* are, for each of
 its C-space planes, what the contacts on that plane share
 (:func:`plane_features`), and adjacent manifolds with the same features are
-one stratum (:func:`surface_strata`): the same strata whatever the tessellation,
-once the surfaces are recognised (32 and 64 segments give one set; 128 gives
-five strata more, a known defect: one state's ring of creases comes out in
-pieces).
+one stratum (:func:`surface_strata`), as are manifolds with the same curved
+features that come within the label length of each other (where two
+tessellated rims meet, the ring of creases of their contact can come out as
+strands that overlap by a facet's width without sharing an end; no simulated
+contact tells them apart): the same strata whatever the tessellation, once
+the surfaces are recognised (32, 64 and 128 segments give one set).
 
 The strata are exact unions of the exact polyhedral manifolds.  What one
 stands for on the smooth parts is :func:`c_surface`: the C-space surface of
@@ -35,6 +37,9 @@ from .polytope import contact_plane, feature_edges, mesh_facets
 from .surface_pairs import c_surface as pair_surface
 from .surface_pairs import feature_of
 from .surfaces import smooth_surfaces
+
+#: Point-by-segment entries per block when strata are measured against each other.
+PAIR_BLOCK = 1 << 20
 
 __all__ = ["SurfaceMap", "Stratum", "surface_maps", "surface_strata", "contact_features",
            "plane_features", "principal_pair", "c_surface"]
@@ -240,7 +245,8 @@ def plane_features(contacts, obstacle_maps, body_map, plane, slack, reach,
 def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
     """The strata of a polyhedral C-space (see the module): free components
     are strata of their own, contact manifolds joined across adjacencies
-    where their feature sets agree.
+    where their feature sets agree, and where curved feature sets agree
+    within the label length (``world.tol.label``).
 
     Parameters
     ----------
@@ -299,6 +305,10 @@ def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
             ra, rb = root(a), root(b)
             if ra != rb:
                 parent[max(ra, rb)] = min(ra, rb)
+    for a, b in _near_pairs(manifolds, feats, root, maps, body, world.tol.label):
+        ra, rb = root(a), root(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
     groups = {}
     for m in manifolds:
         groups.setdefault(root(m.id), []).append(m)
@@ -306,6 +316,80 @@ def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
            for g in groups.values()]
     return sorted(out, key=lambda s: s.members[0])
 
+
+
+def _curved(features, obstacle_maps, body_map):
+    """Whether a feature set touches a surface that is not a plane."""
+    return any(obstacle_maps[o].surfaces[k].kind != "plane" for o, on, _ in features
+               for k in on) or any(body_map.surfaces[k].kind != "plane"
+                                   for _, _, own in features for k in own)
+
+
+def _outline(manifold):
+    """A polyhedral manifold's geometry as segments ``(K, 2, 3)`` (a point as
+    one of length zero, a face as its boundary's)."""
+    geo = manifold.geometry or {}
+    kind = geo.get("type")
+    if kind == "segment":
+        return np.array([[geo["start"], geo["end"]]], float)
+    if kind == "point":
+        return np.array([[geo["point"], geo["point"]]], float)
+    if kind == "face-patch":
+        ring = np.asarray(geo["boundary"], float)
+        return np.stack([ring[:-1], ring[1:]], axis=1)
+    return np.zeros((0, 2, 3))
+
+
+def _point_segment_distance(P, S):
+    """Least distance of points ``P (N, 3)`` to segments ``S (K, 2, 3)``."""
+    best = np.inf
+    if len(S) == 0:
+        return best
+    A, D = S[:, 0], S[:, 1] - S[:, 0]
+    dd = np.einsum("kj,kj->k", D, D)
+    step = max(1, PAIR_BLOCK // len(S))
+    for s in range(0, len(P), step):
+        R = P[s:s + step, None] - A[None]
+        t = np.clip(np.einsum("nkj,kj->nk", R, D) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        E = R - t[..., None] * D[None]
+        best = min(best, float(np.sqrt(np.min(np.einsum("nkj,nkj->nk", E, E)))))
+    return best
+
+
+def _apart(Sa, Sb, reach):
+    """Whether the boxes of two segment sets are more than ``reach`` apart."""
+    Pa, Pb = Sa.reshape(-1, 3), Sb.reshape(-1, 3)
+    return bool(np.any(Pa.min(axis=0) > Pb.max(axis=0) + reach) or
+                np.any(Pb.min(axis=0) > Pa.max(axis=0) + reach))
+
+
+def _near_pairs(manifolds, feats, root, obstacle_maps, body_map, reach):
+    """Groups with one set of curved-surface features that are not adjacent
+    but come within ``reach`` (the label length: no simulated contact tells
+    them apart) as pairs of member ids to join.  Where the facets of two
+    tessellated rims meet, the ring of creases of their contact can come out
+    as strands that overlap by a facet's width without sharing an end."""
+    by_feats = {}
+    for m in manifolds:
+        f = feats[m.id]
+        if f and m.contacts and _curved(f, obstacle_maps, body_map):
+            by_feats.setdefault(f, {}).setdefault(root(m.id), []).append(m)
+    pairs = []
+    for groups in by_feats.values():
+        if len(groups) < 2:
+            continue
+        roots = sorted(groups)
+        outline = {r: np.concatenate([_outline(m) for m in groups[r]]) for r in roots}
+        for x, a in enumerate(roots):
+            for b in roots[x + 1:]:
+                Sa, Sb = outline[a], outline[b]
+                if _apart(Sa, Sb, reach):
+                    continue
+                gap = min(_point_segment_distance(Sa.reshape(-1, 3), Sb),
+                          _point_segment_distance(Sb.reshape(-1, 3), Sa))
+                if gap <= reach:
+                    pairs.append((a, b))
+    return pairs
 
 
 def principal_pair(features):

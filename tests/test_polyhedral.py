@@ -425,7 +425,11 @@ def test_a_box_pushed_into_a_u_channel_end_to_end(tmp_path):
     w.write_text(json.dumps(doc))
     assert main(["compile", str(w), "--rollouts", "10", "-o", str(g), "--quiet"]) == 0
     graph = json.loads(g.read_text())
-    assert graph["compiler"]["decomposed"] == {"channel": len(U.faces)}
+    # one convex piece per convex patch of a flat face: no more than its
+    # triangles, no fewer than its flat faces (trimesh's facets and lone triangles)
+    flat_faces = len(U.facets) + len(U.faces) - sum(len(f) for f in U.facets)
+    assert set(graph["compiler"]["decomposed"]) == {"channel"}
+    assert flat_faces <= graph["compiler"]["decomposed"]["channel"] <= len(U.faces)
     trace, out = tmp_path / "t.csv", tmp_path / "o.csv"
     assert main(["simulate", str(w), "--action", "right", "--graph", str(g), "--seed", "1",
                  "-o", str(trace), "--quiet"]) == 0
