@@ -273,7 +273,7 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     facet_of = {t: f for f in o_facets for t in f.triangles}
     edges = feature_edges(F, facet_of)
     star = _Star(O, F)
-    body_features, kinds, same = {}, {}, {}
+    body_features, kinds = {}, {}
     pieces = []
     patches = [(face, cycle) for face in o_facets
                for cycle in convex_patches(O, F, face.triangles, face.normal, tol)]
@@ -288,8 +288,8 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
             feature, ok = _obstacle_feature(O, sup, face, edges, star, f.normal, tol, kinds)
             if not ok:
                 inner.add(len(facets))
-            made = _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol, body_features)
-            facets.append((f, tuple(same.setdefault(c, c) for c in made)))   # one object each
+            facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol,
+                                             body_features)))          # one object each
         pieces.append(CObstacle(obstacle, verts, tris, facets, frozenset(inner)))
     return pieces
 
@@ -556,42 +556,44 @@ def facet_contacts(obstacle, normal, O, o_facets, M, m_facets, tol) -> tuple:
 def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=None):
     """The contacts of an obstacle feature ``(kind, feature)`` against the
     body's support in ``-n`` (see :func:`facet_contacts`); ``body_features``
-    (a dict) keeps the body's feature of each support set seen, and the
-    contacts of each pair of flat faces, which every piece of a non-convex
-    obstacle meets again."""
+    (a dict) keeps the body's feature of each support set seen, each contact
+    made (one object each) and the contacts of each pair of flat faces, which
+    every piece of a non-convex obstacle meets again."""
+    made = {} if body_features is None else body_features
     ko, o = o_feature
     idx = support(M, -n, tol)
     key = idx.tobytes()
-    hit = body_features.get(key) if body_features is not None else None
+    hit = made.get(key)
     if hit is None:
-        hit = _feature(M, idx, m_facets, -n, tol)
-        if body_features is not None:
-            body_features[key] = hit
+        hit = made[key] = _feature(M, idx, m_facets, -n, tol)
     km, m = hit
-    out = []
-    if ko == "face" and km == "face" and body_features is not None:
+    if ko == "face" and km == "face":
         key = ("face-face", o.index, m.index)     # a large flat face meets each piece again
-        if key not in body_features:
-            body_features[key] = tuple(sorted(set(_face_face(obstacle, O, o, m))))
-        return body_features[key]
+        if key not in made:
+            made[key] = _in_order(
+                [_vertex_face(obstacle, o, v, made) for v in m.vertices] +
+                [_face_vertex(obstacle, v, O[v], m, made) for v in o.vertices])
+        return made[key]
+    out = []
     if ko == "face":
-        verts = m.vertices if km == "face" else (m if km == "edge" else (m,))
-        out += [_vertex_face(obstacle, o, v) for v in verts]
+        verts = m if km == "edge" else (m,)
+        out += [_vertex_face(obstacle, o, v, made) for v in verts]
     if km == "face":
-        verts = o.vertices if ko == "face" else (o if ko == "edge" else (o,))
-        out += [_face_vertex(obstacle, v, O[v], m) for v in verts]
+        verts = o if ko == "edge" else (o,)
+        out += [_face_vertex(obstacle, v, O[v], m, made) for v in verts]
     if ko == "edge" and km == "edge":
-        out.append(_edge_edge(obstacle, o, m, n))
+        c = _edge_edge(obstacle, o, m, n)
+        out.append(made.setdefault(("edge-edge", c.key, c.normal), c))
     if not out:                      # a vertex against an edge or vertex: not a facet
         raise ValueError(f"a C-obstacle facet of normal {n.tolist()} is made by an obstacle "
                          f"{ko} and a body {km}")
-    return tuple(sorted(set(out)))
+    return _in_order(out)
 
 
-def _face_face(obstacle, O, face, moving_face):
-    """A flat face against a flat face: each one's vertices on the other."""
-    return ([_vertex_face(obstacle, face, v) for v in moving_face.vertices] +
-            [_face_vertex(obstacle, v, O[v], moving_face) for v in face.vertices])
+def _in_order(contacts):
+    """Contacts (one object each) without repeats, in their sort order."""
+    unique = {id(c): c for c in contacts}
+    return tuple(sorted(unique.values(), key=lambda c: (c.key, c.normal or ())))
 
 
 def _r(v):
@@ -599,17 +601,29 @@ def _r(v):
     return 0.0 if v == 0 else v
 
 
-def _vertex_face(obstacle, face, vertex):
-    return Contact(f"VF{obstacle}.{face.index}/v{vertex}", "vertex-face", obstacle,
-                   feature=face.index, moving=int(vertex),
-                   normal=tuple(_r(x) for x in face.normal), offset=_r(face.offset))
+def _vertex_face(obstacle, face, vertex, made=None):
+    key = ("vertex-face", face.index, int(vertex))
+    if made is not None and key in made:
+        return made[key]
+    c = Contact(f"VF{obstacle}.{face.index}/v{vertex}", "vertex-face", obstacle,
+                feature=face.index, moving=int(vertex),
+                normal=tuple(_r(x) for x in face.normal), offset=_r(face.offset))
+    if made is not None:
+        made[key] = c
+    return c
 
 
-def _face_vertex(obstacle, vertex, point, face):
-    return Contact(f"FV{obstacle}.{vertex}/f{face.index}", "face-vertex", obstacle,
-                   feature=int(vertex), moving=face.index,
-                   point=tuple(_r(x) for x in point),
-                   extra=(("moving_normal", tuple(_r(x) for x in face.normal)),))
+def _face_vertex(obstacle, vertex, point, face, made=None):
+    key = ("face-vertex", int(vertex), face.index)
+    if made is not None and key in made:
+        return made[key]
+    c = Contact(f"FV{obstacle}.{vertex}/f{face.index}", "face-vertex", obstacle,
+                feature=int(vertex), moving=face.index,
+                point=tuple(_r(x) for x in point),
+                extra=(("moving_normal", tuple(_r(x) for x in face.normal)),))
+    if made is not None:
+        made[key] = c
+    return c
 
 
 def _edge_edge(obstacle, edge, moving_edge, normal):

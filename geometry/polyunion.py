@@ -64,8 +64,6 @@ from .tolerances import ANGLE_TOL, SLACK, SOLVE
 
 __all__ = ["union_cspace"]
 
-#: Grid points per block when the free-space field is evaluated (memory bound).
-FIELD_BLOCK = 2048
 #: Facet-by-point entries per block when polytopes are tested against a point set.
 MEET_BLOCK = 1 << 22
 #: Contact-set unions kept while cells are merged (each may hold thousands of keys).
@@ -160,6 +158,12 @@ class _Polytopes(list):
             [P.vertices for P in polys], 3)
         self.edge_first, self.edge_count, self.edges = _stacked(
             [P.edges + f for P, f in zip(polys, self.vertex_first)], 2)
+        # the boxes' shadows on the two widest axes, in an R-tree
+        spread = np.ptp(np.vstack([self.lo, self.hi]), axis=0) if len(polys) else np.ones(3)
+        self.axes = np.sort(np.argsort(spread, kind="stable")[-2:])
+        a, b = self.axes
+        self.tree = shapely.STRtree(shapely.box(self.lo[:, a], self.lo[:, b],
+                                                self.hi[:, a], self.hi[:, b]))
 
     def rows(self, ks, first, count):
         """The stacked rows of the polytopes ``ks`` and, per row, its place in ``ks``."""
@@ -169,17 +173,17 @@ class _Polytopes(list):
         return rows, np.repeat(np.arange(len(ks)), counts)
 
     def near(self, lo, hi):
-        """Indices of the polytopes whose boxes meet the box ``[lo, hi]``."""
-        return np.flatnonzero(np.all(self.lo <= hi, axis=1) & np.all(self.hi >= lo, axis=1))
+        """Indices (ascending) of the polytopes whose boxes meet the box ``[lo, hi]``."""
+        a, b = self.axes
+        ks = np.sort(self.tree.query(shapely.box(lo[a], lo[b], hi[a], hi[b])))
+        return ks[np.all(self.lo[ks] <= hi, axis=1) & np.all(self.hi[ks] >= lo, axis=1)]
 
     def meeting(self, points, tau):
         """Indices of the polytopes that may meet the convex hull of ``points``:
         those whose boxes meet its box and none of whose facet planes has every
         point more than ``tau`` outside (such a plane separates them)."""
         points = np.atleast_2d(points)
-        box = np.all(self.lo <= points.max(axis=0) + tau, axis=1) & \
-            np.all(self.hi >= points.min(axis=0) - tau, axis=1)
-        ks = np.flatnonzero(box)
+        ks = self.near(points.min(axis=0) - tau, points.max(axis=0) + tau)
         if len(ks) == 0:
             return ks
         if 4 * len(ks) < len(self):                  # a few: their facets only
@@ -234,8 +238,9 @@ def _stacked(arrays, width):
     return first, count, stacked
 
 
-def _hulls(groups, grid):
-    """The convex hull of each point group (in plane coordinates), on the ``grid``."""
+def _hulls(groups, grid=None):
+    """The convex hull of each point group (in plane coordinates), on the
+    ``grid`` if one is given."""
     if not groups:
         return []
     coords = np.vstack(groups)
@@ -243,7 +248,7 @@ def _hulls(groups, grid):
     # a line through each group's points has their hull, and is made without
     # a geometry per point (every group has two points or more)
     hulls = shapely.convex_hull(shapely.linestrings(coords, indices=index))
-    return list(shapely.set_precision(hulls, grid))
+    return list(hulls if grid is None else shapely.set_precision(hulls, grid))
 
 
 @dataclass
@@ -351,7 +356,7 @@ def _kept_region(plane, polys, tau, grid, corners, facet_polys):
     ks = polys.meeting(plane.to3d(shapely.get_coordinates(hull)), tau)   # the others miss it
     sections = [pts for pts in polys.sections(ks, plane.normal, plane.offset, tau)
                 if pts is not None and len(pts) >= 3]
-    cuts = np.array([c for c in _hulls([plane.uv(pts) for pts in sections], grid)
+    cuts = np.array([c for c in _hulls([plane.uv(pts) for pts in sections])   # snapped below
                      if c.geom_type == "Polygon"], dtype=object)
     if len(cuts) == 0 or cover.is_empty:
         return cover
@@ -363,8 +368,8 @@ def _kept_region(plane, polys, tau, grid, corners, facet_polys):
     # sections, which reach far beyond a narrow facet
     lo_u, lo_v, hi_u, hi_v = cover.bounds
     cuts = shapely.clip_by_rect(cuts, lo_u - tau, lo_v - tau, hi_u + tau, hi_v + tau)
-    return _areal(shapely.difference(cover, shapely.union_all(cuts), grid_size=grid)
-                  if len(cuts) else cover)
+    return _areal(shapely.difference(cover, shapely.union_all(cuts, grid_size=grid),
+                                     grid_size=grid) if len(cuts) else cover)
 
 
 def _outlines(plane, facet_polys, grid, contact_set, contact_keys):
@@ -573,40 +578,47 @@ def _corners(pieces, planes, polys, tau, reach, same):
 
 def _field(polys):
     """``value(X, reach)``: the distance to the union (``-1`` inside), exact up to
-    ``reach``; beyond it the polytopes' box or plane distances, a lower bound
-    above ``reach`` (what :func:`.spatial.free_components` needs, at a fraction of
-    the cost)."""
-    tris = [np.stack([P.vertices[P.triangles[:, k]] for k in range(3)]) for P in polys]
+    ``reach``; beyond it a number above ``reach`` (what
+    :func:`.spatial.free_components` needs).
 
+    Each polytope meets only the points near its box (a k-d tree over the
+    points): their largest plane distance bounds the distance from below and
+    is exact inside; where the least bound is within ``reach``, the nearest
+    triangles of the polytopes within reach give it exactly.  Time and memory
+    grow with the points near the polytopes, not with points times polytopes."""
+    from scipy.spatial import cKDTree
+    tris = [np.stack([P.vertices[P.triangles[:, k]] for k in range(3)]) for P in polys]
     lo = np.array([P.lo for P in polys])
     hi = np.array([P.hi for P in polys])
+    centre, radius = 0.5 * (lo + hi), 0.5 * np.linalg.norm(hi - lo, axis=1)
 
     def value(X, reach):
         X = np.asarray(X, float)
-        # per polytope a lower bound of the distance: its box's distance, and
-        # where that is within reach its largest plane distance (exact inside)
-        bound = np.empty((len(X), len(polys)))
-        for s in range(0, len(X), FIELD_BLOCK):
-            Y = X[s:s + FIELD_BLOCK]
-            gap = np.maximum(np.maximum(lo[None] - Y[:, None], Y[:, None] - hi[None]), 0.0)
-            box = np.sqrt(np.einsum("ijk,ijk->ij", gap, gap))
-            bound[s:s + FIELD_BLOCK] = box
-            for k in np.flatnonzero(np.any(box <= reach, axis=0)):
-                rows = np.flatnonzero(box[:, k] <= reach)
-                P = polys[k]
-                bound[s + rows, k] = np.max(Y[rows] @ P.normals.T - P.offsets, axis=1)
-        out = bound.min(axis=1)
-        out[out < 0] = -1.0
-        near = np.flatnonzero((out >= 0) & (out <= reach))
-        for s in range(0, len(near), FIELD_BLOCK):
-            rows = near[s:s + FIELD_BLOCK]
-            best = np.full(len(rows), np.inf)
-            for k in np.flatnonzero(np.any(bound[rows] <= reach, axis=0)):
-                close = bound[rows, k] <= reach
+        out = np.full(len(X), np.inf)
+        close = []                               # (polytope, rows whose bound is within reach)
+        nearby = cKDTree(X).query_ball_point(centre, radius + reach) if len(X) else \
+            [[] for _ in polys]
+        for k, rows in enumerate(nearby):
+            rows = np.sort(np.asarray(rows, int))
+            gap = np.maximum(np.maximum(lo[k] - X[rows], X[rows] - hi[k]), 0.0)
+            rows = rows[np.einsum("ij,ij->i", gap, gap) <= reach * reach]
+            if len(rows) == 0:
+                continue
+            P = polys[k]
+            bound = np.max(X[rows] @ P.normals.T - P.offsets, axis=1)
+            np.minimum.at(out, rows, bound)
+            close.append((k, rows[bound <= reach]))
+        near = (out >= 0) & (out <= reach)
+        best = np.full(len(X), np.inf)
+        for k, rows in close:
+            rows = rows[near[rows]]
+            if len(rows):
                 A, B, C = tris[k]
-                d, _ = closest_on_triangles(X[rows[close]], A, B, C)
-                best[close] = np.minimum(best[close], d.min(axis=1))
-            out[rows] = np.minimum(best, np.maximum(out[rows], np.nextafter(reach, np.inf)))
+                d, _ = closest_on_triangles(X[rows], A, B, C)
+                np.minimum.at(best, rows, d.min(axis=1))
+        out[near] = np.minimum(best[near], np.nextafter(reach, np.inf))
+        out[out < 0] = -1.0
+        out[np.isinf(out)] = np.nextafter(reach, np.inf)
         return out
 
     return value

@@ -227,19 +227,54 @@ def plane_features(contacts, obstacle_maps, body_map, plane, slack, reach,
     ...                                                  1e-9, 1.0)]       # face on face
     [(1, 1)]
     """
-    groups = []                                 # [(n, c, obstacle, [features])]
-    for contact in contacts:
-        n, c = plane(contact)
-        f = features(contact) if features is not None else \
-            contact_features(contact, obstacle_maps, body_map)
-        for g in groups:
-            if g[2] == f[0] and float(np.linalg.norm(g[0] - n)) * reach + abs(g[1] - c) <= slack:
-                g[3].append(f)
-                break
-        else:
-            groups.append((np.asarray(n, float), float(c), f[0], [f]))
-    return frozenset((o, frozenset.intersection(*[a for _, a, _ in fs]),
-                      frozenset.intersection(*[b for _, _, b in fs])) for _, _, o, fs in groups)
+    table = _ContactTable(plane, features if features is not None else
+                          (lambda c: contact_features(c, obstacle_maps, body_map)))
+    return table.plane_features(contacts, slack, reach)
+
+
+class _ContactTable:
+    """Each contact's plane and features, found once per contact key (a
+    contact is in many manifolds) and kept as arrays (grown by doubling)."""
+
+    def __init__(self, plane, feature):
+        self.plane, self.feature = plane, feature
+        self.index, self.features = {}, []
+        self.normals, self.offsets = np.zeros((16, 3)), np.zeros(16)
+        self.obstacles = np.zeros(16, int)
+
+    def _add(self, c):
+        i = len(self.features)
+        if i == len(self.offsets):
+            self.normals = np.vstack([self.normals, np.zeros_like(self.normals)])
+            self.offsets = np.concatenate([self.offsets, np.zeros_like(self.offsets)])
+            self.obstacles = np.concatenate([self.obstacles, np.zeros_like(self.obstacles)])
+        n, offset = self.plane(c)
+        f = self.feature(c)
+        self.normals[i], self.offsets[i], self.obstacles[i] = n, offset, f[0]
+        self.features.append(f)
+        self.index[c.key] = i
+        return i
+
+    def rows(self, contacts):
+        index = self.index
+        return np.asarray([index[c.key] if c.key in index else self._add(c) for c in contacts],
+                          int)
+
+    def plane_features(self, contacts, slack, reach):
+        """:func:`plane_features`: contacts on one plane (within ``slack`` over
+        ``reach`` of the first of them) and obstacle are one group, in order."""
+        rows = self.rows(contacts)
+        N, C, O = self.normals[rows], self.offsets[rows], self.obstacles[rows]
+        out, free = [], np.arange(len(rows))
+        while len(free):
+            i = free[0]
+            gap = np.linalg.norm(N[free] - N[i], axis=1) * reach + np.abs(C[free] - C[i])
+            mine = (O[free] == O[i]) & (gap <= slack)
+            fs = [self.features[r] for r in dict.fromkeys(rows[free[mine]].tolist())]
+            out.append((int(O[i]), frozenset.intersection(*[a for _, a, _ in fs]),
+                        frozenset.intersection(*[b for _, _, b in fs])))
+            free = free[~mine]
+        return frozenset(out)
 
 
 def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
@@ -275,23 +310,16 @@ def surface_strata(world, manifolds, adjacency, tol=None, maps=None) -> list:
     maps, body = surface_maps(world, tol) if maps is None else maps
     body_facets = world.kind.body_facets(world)
 
-    planes, features = {}, {}       # per contact (equal ones share): each is in many manifolds
-
     def plane(c):
-        got = planes.get(c)
-        if got is None:
-            got = planes[c] = contact_plane(c, world.obstacles[c.obstacle].vertices,
-                                            world.moving.vertices, body_facets)
-        return got
+        return contact_plane(c, world.obstacles[c.obstacle].vertices, world.moving.vertices,
+                             body_facets)
 
     def feature(c):
-        got = features.get(c)
-        if got is None:
-            got = features[c] = contact_features(c, maps, body)
-        return got
+        return contact_features(c, maps, body)
 
-    feats = {m.id: plane_features(m.contacts, maps, body, plane, world.tol.probe, world.scale,
-                                  feature) for m in manifolds}
+    table = _ContactTable(plane, feature)
+    feats = {m.id: table.plane_features(m.contacts, world.tol.probe, world.scale)
+             for m in manifolds}
     parent = {m.id: m.id for m in manifolds}
 
     def root(x):

@@ -89,13 +89,16 @@ def test_the_peg_side_in_the_bore_is_one_stratum_on_the_c_cylinder():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("chamfer,resolutions", [(False, (24, 32)), (True, (32, 64))])
+@pytest.mark.parametrize("chamfer,resolutions", [(False, (24, 32)), (True, (32, 64)),
+                                                 (True, (32, 128))])
 def test_the_strata_do_not_depend_on_the_tessellation(chamfer, resolutions):
-    """The same named strata at two resolutions (the polyhedral manifolds
-    number 340 and 436 for the plain bore, 552 and 1064 for the chamfered one)."""
+    """The same named strata, each once, at two resolutions (the polyhedral
+    manifolds number 340 and 436 for the plain bore, 552 and 1064 for the
+    chamfered one; at 128 segments the ring of the peg's bottom on the top
+    face with its rim on the chamfer's edge came out as 8 strands)."""
     pytest.importorskip("manifold3d")
     found = [_strata(_world(n, chamfer))[1] for n in resolutions]
-    assert set(found[0]) == set(found[1])
+    assert set(found[0]) == set(found[1])     # and each once (_strata checks)
     cone = frozenset([("cone", 45.0, False)])
     rim = frozenset([("cylinder", R_PEG, True), ("plane", (0.0, 0.0, -1.0), 0.015)])
     if chamfer:                                          # the peg's rim on the chamfer
