@@ -51,6 +51,10 @@ STEP_RANGE = (0.5, 1.5)
 REST_SIGMAS = 6.0
 #: Seconds dropped from the end of the stationary segment (the motion's onset).
 ONSET_S = 0.01
+#: A bag's ``/tf_static`` mount and the world's are one when they differ by
+#: less than this turn (rad) and shift (m): a mount typed to 7 digits.
+MOUNT_TURN_TOL = 1e-6
+MOUNT_SHIFT_TOL = 1e-6
 
 _LENGTH = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 _FORCE = {"N": 1.0, "mN": 1000.0}
@@ -400,7 +404,7 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
     w_s, wrench, rec = w_s[keep], wrench[keep], rec[keep]
     _check_rate(w_s, rate, file, notes)
     found = _bias(bias, w_s, wrench, p_s, position, world_doc, units, file)
-    robot = RobotFrame(world_doc, bias=found.wrench)
+    robot = RobotFrame(_with_bag_mount(world_doc, streams, units, notes), bias=found.wrench)
     segments, resampled = [], 0
     for a, b in _runs(w_s, p_s, notes, topics[0], topics[1]):
         grid, own = _grid(w_s[a:b], rate)
@@ -420,6 +424,35 @@ def align_streams(streams, world_doc, *, bias="none", action=None, file="(bag)",
                      f"resampled onto a uniform {rate:g} Hz grid (linear interpolation)")
     given = not (isinstance(bias, str) and bias == "none")
     return Aligned(segments, notes, found if given else None)
+
+
+def _with_bag_mount(world_doc, streams, units, notes):
+    """The world, with the sensor's mount from the bag's static transforms
+    where the world has none: the transform whose child is the wrench's
+    frame (a robot's ``/tf_static`` holds it).  Where both have one and they
+    differ, the world's is kept and a note says so."""
+    static = getattr(streams, "static", None) or {}
+    tf = static.get(getattr(streams, "wrench_frame", None) or "")
+    if tf is None:
+        return world_doc
+    rpy = [float(v) for v in Rotation.from_quat(tf["quat"]).as_euler("xyz")]
+    given = world_doc["sensor"].get("mount")
+    where = f"{tf['parent'] or '?'} -> {streams.wrench_frame}"
+    text = (f"xyz {' '.join(f'{v:.6g}' for v in tf['xyz'])} m, "
+            f"rpy {' '.join(f'{v:.6g}' for v in rpy)} rad")
+    if given is None:
+        notes.append(f"the sensor's mount taken from the bag's /tf_static ({where}): {text}")
+        mount = {"xyz": [v * units.length for v in tf["xyz"]], "rpy": rpy}
+        return {**world_doc, "sensor": {**world_doc["sensor"], "mount": mount}}
+    ours = mount_si(world_doc, units)
+    turn = (Rotation.from_euler("xyz", ours["rpy"]).inv() *
+            Rotation.from_quat(tf["quat"])).magnitude()
+    if turn > MOUNT_TURN_TOL or np.linalg.norm(np.subtract(ours["xyz"], tf["xyz"])) > \
+            MOUNT_SHIFT_TOL:
+        notes.append(f"the bag's /tf_static mount ({where}: {text}) differs from the graph's "
+                     f"world's (xyz {' '.join(f'{v:.6g}' for v in ours['xyz'])} m, rpy "
+                     f"{' '.join(f'{v:.6g}' for v in ours['rpy'])} rad); the world's is used")
+    return world_doc
 
 
 def _bias(bias, w_s, wrench, p_s, position, world_doc, units, file):

@@ -33,12 +33,17 @@ import numpy as np
 from featuregraph.geometry.errors import FormatError, ParameterValueError, Problem
 
 __all__ = ["BagStreams", "read_bag", "write_bag", "is_bag", "BAG_FORMATS", "WRENCH_TYPES",
-           "POSE_TYPES", "ACTION_TYPES", "MAX_BAG_MESSAGES"]
+           "POSE_TYPES", "ACTION_TYPES", "MAX_BAG_MESSAGES", "TF_STATIC", "FRAMES"]
 
 WRENCH_TYPES = ("geometry_msgs/msg/WrenchStamped", "geometry_msgs/msg/Wrench")
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
               "tf2_msgs/msg/TFMessage")
 ACTION_TYPES = ("std_msgs/msg/String",)
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+#: The topic of static transforms: a sensor's mount, where a bag has it.
+TF_STATIC = "/tf_static"
+#: The frames :func:`write_bag` names: the world, the moving body, the sensor.
+FRAMES = ("world", "body", "sensor")
 #: ``simulate --format`` values that write bags.
 BAG_FORMATS = ("rosbag1", "rosbag2", "mcap")
 #: Most wrench and pose messages one bag may hand to the observer (about 200
@@ -83,6 +88,11 @@ class BagStreams:
     wrench_received_ns : numpy.ndarray or None
         The wrench messages' receive times: the clock the action messages are
         placed on (None: the stamps).
+    wrench_frame : str or None
+        The wrench's ``header.frame_id`` (its first message's).
+    static : dict
+        The bag's static transforms (``/tf_static``): child frame ->
+        ``{"parent", "xyz" (m), "quat" (x, y, z, w)}``.
 
     Examples
     --------
@@ -103,6 +113,8 @@ class BagStreams:
     action: list = field(default_factory=list)
     notes: list = field(default_factory=list)
     wrench_received_ns: np.ndarray | None = None
+    wrench_frame: str | None = None
+    static: dict = field(default_factory=dict)
 
 
 def _stamp_ns(msg, received):
@@ -304,7 +316,8 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress
                                    "that is not a unit quaternion (norm "
                                    f"{float(norm.min()):.3g})")])
     streams = BagStreams(w_ns, w[:, :3], w[:, 3:], p_ns, p[:, :3], quat / norm[:, None],
-                         notes=notes, wrench_received_ns=np.asarray(w_received, np.int64))
+                         notes=notes, wrench_received_ns=np.asarray(w_received, np.int64),
+                         wrench_frame=_first_frame(reader, wt), static=_static(reader, notes))
     if at is not None:
         a_ns, texts = [], []
         for conn, received, raw in reader.messages(connections=at.connections):
@@ -314,6 +327,33 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress
         streams.action_ns = np.asarray(a_ns, np.int64)[order]
         streams.action = [texts[i] for i in order]
     return streams
+
+
+def _first_frame(reader, topic):
+    """The ``header.frame_id`` of a topic's first message (None: no header)."""
+    for conn, _, raw in reader.messages(connections=topic.connections):
+        header = getattr(reader.deserialize(raw, conn.msgtype), "header", None)
+        return None if header is None else str(header.frame_id).lstrip("/") or None
+    return None
+
+
+def _static(reader, notes):
+    """The bag's ``/tf_static`` transforms by child frame (the last of each)."""
+    conns = [c for c in reader.connections if c.topic == TF_STATIC and c.msgtype == TF_TYPE]
+    out = {}
+    for conn, _, raw in reader.messages(connections=conns) if conns else ():
+        try:
+            msg = reader.deserialize(raw, conn.msgtype)
+        except Exception as exc:  # rosbags raises its own errors for broken data
+            notes.append(f"{TF_STATIC}: a message that cannot be read was skipped ({exc})")
+            continue
+        for tf in msg.transforms:
+            tr, q = tf.transform.translation, tf.transform.rotation
+            out[str(tf.child_frame_id).lstrip("/")] = {
+                "parent": str(tf.header.frame_id).lstrip("/"),
+                "xyz": [float(tr.x), float(tr.y), float(tr.z)],
+                "quat": [float(q.x), float(q.y), float(q.z), float(q.w)]}
+    return out
 
 
 def _need(n, least, topic, file):
@@ -335,8 +375,12 @@ def _finite(values, topic, file):
 
 # ---------------------------------------------------------------- writing
 def _typestore(fmt):
-    from rosbags.typesys import Stores, get_typestore
-    return get_typestore(Stores.ROS1_NOETIC if fmt == "rosbag1" else Stores.ROS2_HUMBLE)
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    store = get_typestore(Stores.ROS1_NOETIC if fmt == "rosbag1" else Stores.ROS2_HUMBLE)
+    if TF_TYPE not in store.types:          # ROS 1's base types have no tf2_msgs
+        store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms",
+                                          TF_TYPE))
+    return store
 
 
 class _BagWriter:
@@ -374,6 +418,7 @@ def _messages(store):
         "builtin_interfaces/Time", "std_msgs/Header", "geometry_msgs/Vector3",
         "geometry_msgs/Wrench", "geometry_msgs/WrenchStamped", "geometry_msgs/Point",
         "geometry_msgs/Quaternion", "geometry_msgs/Pose", "geometry_msgs/PoseStamped",
+        "geometry_msgs/Transform", "geometry_msgs/TransformStamped", "tf2_msgs/TFMessage",
         "std_msgs/String")}
 
 
@@ -455,11 +500,24 @@ def write_bag(trace, path, fmt, *, world, mount=None, bias=None, pose_every=1,
     ns = start_ns + np.round(np.asarray(trace.t) * 1e9).astype(np.int64)
     jitter = np.round(rng.standard_normal((2, len(ns))) * stamp_jitter_s * 1e9).astype(np.int64)
     _write_all(path, fmt, topics, ns, jitter, force_s + bias[:3], torque_s + bias[3:],
-               position, quat, trace.action, int(pose_every))
+               position, quat, trace.action, int(pose_every),
+               mount_si(world.document, units, mount))
+
+
+def _mount_message(m, ros1, ns, mount):
+    """The sensor's mount as a static transform: the sensor frame in the body's."""
+    from .frames import mount_rotation
+    q = mount_rotation(mount["rpy"]).as_quat()
+    tf = m["geometry_msgs/TransformStamped"](
+        header=_header(m, ros1, ns, FRAMES[1]), child_frame_id=FRAMES[2],
+        transform=m["geometry_msgs/Transform"](
+            translation=m["geometry_msgs/Vector3"](*[float(v) for v in mount["xyz"]]),
+            rotation=m["geometry_msgs/Quaternion"](*[float(v) for v in q])))
+    return m["tf2_msgs/TFMessage"](transforms=[tf])
 
 
 def _write_all(path, fmt, topics, ns, jitter, force, torque, position, quat, actions,
-               pose_every):
+               pose_every, mount=None):
     final = Path(path)
     with tempfile.TemporaryDirectory(dir=final.parent, prefix=".fg-bag-") as tmp:
         target = Path(tmp) / (final.name if fmt != "mcap" else final.stem)
@@ -470,6 +528,9 @@ def _write_all(path, fmt, topics, ns, jitter, force, torque, position, quat, act
         w.add(topics[1], "geometry_msgs/msg/PoseStamped")
         if actions is not None:
             w.add(topics[2], "std_msgs/msg/String")
+        if mount is not None:                   # where the sensor is, as a robot records it
+            w.add(TF_STATIC, TF_TYPE)
+            w.write(TF_STATIC, ns[0], _mount_message(m, ros1, ns[0], mount))
         last_action = None
         for i in range(len(ns)):
             if actions is not None and actions[i] != last_action:
@@ -479,14 +540,14 @@ def _write_all(path, fmt, topics, ns, jitter, force, torque, position, quat, act
             wrench = m["geometry_msgs/Wrench"](force=m["geometry_msgs/Vector3"](*force[i]),
                                               torque=m["geometry_msgs/Vector3"](*torque[i]))
             w.write(topics[0], ns[i], m["geometry_msgs/WrenchStamped"](
-                header=_header(m, ros1, stamp, "sensor"), wrench=wrench))
+                header=_header(m, ros1, stamp, FRAMES[2]), wrench=wrench))
             if i % pose_every == 0:
                 pstamp = ns[i] + jitter[1, i]
                 pose = m["geometry_msgs/Pose"](position=m["geometry_msgs/Point"](*position[i]),
                                                orientation=m["geometry_msgs/Quaternion"](
                                                    *quat[i]))
                 w.write(topics[1], ns[i], m["geometry_msgs/PoseStamped"](
-                    header=_header(m, ros1, pstamp, "world"), pose=pose))
+                    header=_header(m, ros1, pstamp, FRAMES[0]), pose=pose))
         w.close()
         if fmt == "mcap":
             target = target / f"{final.stem}.mcap"

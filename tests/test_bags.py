@@ -431,8 +431,21 @@ def test_readme_bag_commands_run(tmp_path, monkeypatch):
     for argv in commands:
         assert argv[0] == "featuregraph"
         assert main([*argv[1:], "--quiet"]) == 0, argv
-    rows = _rows(tmp_path / "run.probs.csv")
-    assert rows and rows[-1]["map"].startswith("E0.0.")
+    # the same run as a CSV (the same default seed), observed the same way: the
+    # bag ends on the true node and agrees with the CSV sample by sample (the
+    # sensor's mount comes from the bag's /tf_static: the graph's world has none)
+    assert main(["simulate", "point-hole", "--action", "down", "--hold", "0.3",
+                 "-o", "run.csv", "--quiet"]) == 0
+    assert main(["observe", "point-hole.graph.json", "run.csv", "--bias", "auto",
+                 "-o", "csv.probs.csv", "--quiet"]) == 0
+    truth = _rows(tmp_path / "run.csv")[-1]["label"]
+    bag, csv_rows = _rows(tmp_path / "run.probs.csv"), _rows(tmp_path / "csv.probs.csv")
+    assert bag[-1]["map"].split("|")[0] == truth == "E0.0.6"       # the top face
+    assert csv_rows[-1]["map"] == bag[-1]["map"]
+    t_csv = np.array([float(r["t"]) for r in csv_rows])
+    near = [int(np.argmin(np.abs(t_csv - float(r["t"])))) for r in bag]
+    same = np.mean([r["map"] == csv_rows[i]["map"] for r, i in zip(bag, near)])
+    assert same >= 0.95, same
 
 
 @pytest.mark.parametrize("world", ["peg-in-hole", "guarded-corner", "point-hole"])

@@ -15,7 +15,6 @@ the largest error of the bias found.
 
 from __future__ import annotations
 
-import json
 import math
 import tempfile
 from pathlib import Path
@@ -57,8 +56,7 @@ def _world(name, args, folder):
     world = fg.load_world(name)
     graph = fg.compile_graph(world, seed=1, rollouts=0 if args.quick else 100)
     cs = compute_cspace(world)
-    doc = json.loads(json.dumps(graph.document["world"]))
-    doc["sensor"]["mount"] = MOUNT
+    doc = graph.document["world"]      # no mount: the bag's /tf_static gives it, as on a robot
     trials = 1 if args.quick else 3
     actions = graph.actions[:1] if args.quick else graph.actions
     csv_ok = bag_ok = n = 0
