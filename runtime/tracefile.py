@@ -160,6 +160,29 @@ def _expected(like):
     return pos, frc, [a["name"] for a in doc["actions"]], float(doc["sensor"]["rate_hz"])
 
 
+def _dimension_of(header):
+    """What world a header's columns are of, in words."""
+    if "z" in header or "fz" in header:
+        return "3-D"
+    return "rotating 2-D" if "theta" in header or "tau" in header else "2-D"
+
+
+def _known_labels(like):
+    """The ``label`` values a trace of a graph's world may carry (its nodes'
+    manifolds, with and without the ``#k`` of a free partition, and ``free``);
+    None unless ``like`` is a graph."""
+    doc = getattr(like, "document", like)
+    if not isinstance(doc, dict) or doc.get("format") != "featuregraph.graph":
+        return None
+    names = {n["manifold"] for n in doc["nodes"] if n.get("manifold")}
+    return names | {m.split("#")[0] for m in names} | {"free"}
+
+
+#: Every kind's coordinate and force column names: one that a graph's world
+#: does not take, in its trace, is another world's.
+ALL_COLUMNS = tuple(dict.fromkeys(c for pos, frc in COLUMN_SETS for c in (*pos, *frc)))
+
+
 def _header_columns(header):
     """The first column set of :data:`COLUMN_SETS` the header has in full."""
     for pos, frc in COLUMN_SETS:
@@ -258,6 +281,8 @@ class TraceFile:
         self.force_bias = None if force_bias is None else np.asarray(force_bias, float)
         self.path = check_input_file(path, self.file)
         self.pos, self.frc, self.actions, self.rate_hz = _expected(like)
+        self.known_labels = _known_labels(like)
+        self._unknown = {}
         self.rows = None
         self.notes = []
         self.chars_read = 0
@@ -305,6 +330,16 @@ class TraceFile:
         problems = [Problem(self.file, "line 1", f"missing column {self._shown(c)} (this "
                             f"graph's world needs {', '.join(need)})")
                     for c in need if c not in header]
+        if self.pos is not None:
+            foreign = [c for c in ALL_COLUMNS if c in header and c not in need]
+            if foreign:
+                names = ", ".join(self._shown(c) for c in foreign)
+                problems.append(Problem(
+                    self.file, "line 1", f"column{'s' if len(foreign) > 1 else ''} {names} "
+                    f"{'are' if len(foreign) > 1 else 'is'} not this graph's: its world takes "
+                    f"{', '.join(need)}; the trace may be of another world (a "
+                    f"{_dimension_of(header)} one?), else drop or rename "
+                    f"{'them' if len(foreign) > 1 else 'it'}"))
         dup = sorted({h for h in header if header.count(h) > 1})
         problems += [Problem(self.file, "line 1", f"duplicate column {self._shown(h)}")
                      for h in dup]
@@ -400,9 +435,18 @@ class TraceFile:
                 state["last_t"] = tv
             if acts is not None and self.actions is not None and \
                     acts[i] not in self.actions:
-                self._problem(problems, f"line {r}, column action", f"unknown action "
-                              f"{acts[i]!r} (the graph has {', '.join(self.actions)})")
+                self._unknown.setdefault(acts[i], [r, 0])[1] += 1
         return data
+
+    def _unknown_actions(self, problems):
+        """One problem per unknown action name (where it first appears, how often)."""
+        for name, (first, count) in sorted(self._unknown.items(), key=lambda kv: kv[1][0]):
+            problems.append(Problem(self.file, f"line {first}, column action",
+                                    f"unknown action {name!r} in {count} row"
+                                    f"{'s' if count > 1 else ''} (the graph has "
+                                    f"{', '.join(self.actions)}): is the trace of another "
+                                    "world?"))
+        self._unknown = {}
 
     def _cell(self, problems, r, name, cell):
         try:
@@ -429,11 +473,13 @@ class TraceFile:
         """One checking pass; ``keep`` gets each block's numbers and texts;
         ``progress(bytes read, file size)`` after each block."""
         problems = []
+        self._unknown = {}
         with contextlib.suppress(_TooMany):      # the cap ends the pass; report what it found
             for data, acts, labels in self._pass(block_rows, problems):
                 keep(data, acts, labels)
                 if progress is not None:
                     progress(min(self.chars_read, self.size), self.size)
+        self._unknown_actions(problems)
         if problems:
             raise FormatError(problems)
         if progress is not None:
@@ -456,13 +502,30 @@ class TraceFile:
             Missing columns, non-numeric or non-finite cells, non-increasing
             ``t``, unknown action names, a rate below half the graph's.
         """
-        times = []
+        times, seen = [], set()
         t_scale = self.columns.scale("t") if self.columns else 1.0
-        self._run(BLOCK_ROWS, lambda data, acts, labels: times.append(data[:, 0] * t_scale),
-                  progress)
+
+        def keep(data, acts, labels):
+            times.append(data[:, 0] * t_scale)
+            seen.update(labels or ())
+        self._run(BLOCK_ROWS, keep, progress)
         t = np.concatenate(times) if times else np.zeros(0)
         self.notes = [] if self.rate_hz is None else timing_notes(self.file, t, self.rate_hz)
+        self.notes += self._label_notes(seen)
         return self.rows
+
+    def _label_notes(self, seen):
+        """A note when the ``label`` column names states the graph does not have."""
+        if self.known_labels is None:
+            return []
+        foreign = sorted(set(seen) - self.known_labels - {""})
+        if not foreign:
+            return []
+        shown = ", ".join(repr(x) for x in foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        return [f"column label: {len(foreign)} label"
+                f"{'s' if len(foreign) > 1 else ''} ({shown}) "
+                f"{'name' if len(foreign) > 1 else 'names'} no contact state of this "
+                "graph: the trace may be of another world (labels are only reported)"]
 
     def read(self):
         """The whole trace in one pass (checked as :meth:`scan` does).
@@ -479,6 +542,7 @@ class TraceFile:
         trace = self._trace(data, *texts, [])
         self.notes = ([] if self.rate_hz is None else
                       timing_notes(self.file, trace.t, self.rate_hz))
+        self.notes += self._label_notes(texts[1] or ())
         trace.notes = self.notes
         return trace
 
@@ -492,11 +556,13 @@ class TraceFile:
             If the file has changed since it was checked and has a problem now.
         """
         problems = []
+        self._unknown = {}
         with contextlib.suppress(_TooMany):      # the cap ends the pass; report what it found
             for data, acts, labels in self._pass(int(block_rows), problems):
-                if problems:
+                if problems or self._unknown:
                     break
                 yield self._trace(data, acts, labels, [])
+        self._unknown_actions(problems)
         if problems:
             raise FormatError(problems)
 

@@ -159,15 +159,60 @@ def test_a_problem_deep_in_the_file_is_found_before_any_output(graph, tmp_path):
 
 
 def test_problems_stop_after_the_limit(graph, tmp_path):
-    rows = [r.replace("down", "fly") for r in _rows(200)]
-    path = tmp_path / "fly.csv"
+    rows = list(_rows(200))
+    for k in range(0, 200, 2):
+        rows[k] = rows[k].replace("-0.02", "minus", 1)
+    path = tmp_path / "minus.csv"
     _write_rows(path, rows)
     with pytest.raises(FormatError) as exc:
         TraceFile(path, graph).scan()
     probs = exc.value.problems
     assert len(probs) == MAX_PROBLEMS + 2
     assert probs[-1].message == "too many problems; stopped here"
-    assert all("unknown action 'fly'" in p.message for p in probs[:-1])
+    assert all("not a number: 'minus'" in p.message for p in probs[:-1])
+
+
+def test_an_unknown_action_is_one_problem_with_a_hint(graph, tmp_path):
+    """A trace of another world's actions: one line per unknown name, where it
+    first appears and how often, not one per row."""
+    rows = [r.replace("down", "fly") for r in _rows(200)]
+    rows[150] = rows[150].replace("fly", "hover")
+    path = tmp_path / "fly.csv"
+    _write_rows(path, rows)
+    with pytest.raises(FormatError) as exc:
+        TraceFile(path, graph).scan()
+    assert [(p.path, p.message.split(" (")[0]) for p in exc.value.problems] == [
+        ("line 2, column action", "unknown action 'fly' in 199 rows"),
+        ("line 152, column action", "unknown action 'hover' in 1 row")]
+    assert "another world" in exc.value.problems[0].message
+
+
+def test_a_trace_of_another_dimension_is_refused(graph, tmp_path):
+    """x, y, z, fx, fy, fz on a 2-D graph: z and fz were dropped silently."""
+    path = tmp_path / "3d.csv"
+    path.write_text("t,x,y,z,fx,fy,fz,action\n" + "".join(
+        f"{k / 1000},-0.02,0.02,0.01,0,0,0,down\n" for k in range(20)))
+    with pytest.raises(FormatError) as exc:
+        TraceFile(path, graph).scan()
+    (p,) = exc.value.problems
+    assert p.path == "line 1" and "'z', 'fz' are not this graph's" in p.message
+    assert "3-D" in p.message
+
+
+def test_labels_of_another_world_are_noted(graph, tmp_path):
+    """A label column naming states the graph does not have: a note, not a refusal
+    (labels are only reported)."""
+    path = tmp_path / "labels.csv"
+    path.write_text("t,x,y,fx,fy,action,label\n" + "".join(
+        f"{k / 1000},-0.02,0.02,0,0,down,{'free' if k < 10 else 'E0.3.9'}\n"
+        for k in range(20)))
+    tf = TraceFile(path, graph)
+    tf.scan()
+    assert len(tf.notes) == 1 and "'E0.3.9'" in tf.notes[0] and "another world" in tf.notes[0]
+    path.write_text(path.read_text().replace("E0.3.9", "E0.0.6"))
+    tf = TraceFile(path, graph)
+    tf.scan()
+    assert tf.notes == []
 
 
 def test_rows_of_the_wrong_width_and_bad_cells_in_one_block(graph, tmp_path):
