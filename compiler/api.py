@@ -25,7 +25,7 @@ from featuregraph.projection.engines import engine_for
 from featuregraph.projection.forward import ForwardProjection
 from featuregraph.projection.pool import worker_count
 from featuregraph.projection.sensing import simulate_trace
-from featuregraph.runtime.graphio import FeatureGraph, graph_from_document
+from featuregraph.runtime.graphio import FeatureGraph, graph_from_document, require_graph
 from featuregraph.runtime.traces import Trace
 from featuregraph.worlds import bundled_world_paths, load_world
 
@@ -324,7 +324,10 @@ def _check_simulate(world, seed, duration, graph, explore, hold):
         if isinstance(hz, bool) or not isinstance(hz, (int, float)) or \
                 not (math.isfinite(hz) and hz > 0):
             args.bad("explore_hz", f"must be a positive frequency, got {hz!r}")
-    if graph is not None and graph.document["world"] != world.document:
+    if graph is not None and not isinstance(graph, FeatureGraph):
+        args.bad("graph", "must be a FeatureGraph (fg.compile_graph(world) or "
+                          f"fg.load_graph(path)), got {type(graph).__name__}")
+    elif graph is not None and graph.document["world"] != world.document:
         args.bad("graph", "the graph was compiled from another world (its world block "
                           "differs)")
     args.check()
@@ -482,6 +485,7 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
     >>> report["trials"], 0.0 <= report["accuracy"] <= 1.0
     (1, True)
     """
+    require_graph(graph, "evaluate")
     args = _Arguments("evaluate")
     args.integer("trials", trials, 1, MAX_TRIALS, " trials per action")
     args.integer("seed", seed, 0, MAX_SEED)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import networkx as nx
 
-from featuregraph.geometry.errors import FormatError, Problem
+from featuregraph.geometry.errors import FormatError, InputError, Problem
 from featuregraph.geometry.formats import dumps_document, read_json_document, save_text
 from featuregraph.geometry.kinds import kind_of
 from featuregraph.geometry.world import world_document_problems
@@ -23,7 +23,7 @@ from featuregraph.geometry.world import world_document_problems
 from .checks import is_number as _is_number
 from .models import model_problems
 
-__all__ = ["FeatureGraph", "Node", "Edge", "load_graph", "graph_from_document",
+__all__ = ["FeatureGraph", "require_graph", "Node", "Edge", "load_graph", "graph_from_document",
            "graph_statistics", "SUPPORTED_VERSIONS"]
 
 SUPPORTED_VERSIONS = (1,)
@@ -399,3 +399,23 @@ def graph_statistics(graph: FeatureGraph, action: str | None = None) -> dict:
         "most_branching": [{"node": nid, "targets": k} for nid, k in top],
         "reachable_from_start": len(reach),
     }
+
+
+def require_graph(graph, function, name="graph"):
+    """``graph`` if it is a :class:`FeatureGraph`, else an :class:`InputError`
+    naming the function and parameter and how to make one.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> try:
+    ...     require_graph(fg.load_world("point-hole"), "Observer")
+    ... except fg.InputError as exc:
+    ...     print(exc.problems[0].message)
+    must be a FeatureGraph (fg.compile_graph(world) or fg.load_graph(path)), got World
+    """
+    if not isinstance(graph, FeatureGraph):
+        raise InputError([Problem(f"{function}()", name, "must be a FeatureGraph "
+                                  "(fg.compile_graph(world) or fg.load_graph(path)), got "
+                                  f"{type(graph).__name__}")])
+    return graph

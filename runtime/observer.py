@@ -56,6 +56,7 @@ from .changedetect import PageHinkley, VarianceChangeDetector
 from .estimators import NodeEstimator, SensorNoise
 from .regions import EntryRegion
 from .signals import Conditioner
+from .graphio import require_graph
 
 __all__ = ["Observer", "Path", "BIAS_TIME_S"]
 
@@ -204,13 +205,14 @@ class Observer:
         self.context_free = bool(context_free)
         if self.exhaustive:
             p_prune, gap, max_paths = 1.0, math.inf, 10 ** 9
-        doc = graph.document
+        doc = require_graph(graph, "Observer").document
         self.graph = graph
         self.world = doc["world"]
         if action is None:
             action = graph.actions[0] if graph.actions else None
         if action is not None and action not in graph.actions:
-            raise ParameterValueError(f"Observer: unknown action {action!r}")
+            raise ParameterValueError(f"Observer: unknown action {action!r} (the graph has "
+                                      f"{', '.join(graph.actions)})")
         self.p_prune, self.gap = float(p_prune), float(gap)
         self.threshold, self.q = float(threshold), float(q)
         self.max_paths = int(max_paths)
@@ -343,7 +345,8 @@ class Observer:
     def set_action(self, action):
         """Switch the action in force (its edges govern the next branchings)."""
         if action not in self.graph.actions:
-            raise ParameterValueError(f"Observer: unknown action {action!r}")
+            raise ParameterValueError(f"Observer: unknown action {action!r} (the graph has "
+                                      f"{', '.join(self.graph.actions)})")
         self.action = action
 
     def update(self, t, position, force):

@@ -300,3 +300,23 @@ def test_checking_reports_progress_in_bytes_to_the_file_size(graph, long_trace):
     # a checked TraceFile is observed without a second check
     summary = observe_file(graph, tf, None, block_rows=BLOCK)
     assert summary.samples == len(trace) // 4
+
+
+@pytest.mark.parametrize("call", ["Observer", "evaluate", "simulate"])
+def test_a_world_where_a_graph_is_wanted_names_function_and_parameter(call):
+    """``fg.Observer(world)`` raised a bare ``KeyError: 'world'``."""
+    world = fg.load_world("point-hole")
+    calls = {"Observer": lambda: fg.Observer(world), "evaluate": lambda: fg.evaluate(world, 1),
+             "simulate": lambda: fg.simulate(world, ["down"], graph=world)}
+    with pytest.raises(fg.InputError) as exc:
+        calls[call]()
+    (p,) = exc.value.problems
+    assert (p.file, p.path) == (f"{call}()", "graph")
+    assert "FeatureGraph" in p.message and "got World" in p.message
+
+
+def test_an_unknown_action_lists_the_graphs(graph):
+    for make in (lambda: fg.Observer(graph, action="up2"),
+                 lambda: fg.Observer(graph).set_action("up2")):
+        with pytest.raises(ValueError, match=r"unknown action 'up2' \(the graph has down, "):
+            make()
