@@ -459,7 +459,7 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
         The physics engine of the trials: ``"native"`` (pymunk in the plane,
         the quasi-static damper in space) or ``"mujoco"`` (the extra
         ``featuregraph[mujoco]``: :mod:`featuregraph.projection.mujoco_engine`,
-        round bodies so far).
+        every world kind).
     duration : float, optional
         Seconds per trial (default: until the body rests).
     picture : str or os.PathLike, optional

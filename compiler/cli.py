@@ -19,6 +19,7 @@ import json
 import math
 import os
 import sys
+import time
 import traceback
 import warnings
 from pathlib import Path
@@ -70,6 +71,14 @@ def _say(args, text):
         sys.stderr.write(text + "\n")
 
 
+def _wrote(started, *paths):
+    """The summary's ending: what was written and how long it all took."""
+    shown = [str(p) for p in paths if p is not None and str(p) != "-"]
+    took = time.perf_counter() - started
+    took = f"{took:.1f} s" if took < 120 else f"{took / 60:.1f} min"
+    return (f"; wrote {' and '.join(shown)}" if shown else "") + f" in {took}"
+
+
 def cmd_worlds(args):
     from featuregraph.worlds import describe_bundled, load_world
     rows = describe_bundled()
@@ -81,6 +90,7 @@ def cmd_worlds(args):
 
 
 def cmd_cspace(args):
+    started = time.perf_counter()
     check_output_path(args.output)
     world = featuregraph.load_world(args.world)
     with progress_bar(not args.quiet, "C-space", "step") as progress:
@@ -92,11 +102,12 @@ def cmd_cspace(args):
     split = "".join(f"; obstacle {name!r} is not convex: its C-obstacle is {k} convex pieces"
                     for name, k in cs.stats.get("decomposed", {}).items())
     _say(args, f"{world.name}: {counts['manifolds']} manifolds ({kinds}), "
-               f"{counts['adjacency']} adjacencies, {cs.stats['seconds']:.2f} s{split}")
+               f"{counts['adjacency']} adjacencies{split}" + _wrote(started, args.output))
     return 0
 
 
 def cmd_compile(args):
+    started = time.perf_counter()
     check_output_path(args.output)
     world = featuregraph.load_world(args.world)
     graph = featuregraph.compile_graph(
@@ -107,7 +118,8 @@ def cmd_compile(args):
     graph.save(args.output)
     doc = graph.document
     _say(args, f"{world.name}: {len(doc['nodes'])} nodes, {len(doc['edges'])} edges, "
-               f"{len(doc['models'])} models, {len(doc['ambiguity_groups'])} ambiguity groups")
+               f"{len(doc['models'])} models, {len(doc['ambiguity_groups'])} ambiguity groups"
+               + _wrote(started, args.output))
     return 0
 
 
@@ -176,6 +188,7 @@ def _simulate_output(args, world):
 
 
 def cmd_simulate(args):
+    started = time.perf_counter()
     world = featuregraph.load_world(args.world)
     bag = _simulate_output(args, world)
     at = list(args.at or [])
@@ -198,11 +211,13 @@ def cmd_simulate(args):
                f"{len(args.action)} action{'s' if len(args.action) > 1 else ''}, "
                f"{visited} {'node' if graph is not None else 'contact set'}"
                f"{'s' if visited != 1 else ''} visited"
-               + ("" if bag is None else f"; wrote {args.format} {args.output}"))
+               + _wrote(started, args.output if bag is None else
+                        f"{args.output} ({args.format})"))
     return 0
 
 
 def cmd_evaluate(args):
+    started = time.perf_counter()
     check_output_path(args.output, {".json"}, "report (its picture goes beside it as .png)")
     graph = _graph(args.graph)
     picture = None if not args.output else str(Path(args.output).with_suffix(".png"))
@@ -213,11 +228,13 @@ def cmd_evaluate(args):
                                    progress=not args.quiet)
     save_text(args.output, json.dumps(report, indent=1) + "\n")
     cf = report.get("context_free")
-    _say(args, f"{report['trials']} trials, {report['samples']} samples: accuracy "
+    _say(args, f"{report['trials']} trial{'s' if report['trials'] != 1 else ''}, "
+               f"{report['samples']} samples: accuracy "
                f"{report['accuracy']:.3f}"
                + (f", context-free {cf['accuracy']:.3f}" if cf else "")
                + f", final node right {report['final_node_correct']:.0%}, sequences right "
-                 f"{report['sequences_correct']}/{report['trials']}")
+                 f"{report['sequences_correct']}/{report['trials']}"
+               + _wrote(started, args.output, report.get("picture")))
     return 0
 
 
@@ -292,6 +309,7 @@ def _csv_input(args, graph, warn):
 def cmd_observe(args):
     from featuregraph.runtime.bags import is_bag
     from featuregraph.runtime.observed import observe_file
+    started = time.perf_counter()
     check_output_path(args.output)
     graph = _graph(args.graph)
     if args.action is not None and args.action not in graph.actions:
@@ -309,21 +327,25 @@ def cmd_observe(args):
     best = next(iter(found.last), None)
     _say(args, f"{args.trace}: {what}, {found.samples} conditioned samples, {found.changes} "
                f"changes of the most probable node, last {best} "
-               f"(p = {found.last.get(best, 0.0):.3f})")
+               f"(p = {found.last.get(best, 0.0):.3f})" + _wrote(started, args.output))
     return 0
 
 
 def cmd_export(args):
     from featuregraph.runtime.exports import export_graph
+    started = time.perf_counter()
     check_output_path(args.output)
     graph = _graph(args.graph)
     save_text(args.output, export_graph(graph, args.format))
+    _say(args, f"{args.graph}: {len(graph.document['nodes'])} nodes as {args.format}"
+               + _wrote(started, args.output))
     return 0
 
 
 def cmd_plot(args):
     from featuregraph.compiler.plots import (picture_suffixes, plot_backprojection,
                                              plot_cspace, plot_graph)
+    started = time.perf_counter()
     pages = {".html", ".htm"} if args.what == "graph" else set()
     check_output_path(args.output, picture_suffixes() | pages, "picture")
     if args.what == "cspace":
@@ -332,7 +354,7 @@ def cmd_plot(args):
         plot_graph(_graph(args.source), args.output, action=args.action)
     else:
         plot_backprojection(_graph(args.source), args.output, args.action)
-    _say(args, f"wrote {args.output}")
+    _say(args, f"{args.what} of {args.source}" + _wrote(started, args.output))
     return 0
 
 
@@ -410,7 +432,8 @@ def build_parser() -> argparse.ArgumentParser:
     ins.add_argument("--action", metavar="NAME",
                      help="branching under this action only (default: every action)")
     ins.add_argument("--json", action="store_true", help="print one JSON object")
-    si = _verb(sub, "simulate", cmd_simulate, "a simulated, labelled sensor trace (CSV)")
+    si = _verb(sub, "simulate", cmd_simulate, "a simulated, labelled sensor trace (CSV, or a "
+                                               "ROS bag with --format)")
     si.add_argument("world", metavar="WORLD", help="a world file or a bundled world's name")
     si.add_argument("--action", action="append", required=True, metavar="NAME",
                     help="the action (repeat for a sequence; the later ones start --at)")
@@ -462,7 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--engine", choices=["native", "mujoco"], default="native",
                     help="the physics engine of the trials: native (pymunk in the plane, "
                          "the quasi-static damper in space) or mujoco (pip install "
-                         "'featuregraph[mujoco]'; round bodies so far)")
+                         "'featuregraph[mujoco]'; every world kind: polygons as prisms, "
+                         "non-convex meshes as convex pieces)")
     ev.add_argument("-o", "--output", metavar="REPORT.json",
                     help="the report, and the picture beside it as REPORT.png (default: "
                          "the report on standard output, no picture)")
@@ -520,9 +544,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "space under an action (Fig 5.4)")
     pb.add_argument("source", metavar="GRAPH", help="a graph file")
     pb.add_argument("--action", metavar="NAME", required=True, help="the action")
-    for parser in (pc, pg, pb):
+    for parser, page in ((pc, ""), (pg, "; .html: an interactive page"), (pb, "")):
         parser.add_argument("-o", "--output", metavar="FILE", required=True,
-                            help="the picture file (.png, .svg, .pdf, ...)")
+                            help=f"the picture file (.png, .svg, .pdf, ...{page})")
         _common(parser, output=False)
     return p
 

@@ -367,3 +367,30 @@ def test_exceptions_subclass_builtins():
     assert issubclass(errors.WorldError, errors.FeatureGraphError)
     assert issubclass(InputError, errors.FeatureGraphError)
 
+
+
+def test_every_verb_that_writes_says_what_where_and_how_long(tmp_path, capsys):
+    """One summary line per verb, ending in ``wrote PATH[ and PATH] in T s``
+    (compile and a CSV simulate said nothing of it; evaluate never named its
+    picture)."""
+    g, tr = tmp_path / "g.json", tmp_path / "t.csv"
+    runs = [
+        (["cspace", "point-hole", "-o", str(tmp_path / "c.json")], [tmp_path / "c.json"]),
+        (["compile", "point-hole", "--rollouts", "0", "--backprojection-cells", "0",
+          "-o", str(g)], [g]),
+        (["simulate", "point-hole", "--action", "down", "--duration", "0.2", "-o", str(tr)],
+         [tr]),
+        (["observe", str(g), str(tr), "-o", str(tmp_path / "p.csv")], [tmp_path / "p.csv"]),
+        (["export", str(g), "--format", "dot", "-o", str(tmp_path / "g.dot")],
+         [tmp_path / "g.dot"]),
+        (["plot", "graph", str(g), "-o", str(tmp_path / "g.png")], [tmp_path / "g.png"]),
+        (["evaluate", str(g), "--trials", "1", "--action", "down", "--duration", "0.2",
+          "-o", str(tmp_path / "e.json")], [tmp_path / "e.json", tmp_path / "e.png"]),
+    ]
+    for argv, paths in runs:
+        capsys.readouterr()
+        assert main(argv) == 0, argv
+        last = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
+        written = " and ".join(str(p) for p in paths)
+        assert f"; wrote {written} in " in last and last.endswith(" s"), (argv[0], last)
+        assert all(p.exists() for p in paths)
