@@ -15,9 +15,11 @@ internal error.
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import math
 import os
+import re
 import sys
 import time
 import traceback
@@ -39,10 +41,64 @@ FLAGS = {"actions": "--action", "start_times": "--at", "action": "--action"}
 
 
 class _Parser(argparse.ArgumentParser):
+    """argparse with its errors in the ``featuregraph: WHERE: WHAT`` form, a
+    misspelt verb or flag answered with the closest one."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
+
     def error(self, message):  # argparse's own exit code for bad flags is already 2
-        self.print_usage(sys.stderr)
-        sys.stderr.write(f"featuregraph: {message}\n")
+        sys.stderr.write(f"featuregraph: {self._explained(message)}\n")
         raise SystemExit(2)
+
+    def _explained(self, message):
+        verbs = self._verbs()
+        choice = re.match(r"argument (\S+): invalid choice: '([^']*)' \(choose from (.*)\)$",
+                          message)
+        if choice and choice.group(1) in ("VERB", "WHAT"):
+            known = [c.strip(" '") for c in choice.group(3).split(",")]
+            what = "a verb" if choice.group(1) == "VERB" else f"a kind of {self.prog.split()[-1]}"
+            return f"{choice.group(2)}: not {what}{_closest(choice.group(2), known)} " \
+                   f"(they are: {', '.join(known)})"
+        if message.startswith("unrecognized arguments: "):
+            words = message[len("unrecognized arguments: "):].split()
+            sub = self._chosen(verbs)
+            flags = [o for a in (sub or self)._actions for o in a.option_strings]
+            bad = next((w for w in words if w.startswith("-")), words[0])
+            name = sub.prog.replace("featuregraph ", "") if sub else "featuregraph"
+            return f"{bad}: not a flag of {name}{_closest(bad.split('=')[0], flags)} " \
+                   f"(see {sub.prog if sub else 'featuregraph'} --help)"
+        need = re.match(r"the following arguments are required: (.*)$", message)
+        if need:
+            return f"{need.group(1)}: required (see {self.prog} --help)"
+        arg = re.match(r"argument ([^:]+): (.*)$", message)
+        if arg:
+            return f"{arg.group(1).split('/')[-1]}: {arg.group(2)}"
+        return f"(arguments): {message}"
+
+    def _verbs(self):
+        for a in self._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                return a.choices
+        return {}
+
+    def _chosen(self, verbs):
+        """The deepest sub-parser the command line named (``plot graph``)."""
+        sub, argv = None, list(getattr(self, "_argv", []))
+        while verbs:
+            word = next((w for w in argv if w in verbs), None)
+            if word is None:
+                break
+            sub = verbs[word]
+            argv = argv[argv.index(word) + 1:]
+            verbs = sub._verbs() if isinstance(sub, _Parser) else {}
+        return sub
+
+
+def _closest(word, known):
+    close = difflib.get_close_matches(word, list(known), n=1, cutoff=0.6)
+    return f": did you mean {close[0]}?" if close else ""
 
 
 class _Help(argparse.ArgumentDefaultsHelpFormatter):

@@ -8,6 +8,7 @@ Reading goes through :func:`read_json_document`, which reports *every* problem
 from __future__ import annotations
 
 import contextlib
+import difflib
 import json
 import math
 import os
@@ -106,10 +107,45 @@ def schema_problems(document, schema_name: str, file: str) -> list[Problem]:
     """
     schema = load_schema(schema_name)
     validator = jsonschema.Draft202012Validator(schema)
-    out = []
+    found = []
     for err in sorted(validator.iter_errors(document), key=_error_sort_key):
         best = jsonschema.exceptions.best_match([err]) if err.context else err
-        out.append(Problem(file, format_path(best.absolute_path), best.message))
+        found.append((format_path(best.absolute_path), best))
+    meant = {}                  # (path, field) a misspelt field stands for
+    out = []
+    for where, err in found:
+        if err.validator == "additionalProperties" and isinstance(err.instance, dict):
+            for message, (key, match) in _unexpected(err):
+                out.append(Problem(file, where, message))
+                if match is not None:
+                    meant[(where, match)] = key
+    for where, err in found:
+        if err.validator == "additionalProperties" and isinstance(err.instance, dict):
+            continue
+        if err.validator == "required":
+            missing = next((k for k in err.validator_value if k not in err.instance), None)
+            if (where, missing) in meant:            # said above, with the misspelling
+                continue
+        out.append(Problem(file, where, err.message))
+    return sorted(out, key=lambda p: p.path)
+
+
+def _unexpected(err):
+    """``(message, (key, closest allowed key or None))`` of each field an
+    object's schema does not allow: did you mean the closest one?"""
+    allowed = sorted(err.schema.get("properties", {}))
+    patterns = list(err.schema.get("patternProperties", {}))
+    out = []
+    for key in err.instance:
+        if key in allowed or any(re.search(pat, key) for pat in patterns):
+            continue
+        close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.6)
+        if close:
+            out.append((f"{key!r} is not a field here: did you mean {close[0]!r}?",
+                        (key, close[0])))
+        else:
+            out.append((f"{key!r} is not a field here (its fields: {', '.join(allowed)})",
+                        (key, None)))
     return out
 
 

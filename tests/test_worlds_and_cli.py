@@ -394,3 +394,42 @@ def test_every_verb_that_writes_says_what_where_and_how_long(tmp_path, capsys):
         written = " and ".join(str(p) for p in paths)
         assert f"; wrote {written} in " in last and last.endswith(" s"), (argv[0], last)
         assert all(p.exists() for p in paths)
+
+
+@pytest.mark.parametrize("where,field,typo,meant", [
+    (("moving",), None, "raduis", "radius"),
+    (("controller",), "cone_half_angle_deg", "cone_half_angle", "cone_half_angle_deg"),
+    (("obstacles", 0, "box"), "center", "centre", "center"),
+])
+def test_a_misspelt_world_field_gets_did_you_mean(tmp_path, capsys, where, field, typo, meant):
+    name = "box-corner" if "box" in where else "point-hole"
+    doc = copy.deepcopy(load_world(bundled_world_paths()[name]).document)
+    if where == ("moving",):
+        doc["moving"] = {"shape": "disk", typo: 0.01}
+    else:
+        obj = doc
+        for k in where:
+            obj = obj[k]
+        obj[typo] = obj.pop(field)
+    path = tmp_path / "w.json"
+    path.write_text(json.dumps(doc))
+    assert main(["cspace", str(path), "-o", str(tmp_path / "c.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    place = ".".join(str(k) for k in where).replace(".0.", "[0].")
+    assert err == [f"featuregraph: {path}: {place}: {typo!r} is not a field here: did you "
+                   f"mean {meant!r}?"]
+
+
+@pytest.mark.parametrize("argv,want", [
+    (["compil", "point-hole"], "featuregraph: compil: not a verb: did you mean compile?"),
+    (["compile", "point-hole", "--rolouts", "3"],
+     "featuregraph: --rolouts: not a flag of compile: did you mean --rollouts?"),
+    (["plot", "grph", "g.json"], "featuregraph: grph: not a kind of plot: did you mean graph?"),
+    (["compile", "point-hole", "--rollouts", "x"],
+     "featuregraph: --rollouts: invalid int value: 'x'"),
+    (["simulate", "point-hole"], "featuregraph: --action: required"),
+])
+def test_argparse_errors_in_the_contract_form(capsys, argv, want):
+    assert main(argv) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(want), line
