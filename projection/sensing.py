@@ -286,7 +286,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
         w_exp = 2.0 * math.pi * hz * np.asarray(EXPLORE_RATIOS[:ntr])
         b_exp = np.asarray(world.damping, float)[:ntr] * amp * w_exp
     for k in range(n + nh):
-        t = k * dt
+        t = k / rate                    # not k * dt: 43 * 0.001 is 0.043000000000000003
         j = max(k - nh, 0)              # the motion's own step (0 while held)
         tm = j * dt
         while ai + 1 < len(actions) and tm >= actions[ai + 1][1]:

@@ -313,7 +313,7 @@ def _grid(t, rate_hz):
             STEP_RANGE[0] * period < d.min() and d.max() < STEP_RANGE[1] * period:
         return t, True
     n = int(np.floor((t[-1] - t[0]) * rate_hz + 1e-9)) + 1
-    return t[0] + np.arange(n) * period, False
+    return t[0] + np.arange(n) / rate_hz, False
 
 
 def _check_rate(t, rate_hz, file, notes):

@@ -153,14 +153,24 @@ def _count(n):
 class _Topic:
     """One topic of the bag, checked: its connections and message type."""
 
-    def __init__(self, reader, spec, allowed, flag, file):
+    def __init__(self, reader, spec, allowed, flag, file, notes=None):
         topics = reader.topics
         listing = "; ".join(f"{t} ({i.msgtype.replace('/msg/', '/')}, {_count(i.msgcount)})"
                             for t, i in sorted(topics.items())) or "none"
         if spec is None:
-            raise FormatError([Problem(file, flag, f"needed for a bag: the topic of "
-                                       f"{' or '.join(t.replace('/msg/', '/') for t in allowed)}"
-                                       f" messages; the bag's topics: {listing}")])
+            # the bag's only topic of such messages needs no flag (a tf2 topic does:
+            # it names its frames)
+            only = [t for t, i in sorted(topics.items())
+                    if i.msgtype in allowed and i.msgtype != TF_TYPE]
+            if len(only) != 1:
+                kinds = " or ".join(t.replace("/msg/", "/") for t in allowed)
+                raise FormatError([Problem(file, flag, f"needed for a bag: the topic of "
+                                           f"{kinds} messages; the bag's topics: {listing}")])
+            spec = only[0]
+            if notes is not None:
+                notes.append(f"{flag} not given: the bag's one "
+                             f"{topics[spec].msgtype.replace('/msg/', '/')} topic {spec!r} "
+                             "is used")
         name, _, child = spec.partition(":")      # ROS names have no ':'
         if child and _info_type(topics, name) not in (None, "tf2_msgs/msg/TFMessage"):
             raise FormatError([Problem(file, flag, f"{spec!r}: ':CHILD_FRAME' names a frame "
@@ -236,8 +246,9 @@ def read_bag(path, wrench_topic, pose_topic, action_topic=None, *,
     ----------
     path : str or os.PathLike
         A ``.bag``, ``.mcap`` or ``.db3`` file or a ROS 2 bag folder.
-    wrench_topic, pose_topic : str
-        Topic names; a tf2 pose topic as ``/tf:CHILD_FRAME``.
+    wrench_topic, pose_topic : str or None
+        Topic names; a tf2 pose topic as ``/tf:CHILD_FRAME``.  None: the
+        bag's only topic of such messages (a note says which).
     action_topic : str, optional
     display_name : str, optional
         The bag's name in messages.
@@ -279,12 +290,12 @@ def read_bag(path, wrench_topic, pose_topic, action_topic=None, *,
 def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress=None):
     if reader.message_count == 0:
         raise FormatError([Problem(file, "(file)", "the bag has no messages")])
-    wt = _Topic(reader, wrench_topic, WRENCH_TYPES, "--wrench-topic", file)
-    pt = _Topic(reader, pose_topic, POSE_TYPES, "--pose-topic", file)
+    notes = []
+    wt = _Topic(reader, wrench_topic, WRENCH_TYPES, "--wrench-topic", file, notes)
+    pt = _Topic(reader, pose_topic, POSE_TYPES, "--pose-topic", file, notes)
     at = None if action_topic is None else \
         _Topic(reader, action_topic, ACTION_TYPES, "--action-topic", file)
     _check_size([wt, pt], file)
-    notes = []
     total, done = wt.count + pt.count, [0]
 
     def tick(n):

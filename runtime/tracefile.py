@@ -327,9 +327,13 @@ class TraceFile:
                       for h in header]
         pos, frc = (self.pos, self.frc) if self.pos is not None else _header_columns(header)
         need = ["t", *pos, *frc]
+        missing = [c for c in need if c not in header]
         problems = [Problem(self.file, "line 1", f"missing column {self._shown(c)} (this "
-                            f"graph's world needs {', '.join(need)})")
-                    for c in need if c not in header]
+                            f"graph's world needs {', '.join(need)})") for c in missing]
+        if missing and not cm:
+            problems.append(Problem(self.file, "line 1", "the file's own names can be mapped "
+                                    f"with --columns, e.g. --columns {missing[0]}=COLUMN"
+                                    f"[UNIT] (its columns: {', '.join(header)})"))
         if self.pos is not None:
             foreign = [c for c in ALL_COLUMNS if c in header and c not in need]
             if foreign:

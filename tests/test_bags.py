@@ -292,7 +292,8 @@ def _bag_with(tmp_path, topics, n=10):
      ["--wrench-topic", "no topic '/nope'", "/pose (geometry_msgs/PoseStamped"]),
     ("wrong-type", ("--wrench-topic", "/pose", "--pose-topic", "/pose"),
      ["--wrench-topic", "type geometry_msgs/msg/PoseStamped"]),
-    ("no-topic-flag", ("--pose-topic", "/pose"), ["--wrench-topic", "needed for a bag"]),
+    ("no-topic-flag", ("--pose-topic", "/pose"),
+     ["--wrench-topic", "needed for a bag", "/wrench2 (geometry_msgs/WrenchStamped"]),
     ("one-pose", ("--wrench-topic", "/wrench", "--pose-topic", "/pose1"),
      ["--pose-topic", "'/pose1' has 1 message"]),
     ("action-type", ("--wrench-topic", "/wrench", "--pose-topic", "/pose",
@@ -306,11 +307,26 @@ def test_broken_bag_inputs_exit_2(tmp_path, capsys, case, flags, needle):
     if case == "one-pose":
         bag = _bag_with(tmp_path, {"/wrench": "geometry_msgs/msg/WrenchStamped",
                                    "/pose1": "geometry_msgs/msg/PoseStamped"}, n=1)
+    if case == "no-topic-flag":          # two wrench topics: which one is not ours to guess
+        bag = _bag_with(tmp_path, {"/wrench": "geometry_msgs/msg/WrenchStamped",
+                                   "/wrench2": "geometry_msgs/msg/WrenchStamped",
+                                   "/pose": "geometry_msgs/msg/PoseStamped"})
     out = tmp_path / "o.csv"
     assert _observe(graph, bag, out, *flags) == 2
     err = capsys.readouterr().err
     assert all(n in err for n in needle), err
     assert "Traceback" not in err and not out.exists()
+
+
+def test_a_bags_only_wrench_and_pose_topics_need_no_flags(tmp_path, capsys):
+    graph = _graph(tmp_path, "point-hole")
+    bag = _bag_with(tmp_path, {"/ft": "geometry_msgs/msg/WrenchStamped",
+                               "/tool": "geometry_msgs/msg/PoseStamped"})
+    assert main(["observe", str(graph), str(bag), "-o", str(tmp_path / "o.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "--wrench-topic not given: the bag's one geometry_msgs/WrenchStamped topic '/ft'" \
+        in err and "--pose-topic not given" in err and "'/tool' is used" in err
+    assert _rows(tmp_path / "o.csv")
 
 
 def test_empty_and_garbage_bags_exit_2(tmp_path, capsys):
