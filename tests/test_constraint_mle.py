@@ -129,6 +129,7 @@ def test_alignment_deviation_and_prior_rate():
     assert frame_prior_rate(15.0) == pytest.approx((2 / 3) / (1 - math.cos(math.radians(15))))
 
 
+@pytest.mark.slow
 def test_frame_discrimination_with_the_nominal_prior():
     """§8.3, Fig 8.6: a block scored against the true nominal frame and one rotated by
     20 degrees about x (prior sd 15 degrees, 25 samples): the true one wins in at

@@ -62,6 +62,7 @@ def world_sigma(graph):
     return float(graph.document["world"]["sensor"]["force_sigma"])
 
 
+@pytest.mark.slow
 def test_without_the_re_tare_the_drift_splits_free_space(held_trace):
     _, graph, tr = held_trace
     obs, res = _run(graph, tr, bias_time_s=0.0)

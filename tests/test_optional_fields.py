@@ -58,7 +58,9 @@ def _pipeline(doc, folder: Path):
     return json.loads(Path(g).read_text())
 
 
-@pytest.mark.parametrize("name", bundled_world_params())
+# the two longest (41 s and 32 s) in the slow tier; the other planar and 3-D worlds
+# keep the check in the fast one
+@pytest.mark.parametrize("name", bundled_world_params(slow={"guarded-corner", "peg-in-hole"}))
 def test_bundled_world_without_optional_fields(name, tmp_path):
     doc = json.loads(Path(bundled_world_paths()[name]).read_text())
     for drop in OPTIONAL.values():
@@ -146,7 +148,7 @@ def test_interrupt_is_one_line_exit_130_no_output_no_workers(tmp_path):
     assert not alive, alive
 
 
-@pytest.mark.parametrize("radius", [0.0, 0.004])
+@pytest.mark.parametrize("radius", [0.0, pytest.param(0.004, marks=pytest.mark.slow)])
 def test_spatial_union_world_end_to_end(radius, tmp_path):
     """A 3-D point (its edge contacts are radius-0 cylinders) or sphere among a
     random union of boxes, a world nobody here drew, through the whole pipeline."""

@@ -106,6 +106,7 @@ def test_labeller_maps_poses_to_manifolds():
     assert set(corner.split("+")) == {"E0.1.7", "E0.1.8"}
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_graph(tmp_path):
     """Rollouts on a real Dask LocalCluster (loopback) give the local graph byte for byte."""
     distributed = pytest.importorskip("distributed")

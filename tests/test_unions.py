@@ -86,7 +86,7 @@ def _mesh_obstacle(mesh, name):
             "faces": mesh.faces.tolist()}
 
 
-@pytest.mark.parametrize("radius", [0.0, 0.004])
+@pytest.mark.parametrize("radius", [0.0, pytest.param(0.004, marks=pytest.mark.slow)])
 def test_union_given_as_one_nonconvex_mesh(radius):
     """The same walls as one non-convex polyhedron (the boolean union itself, its
     facets split into many triangles) give the same corners as the boxes."""

@@ -13,7 +13,8 @@ __all__ = ["SLOW_WORLDS", "bundled_world_params"]
 SLOW_WORLDS = frozenset({"round-peg"})
 
 
-def bundled_world_params():
-    """Every bundled world's name, the slow ones marked ``slow``."""
-    return [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_WORLDS else n
+def bundled_world_params(slow=()):
+    """Every bundled world's name, the slow ones (and ``slow``, for one test's
+    own long cases) marked ``slow``."""
+    return [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_WORLDS | set(slow) else n
             for n in sorted(bundled_world_paths())]
