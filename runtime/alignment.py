@@ -431,8 +431,7 @@ def _with_bag_mount(world_doc, streams, units, notes):
     where the world has none: the transform whose child is the wrench's
     frame (a robot's ``/tf_static`` holds it).  Where both have one and they
     differ, the world's is kept and a note says so."""
-    static = getattr(streams, "static", None) or {}
-    tf = static.get(getattr(streams, "wrench_frame", None) or "")
+    tf = streams.static.get(streams.wrench_frame or "")
     if tf is None:
         return world_doc
     rpy = [float(v) for v in Rotation.from_quat(tf["quat"]).as_euler("xyz")]

@@ -302,7 +302,14 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress
         done[0] = min(done[0] + n, total)
         progress(done[0], total)
     step = None if progress is None else tick
-    w_ns, w_rows, w_received = _read_topic(reader, wt, lambda m: [(m, _wrench_row(m))], file,
+    frames = []                     # the wrench's frame, from its first message as it is read
+
+    def wrench_rows(m):
+        if not frames:
+            header = getattr(m, "header", None)
+            frames.append(None if header is None else str(header.frame_id).lstrip("/") or None)
+        return [(m, _wrench_row(m))]
+    w_ns, w_rows, w_received = _read_topic(reader, wt, wrench_rows, file,
                                            notes, step)
     p_ns, p_rows, _ = _read_topic(reader, pt, lambda m: [
         (src, (tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w)) for src, tr, q in _pose_rows(m, pt.child)],
@@ -328,7 +335,8 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress
                                    f"{float(norm.min()):.3g})")])
     streams = BagStreams(w_ns, w[:, :3], w[:, 3:], p_ns, p[:, :3], quat / norm[:, None],
                          notes=notes, wrench_received_ns=np.asarray(w_received, np.int64),
-                         wrench_frame=_first_frame(reader, wt), static=_static(reader, notes))
+                         wrench_frame=frames[0] if frames else None,
+                         static=_static(reader, notes))
     if at is not None:
         a_ns, texts = [], []
         for conn, received, raw in reader.messages(connections=at.connections):
@@ -338,14 +346,6 @@ def _read_streams(reader, wrench_topic, pose_topic, action_topic, file, progress
         streams.action_ns = np.asarray(a_ns, np.int64)[order]
         streams.action = [texts[i] for i in order]
     return streams
-
-
-def _first_frame(reader, topic):
-    """The ``header.frame_id`` of a topic's first message (None: no header)."""
-    for conn, _, raw in reader.messages(connections=topic.connections):
-        header = getattr(reader.deserialize(raw, conn.msgtype), "header", None)
-        return None if header is None else str(header.frame_id).lstrip("/") or None
-    return None
 
 
 def _static(reader, notes):

@@ -590,3 +590,30 @@ def test_interrupted_bag_write_leaves_nothing(tmp_path, monkeypatch, capsys, fmt
                  "--format", fmt, "-o", str(out / name), "--quiet"]) == 130
     assert capsys.readouterr().err.strip() == "featuregraph: interrupted"
     assert list(out.iterdir()) == []
+
+
+def test_the_bags_mount_against_the_worlds(tmp_path):
+    """The world's mount and the bag's /tf_static: the same gives no note; a
+    different one keeps the world's, with a warning naming both; with no world
+    mount the bag's is taken, and said."""
+    from featuregraph.runtime.alignment import align_streams
+    from featuregraph.runtime.bags import read_bag, write_bag
+    world = fg.load_world(_world_with_mount(tmp_path, "point-hole"))
+    tr = fg.simulate(world, ["down"], seed=2, duration=0.05)
+    other = {"xyz": [0.0, 0.01, 0.02], "rpy": [0.0, 0.0, math.pi / 2]}
+    notes = {}
+    for name, mount in (("same", None), ("other", other)):
+        path = tmp_path / f"{name}.mcap"
+        write_bag(tr, path, "mcap", world=world, mount=mount)
+        streams = read_bag(path, "/wrench", "/pose")
+        assert streams.wrench_frame == "sensor" and set(streams.static) == {"sensor"}
+        notes[name] = [n for n in align_streams(streams, world.document).notes if "mount" in n]
+    assert notes["same"] == []
+    (warning,) = notes["other"]
+    assert "differs from the graph's world's" in warning and "the world's is used" in warning
+    assert "xyz 0 0.01 0.02 m" in warning and "xyz 0 0 0.02 m" in warning
+    bare = fg.load_world("point-hole").document
+    taken = [n for n in align_streams(read_bag(tmp_path / "other.mcap", "/wrench", "/pose"),
+                                      bare).notes if "mount" in n]
+    assert taken == ["the sensor's mount taken from the bag's /tf_static (body -> sensor): "
+                     "xyz 0 0.01 0.02 m, rpy 0 0 1.5708 rad"]
