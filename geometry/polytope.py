@@ -82,8 +82,20 @@ def mesh_facets(vertices, faces, tol) -> list:
     >>> len(mesh_facets(v, f, 1e-9))
     6
     """
-    V = np.asarray(vertices, float)
-    F = np.asarray(faces, int)
+    return _facets_of_many([(vertices, faces)], tol)[0]
+
+
+def _facets_of_many(meshes, tol) -> list:
+    """:func:`mesh_facets` of each of several ``(vertices, faces)`` meshes, in
+    one vectorised pass over all of them (their triangles stacked; no edge is
+    shared between two meshes, so each face lies in one), each face's
+    triangles and vertices numbered in its own mesh."""
+    Vs = [np.asarray(v, float) for v, _ in meshes]
+    Fs = [np.asarray(f, int).reshape(-1, 3) for _, f in meshes]
+    v_start = np.cumsum([0] + [len(v) for v in Vs])
+    t_start = np.cumsum([0] + [len(f) for f in Fs])
+    V = np.concatenate(Vs) if Vs else np.zeros((0, 3))
+    F = np.concatenate([f + v_start[k] for k, f in enumerate(Fs)])
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
     n /= np.linalg.norm(n, axis=1)[:, None]
     d = np.einsum("ij,ij->i", n, V[F[:, 0]])
@@ -92,13 +104,15 @@ def mesh_facets(vertices, faces, tol) -> list:
     _, label = connected_components(graph, directed=False)
     order = np.lexsort((np.arange(len(F)), label))
     starts = np.flatnonzero(np.r_[True, label[order][1:] != label[order][:-1]])
-    runs = np.split(order, starts[1:])
-    facets = []
-    for ts in sorted(runs, key=lambda r: int(r[0])):       # by the smallest triangle
+    runs = sorted(np.split(order, starts[1:]), key=lambda r: int(r[0]))  # by the smallest
+    mesh_of = np.searchsorted(t_start, [int(r[0]) for r in runs], side="right") - 1
+    out = [[] for _ in meshes]
+    for ts, k in zip(runs, mesh_of.tolist()):
         t0 = int(ts[0])
-        facets.append(PolyFacet(n[t0].copy(), float(d[t0]), tuple(int(t) for t in ts),
-                                tuple(int(v) for v in np.unique(F[ts]))))
-    return facets
+        out[k].append(PolyFacet(n[t0].copy(), float(d[t0]),
+                                tuple((ts - t_start[k]).tolist()),
+                                tuple(sorted({int(v) - int(v_start[k]) for v in F[ts].ravel().tolist()}))))
+    return out
 
 
 def _coplanar_pairs(V, F, n, d, tol):
@@ -275,23 +289,34 @@ def piece_c_obstacles(obstacle, ob_vertices, ob_faces, body_vertices, body_faces
     star = _Star(O, F)
     body_features, kinds = {}, {}
     pieces = []
-    patches = [(face, cycle) for face in o_facets
+    patches = [(face, np.array(cycle, int)) for face in o_facets
                for cycle in convex_patches(O, F, face.triangles, face.normal, tol)]
-    for face, cycle in patches:
-        verts, tris = hull_mesh((O[list(cycle)][:, None, :] - M[None, :, :]).reshape(-1, 3))
-        tris = tris[np.lexsort(np.sort(tris, axis=1).T[::-1])]
-        idx = np.array(cycle, int)
+    hulls = [_piece_hull(O[idx], M) for _, idx in patches]
+    for (face, idx), (verts, tris), p_facets in zip(patches, hulls, _facets_of_many(hulls, tol)):
+        normals = np.array([f.normal for f in p_facets])
+        tops, bottoms = _supports(O[idx], normals, tol), _supports(M, -normals, tol)
         facets, inner = [], set()
-        for f in mesh_facets(verts, tris, tol):
-            h = O[idx] @ f.normal
-            sup = idx[h >= float(h.max()) - tol]
-            feature, ok = _obstacle_feature(O, sup, face, edges, star, f.normal, tol, kinds)
+        for f, top, bottom in zip(p_facets, tops, bottoms):
+            feature, ok = _obstacle_feature(O, idx[top], face, edges, star, f.normal, tol, kinds)
             if not ok:
                 inner.add(len(facets))
             facets.append((f, _pair_contacts(obstacle, f.normal, O, feature, M, m_facets, tol,
-                                             body_features)))          # one object each
+                                             body_features, bottom)))  # one object each
         pieces.append(CObstacle(obstacle, verts, tris, facets, frozenset(inner)))
     return pieces
+
+
+def _piece_hull(patch, M):
+    """``(vertices, triangles)`` of ``patch (+) (-M)``, its triangles sorted."""
+    verts, tris = hull_mesh((patch[:, None, :] - M[None, :, :]).reshape(-1, 3))
+    return verts, tris[np.lexsort(np.sort(tris, axis=1).T[::-1])]
+
+
+def _supports(points, normals, tol) -> list:
+    """:func:`support` of ``points`` along each of ``normals`` (positions in
+    ``points``), all heights in one product."""
+    H = points @ normals.T
+    return [np.flatnonzero(col >= top - tol) for col, top in zip(H.T, H.max(axis=0).tolist())]
 
 
 def convex_patches(O, F, triangles, normal, tol) -> list:
@@ -553,15 +578,17 @@ def facet_contacts(obstacle, normal, O, o_facets, M, m_facets, tol) -> tuple:
                           M, m_facets, tol)
 
 
-def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=None):
+def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=None,
+                   body_support=None):
     """The contacts of an obstacle feature ``(kind, feature)`` against the
-    body's support in ``-n`` (see :func:`facet_contacts`); ``body_features``
-    (a dict) keeps the body's feature of each support set seen, each contact
-    made (one object each) and the contacts of each pair of flat faces, which
-    every piece of a non-convex obstacle meets again."""
+    body's support in ``-n`` (``body_support``, found when not given; see
+    :func:`facet_contacts`); ``body_features`` (a dict) keeps the body's
+    feature of each support set seen, each contact made (one object each)
+    and the contacts of each pair of flat faces, which every piece of a
+    non-convex obstacle meets again."""
     made = {} if body_features is None else body_features
     ko, o = o_feature
-    idx = support(M, -n, tol)
+    idx = support(M, -n, tol) if body_support is None else body_support
     key = idx.tobytes()
     hit = made.get(key)
     if hit is None:
@@ -580,7 +607,8 @@ def _pair_contacts(obstacle, n, O, o_feature, M, m_facets, tol, body_features=No
         out += [_vertex_face(obstacle, o, v, made) for v in verts]
     if km == "face":
         verts = o if ko == "edge" else (o,)
-        out += [_face_vertex(obstacle, v, O[v], m, made) for v in verts]
+        out += [made.get(("face-vertex", v, m.index)) or _face_vertex(obstacle, v, O[v], m, made)
+                for v in verts]
     if ko == "edge" and km == "edge":
         c = _edge_edge(obstacle, o, m, n)
         out.append(made.setdefault(("edge-edge", c.key, c.normal), c))
