@@ -2,7 +2,7 @@
 
 The compiler's side of :mod:`featuregraph.runtime.components`: for every
 contact of a manifold the world's kind names the component type
-(:meth:`~featuregraph.geometry.kinds.base.WorldKind.component_type`) and its
+(:meth:`~featuregraph.geometry.kinds.base.WorldKind.nominal_component`) and its
 builder here writes the component dict of the graph file - the nominal
 geometry, the names of the estimated parameters and their prior covariance,
 the obstacle's pose error (``obstacle_sigma``) propagated through each
@@ -95,7 +95,10 @@ def _linear_pieces(center, radius, a0, a1, k):
 
 
 class ComponentBuilder:
-    """Writes one component type's dict from a contact (subclasses per type).
+    """Writes one component type's dict from a contact and its nominal
+    geometry (the kind's :meth:`~featuregraph.geometry.kinds.base.WorldKind.
+    nominal_component`): the geometry rounded, the estimated parameters and
+    their prior (subclasses per type).
 
     Examples
     --------
@@ -110,7 +113,7 @@ class ComponentBuilder:
 
     type = ""
 
-    def build(self, world, contact, manifold, curved_pieces=0) -> dict:
+    def build(self, world, contact, nominal, manifold, curved_pieces=0) -> dict:
         raise NotImplementedError
 
     def parameters(self) -> list:
@@ -124,24 +127,23 @@ class LineBuilder(ComponentBuilder):
 
     type = "line"
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        n = np.asarray(c.normal, float)
+    def build(self, world, c, nominal, manifold, curved_pieces=0):
+        n = np.asarray(nominal["normal"], float)
         cen = obstacle_centroid(world, c.obstacle)
         # (phi, d) of n = (cos phi, sin phi), n.x = d; obstacle pose (dx, dy, dtheta)
         J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)]])
-        return {"type": "line", "normal": canonical(n),
-                "offset": canonical(c.offset + world.moving.radius),
+        return {"type": "line", "normal": canonical(n), "offset": canonical(nominal["offset"]),
                 "parameters": self.parameters(), "prior_cov": _cov(J, _pose_cov(world))}
 
 
 class _CornerBuilder(ComponentBuilder):
     """A body on an obstacle corner: its centre (the corner) and radius."""
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        v = np.asarray(c.point, float)
+    def build(self, world, c, nominal, manifold, curved_pieces=0):
+        v = np.asarray(nominal["center"], float)
         J = world.kind.point_jacobian(v, obstacle_centroid(world, c.obstacle))
         return {"type": self.type, "center": canonical(v),
-                "radius": canonical(world.moving.radius),
+                "radius": canonical(nominal["radius"]),
                 "parameters": self.parameters() or ["cx", "cy", "cz"][:len(v)],
                 "prior_cov": _cov(J, _pose_cov(world))}
 
@@ -151,8 +153,8 @@ class CircleBuilder(_CornerBuilder):
 
     type = "circle"
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        out = super().build(world, c, manifold)
+    def build(self, world, c, nominal, manifold, curved_pieces=0):
+        out = super().build(world, c, nominal, manifold)
         geo = manifold.geometry
         if curved_pieces > 0 and geo.get("type") == "arc":
             out["linear_pieces"] = _linear_pieces(geo["center"], geo["radius"],
@@ -168,14 +170,12 @@ class PointBuilder(_CornerBuilder):
 
 
 class _SurfaceBuilder(ComponentBuilder):
-    """A curved contact in space: the kind's C-space surface of it
-    (:meth:`~featuregraph.geometry.kinds.base.WorldKind.contact_surface`), its
-    estimated point (a centre, an axis point, an apex) moving with the
-    obstacle's pose error (a translation)."""
+    """A curved contact in space: its C-space surface, the estimated point (a
+    centre, an axis point, an apex) moving with the obstacle's pose error (a
+    translation)."""
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        surface = world.kind.contact_surface(world, c)
-        out = {k: (canonical(v) if not isinstance(v, str) else v) for k, v in surface.items()}
+    def build(self, world, c, nominal, manifold, curved_pieces=0):
+        out = {k: (canonical(v) if not isinstance(v, str) else v) for k, v in nominal.items()}
         if out.get("side") == "outside":
             del out["side"]                                   # the default
         out.update(parameters=self.parameters(), prior_cov=_cov(np.eye(3), _pose_cov(world)))
@@ -190,14 +190,13 @@ class SphereBuilder(_SurfaceBuilder):
 
 class PlaneBuilder(ComponentBuilder):
     """A point or sphere on a face (``n.x = d + r``), or a polyhedron's contact
-    plane (:meth:`~featuregraph.geometry.kinds.base.WorldKind.contact_plane`):
-    ``d`` estimated."""
+    plane: ``d`` estimated."""
 
     type = "plane"
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        n, d = world.kind.contact_plane(world, c)
-        return {"type": "plane", "normal": canonical(n), "offset": canonical(d),
+    def build(self, world, c, nominal, manifold, curved_pieces=0):
+        n = np.asarray(nominal["normal"], float)
+        return {"type": "plane", "normal": canonical(n), "offset": canonical(nominal["offset"]),
                 "parameters": self.parameters(), "prior_cov": _cov(n[None, :], _pose_cov(world))}
 
 
@@ -219,17 +218,16 @@ class TypeBBuilder(ComponentBuilder):
 
     type = "B"
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        n = np.asarray(c.normal, float)
-        p = np.asarray(world.moving.vertices, float)[c.moving]
+    def build(self, world, c, nominal, manifold, curved_pieces=0):
+        n = np.asarray(nominal["n"], float)
+        a = np.asarray(nominal["a"], float)                    # eq. 8.37-8.38
         cen = obstacle_centroid(world, c.obstacle)
-        a = np.array([n @ _X @ p, n @ p])                      # eq. 8.37-8.38
         # (phi, d, a1, a2) against the obstacle pose: da1 = a2 dphi, da2 = -a1 dphi
         J = np.array([[0.0, 0.0, 1.0], [n[0], n[1], float((_X @ n) @ cen)],
                       [0.0, 0.0, a[1]], [0.0, 0.0, -a[0]]])
-        return {"type": "B", "n": canonical(n), "d": canonical(c.offset), "a": canonical(a),
-                "moving_vertex": canonical(p), "parameters": self.parameters(),
-                "prior_cov": _cov(J, _pose_cov(world)),
+        return {"type": "B", "n": canonical(n), "d": canonical(nominal["d"]),
+                "a": canonical(a), "moving_vertex": canonical(nominal["moving_vertex"]),
+                "parameters": self.parameters(), "prior_cov": _cov(J, _pose_cov(world)),
                 "theta_intervals": canonical(manifold.theta_intervals or [])}
 
 
@@ -238,16 +236,13 @@ class TypeABuilder(ComponentBuilder):
 
     type = "A"
 
-    def build(self, world, c, manifold, curved_pieces=0):
-        extra = dict(c.extra)
-        n = np.asarray(extra["moving_normal"], float)
-        q = np.asarray(c.point, float)
+    def build(self, world, c, nominal, manifold, curved_pieces=0):
+        q = np.asarray(nominal["obstacle_vertex"], float)
         cen = obstacle_centroid(world, c.obstacle)
-        a = np.array([n @ _X @ q, n @ q])
         J = np.array([[1.0, 0.0, -(q - cen)[1]], [0.0, 1.0, (q - cen)[0]]])
-        return {"type": "A", "n": canonical(n), "d": canonical(extra["moving_offset"]),
-                "a": canonical(a), "obstacle_vertex": canonical(q), "parameters": self.parameters(),
-                "prior_cov": _cov(J, _pose_cov(world)),
+        return {"type": "A", "n": canonical(nominal["n"]), "d": canonical(nominal["d"]),
+                "a": canonical(nominal["a"]), "obstacle_vertex": canonical(q),
+                "parameters": self.parameters(), "prior_cov": _cov(J, _pose_cov(world)),
                 "theta_intervals": canonical(manifold.theta_intervals or [])}
 
 
@@ -268,5 +263,5 @@ def build_component(world, contact, manifold, curved_pieces=0) -> dict:
     >>> build_component(w, m.contacts[0], m)["type"]
     'line'
     """
-    return BUILDERS[world.kind.component_type(world, contact)].build(
-        world, contact, manifold, curved_pieces)
+    nominal = world.kind.nominal_component(world, contact)
+    return BUILDERS[nominal["type"]].build(world, contact, nominal, manifold, curved_pieces)

@@ -154,23 +154,34 @@ def _cone(comp, x):
     return s * c, s * grad
 
 
+def _turn(th):
+    """R(theta) of eq. 8.30."""
+    c, s = math.cos(th), math.sin(th)
+    return np.array([[c, -s], [s, c]])
+
+
+_X = np.array([[0.0, -1.0], [1.0, 0.0]])          # the cross-product matrix of eq. 8.36
+
+
 def _type_b(comp, x):
+    # C = n.(R p + r) - d (eq. 8.33; = n.r + a1 sin th + a2 cos th - d, 8.39), Y_B (8.36)
     n = np.asarray(comp["n"], float)
-    a1, a2 = (float(v) for v in comp["a"])
-    th = _angle(x)
-    st, ct = math.sin(th), math.cos(th)
-    value = float(n @ np.asarray(x, float)[:2]) + a1 * st + a2 * ct - float(comp["d"])
-    return value, np.array([n[0], n[1], a1 * ct - a2 * st])[:len(x)]
+    p = np.asarray(comp["moving_vertex"], float)
+    x = np.asarray(x, float)
+    R = _turn(_angle(x))
+    value = float(n @ (R @ p + x[:2]) - float(comp["d"]))
+    return value, np.concatenate([n, [n @ _X @ R @ p]])[:len(x)]
 
 
 def _type_a(comp, x):
+    # C = m^T R^T (q - r) - d_m (eq. 8.35), Y_A = [-R m; m^T X^T R^T (q - r)] (8.43)
     m = np.asarray(comp["n"], float)
-    th = _angle(x)
-    ct, st = math.cos(th), math.sin(th)
-    Rm = np.array([ct * m[0] - st * m[1], st * m[0] + ct * m[1]])
-    rel = np.asarray(comp["obstacle_vertex"], float) - np.asarray(x, float)[:2]
-    dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
-    return float(Rm @ rel) - float(comp["d"]), np.array([-Rm[0], -Rm[1], dth])[:len(x)]
+    q = np.asarray(comp["obstacle_vertex"], float)
+    x = np.asarray(x, float)
+    R = _turn(_angle(x))
+    rel = q - x[:2]
+    value = float(m @ (R.T @ rel) - float(comp["d"]))
+    return value, np.concatenate([-R @ m, [m @ _X.T @ R.T @ rel]])[:len(x)]
 
 
 #: The values of a curved component's ``side``.

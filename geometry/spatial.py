@@ -1206,12 +1206,13 @@ def _smooth_neighbours(pa, pb, feats, tol):
 
 
 def _constraint3(world, feats, contact, X):
-    """Value and gradient of a contact's constraint (:class:`SpatialConstraint`)."""
+    """Value and gradient of a contact's constraint (:func:`.constraints.constraint_for`);
+    the gradient NaN where it is not defined (on an edge's line, at a corner)."""
     con = constraint_for(world, contact)
-    u = con.offset_vector(X) if con.kind != "plane" else None
-    if u is not None and np.linalg.norm(u) == 0:
+    grad = con.cotangent(X)
+    if not np.any(grad):
         return -world.moving.radius, np.full(3, np.nan)
-    return con.value(X), con.cotangent(X)
+    return con.value(X), grad
 
 
 def _meet_point(contacts, X0):

@@ -3,7 +3,8 @@ builders, the runtime's estimators and the specs have the same types; every
 bundled world's components carry exactly their spec's fields and parameters;
 each spec's nominal constraint holds on the manifold the component was built
 from (sampled where the C-space put it), and each runtime estimator, started
-at the nominal parameters, gives the spec's constraint and normal."""
+at the nominal parameters, gives the spec's constraint and normal; the
+C-space solvers' constraint of each contact is its component's."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import featuregraph as fg
 from featuregraph.compiler.components import BUILDERS
 from featuregraph.compiler.models import ConstraintBuilder
 from featuregraph.geometry.component_specs import SPECS, nominal
+from featuregraph.geometry.constraints import constraint_for
 from featuregraph.runtime.components import COMPONENTS, make_component
 
 from world_params import bundled_world_params
@@ -70,8 +72,15 @@ def test_bundled_components_match_their_specs(name):
         # curve's own spread where the component has none)
         curved = m.geometry.get("type") == "stratum" and len(poses)
         spread = float(np.max(np.linalg.norm(poses - poses.mean(0), axis=1))) if curved else 0
-        for comp in model["components"]:
+        for contact, comp in zip(m.contacts, model["components"]):
             sp = SPECS[comp["type"]]
+            # the C-space solvers' constraint is the same component, unrounded
+            solver = constraint_for(world, contact)
+            assert solver.kind == comp["type"]
+            for X in poses[:2]:
+                if len(X) == world.dof:
+                    assert solver.value(X) == pytest.approx(nominal(comp, X)[0],
+                                                            abs=1e-9 * world.scale)
             assert set(sp.fields) <= set(comp), (m.id, comp["type"])
             k = sp.n_params(comp)
             assert len(comp["parameters"]) == k and np.shape(comp["prior_cov"]) == (k, k)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..cones import cone_direction, cone_direction_3d
+from ..constraints import constraint_for
 
 __all__ = ["WorldKind", "PlanarKind", "SpatialKind", "BodyOutline", "round_body_problems", "solid_field_problems"]
 
@@ -240,38 +241,27 @@ class WorldKind(ABC):
         """``(manifolds, adjacency)`` of the world's C-space."""
 
     @abstractmethod
+    def nominal_component(self, world, contact) -> dict:
+        """One contact's constraint component, its nominal geometry only: the
+        ``type`` (``line``, ``circle``, ``point``, ``plane``, ``cylinder``,
+        ``cone``, ``sphere``, ``B``, ``A``) and its spec's fields
+        (:mod:`..component_specs`), unrounded.  The compiler writes it (with
+        the estimated parameters and their prior) and the C-space solvers
+        evaluate it (:func:`..constraints.constraint_for`)."""
+
     def constraint(self, world, contact):
         """The constraint equations of one contact (:mod:`..constraints`)."""
+        return constraint_for(world, contact)
 
-    @abstractmethod
     def component_type(self, world, contact) -> str:
-        """The constraint component type of one contact (``line``, ``circle``,
-        ``point``, ``plane``, ``cylinder``, ``sphere``, ``B``, ``A``)."""
-
-    def contact_surface(self, world, contact) -> dict:
-        """A curved contact's C-space surface as a constraint component's
-        nominal geometry (:mod:`..component_specs`): a 3-D edge's cylinder
-        about its line, a corner's sphere, both of the body's radius."""
-        r = float(world.moving.radius)
-        if contact.type == "edge":
-            pa, pb = np.asarray(dict(contact.extra)["points"], float).reshape(2, 3)
-            return {"type": "cylinder", "axis_point": pa.tolist(),
-                    "axis_direction": ((pb - pa) / np.linalg.norm(pb - pa)).tolist(),
-                    "radius": r}
-        return {"type": self.component_type(world, contact),
-                "center": [float(v) for v in contact.point], "radius": r}
+        """The constraint component type of one contact (:meth:`nominal_component`)."""
+        return self.nominal_component(world, contact)["type"]
 
     def point_jacobian(self, point, centroid) -> np.ndarray:
         """How a point of an obstacle moves with the obstacle's pose error: the
         planar kinds' pose ``(dx, dy, dtheta)`` turns it about the centroid."""
         v = np.asarray(point, float) - np.asarray(centroid, float)
         return np.array([[1.0, 0.0, -v[1]], [0.0, 1.0, v[0]]])
-
-    def contact_plane(self, world, contact) -> tuple:
-        """``(n, c)``: a face contact's C-space surface ``n . x = c`` (the face
-        offset by the body's radius)."""
-        return np.asarray(contact.normal, float), float(contact.offset) + \
-            float(world.moving.radius)
 
     def world_problems(self, world) -> list:
         """``(field path, message)`` for obstacles the kind cannot take."""

@@ -3,14 +3,14 @@
 C-space: each obstacle edge offset by the radius along its free normal and an
 arc around each convex corner (a point for a point robot), arranged exactly
 (:mod:`..planar`, :mod:`..arrangement`); constraints ``n.x - d - r`` and
-``|x - p| - r`` (:class:`..constraints.ContactConstraint`).
+``|x - p| - r`` (:meth:`nominal_component`: a ``line``, a ``circle`` or a
+``point``).
 """
 
 from __future__ import annotations
 
 import shapely
 
-from ..constraints import planar_constraint
 from ..planar import (planar_cspace, point_disk_candidates, point_disk_inside,
                       signed_distance_2d)
 from ..tolerances import RELATIVE_POINT_RADIUS
@@ -54,16 +54,16 @@ class PlanarPointDisk(PlanarKind):
     def moving_problems(cls, doc):
         return round_body_problems(doc)
 
-    def component_type(self, world, contact):
+    def nominal_component(self, world, contact):
+        r = float(world.moving.radius)
         if contact.type == "edge":
-            return "line"
-        return "circle" if world.moving.radius > 0 else "point"
+            return {"type": "line", "normal": [float(v) for v in contact.normal],
+                    "offset": float(contact.offset) + r}
+        return {"type": "circle" if r > 0 else "point",
+                "center": [float(v) for v in contact.point], "radius": r}
 
     def cspace(self, world, progress=None, **options):
         return planar_cspace(world, progress=progress)
-
-    def constraint(self, world, contact):
-        return planar_constraint(world, contact, rotating=False)
 
     def start_problems(self, world, tol):
         x, y = world.start_pose[:2]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from ..constraints import planar_constraint
+from ..constraints import X_MATRIX
 from ..planar import (body_features, place_polygon, planar_cspace, polygon_candidates,
                       polygon_inside)
 from .base import BodyOutline, PlanarKind, solid_field_problems
@@ -77,14 +77,22 @@ class PlanarPolygon(PlanarKind):
     def body_points(self, world):
         return world.moving.vertices
 
-    def component_type(self, world, contact):
-        return contact.type                      # "B" or "A"
+    def nominal_component(self, world, contact):
+        """Type B (a body vertex on an obstacle edge) or A (an obstacle vertex
+        on a body edge), with ``a = (n^T X p, n^T p)`` of eq. 8.37-8.38."""
+        if contact.type == "B":
+            n = np.asarray(contact.normal, float)
+            p = np.asarray(world.moving.vertices, float)[contact.moving]
+            return {"type": "B", "n": n.tolist(), "d": float(contact.offset),
+                    "a": [float(n @ X_MATRIX @ p), float(n @ p)], "moving_vertex": p.tolist()}
+        extra = dict(contact.extra)
+        n = np.asarray(extra["moving_normal"], float)
+        q = np.asarray(contact.point, float)
+        return {"type": "A", "n": n.tolist(), "d": float(extra["moving_offset"]),
+                "a": [float(n @ X_MATRIX @ q), float(n @ q)], "obstacle_vertex": q.tolist()}
 
     def cspace(self, world, progress=None, **options):
         return planar_cspace(world, progress=progress)
-
-    def constraint(self, world, contact):
-        return planar_constraint(world, contact, rotating=False)
 
     def start_problems(self, world, tol):
         return polygon_start_problems(world, tol, 0.0)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..constraints import planar_constraint
 from ..rotating import rotating_cspace
 from .planar_polygon import PlanarPolygon, polygon_start_problems
 
@@ -86,9 +85,6 @@ class RotatingPolygon(PlanarPolygon):
 
     def cspace(self, world, progress=None, **options):
         return rotating_cspace(world, progress=progress, **options)
-
-    def constraint(self, world, contact):
-        return planar_constraint(world, contact, rotating=True)
 
     def start_problems(self, world, tol):
         return polygon_start_problems(world, tol, float(world.start_pose[2]))

@@ -3,12 +3,14 @@
 C-space: face patches offset by the radius, cylinders about edges, spheres
 about corners, their two-contact curves and three-contact points
 (:mod:`..spatial`); constraints ``n.x - d - r``, ``|x - p(x)| - r``
-(:class:`..constraints.SpatialConstraint`).
+(:meth:`SpatialPointSphere.nominal_component`: a ``plane``, a ``cylinder``,
+a ``sphere`` or a ``point``).
 """
 
 from __future__ import annotations
 
-from ..constraints import spatial_constraint
+import numpy as np
+
 from ..spatial import spatial_cspace
 from .base import SpatialKind, round_body_problems
 
@@ -38,18 +40,23 @@ class SpatialPointSphere(SpatialKind):
     def moving_problems(cls, doc):
         return round_body_problems(doc)
 
-    def component_type(self, world, contact):
+    def nominal_component(self, world, contact):
+        """A face's plane offset by the radius, an edge's cylinder about its
+        line, a corner's sphere (a point robot's: radius 0)."""
+        r = float(world.moving.radius)
         if contact.type == "face":
-            return "plane"
+            return {"type": "plane", "normal": [float(v) for v in contact.normal],
+                    "offset": float(contact.offset) + r}
         if contact.type == "edge":
-            return "cylinder"                    # a point robot's: radius 0, its line
-        return "sphere" if world.moving.radius > 0 else "point"
+            pa, pb = np.asarray(dict(contact.extra)["points"], float).reshape(2, 3)
+            return {"type": "cylinder", "axis_point": pa.tolist(),
+                    "axis_direction": ((pb - pa) / np.linalg.norm(pb - pa)).tolist(),
+                    "radius": r}
+        return {"type": "sphere" if r > 0 else "point",
+                "center": [float(v) for v in contact.point], "radius": r}
 
     def cspace(self, world, progress=None, **options):
         return spatial_cspace(world, progress=progress, **options)
-
-    def constraint(self, world, contact):
-        return spatial_constraint(world, contact)
 
     def start_problems(self, world, tol):
         import trimesh

@@ -11,7 +11,7 @@ stratum holds the feature-pair contacts (``vertex-face``, ``face-vertex``,
 faces' contacts, a C-corner all of its faces', and a face shared by flush
 obstacles both obstacles' contacts.  Every contact is a plane in
 the translation C-space (:func:`..polytope.contact_plane`): constraints
-``n . x - c`` (:class:`..constraints.SpatialConstraint`, kind ``plane``).
+``n . x - c`` (:meth:`SpatialPolyhedron.nominal_component`, a ``plane``).
 The simulation and the labeller work on the :meth:`SpatialPolyhedron.point_world`
 (:mod:`..spatial`'s point among the C-obstacle meshes), renamed by
 :meth:`SpatialPolyhedron.feature_map`.
@@ -29,7 +29,6 @@ import dataclasses
 import numpy as np
 
 from ..bodies import MovingBody, Obstacle3D
-from ..constraints import SpatialConstraint, SurfaceConstraint
 from ..mesh3d import winding_numbers
 from ..polytope import (c_obstacle, contact_plane, convexity_problem, mesh_facets,
                         piece_c_obstacles)
@@ -208,11 +207,15 @@ class SpatialPolyhedron(SpatialKind):
 
         return filled
 
-    def component_type(self, world, contact):
-        """``plane`` for a feature-pair contact; a surface contact's C-space
-        surface's type (``plane``, ``cylinder``, ``cone``, ``sphere``)."""
+    def nominal_component(self, world, contact):
+        """A surface contact's C-space surface (``plane``, ``cylinder``,
+        ``cone``, ``sphere``: :mod:`..surface_pairs`); a feature-pair
+        contact's plane ``n . x = c`` in the C-space (:meth:`contact_plane`)."""
         surface = contact.surface
-        return "plane" if surface is None else surface["c_surface"]["type"]
+        if surface is not None and surface["c_surface"]["type"] != "plane":
+            return dict(surface["c_surface"])
+        n, c = self.contact_plane(world, contact)
+        return {"type": "plane", "normal": [float(v) for v in n], "offset": float(c)}
 
     def contact_plane(self, world, contact):
         """``(n, c)``: the contact's plane ``n . x = c`` in the C-space."""
@@ -222,17 +225,6 @@ class SpatialPolyhedron(SpatialKind):
             return np.asarray(c["normal"], float), float(c["offset"])
         return contact_plane(contact, world.obstacles[contact.obstacle].vertices,
                              world.moving.vertices, self.body_facets(world))
-
-    def contact_surface(self, world, contact):
-        """A surface contact's C-space surface (:mod:`..surface_pairs`)."""
-        return contact.surface["c_surface"]
-
-    def constraint(self, world, contact):
-        surface = contact.surface
-        if surface is not None and surface["c_surface"]["type"] != "plane":
-            return SurfaceConstraint(contact, surface["c_surface"])
-        n, c = self.contact_plane(world, contact)
-        return SpatialConstraint(contact, "plane", np.asarray(n, float), float(c), 0.0)
 
     # ----------------------------------------------------------- checks
     def start_problems(self, world, tol):
