@@ -743,6 +743,15 @@ def _refine_ring(ring, xs, ys, h, patch, field, eps):
 def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     """Manifolds and adjacency of a point or sphere among polyhedra.
 
+    The stages, one job each: the contact patches of every feature
+    (:func:`_patches`), each clipped to where it is the nearest contact
+    (:func:`_clipped_parts`); the parts' boundaries as chains labelled by the
+    other contact (:func:`_boundary_chains`), the chains of one contact pair
+    joined into two-contact curves (:func:`_curves`) and their label changes
+    refined into three-contact points (:func:`_three_contact_points`); the free
+    components (:func:`_free_of_parts`); the records with their ids
+    (:func:`_records`) and the adjacency (:func:`_adjacency`).
+
     Parameters
     ----------
     world : World
@@ -773,11 +782,35 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     >>> len(manifolds), sorted({m.dimension for m in manifolds})
     (27, [0, 1, 2, 3])
     """
-    r = world.moving.radius
     feats = spatial_features(world)
     field_ = _Field(world, feats)
     tol = world.tol.length
-    eps = SLACK * tol
+    parts, local_fields = _clipped_parts(world, feats, field_, _patches(world, feats), cells,
+                                         progress)
+    chains, transitions = _boundary_chains(world, feats, parts, local_fields)
+    curves, curve_of_chain = _curves(chains, parts, tol)
+    points, smooth_curve_pairs = _three_contact_points(world, feats, field_, transitions,
+                                                       curve_of_chain)
+    _snap_curve_ends(curves, points, parts, tol)
+    lines, corners0 = ([], []) if world.moving.radius > 0 else \
+        _point_robot_features(world, feats, field_, tol)
+    points += [[frozenset(contacts), pt, set()] for contacts, pt in corners0]
+    comp_of_part, n_free, free_info = _free_of_parts(world, parts, field_)
+    recs, at = _records(n_free, free_info, parts, curves, lines, points)
+    ids = assign_ids(recs)
+    manifolds = [Manifold(ids[i], dim, contacts, geo) for i, (contacts, dim, _, geo)
+                 in enumerate(recs)]
+    adj = _adjacency(world, feats, ids, at, comp_of_part, parts, curves, lines, points,
+                     smooth_curve_pairs)
+    manifolds.sort(key=lambda m: (bool(m.contacts), -m.dimension, m.id))
+    return manifolds, adj
+
+
+def _patches(world, feats) -> list:
+    """Every feature's contact patch: the faces', and for a sphere the convex
+    edges' cylinders and convex corners' spheres (a point robot's faces are
+    probed just off them)."""
+    r = world.moving.radius
     patches = [_face_patch(f, r, feats) for f in feats.facets]
     if r > 0:
         patches += [_edge_patch(e, r, feats) for e in feats.edges if e.convex]
@@ -785,81 +818,110 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
                                 if c.convex) if p is not None]
     else:
         for p in patches:
-            p.probe = PROBE * tol
-    parts = []  # (patch, polygon, cell)
-    local_fields = []
+            p.probe = PROBE * world.tol.length
+    return patches
+
+
+def _clipped_parts(world, feats, field_, patches, cells, progress) -> tuple:
+    """``(parts, local_fields)``: each patch clipped to where its contact is
+    the nearest, as ``(patch, polygon, cell size)`` parts, and the nearby
+    features' field each part was clipped with."""
+    tol = world.tol.length
+    parts, local_fields = [], []
     for k, patch in enumerate(patches):
-        if r == 0 and patch.kind == "face":
+        if world.moving.radius == 0 and patch.kind == "face":
             fct = feats.facets[feats.facet_by_key[patch.contact.key]]
             polys, h, local = _clip_face_exact(patch, fct, feats, field_, cells, tol)
         else:
-            polys, h, local = _clip(patch, field_, cells, eps)
+            polys, h, local = _clip(patch, field_, cells, SLACK * tol)
         for poly in polys:
             parts.append((patch, poly, h))
             local_fields.append(local)
         if progress is not None:
             progress(k + 1, len(patches))
-    # boundary chains of every part, labelled by the other contact
-    chains = []   # (part index, own contact, other contact or None, (N, 3) points)
-    transitions = []  # (contacts, position, chain a, chain b)
+    return parts, local_fields
+
+
+def _boundary_chains(world, feats, parts, local_fields) -> tuple:
+    """``(chains, transitions)`` of every part's boundary rings
+    (:func:`_ring_chains`)."""
+    chains, transitions = [], []
     for pi_, (patch, poly, h) in enumerate(parts):
-        dom_b = patch.domain.boundary
         for ring in [poly.exterior, *poly.interiors]:
-            pts = np.asarray(ring.coords)[:-1]
-            if len(pts) < 2:
-                continue
-            mids = 0.5 * (pts + np.roll(pts, -1, axis=0))
-            on_dom = np.array([dom_b.distance(Point(m)) < 1e-6 * h for m in mids])
-            labels = []
-            # (a point robot is labelled from just off its face: there the face of
-            # the other obstacle, not its edge, is nearest)
-            X = patch.probe3d(mids)
-            nearest = local_fields[pi_].nearest_features(
-                X, exclude={patch.contact.key} | set(patch.own), slack=SLACK * tol,
-                reach=2 * h)
-            for k in range(len(mids)):
-                if on_dom[k]:
-                    labels.append(None)
-                else:
-                    cands = sorted(nearest[k])
-                    labels.append(cands[0] if cands else None)
-            # split the ring into runs of equal label
-            n = len(labels)
-            start = next((k for k in range(n) if labels[k] != labels[k - 1]), None)
-            if start is None:
-                if labels[0] is not None:
-                    chains.append((pi_, patch.contact, labels[0],
-                                   patch.to3d(np.vstack([pts, pts[:1]])), True))
-                continue
-            k = start
-            runs = []   # (label, chain index or None, first vertex, last vertex)
-            while True:
-                lab = labels[k]
-                run = [k]
-                j = (k + 1) % n
-                while labels[j] == lab and j != start:
-                    run.append(j)
-                    j = (j + 1) % n
-                idx = run + [(run[-1] + 1) % n]
-                if lab is not None:
-                    chains.append((pi_, patch.contact, lab,
-                                   _project_pair(world, feats, (patch.contact, lab),
-                                                 patch.to3d(pts[idx]), tol,
-                                                 local_fields[pi_] if r > 0 else None), False))
-                    runs.append((lab, len(chains) - 1, idx[0], idx[-1]))
-                else:
-                    runs.append((None, None, idx[0], idx[-1]))
-                k = j
-                if k == start:
-                    break
-            # where the label changes from one feature to another, the part's own
-            # contact and both labels hold: a three-contact point
-            for (la, ca, _, enda), (lb, cb, startb, _) in zip(runs, runs[1:] + runs[:1]):
-                if la is not None and lb is not None and la != lb:
-                    transitions.append((frozenset([patch.contact, la, lb]),
-                                        patch.to3d(pts[startb:startb + 1])[0], ca, cb))
-    # two-contact curves: chains of the same contact pair that coincide
-    curves = []   # [pair, points, parts set, closed]
+            _ring_chains(world, feats, pi_, parts[pi_], local_fields[pi_], ring, chains,
+                         transitions)
+    return chains, transitions
+
+
+def _ring_labels(world, patch, h, local, pts) -> list:
+    """The other contact nearest each edge of a ring (``None`` on the patch
+    domain's own border); a point robot is labelled from just off its face,
+    where the face of the other obstacle, not its edge, is nearest."""
+    tol = world.tol.length
+    mids = 0.5 * (pts + np.roll(pts, -1, axis=0))
+    dom_b = patch.domain.boundary
+    on_dom = np.array([dom_b.distance(Point(m)) < 1e-6 * h for m in mids])
+    nearest = local.nearest_features(patch.probe3d(mids),
+                                     exclude={patch.contact.key} | set(patch.own),
+                                     slack=SLACK * tol, reach=2 * h)
+    labels = []
+    for k in range(len(mids)):
+        cands = [] if on_dom[k] else sorted(nearest[k])
+        labels.append(cands[0] if cands else None)
+    return labels
+
+
+def _ring_chains(world, feats, pi_, part, local, ring, chains, transitions):
+    """One boundary ring of part ``pi_`` split into runs of one label: each
+    labelled run a chain ``(part, own contact, other contact, (N, 3) points,
+    closed)`` (appended to ``chains``); where the label changes from one
+    feature to another, the part's own contact and both labels hold, a
+    three-contact point ``(contacts, position, chain a, chain b)`` (appended
+    to ``transitions``)."""
+    patch, _, h = part
+    tol = world.tol.length
+    pts = np.asarray(ring.coords)[:-1]
+    if len(pts) < 2:
+        return
+    labels = _ring_labels(world, patch, h, local, pts)
+    n = len(labels)
+    start = next((k for k in range(n) if labels[k] != labels[k - 1]), None)
+    if start is None:
+        if labels[0] is not None:
+            chains.append((pi_, patch.contact, labels[0],
+                           patch.to3d(np.vstack([pts, pts[:1]])), True))
+        return
+    k = start
+    runs = []   # (label, chain index or None, first vertex, last vertex)
+    while True:
+        lab = labels[k]
+        run = [k]
+        j = (k + 1) % n
+        while labels[j] == lab and j != start:
+            run.append(j)
+            j = (j + 1) % n
+        idx = run + [(run[-1] + 1) % n]
+        if lab is not None:
+            chains.append((pi_, patch.contact, lab,
+                           _project_pair(world, feats, (patch.contact, lab),
+                                         patch.to3d(pts[idx]), tol,
+                                         local if world.moving.radius > 0 else None), False))
+            runs.append((lab, len(chains) - 1, idx[0], idx[-1]))
+        else:
+            runs.append((None, None, idx[0], idx[-1]))
+        k = j
+        if k == start:
+            break
+    for (la, ca, _, enda), (lb, cb, startb, _) in zip(runs, runs[1:] + runs[:1]):
+        if la is not None and lb is not None and la != lb:
+            transitions.append((frozenset([patch.contact, la, lb]),
+                                patch.to3d(pts[startb:startb + 1])[0], ca, cb))
+
+
+def _curves(chains, parts, tol) -> tuple:
+    """``(curves, curve_of_chain)``: two-contact curves ``[pair, points, parts,
+    closed]`` from the chains of one contact pair that coincide."""
+    curves = []
     curve_of_chain = {}
     for ch, (pi_, own, other, pts3, closed) in enumerate(chains):
         pair = frozenset([own, other])
@@ -879,38 +941,33 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         if not placed:
             curve_of_chain[ch] = len(curves)
             curves.append([pair, pts3, {pi_}, closed])
-    # three-contact points from the label transitions, refined and merged below
+    return curves, curve_of_chain
+
+
+def _three_contact_points(world, feats, field_, transitions, curve_of_chain) -> tuple:
+    """``(points, smooth_curve_pairs)``: the label transitions refined into
+    three-contact points ``[contacts, position, curves]`` (repeats merged),
+    and the curve pairs that continue each other smoothly where a
+    transition is no such point (a face and its own edge both at ``r``)."""
+    r = world.moving.radius
+    tol = world.tol.length
     points = [[cset, pos.copy(), {curve_of_chain[ca], curve_of_chain[cb]}]
               for cset, pos, ca, cb in transitions]
     smooth_curve_pairs = []
     genuine = []
     for pt in points:
         if r == 0:
-            # a point touching both faces of a convex edge touches the edge: the
-            # meet of a plane with that edge is a point of its own
-            for fe in feats.edges:
-                fk = {feats.facets[f].contact for f in fe.facets}
-                if fe.convex and fk <= pt[0]:
-                    pt[0] = (pt[0] - fk) | {fe.contact}
-            pt[1] = _meet_point(pt[0], pt[1])
-            real = all(_feature_distance(feats, c, pt[1]) < PROBE * tol for c in pt[0])
-            if real and len(pt[0]) >= 2:
+            if _point_robot_meet(feats, pt, tol):
                 genuine.append(pt)
             continue
         pt[1] = _solve3(world, feats, sorted(pt[0]), pt[1])
         grads = np.array([_constraint3(world, feats, c, pt[1])[1] for c in pt[0]])
-        probe = pt[1]
-        if r == 0:  # test just off the surfaces, along the mean of their normals
-            nsum = np.sum(grads, axis=0)
-            probe = pt[1] + PROBE * tol * nsum / max(np.linalg.norm(nsum), 1e-300)
         real = all(abs(_feature_distance(feats, c, pt[1]) - r) < PROBE * tol for c in pt[0]) \
-            and field_.value(probe)[0] >= -PROBE * tol
+            and field_.value(pt[1])[0] >= -PROBE * tol
         if np.linalg.matrix_rank(grads, tol=1e-6) >= 3 and real and \
                 not _has_incident_pair(feats, pt[0]):
             genuine.append(pt)
         else:
-            # a face and its own edge (or corner) both at distance r: the curves
-            # continue each other smoothly, there is no three-contact point
             cis = sorted(pt[2])
             smooth_curve_pairs.extend((a, b) for i, a in enumerate(cis) for b in cis[i + 1:])
     merged = []
@@ -921,10 +978,26 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
                 break
         else:
             merged.append(pt)
-    points = merged
-    _snap_curve_ends(curves, points, parts, tol)
-    lines, corners0 = ([], []) if r > 0 else _point_robot_features(world, feats, field_, tol)
-    # free components (voxel flood fill) and the free side of each part
+    return merged, smooth_curve_pairs
+
+
+def _point_robot_meet(feats, pt, tol) -> bool:
+    """A point robot's transition ``pt`` moved (in place) to the exact meet of
+    its contacts; whether that is a real point of two or more contacts.  A
+    point touching both faces of a convex edge touches the edge: the meet of
+    a plane with that edge is a point of its own."""
+    for fe in feats.edges:
+        fk = {feats.facets[f].contact for f in fe.facets}
+        if fe.convex and fk <= pt[0]:
+            pt[0] = (pt[0] - fk) | {fe.contact}
+    pt[1] = _meet_point(pt[0], pt[1])
+    real = all(_feature_distance(feats, c, pt[1]) < PROBE * tol for c in pt[0])
+    return real and len(pt[0]) >= 2
+
+
+def _free_of_parts(world, parts, field_) -> tuple:
+    """``(component of each part, free components, their info)``: the voxel
+    flood fill of free space, each part anchored on its free side."""
     r = world.moving.radius
     lo = np.min([ob.vertices.min(0) for ob in world.obstacles], axis=0) - 2 * r - world.tol.margin
     hi = np.max([ob.vertices.max(0) for ob in world.obstacles], axis=0) + 2 * r + world.tol.margin
@@ -933,53 +1006,63 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         rp = poly.representative_point()
         uv = np.array([[rp.x, rp.y]])
         anchors.append((patch.to3d(uv)[0], patch.normal3d(uv)[0]))
-    comp_of_part, n_free, free_info = free_components(lambda X, reach: field_.value(X), lo, hi,
-                                                      anchors)
-    # records and ids
+    return free_components(lambda X, reach: field_.value(X), lo, hi, anchors)
+
+
+def _part_geometry(patch, poly, X) -> dict:
+    """A part's record geometry: area, representative point, interior samples
+    and its boundary (a face's whole, a curved patch's thinned to about 48)."""
+    ring = np.asarray(poly.exterior.coords)
+    step = 1 if patch.kind == "face" else max(1, len(ring) // 48)
+    geo = {"type": f"{patch.kind}-patch",
+           "area": float(_patch_area(patch, poly)),
+           "representative_point": [float(v) for v in X],
+           "samples": [[float(v) for v in p] for p in patch.to3d(interior_samples(poly))],
+           "boundary": [[float(v) for v in p] for p in patch.to3d(ring[::step])]}
+    if patch.kind == "face" and poly.interiors:
+        geo["holes"] = [[[float(v) for v in p] for p in patch.to3d(np.asarray(h.coords))]
+                        for h in poly.interiors]
+    return geo
+
+
+def _records(n_free, free_info, parts, curves, lines, points) -> tuple:
+    """``(records, at)``: the manifold records (free components, parts,
+    curves, a point robot's lines, points) and, per group, each one's record
+    index (``at["part"]``, ``at["curve"]``, ``at["line"]``, ``at["point"]``)."""
     recs = free_records(n_free, free_info)
-    part_rec = []
-    for pi_, (patch, poly, h) in enumerate(parts):
+    at = {"part": [], "curve": [], "line": [], "point": []}
+    for patch, poly, _ in parts:
         rp = poly.representative_point()
         X = patch.to3d(np.array([[rp.x, rp.y]]))[0]
-        geo = {"type": f"{patch.kind}-patch",
-               "area": float(_patch_area(patch, poly)),
-               "representative_point": [float(v) for v in X],
-               "samples": [[float(v) for v in p] for p in
-                           patch.to3d(interior_samples(poly))],
-               "boundary": [[float(v) for v in p] for p in
-                            patch.to3d(np.asarray(poly.exterior.coords)[::1 if patch.kind ==
-                                                                        "face" else max(
-                                1, len(poly.exterior.coords) // 48)])]}
-        if patch.kind == "face" and poly.interiors:
-            geo["holes"] = [[[float(v) for v in p] for p in
-                             patch.to3d(np.asarray(h.coords))] for h in poly.interiors]
-        part_rec.append(len(recs))
-        recs.append(((patch.contact,), 2, (tuple(np.round(X, 12)),), geo))
-    curve_rec = []
+        at["part"].append(len(recs))
+        recs.append(((patch.contact,), 2, (tuple(np.round(X, 12)),),
+                     _part_geometry(patch, poly, X)))
     for pair, pts3, pset, closed in curves:
         step = max(1, len(pts3) // 32)
         geo = {"type": "curve", "closed": bool(closed),
                "points": [[float(v) for v in p] for p in pts3[::step]] +
                ([] if (len(pts3) - 1) % step == 0 else [[float(v) for v in pts3[-1]]])}
-        curve_rec.append(len(recs))
+        at["curve"].append(len(recs))
         recs.append((tuple(sorted(pair)), 1, (tuple(np.round(pts3[len(pts3) // 2], 12)),),
                      geo))
-    line_rec = []
     for contacts, (a, b), _ in lines:
-        line_rec.append(len(recs))
+        at["line"].append(len(recs))
         recs.append((contacts, 1, (tuple(np.round(0.5 * (a + b), 12)),),
                      {"type": "segment", "start": [float(v) for v in a],
                       "end": [float(v) for v in b]}))
-    for contacts, pt in corners0:
-        points.append([frozenset(contacts), pt, set()])
-    point_rec = []
     for cset, pt, _ in points:
-        point_rec.append(len(recs))
+        at["point"].append(len(recs))
         recs.append((tuple(sorted(cset)), 0, (tuple(np.round(pt, 12)),),
                      {"type": "point", "point": [float(v) for v in pt]}))
-    ids = assign_ids(recs)
-    manifolds = [Manifold(ids[i], dim, contacts, geo) for i, (contacts, dim, _, geo)
-                 in enumerate(recs)]
+    return recs, at
+
+
+def _adjacency(world, feats, ids, at, comp_of_part, parts, curves, lines, points,
+               smooth_curve_pairs) -> list:
+    """The sorted id pairs of adjacent manifolds: parts and their free
+    component, curves and the parts they bound, points and their curves,
+    smooth curve and patch junctions, a point robot's lines and corners."""
+    tol = world.tol.length
     adj = set()
 
     def link(i, j):
@@ -987,6 +1070,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         if a != b:
             adj.add((a, b) if a < b else (b, a))
 
+    part_rec, curve_rec, line_rec, point_rec = at["part"], at["curve"], at["line"], at["point"]
     for pi_ in range(len(parts)):
         link(part_rec[pi_], comp_of_part[pi_])
     for ci, (pair, pts3, pset, closed) in enumerate(curves):
@@ -1015,7 +1099,7 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
         for k, (cset, pt, _) in enumerate(points):
             if min(np.linalg.norm(pt - a), np.linalg.norm(pt - b)) < PROBE * tol:
                 link(line_rec[li], point_rec[k])
-    if r == 0:
+    if world.moving.radius == 0:
         for k, (cset, pt, _) in enumerate(points):
             for ci, (pair, pts3, pset, closed) in enumerate(curves):
                 if min(np.linalg.norm(pts3[0] - pt), np.linalg.norm(pts3[-1] - pt)) < \
@@ -1024,13 +1108,10 @@ def spatial_cspace(world, cells=DEFAULT_CELLS, progress=None):
     # smooth junctions between patches (a face and the cylinder of its edge, ...)
     for pa in range(len(parts)):
         for pb in range(pa + 1, len(parts)):
-            ka, kb = parts[pa][0].kind, parts[pb][0].kind
-            if ka == kb:
-                continue
-            if _smooth_neighbours(parts[pa], parts[pb], feats, tol):
+            if parts[pa][0].kind != parts[pb][0].kind and \
+                    _smooth_neighbours(parts[pa], parts[pb], feats, tol):
                 link(part_rec[pa], part_rec[pb])
-    manifolds.sort(key=lambda m: (bool(m.contacts), -m.dimension, m.id))
-    return manifolds, sorted(adj)
+    return sorted(adj)
 
 
 def _snap_curve_ends(curves, points, parts, tol):
