@@ -289,7 +289,8 @@ def cmd_evaluate(args):
                f"{report['accuracy']:.3f}"
                + (f", context-free {cf['accuracy']:.3f}" if cf else "")
                + f", final node right {report['final_node_correct']:.0%}, sequences right "
-                 f"{report['sequences_correct']}/{report['trials']}"
+                 f"{report['sequences_correct']}/{report['trials']}, "
+                 f"{report['unexplained']:.1%} of samples unexplained"
                + _wrote(started, args.output, report.get("picture")))
     return 0
 
@@ -364,7 +365,7 @@ def _csv_input(args, graph, warn):
 
 def cmd_observe(args):
     from featuregraph.runtime.bags import is_bag
-    from featuregraph.runtime.observed import observe_file
+    from featuregraph.runtime.observed import observe_file, unexplained_note
     started = time.perf_counter()
     check_output_path(args.output)
     graph = _graph(args.graph)
@@ -383,7 +384,9 @@ def cmd_observe(args):
     best = next(iter(found.last), None)
     _say(args, f"{args.trace}: {what}, {found.samples} conditioned samples, {found.changes} "
                f"changes of the most probable node, last {best} "
-               f"(p = {found.last.get(best, 0.0):.3f})" + _wrote(started, args.output))
+               f"(p = {found.last.get(best, 0.0):.3f}); "
+               f"{unexplained_note(found.unexplained, found.samples)}"
+               + _wrote(started, args.output))
     return 0
 
 

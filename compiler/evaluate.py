@@ -135,7 +135,9 @@ def _node_tables(graph_doc):
 
 
 def score_trial(graph_doc, tr, res, decoded=None):
-    """Compare an observer run with a simulated trace's labels.
+    """Compare an observer run (``res``: its :class:`~featuregraph.runtime.
+    observer.ObservedRow` per sample, or ``(t, probabilities)`` pairs) with a
+    simulated trace's labels.
 
     Returns the samples, the correct ones (exact node, and up to nodes whose
     three models are the same - indistinguishable by the sensors), a confusion
@@ -155,7 +157,7 @@ def score_trial(graph_doc, tr, res, decoded=None):
     >>> graph = fg.compile_graph(world, rollouts=0, seed=1)
     >>> tr = simulate_trace(world, cs, [("down", 0.0)], seed=3, duration=0.5,
     ...                     graph_doc=graph.document)
-    >>> res = fg.Observer(graph, action="down").run(tr["t"], tr["position"], tr["force"])
+    >>> res = fg.Observer(graph, action="down").observe(tr["t"], tr["position"], tr["force"])
     >>> score = score_trial(graph.document, tr, res)
     >>> score["samples"], score["correct"], score["correct_models"]
     (125, 42, 109)
@@ -163,11 +165,12 @@ def score_trial(graph_doc, tr, res, decoded=None):
     (['free#0|m', 'E0.0.6|f'], ['free#0|m', 'E0.0.2|f'])
     """
     kinds, sig, mod = _node_tables(graph_doc)
-    times = np.array([t for t, _ in res])
+    times = np.array([r[0] for r in res])
     idx = np.round(times / (tr["t"][1] - tr["t"][0])).astype(int)
     idx = np.clip(idx, 0, len(tr["label"]) - 1)
     truth = [tr["label"][i] for i in idx]
-    maps = [next(iter(p), "") for _, p in res]
+    maps = [next(iter(r[1]), "") for r in res]
+    flagged = [len(r) > 3 and bool(r[3]) for r in res]
     correct = [m == t for m, t in zip(maps, truth)]
     same_models = [m == t or (m in sig and sig.get(m) == sig.get(t)) for m, t in zip(maps, truth)]
     by_kind = {k: int(sum(m in mod and t in mod and mod[m][k] == mod[t][k]
@@ -195,6 +198,8 @@ def score_trial(graph_doc, tr, res, decoded=None):
     dec_ok = None if decoded is None else \
         int(sum(d == t for d, t in zip(decoded, truth)))
     return {"samples": len(maps), "correct": int(sum(correct)), "correct_decoded": dec_ok,
+            "unexplained": int(sum(flagged)),
+            "wrong_unexplained": int(sum(f and not c for f, c in zip(flagged, correct))),
             "correct_models": int(sum(same_models)), "correct_by_model": by_kind,
             "confusion": conf, "hf_confusion": hf_conf,
             "misses": miss_causes(graph_doc, maps, truth, times),
@@ -224,7 +229,14 @@ def _summarise(parts):
     dec = [p.get("correct_decoded") for p in parts]
     extra = {} if any(d is None for d in dec) or not parts else \
         {"decoded_accuracy": sum(dec) / n if n else 0.0}
-    return {**extra, "trials": len(parts), "samples": n, "accuracy": ok / n if n else 0.0,
+    flagged = sum(p["unexplained"] for p in parts)
+    wrong_flagged = sum(p["wrong_unexplained"] for p in parts)
+    fit = {"unexplained": flagged / n if n else 0.0,
+           "accuracy_explained": (ok - (flagged - wrong_flagged)) / (n - flagged)
+           if n > flagged else 0.0,
+           "misses_unexplained": wrong_flagged / (n - ok) if n > ok else 0.0}
+    return {**extra, **fit, "trials": len(parts), "samples": n,
+            "accuracy": ok / n if n else 0.0,
             "accuracy_up_to_equal_models": okm / n if n else 0.0,
             "accuracy_by_model": {k: (sum(p["correct_by_model"][k] for p in parts) / n
                                       if n else 0.0) for k in MODEL_KINDS},
@@ -269,7 +281,7 @@ def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=
                                 duration=duration, graph_doc=doc, rest_time=0.5,
                                 engine=engine)
             obs = Observer(graph, action=a, **opts)
-            res = obs.run(tr["t"], tr["position"], tr["force"], actions=tr["action"])
+            res = obs.observe(tr["t"], tr["position"], tr["force"], actions=tr["action"])
             sc = score_trial(doc, tr, res, decoded=obs.decoded_nodes())
             mine.append(sc)
             if typical is None:
@@ -334,14 +346,18 @@ def plot_trial(typical, path):
     cs = cond.process(t, tr["position"], tr["force"])
     axes[2].plot(cs.t, np.nanmean(cs.hf, axis=1), lw=0.7, color="k")
     axes[2].set_ylabel("log-energy")
-    times = np.array([x for x, _ in res])
+    times = np.array([r[0] for r in res])
     top = {}
-    for _, p in res:
-        for nid, v in p.items():
+    for r in res:
+        for nid, v in r[1].items():
             top[nid] = max(top.get(nid, 0.0), v)
     shown = [n for n, v in sorted(top.items(), key=lambda kv: -kv[1]) if v > 0.2][:10]
     for nid in shown:
-        axes[3].plot(times, [p.get(nid, 0.0) for _, p in res], lw=1.0, label=nid)
+        axes[3].plot(times, [r[1].get(nid, 0.0) for r in res], lw=1.0, label=nid)
+    flagged = np.array([len(r) > 3 and bool(r[3]) for r in res])
+    if flagged.any():                           # where no node's models fit
+        axes[3].fill_between(times, 0, 1, where=flagged, color="#d62728", alpha=0.15,
+                             lw=0, label="unexplained")
     axes[3].set_ylabel("P(node)")
     axes[3].set_xlabel("t (s)")
     axes[3].legend(fontsize=6, loc="center right")

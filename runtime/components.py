@@ -103,7 +103,8 @@ class Component:
 
     type = ""
     fields: dict = {}
-    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex", "sign")
+    __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex", "sign",
+                 "prior_inv")
 
     def __init__(self, comp, pos_var):
         self.kind = self.type
@@ -114,6 +115,9 @@ class Component:
         w, V = np.linalg.eigh(0.5 * (cov + cov.T))
         S = V * np.sqrt(np.maximum(w, 0.0))[None, :]
         self.g = g
+        # the prior's information (directions the graph fixes exactly: none)
+        keep = w > 1e-12 * max(float(w.max()), 0.0) if len(w) else w > 0
+        self.prior_inv = (V[:, keep] / w[keep]) @ V[:, keep].T
         # the position noise per coordinate (a scalar: the same for all)
         self.pvar = np.atleast_1d(np.asarray(pos_var, float))
         self.kf = SqrtKalman(g, S, float(np.mean(self.pvar)))
@@ -160,6 +164,22 @@ class Component:
         nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
         # dimensionless (every hypothesis's residuals in units of their noise)
         return nu, var, ll + 0.5 * math.log(r), n
+
+    def deviation(self) -> float:
+        """How far the estimate has moved from the graph's nominal geometry,
+        in prior sigmas: ``sqrt((g - g0)' P0^-1 (g - g0))``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> c = make_component({"type": "circle", "center": [0.0, 0.0], "radius": 0.01,
+        ...                     "prior_cov": [[1e-6, 0.0], [0.0, 1e-6]]}, 1e-10)
+        >>> c.kf.theta = np.array([0.003, 0.004])               # moved 5 mm: 5 sigma
+        >>> round(c.deviation(), 9)
+        5.0
+        """
+        d = self.kf.theta - self.g
+        return math.sqrt(max(float(d @ self.prior_inv @ d), 0.0))
 
     def estimate(self) -> dict:
         """The current estimate of the contact geometry, with its covariance."""

@@ -13,7 +13,12 @@ import numpy as np
 
 from .models import ConstraintModel, HFModel, VelocityModel
 
-__all__ = ["SensorNoise", "NodeEstimator"]
+__all__ = ["SensorNoise", "NodeEstimator", "DEVIATION_SIGMAS"]
+
+#: Prior sigmas a contact's estimated geometry may move from the graph's before
+#: the misfit counts it (a 5-sigma move of an obstacle: the world does not have
+#: that contact there).
+DEVIATION_SIGMAS = 5.0
 
 
 @dataclass(frozen=True)
@@ -90,7 +95,8 @@ class NodeEstimator:
     ('FixedVelocity', 'ARLevel')
     """
 
-    __slots__ = ("node_id", "constraint", "velocity", "hf", "_score_velocity", "entry")
+    __slots__ = ("node_id", "constraint", "velocity", "hf", "_score_velocity", "entry",
+                 "misfit")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -104,6 +110,10 @@ class NodeEstimator:
         #: a free-space partition's region and its edge's uncertainty: the
         #: instance's first position must lie in it (set by the observer)
         self.entry = None
+        #: the last sample's squared normalised misfit: its innovations'
+        #: energy ``z``, the velocity's excess beyond the moving box and the
+        #: contact geometry's beyond DEVIATION_SIGMAS prior sigmas (squared)
+        self.misfit = 0.0
 
     @property
     def at_rest(self) -> bool:
@@ -139,9 +149,18 @@ class NodeEstimator:
         if has_v and self._score_velocity:
             ll, z, m = self.velocity.update(v, ll, z, m)
         else:
-            self.velocity.stop_llr = 0.0
-        return self.hf.update(hf, ll, z, m)
+            self.velocity.stop_llr = self.velocity.excess = 0.0
+        ll, z, m = self.hf.update(hf, ll, z, m)
+        far = self.constraint.deviation() - DEVIATION_SIGMAS if self.constraint is not None \
+            else 0.0
+        self.misfit = z + self.velocity.excess + (far * far if far > 0 else 0.0)
+        return ll, z, m
 
     def parameters(self):
         """The current estimates of the contact geometry (per component)."""
         return [] if self.constraint is None else self.constraint.parameters()
+
+    def deviation(self) -> float:
+        """How far the contact geometry's estimate has moved from the graph's,
+        in prior sigmas (the largest over the contacts; 0 without any)."""
+        return 0.0 if self.constraint is None else self.constraint.deviation()

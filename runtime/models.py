@@ -271,6 +271,11 @@ class ConstraintModel:
         """The current estimates of the contact geometry (per component)."""
         return [comp.estimate() for comp in self.components]
 
+    def deviation(self) -> float:
+        """The largest of the components' :meth:`~.components.Component.deviation`
+        (prior sigmas; 0 in free space)."""
+        return max((comp.deviation() for comp in self.components), default=0.0)
+
 
 def _component_problems(comp, where):
     """What a constraint component lacks for its estimator (eq. 8.33-8.35)."""
@@ -363,7 +368,10 @@ class VelocityModel(ABC):
     :attr:`stop_llr` is, after each :meth:`update`, the log-likelihood ratio
     of the fixed model to this one at the sample (0 for a fixed node): the
     uniform moving model has no innovations, so a body coming to rest shows
-    only in this ratio.
+    only in this ratio.  :attr:`excess` is the squared normalised excess of
+    the velocity beyond the moving model's box (0 inside it, and for a fixed
+    node, whose misfit is in its innovations): what the observer's fit
+    statistic adds for it (it is kept out of the change detector's energy).
 
     Examples
     --------
@@ -381,7 +389,7 @@ class VelocityModel(ABC):
     #: The node does not move (its contacts stick; no stop detector).
     at_rest = False
     TYPES: dict = {}
-    __slots__ = ("stop_llr", "_vvar", "_log_vvar", "_inv_vvar", "_dims")
+    __slots__ = ("stop_llr", "excess", "_vvar", "_log_vvar", "_inv_vvar", "_dims")
 
     def __init_subclass__(cls, **kw):
         super().__init_subclass__(**kw)
@@ -394,6 +402,7 @@ class VelocityModel(ABC):
         self._log_vvar = float(np.sum(np.log(self._vvar)))
         self._inv_vvar = 1.0 / self._vvar
         self.stop_llr = 0.0
+        self.excess = 0.0
 
     @classmethod
     def of(cls, model, noise, dims):
@@ -485,8 +494,10 @@ class MovingVelocity(VelocityModel):
     def update(self, v, ll, z, m):
         lm = self._log_box
         excess = np.abs(v) - self._vmax
+        self.excess = 0.0
         if excess.max() > 0:
-            lm -= 0.5 * float((excess.clip(0) ** 2) @ self._inv_vvar)
+            self.excess = float((excess.clip(0) ** 2) @ self._inv_vvar)
+            lm -= 0.5 * self.excess
         self.stop_llr = self._gaussian(v)[0] - lm
         return ll + lm, z, m
 

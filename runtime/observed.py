@@ -1,8 +1,10 @@
 """The observer's output CSV, written while the observer runs.
 
-The output has ``t``, ``map`` and one probability column per node that ever
-had probability, in order of first appearance: the header is known only at the
-end.  :class:`ProbabilityWriter` therefore spools the rows (numbers only: the
+The output has ``t``, ``map``, ``fit`` and ``unexplained`` (the observer's
+fit statistic and whether no node explains the sample:
+:attr:`~.observer.Observer.fit`) and one probability column per node that
+ever had probability, in order of first appearance: the header is known only
+at the end.  :class:`ProbabilityWriter` therefore spools the rows (numbers only: the
 ``map`` node as its column's index, and only the columns known at that row;
 the later ones are 0 there) and writes the header and the rows, padded, when
 the run is over.  :func:`observe_file` streams a trace file through the
@@ -20,10 +22,11 @@ from dataclasses import dataclass
 from featuregraph.geometry.formats import atomic_output, check_output_path
 
 from .alignment import Aligned
-from .observer import Observer
+from .observer import ObservedRow, Observer
 from .tracefile import BLOCK_ROWS, Trace, TraceFile
 
-__all__ = ["ProbabilityWriter", "ObserveSummary", "observe_file"]
+__all__ = ["ProbabilityWriter", "ObserveSummary", "observe_file",
+           "unexplained_note"]
 
 
 def _quoted(text: str) -> str:
@@ -31,6 +34,22 @@ def _quoted(text: str) -> str:
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerow(["", text])
     return buf.getvalue()[1:-1]
+
+
+def unexplained_note(unexplained, samples) -> str:
+    """The summary's words for the samples no node explains.
+
+    Examples
+    --------
+    >>> unexplained_note(0, 125)
+    'every sample fits a node'
+    >>> unexplained_note(48, 125)
+    '38.4 % of samples fit no node of this graph: check the world, units, sensor mount and bias'
+    """
+    if not unexplained:
+        return "every sample fits a node"
+    return (f"{100.0 * unexplained / max(samples, 1):.1f} % of samples fit no node of this "
+            "graph: check the world, units, sensor mount and bias")
 
 
 @dataclass
@@ -47,6 +66,8 @@ class ObserveSummary:
         The node probabilities after the last sample (empty without samples).
     notes : list of str
         The trace's timing warnings.
+    unexplained : int
+        Samples that no node explains (:attr:`~.observer.Observer.unexplained`).
 
     Examples
     --------
@@ -58,6 +79,7 @@ class ObserveSummary:
     changes: int
     last: dict
     notes: list
+    unexplained: int = 0
 
 
 class ProbabilityWriter:
@@ -77,14 +99,14 @@ class ProbabilityWriter:
     --------
     >>> import io
     >>> w = ProbabilityWriter(io.StringIO())
-    >>> w.add(0.003, {"a": 1.0})
-    >>> w.add(0.007, {"b": 0.75, "a": 0.25})
+    >>> w.add(0.003, {"a": 1.0}, fit=0.93)
+    >>> w.add(0.007, {"b": 0.75, "a": 0.25}, fit=7.5, unexplained=True)
     >>> out = io.StringIO()
     >>> w.finish(out)
     >>> print(out.getvalue(), end="")
-    t,map,a,b
-    0.003,a,1,0
-    0.007,b,0.25,0.75
+    t,map,fit,unexplained,a,b
+    0.003,a,0.93,0,1,0
+    0.007,b,7.5,1,0.25,0.75
     """
 
     def __init__(self, spool=None, segments=False):
@@ -95,11 +117,14 @@ class ProbabilityWriter:
         self._column = {}
         self.samples = 0
         self.changes = 0
+        self.unexplained = 0
         self.last = {}
 
-    def add(self, t: float, probs: dict, segment: int = 0) -> None:
+    def add(self, t: float, probs: dict, segment: int = 0, fit: float = 0.0,
+            unexplained: bool = False) -> None:
         """One conditioned sample: its time, node probabilities (most probable
-        first) and the input's run it belongs to."""
+        first), the input's run it belongs to, the fit statistic and whether
+        no node explains it."""
         for nid in probs:
             if nid not in self._column:
                 self._column[nid] = len(self.order)
@@ -108,8 +133,10 @@ class ProbabilityWriter:
         if self.samples and best != next(iter(self.last), None):
             self.changes += 1
         self.samples += 1
+        self.unexplained += bool(unexplained)
         self.last = probs
-        cells = [repr(t), str(self._column[best] if best is not None else -1)]
+        cells = [repr(t), str(self._column[best] if best is not None else -1),
+                 format(float(fit), ".4g"), "1" if unexplained else "0"]
         if self.segments:
             cells.insert(1, str(int(segment)))
         cells += [format(probs.get(nid, 0.0), ".6g") for nid in self.order]
@@ -118,7 +145,8 @@ class ProbabilityWriter:
     def finish(self, out) -> None:
         """Write the CSV to the text file ``out`` and close the spool."""
         csv.writer(out, lineterminator="\n").writerow(
-            ["t", *(["segment"] if self.segments else []), "map", *self.order])
+            ["t", *(["segment"] if self.segments else []), "map", "fit", "unexplained",
+             *self.order])
         names = [_quoted(n) for n in self.order]
         width = len(self.order)
         pad = {}
@@ -128,7 +156,7 @@ class ProbabilityWriter:
         for line in spool:
             cells = line[:-1].split(",")
             best, values = cells[lead], cells[lead + 1:]
-            k = len(values)
+            k = len(values) - 2                              # fit, unexplained
             if k not in pad:
                 pad[k] = ",0" * (width - k)
             out.write(",".join([*cells[:lead], names[int(best)] if best != "-1" else "",
@@ -220,7 +248,7 @@ def observe_file(graph, trace_path, output, *, action=None, display_name=None,
                 obs, current = Observer(graph, action=block.action[0] if block.action
                                         else action, **options), k
             for t, probs in obs.feed(block.t, block.position, block.force, block.action):
-                writer.add(t, probs, k)
+                writer.add(t, probs, k, obs.fit, obs.unexplained)
             done += len(block)
             if progress is not None:
                 progress(done, total)
@@ -231,4 +259,4 @@ def observe_file(graph, trace_path, output, *, action=None, display_name=None,
                 writer.finish(fh)
     finally:
         writer.close()
-    return ObserveSummary(writer.samples, writer.changes, writer.last, notes)
+    return ObserveSummary(writer.samples, writer.changes, writer.last, notes, writer.unexplained)

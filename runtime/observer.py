@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -58,11 +59,32 @@ from .regions import EntryRegion
 from .signals import Conditioner
 from .graphio import require_graph
 
-__all__ = ["Observer", "Path", "BIAS_TIME_S"]
+__all__ = ["Observer", "ObservedRow", "Path", "BIAS_TIME_S", "FIT_SAMPLES", "FIT_LEVEL"]
 
 #: Time constant of the free-space re-tare of the force bias (s): a drift of
 #: r sigma a minute is followed within r / 12 sigma.
 BIAS_TIME_S = 5.0
+#: The fit statistic's window (conditioned samples: 0.2 s at 250 Hz).
+FIT_SAMPLES = 50
+#: The fit statistic above which no node explains the samples.
+FIT_LEVEL = 4.0
+
+
+class ObservedRow(NamedTuple):
+    """One conditioned sample's result: its time, the node probabilities (most
+    probable first), the observer's fit statistic and whether no node
+    explains the sample (:attr:`Observer.fit`, :attr:`Observer.unexplained`).
+
+    Examples
+    --------
+    >>> ObservedRow(0.003, {"a": 1.0}, 0.9, False).probabilities
+    {'a': 1.0}
+    """
+
+    t: float
+    probabilities: dict
+    fit: float
+    unexplained: bool
 
 
 @dataclass
@@ -105,6 +127,25 @@ class Path:
     stopper: PageHinkley = None
     stop_base: int = 0
     trail: tuple = None
+    fit_window: deque = None
+
+    def add_fit(self, k, misfit, m):
+        """Keep sample ``k``'s squared normalised misfit per degree of freedom."""
+        self.fit_window.append((k, misfit / max(m, 1)))
+
+    def inherit_fit(self, parent, before, window):
+        """Start the window with ``parent``'s samples before ``before``: the
+        fit is the path's, across its instances."""
+        self.fit_window = deque((e for e in parent.fit_window if e[0] < before)
+                                if parent is not None else (), maxlen=window)
+
+    @property
+    def fit(self) -> float:
+        """The median, over the window, of the samples' squared normalised
+        misfit per degree of freedom (about 1 where the path's models explain
+        them; a transient shorter than half the window does not move it)."""
+        values = sorted(v for _, v in self.fit_window)
+        return values[len(values) // 2] if values else 0.0
 
     def ll_before(self, k):
         """The path's log-likelihood before sample ``k`` (k >= start)."""
@@ -180,6 +221,28 @@ class Observer:
         never prune: the exact Viterbi search over the lattice of feature
         instances (§6.1, Fig 6.2) that change detection approximates (for checks
         on small cases; the number of paths grows with nodes x samples).
+    fit_samples : int
+        Conditioned samples of the fit statistic's window (:attr:`fit`).
+    fit_level : float
+        :attr:`fit` above this: the samples are :attr:`unexplained`.
+
+    Attributes
+    ----------
+    fit : float
+        After each sample, the best fit of any tracked path: its models'
+        squared normalised innovations (constraint positions, forces against
+        Coulomb's law and the push range, velocity, high frequency, and the
+        velocity beyond the moving model's box) per degree of freedom, their
+        median over the path's last ``fit_samples`` samples (across its
+        instances); each sample's misfit also counts the contact geometry's
+        estimate beyond :data:`~.estimators.DEVIATION_SIGMAS` prior sigmas
+        from where the graph puts it (:attr:`~.estimators.NodeEstimator.misfit`).
+        About 1
+        where a node's models explain the measurements; far above where none
+        does (another world's trace, wrong units, a wrong sensor mount, an
+        unremoved bias, a contact the world does not have).
+    unexplained : bool
+        ``fit > fit_level``: no node of the graph explains the last samples.
 
     Examples
     --------
@@ -195,7 +258,8 @@ class Observer:
     def __init__(self, graph, action=None, p_prune=0.999, gap=20.0, threshold=8.0, q=2.0,
                  max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0,
                  exhaustive=False, context_free=False,
-                 models=("constraint", "velocity", "hf"), bias_time_s=BIAS_TIME_S):
+                 models=("constraint", "velocity", "hf"), bias_time_s=BIAS_TIME_S,
+                 fit_samples=FIT_SAMPLES, fit_level=FIT_LEVEL):
         kinds = frozenset(models)
         if not kinds or not kinds <= {"constraint", "velocity", "hf"}:
             raise ParameterValueError("Observer: models must be a non-empty subset of "
@@ -218,6 +282,11 @@ class Observer:
         self.max_paths = int(max_paths)
         self.transition_prior = bool(transition_prior)
         self.reset_samples, self.reset_level = int(reset_samples), float(reset_level)
+        self.fit_samples, self.fit_level = int(fit_samples), float(fit_level)
+        if self.fit_samples < 1 or not (self.fit_level > 0 and math.isfinite(self.fit_level)):
+            raise ParameterValueError("Observer: fit_samples is a whole number >= 1 and "
+                                      "fit_level a finite number > 0")
+        self.fit, self.unexplained = 0.0, False
         sensor = self.world["sensor"]
         self.pos_cols = trace_columns(self.world)[0]
         self.dims = len(self.pos_cols)
@@ -319,14 +388,16 @@ class Observer:
                 if part.get("region") else None
         return self._regions[node]
 
-    def _new_path(self, node, start, ll):
+    def _new_path(self, node, start, ll, parent=None):
         est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims,
                             self.model_kinds)
         if "constraint" in self.model_kinds:
             est.entry = self._entry_region(node)
         det = VarianceChangeDetector(self.threshold, self.q)
         stop = None if est.at_rest else PageHinkley(self.threshold)
-        return Path(node, start, ll, est, det, start, ll, stopper=stop, stop_base=start)
+        path = Path(node, start, ll, est, det, start, ll, stopper=stop, stop_base=start)
+        path.inherit_fit(parent, start, self.fit_samples)
+        return path
 
     def _init_paths(self, dist, start, base_ll):
         items = sorted(dist.items(), key=lambda kv: (-kv[1], kv[0]))
@@ -451,6 +522,30 @@ class Observer:
             progress(n, n)
         return out
 
+    def observe(self, t, position, force, actions=None, progress=None, chunk=1 << 14):
+        """Feed a whole trace; returns an :class:`ObservedRow` per conditioned
+        sample (what :meth:`run` gives, with the fit statistic).
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
+        >>> trace = fg.simulate(fg.load_world("point-hole"), ["down"], seed=3)
+        >>> rows = Observer(graph, action="down").observe(trace.t, trace.position, trace.force)
+        >>> len(rows), any(r.unexplained for r in rows)      # its own world: every sample fits
+        (125, False)
+        """
+        n = len(t)
+        out = []
+        for i in range(0, max(n, 1), chunk):
+            j = min(n, i + chunk)
+            out += [ObservedRow(tk, probs, self.fit, self.unexplained) for tk, probs in
+                    self.feed(t[i:j], position[i:j], force[i:j],
+                              None if actions is None else actions[i:j])]
+            if progress is not None:
+                progress(j, n)
+        return out
+
     def step(self, x, f, v, hf):
         """One conditioned sample: update, branch on changes, prune."""
         k = self.k
@@ -466,6 +561,7 @@ class Observer:
             ll, z, m = p.estimator.update(x, f, v, hf)
             p.ll += ll
             p.history.append((k, p.ll))
+            p.add_fit(k, p.estimator.misfit, m)
             p.mismatch = p.mismatch + 1 if m and z / m > self.reset_level else 0
             all_mismatch &= p.mismatch >= self.reset_samples
             stopped = p.stopper is not None and p.stopper.update(p.estimator.stop_llr)
@@ -488,6 +584,10 @@ class Observer:
         self._trim()
         if self._bias_gain and self.paths and self.paths[0].node in self._free_nodes:
             self.force_bias = self.force_bias + self._bias_gain * f      # re-tare (f: net)
+        self.fit = self.paths[0].fit if self.paths else 0.0
+        if self.fit > self.fit_level:               # the best path misfits: does any fit?
+            self.fit = min(p.fit for p in self.paths)
+        self.unexplained = self.fit > self.fit_level
         probs = self.node_probabilities()
         for n in probs:
             self.ever.setdefault(n, k)
@@ -509,7 +609,7 @@ class Observer:
                         continue
                     # a better way into the same instance: replace it
                     self.paths.remove(old)
-                new = self._new_path(nid, r, init)
+                new = self._new_path(nid, r, init, parent=p)
                 new.trail = (p.node, p.start, p.trail)
                 # a restart that fits no better keeps counting towards a global reset
                 new.mismatch = max(0, p.mismatch - (k - r + 1))
@@ -528,9 +628,9 @@ class Observer:
                 init = p.ll + (math.log(max(prob, 1e-12)) if self.transition_prior
                                and nid != p.node else 0.0)
                 if (nid, k) not in best or best[(nid, k)][0] < init:
-                    best[(nid, k)] = (init, (p.node, p.start, p.trail))
-        for (nid, start), (init, trail) in sorted(best.items(), key=lambda kv: kv[0]):
-            new = self._new_path(nid, start, init)
+                    best[(nid, k)] = (init, (p.node, p.start, p.trail), p)
+        for (nid, start), (init, trail, parent) in sorted(best.items(), key=lambda kv: kv[0]):
+            new = self._new_path(nid, start, init, parent=parent)
             new.trail = trail
             self.paths.append(new)
 
@@ -543,6 +643,7 @@ class Observer:
             ll, z, m = path.estimator.update(x, f, v, hf)
             path.ll += ll
             path.history.append((kk, path.ll))
+            path.add_fit(kk, path.estimator.misfit, m)
             path.mismatch = path.mismatch + 1 if m and z / m > self.reset_level else 0
             if path.detector.update(z, m):
                 path.detector.reset_statistic()
@@ -567,7 +668,7 @@ class Observer:
         u = 1.0 / len(cands)
         self.paths = []
         for n in cands:
-            new = self._new_path(n, r, best + math.log(u))
+            new = self._new_path(n, r, best + math.log(u), parent=before)
             new.trail = trail
             self._replay(new, recent)
             new.mismatch = 0            # the next reset needs a new mismatch window

@@ -7,9 +7,9 @@ optionally ``action`` (the action in force) and ``label`` (the true node or
 contact set).  :func:`read_trace` reports every problem with its line and
 column (:class:`~.tracefile.TraceFile` does the reading, in blocks);
 :func:`observe_trace` runs an :class:`~featuregraph.runtime.observer.Observer`
-over it and returns the rows of the output CSV (``t``, ``map`` and one
-probability column per node that ever had probability), which
-:func:`format_output` writes.  A trace too long to hold goes through
+over it and returns the rows of the output CSV (``t``, ``map``, ``fit``,
+``unexplained`` and one probability column per node that ever had
+probability), which :func:`format_output` writes.  A trace too long to hold goes through
 :func:`~.observed.observe_file` instead.
 """
 
@@ -69,8 +69,9 @@ def observe_trace(graph, trace: Trace, action=None, progress=None, **options):
 
     Returns
     -------
-    list of (float, dict)
-        Per conditioned sample: its time and the node probabilities.
+    list of ObservedRow
+        Per conditioned sample: its time, the node probabilities, the fit
+        statistic and whether no node explains it.
 
     Examples
     --------
@@ -83,13 +84,14 @@ def observe_trace(graph, trace: Trace, action=None, progress=None, **options):
     """
     first = trace.action[0] if trace.action else action
     obs = Observer(graph, action=first, **options)
-    return obs.run(trace.t, trace.position, trace.force, actions=trace.action,
-                   progress=progress)
+    return obs.observe(trace.t, trace.position, trace.force, actions=trace.action,
+                       progress=progress)
 
 
 def format_output(results) -> str:
-    """The observer's CSV: ``t``, ``map`` and a probability column per node that
-    ever had probability (in order of first appearance).
+    """The observer's CSV (:class:`ObservedRow` per sample): ``t``, ``map``,
+    ``fit``, ``unexplained`` and a probability column per node that ever had
+    probability (in order of first appearance).
 
     Examples
     --------
@@ -97,11 +99,11 @@ def format_output(results) -> str:
     >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
     >>> trace = fg.simulate(fg.load_world("point-hole"), ["down"], seed=3)
     >>> format_output(observe_trace(graph, trace)).splitlines()[0]
-    't,map,free#0|f,free#0|m,E0.0.2|m,E0.0.6|m,E0.0.2|f,E0.0.6|f'
+    't,map,fit,unexplained,free#0|f,free#0|m,E0.0.2|m,E0.0.6|m,E0.0.2|f,E0.0.6|f'
     """
     writer = ProbabilityWriter(io.StringIO())
-    for t, probs in results:
-        writer.add(t, probs)
+    for t, probs, fit, unexplained in results:
+        writer.add(t, probs, fit=fit, unexplained=unexplained)
     out = io.StringIO()
     writer.finish(out)
     return out.getvalue()

@@ -30,9 +30,9 @@ def graph(corner_graph, tmp_path_factory):
 def _score(results, tr, settle=0.06):
     """Fraction of conditioned samples whose MAP is the true node (away from the
     first ``settle`` seconds after each true change), and the detection times."""
-    times = np.array([t for t, _ in results])
+    times = np.array([r.t for r in results])
     idx = np.round(times * 1000).astype(int)
-    maps = [next(iter(p), "") for _, p in results]
+    maps = [next(iter(r.probabilities), "") for r in results]
     truth = [tr["label"][i] for i in idx]
     change_t = np.array(tr["changes"]) / 1000.0
     away = np.array([np.all((t < change_t) | (t > change_t + settle)) for t in times])
@@ -90,12 +90,15 @@ def test_observe_cli_writes_node_probabilities(graph, tmp_path):
     assert main(["observe", str(gpath), str(trace), "-o", str(out), "--quiet"]) == 0
     rows = list(csv.reader(out.open()))
     header = rows[0]
-    assert header[:2] == ["t", "map"] and "F0.10+F1.6+F2.0|f" in header
+    assert header[:4] == ["t", "map", "fit", "unexplained"] and "F0.10+F1.6+F2.0|f" in header
     body = rows[1:]
     assert len(body) == len(tr["t"]) // 4
     assert body[-1][1] == "F0.10+F1.6+F2.0|f"
     for r in body[::50]:
-        assert abs(sum(float(x) for x in r[2:]) - 1.0) < 1e-4
+        assert abs(sum(float(x) for x in r[4:]) - 1.0) < 1e-4
+    # the graph's own world: its samples fit (the fit near 1, none unexplained)
+    fits = np.array([float(r[2]) for r in body])
+    assert np.median(fits) < 2.0 and all(r[3] == "0" for r in body)
 
 def test_observe_cli_action_argument(graph, corner_graph, tmp_path):
     """Without an action column --action gives the one in force: a simulated trace of

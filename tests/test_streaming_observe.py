@@ -17,6 +17,7 @@ import featuregraph as fg
 from featuregraph.compiler.cli import main
 from featuregraph.geometry.errors import FormatError
 from featuregraph.runtime.observed import ProbabilityWriter, observe_file
+from featuregraph.runtime.observer import ObservedRow
 from featuregraph.runtime.tracefile import BLOCK_ROWS, MAX_PROBLEMS, TraceFile
 from featuregraph.runtime.traces import Trace, format_output, observe_trace, read_trace
 
@@ -54,16 +55,16 @@ def _old_format(results):
     """The output CSV as the in-memory writer built it before streaming (the
     reference: column order of first appearance, csv quoting)."""
     order, seen = [], set()
-    for _, probs in results:
-        for nid in probs:
+    for r in results:
+        for nid in r.probabilities:
             if nid not in seen:
                 seen.add(nid)
                 order.append(nid)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["t", "map", *order])
-    for t, probs in results:
-        w.writerow([repr(t), next(iter(probs), ""),
+    w.writerow(["t", "map", "fit", "unexplained", *order])
+    for t, probs, fit, unexplained in results:
+        w.writerow([repr(t), next(iter(probs), ""), format(fit, ".4g"), int(unexplained),
                     *(format(probs.get(nid, 0.0), ".6g") for nid in order)])
     return buf.getvalue()
 
@@ -83,16 +84,19 @@ def test_streamed_output_is_byte_identical_to_the_in_memory_run(graph, long_trac
 
 
 def test_writer_quotes_awkward_node_ids_as_the_csv_module_does():
-    rows = [(0.003, {'a,b': 0.5, 'say "hi"': 0.5}), (0.007, {}),
-            (0.011, {"line\nbreak": 0.9, "a,b": 0.1}), (0.015, {"": 1.0})]
+    rows = [ObservedRow(0.003, {'a,b': 0.5, 'say "hi"': 0.5}, 1.0, False),
+            ObservedRow(0.007, {}, 0.5, False),
+            ObservedRow(0.011, {"line\nbreak": 0.9, "a,b": 0.1}, 12.0, True),
+            ObservedRow(0.015, {"": 1.0}, 0.25, False)]
     w = ProbabilityWriter(io.StringIO())
-    for t, probs in rows:
-        w.add(t, probs)
+    for t, probs, fit, unexplained in rows:
+        w.add(t, probs, fit=fit, unexplained=unexplained)
     out = io.StringIO()
     w.finish(out)
     assert out.getvalue() == _old_format(rows)
     back = list(csv.reader(io.StringIO(out.getvalue())))
-    assert back[0][2:] == ["a,b", 'say "hi"', "line\nbreak", ""]
+    assert back[0][4:] == ["a,b", 'say "hi"', "line\nbreak", ""]
+    assert [r[3] for r in back[1:]] == ["0", "0", "1", "0"]
     assert [r[1] for r in back[1:]] == ["a,b", "", "line\nbreak", ""]
 
 
