@@ -203,11 +203,19 @@ def cmd_inspect(args):
     for a, s_ in b["per_action"].items():
         print(f"    {a:<14} mean {s_['mean']:.3f}  max {s_['max']}")
     print(f"  reachable from the start distribution: {st['reachable_from_start']} nodes")
+    start = sorted(graph.initial_distribution().items(), key=lambda kv: -kv[1])
+    print("  starts in: " + "; ".join(f"{_named(graph, n)}, p {p:.2f}" for n, p in start[:3]))
     if any(t["targets"] for t in st["most_branching"]):
         print("  most branching nodes:")
         for t in st["most_branching"]:
-            print(f"    {t['targets']:>3}  {t['node']}")
+            print(f"    {t['targets']:>3}  {_named(graph, t['node'])}")
     return 0
+
+
+def _named(graph, node_id) -> str:
+    """``label (id)``, or the id alone where the graph has no label for it."""
+    label = graph.label(node_id)
+    return node_id if label == node_id else f"{label} ({node_id})"
 
 
 def _simulate_output(args, world):
@@ -384,7 +392,8 @@ def cmd_observe(args):
     best = next(iter(found.last), None)
     _say(args, f"{args.trace}: {what}, {found.samples} conditioned samples, {found.changes} "
                f"changes of the most probable node, last {best} "
-               f"(p = {found.last.get(best, 0.0):.3f}); "
+               f"({graph.label(best) + ', ' if best is not None else ''}"
+               f"p = {found.last.get(best, 0.0):.3f}); "
                f"{unexplained_note(found.unexplained, found.samples)}"
                + _wrote(started, args.output))
     return 0

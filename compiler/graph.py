@@ -31,6 +31,7 @@ from featuregraph.projection.forward import wilson_interval
 
 from .models import (ConstraintBuilder, HFBuilder, ModelTable, VelocityBuilder,
                      observer_limits, obstacle_sigma_used)
+from .names import node_labels
 
 __all__ = ["build_graph_document", "model_ids", "GRAPH_FORMAT", "GRAPH_VERSION",
            "compiler_version"]
@@ -299,6 +300,8 @@ def build_graph_document(world, cs, seed=0, rollouts=0, actions=None, curved_pie
     for gi, g in enumerate(ambiguity):
         for nid in g:
             nodes[index[nid]]["ambiguity_group"] = gi
+    for nid, label in node_labels(world, nodes, [m.to_json() for m in cs.manifolds]).items():
+        nodes[index[nid]]["label"] = label
     return {
         "format": GRAPH_FORMAT, "version": GRAPH_VERSION, "world": world.document,
         "compiler": {"version": compiler_version(), "seed": int(seed),

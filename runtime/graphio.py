@@ -38,8 +38,8 @@ class Node:
     >>> import featuregraph as fg
     >>> graph = fg.compile_graph("point-hole", rollouts=0, seed=1)
     >>> node = graph.nodes["free#0|f"]
-    >>> node.kind, node.velocity, node.initial_probability
-    ('free', 'fixed', 1.0)
+    >>> node.kind, node.velocity, node.initial_probability, node.label
+    ('free', 'fixed', 1.0, 'free, at rest')
     """
 
     id: str
@@ -49,6 +49,9 @@ class Node:
     contacts: tuple
     manifold: str | None
     initial_probability: float
+    #: a short readable name of the contact state (the id where the graph
+    #: predates labels)
+    label: str = ""
 
 
 @dataclass(frozen=True)
@@ -147,6 +150,18 @@ class FeatureGraph:
             g.add_edge(e.source, e.target, key=k, kind=e.kind, action=e.action,
                        count=e.count, probability=e.probability)
         return g
+
+    def label(self, node_id) -> str:
+        """A node's readable label (its id for an unknown node or an old graph).
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> fg.compile_graph("point-hole", rollouts=0, seed=1).label("E0.0.3+E0.0.4|f")
+        'block-with-hole left-facing side + block-with-hole top, fixed'
+        """
+        node = self.nodes.get(node_id)
+        return node.label if node is not None else str(node_id)
 
     def initial_distribution(self) -> dict:
         """pi(0): node id -> probability (non-zero entries)."""
@@ -252,7 +267,8 @@ def graph_from_document(doc: dict, file: str = "(graph)") -> FeatureGraph:
                             f"{g.models[mid]['kind']} model, not a {k} model"))
         g.nodes[n["id"]] = Node(n["id"], n["kind"], n["velocity"], dict(n["models"]),
                                 tuple(n["contacts"]), n.get("manifold"),
-                                float(n.get("initial_probability", 0.0)))
+                                float(n.get("initial_probability", 0.0)),
+                                n.get("label") or n["id"])
     for i, e in enumerate(doc["edges"]):
         for end in ("source", "target"):
             if e[end] not in g.nodes:

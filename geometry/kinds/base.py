@@ -19,6 +19,9 @@ import numpy as np
 from ..cones import cone_direction, cone_direction_3d
 from ..constraints import constraint_for
 
+#: A face is named by the axis its normal is within 30 degrees of (cosine).
+FACING_COS = 0.8660254037844387
+
 __all__ = ["WorldKind", "PlanarKind", "SpatialKind", "BodyOutline", "round_body_problems", "solid_field_problems"]
 
 
@@ -119,6 +122,9 @@ class WorldKind(ABC):
     cspace_picture : str
         Which picture ``plot cspace`` draws: ``"planar"`` (the arrangement),
         ``"slice"`` (a rotating body's slice at one angle) or ``"spatial"``.
+    facings : tuple of (str, str)
+        Per axis, the words for a face whose outward normal points along it,
+        negative then positive (:meth:`facing`).
 
     Examples
     --------
@@ -140,6 +146,7 @@ class WorldKind(ABC):
     body_solid = False
     cspace_picture = "planar"
     engine = ""
+    facings: tuple = ()
 
     # ----------------------------------------------------------- identity
     @classmethod
@@ -257,6 +264,24 @@ class WorldKind(ABC):
         """The constraint component type of one contact (:meth:`nominal_component`)."""
         return self.nominal_component(world, contact)["type"]
 
+    def facing(self, normal) -> str:
+        """The word for a face with this outward normal: its axis's
+        (:attr:`facings`) where the normal is within 30 degrees of one, else
+        ``slope``.
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> kind = fg.load_world("box-corner").kind
+        >>> kind.facing([0.0, 0.0, 1.0]), kind.facing([-1.0, 0.0, 0.0]), kind.facing([1, 0, 1])
+        ('top', '-x face', 'slope')
+        """
+        n = np.asarray(normal, float)
+        k = int(np.argmax(np.abs(n)))
+        if abs(n[k]) < FACING_COS * float(np.linalg.norm(n)):
+            return "slope"
+        return self.facings[k][int(n[k] > 0)]
+
     def point_jacobian(self, point, centroid) -> np.ndarray:
         """How a point of an obstacle moves with the obstacle's pose error: the
         planar kinds' pose ``(dx, dy, dtheta)`` turns it about the centroid."""
@@ -299,6 +324,7 @@ class PlanarKind(WorldKind):
 
     dimension = 2
     engine = "planar"
+    facings = (("left-facing side", "right-facing side"), ("underside", "top"))
 
     @abstractmethod
     def outline(self, world) -> BodyOutline:
@@ -328,6 +354,7 @@ class SpatialKind(WorldKind):
     """
 
     dimension = 3
+    facings = (("-x face", "+x face"), ("-y face", "+y face"), ("underside", "top"))
     position_columns = ("x", "y", "z")
     force_columns = ("fx", "fy", "fz")
     obstacle_form = "polyhedron"
