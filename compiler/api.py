@@ -19,8 +19,9 @@ from pathlib import Path
 from featuregraph.geometry.cspace import CSpace, compute_cspace
 from featuregraph.geometry.errors import FeatureGraphWarning, InputError, Problem
 from featuregraph.geometry.formats import check_output_path, validate_document
-from featuregraph.geometry.progress import ProgressBar, progress_bar
+from featuregraph.geometry.progress import ProgressBar, Stages, progress_bar
 from featuregraph.geometry.world import World, trace_columns, world_from_dict
+from featuregraph.projection.backproject import supports_backprojection
 from featuregraph.projection.engines import engine_for
 from featuregraph.projection.forward import ForwardProjection
 from featuregraph.projection.pool import worker_count
@@ -162,15 +163,16 @@ def _executor(scheduler, workers):
         client.close()
 
 
-def _projection_progress(show):
+def _projection_progress(show, stages):
     """ForwardProjection's ``progress_factory`` for ``progress`` (bool): one bar
-    per stage, in rollouts (actions for the back-projection)."""
+    per stage, named by ``stages`` (:class:`Stages`), in rollouts (actions for
+    the back-projection)."""
     if not show:
         return None
 
     @contextlib.contextmanager
     def factory(label):
-        bar = ProgressBar(label, "action" if label.startswith("back-projection")
+        bar = ProgressBar(stages(label), "action" if label.startswith("back-projection")
                           else "rollout")
         try:
             yield bar
@@ -179,9 +181,9 @@ def _projection_progress(show):
     return factory
 
 
-def _prepare(world, progress):
+def _prepare(world, progress, stages):
     """What the world's engine makes once before its rollouts, with a bar."""
-    with progress_bar(progress, "contact features", "piece") as prog:
+    with progress_bar(progress, stages("contact features"), "piece") as prog:
         engine_for(world).prepare(world, prog)
 
 
@@ -256,17 +258,20 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
     _check_compile(world, seed, rollouts, workers, scheduler, actions, chain,
                    backprojection_cells, curved_pieces)
     workers = _workers(workers)
+    stages = Stages((["C-space"] if cspace is None else []) +
+                    (_projection_stages(world, rollouts, chain, actions, backprojection_cells)))
     if cspace is None:
-        with progress_bar(progress, "C-space", "step") as prog:
+        with progress_bar(progress, stages("C-space"), "step") as prog:
             cspace = compute_cspace(world, progress=prog)
     if rollouts > 0:
-        _prepare(world, progress)
+        _prepare(world, progress, stages)
     with _executor(scheduler if rollouts > 0 else None, workers) as (executor, workers):
         projection = None
         if rollouts > 0:
             projection = ForwardProjection(world, cspace, seed=seed, rollouts=rollouts,
                                            chain=chain, workers=workers, executor=executor,
-                                           progress_factory=_projection_progress(progress),
+                                           progress_factory=_projection_progress(progress,
+                                                                                 stages),
                                            actions=actions,
                                            backprojection_cells=backprojection_cells)
         doc = build_graph_document(world, cspace, seed=seed, rollouts=rollouts,
@@ -275,6 +280,18 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
                                    projection=projection)
     validate_document(doc, "graph", "(graph output)")
     return graph_from_document(doc, "(graph output)")
+
+
+def _projection_stages(world, rollouts, chain, actions, backprojection_cells) -> list:
+    """The stages after the C-space that show progress: the engine's
+    preparation (where it has one) and the forward projection's."""
+    if rollouts <= 0:
+        return []
+    names = list(world.actions) if actions is None else list(actions)
+    back = backprojection_cells > 0 and supports_backprojection(world)
+    return ((["contact features"] if engine_for(world).prepares else []) +
+            (["back-projection (actions)"] if back else []) + ["rollouts from the start"] +
+            (["chained rollouts"] if chain > 0 and len(names) > 1 else []))
 
 
 def _action_schedule(actions, known):
@@ -503,10 +520,12 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
     if engine == "mujoco":
         from featuregraph.projection.mujoco_engine import MujocoEngine
         sim_engine = MujocoEngine(world)
-    with progress_bar(progress, "C-space", "step") as prog:
+    stages = Stages(["C-space"] + (["contact features"] if engine_for(world).prepares else [])
+                    + ["trials"])
+    with progress_bar(progress, stages("C-space"), "step") as prog:
         cs = compute_cspace(world, progress=prog)
-    _prepare(world, progress)
-    with progress_bar(progress, "trials", "trial") as prog:
+    _prepare(world, progress, stages)
+    with progress_bar(progress, stages("trials"), "trial") as prog:
         report, typical = evaluate_graph(graph, world, cs, trials, seed=seed,
                                          actions=actions, context_free=context_free,
                                          duration=duration, progress=prog,

@@ -280,6 +280,14 @@ def cmd_simulate(args):
     return 0
 
 
+def _top_misses(report, k=3) -> str:
+    """`` (misses: timing 2.1 %, impact 1.0 %)``: the largest causes of the
+    exact-node misses, as fractions of all samples."""
+    top = sorted(((v, c) for c, v in report["misses"].items() if v > 0), reverse=True)[:k]
+    return " (misses: " + ", ".join(f"{c.replace('_', ' ')} {v:.1%}" for v, c in top) + ")" \
+        if top else ""
+
+
 def cmd_evaluate(args):
     started = time.perf_counter()
     check_output_path(args.output, {".json"}, "report (its picture goes beside it as .png)")
@@ -293,8 +301,9 @@ def cmd_evaluate(args):
     save_text(args.output, json.dumps(report, indent=1) + "\n")
     cf = report.get("context_free")
     _say(args, f"{report['trials']} trial{'s' if report['trials'] != 1 else ''}, "
-               f"{report['samples']} samples: accuracy "
-               f"{report['accuracy']:.3f}"
+               f"{report['samples']} samples: contact state right "
+               f"{report['contact_state_accuracy']:.1%}, exact node {report['accuracy']:.1%}"
+               + _top_misses(report)
                + (f", context-free {cf['accuracy']:.3f}" if cf else "")
                + f", final node right {report['final_node_correct']:.0%}, sequences right "
                  f"{report['sequences_correct']}/{report['trials']}, "

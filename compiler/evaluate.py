@@ -18,7 +18,8 @@ from featuregraph.projection.sensing import simulate_trace
 from featuregraph.runtime.observer import Observer
 from featuregraph.runtime.signals import Conditioner
 
-__all__ = ["evaluate_graph", "miss_causes", "plot_trial", "score_trial", "segments"]
+__all__ = ["contact_state", "evaluate_graph", "miss_causes", "plot_trial", "score_trial",
+           "segments"]
 
 KINDS = ("free", "contact", "impact")
 MODEL_KINDS = ("constraint", "velocity", "hf")
@@ -28,6 +29,10 @@ MODEL_KINDS = ("constraint", "velocity", "hf")
 MIN_SEGMENT_S = 0.04
 #: A miss naming the true node of a sample this close in time (s) is a timing miss.
 TIMING_WINDOW_S = 0.1
+#: The reliability table's bins of the most probable node's probability.
+CALIBRATION_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95, 0.99, 0.999, 1.0)
+#: A probability at or above this is a confident answer.
+CONFIDENT_P = 0.99
 #: The causes a miss is put down to, in the order they are tried (:func:`miss_causes`).
 MISS_CAUSES = ("impact", "timing", "equal_models", "motion", "partition", "component",
                "contact_set_moving", "contact_set_fixed")
@@ -112,7 +117,7 @@ def _cause(mn, tn, kinds, sig, timing):
     return "contact_set_moving" if tn["velocity"] == "moving" else "contact_set_fixed"
 
 
-_TABLES = [None, None]          # the last graph document scored, and its tables
+_TABLES = [None, None, None]    # the last graph document scored, and its tables
 
 
 def _node_tables(graph_doc):
@@ -131,7 +136,31 @@ def _node_tables(graph_doc):
                       {n["id"]: dict(n["models"], hf=hf_type.get(n["models"]["hf"],
                                                                  n["models"]["hf"]))
                        for n in nodes})
+        _TABLES[2] = {n["id"]: contact_state(n) for n in nodes}
     return _TABLES[1]
+
+
+def contact_state(node) -> tuple:
+    """What a person means by where the body is: which contacts hold (their
+    keys) and whether it is fixed, moving or in an impact - the same for the
+    back-projection partitions of one free space and the theta-pieces of one
+    contact set.
+
+    Examples
+    --------
+    >>> contact_state({"kind": "free", "contacts": [], "velocity": "moving"})
+    ('moving', ())
+    >>> contact_state({"kind": "impact", "contacts": [{"key": "E0.0.2"}], "velocity": "moving"})
+    ('impact', ('E0.0.2',))
+    """
+    motion = "impact" if node["kind"] == "impact" else node["velocity"]
+    return motion, tuple(sorted(c.get("key", "") for c in node["contacts"]))
+
+
+def _states(graph_doc):
+    """Node id -> :func:`contact_state` (made with the other tables)."""
+    _node_tables(graph_doc)
+    return _TABLES[2]
 
 
 def score_trial(graph_doc, tr, res, decoded=None):
@@ -172,6 +201,9 @@ def score_trial(graph_doc, tr, res, decoded=None):
     maps = [next(iter(r[1]), "") for r in res]
     flagged = [len(r) > 3 and bool(r[3]) for r in res]
     correct = [m == t for m, t in zip(maps, truth)]
+    states = _states(graph_doc)
+    same_state = [m == t or (m in states and states.get(m) == states.get(t))
+                  for m, t in zip(maps, truth)]
     same_models = [m == t or (m in sig and sig.get(m) == sig.get(t)) for m, t in zip(maps, truth)]
     by_kind = {k: int(sum(m in mod and t in mod and mod[m][k] == mod[t][k]
                           for m, t in zip(maps, truth))) for k in MODEL_KINDS}
@@ -197,7 +229,13 @@ def score_trial(graph_doc, tr, res, decoded=None):
     seq_map = segments(maps, times, kinds)
     dec_ok = None if decoded is None else \
         int(sum(d == t for d, t in zip(decoded, truth)))
+    p_map = np.array([r[1].get(m, 0.0) if m else 0.0 for r, m in zip(res, maps)])
+    change_t = times[[i for i in range(1, len(truth)) if truth[i] != truth[i - 1]]]
+    away = np.ones(len(times), bool) if len(change_t) == 0 else \
+        np.min(np.abs(times[:, None] - change_t[None, :]), axis=1) > TIMING_WINDOW_S
     return {"samples": len(maps), "correct": int(sum(correct)), "correct_decoded": dec_ok,
+            "correct_state": int(sum(same_state)),
+            "calibration": _calibration_counts(p_map, np.array(correct, bool), away),
             "unexplained": int(sum(flagged)),
             "wrong_unexplained": int(sum(f and not c for f, c in zip(flagged, correct))),
             "correct_models": int(sum(same_models)), "correct_by_model": by_kind,
@@ -206,6 +244,41 @@ def score_trial(graph_doc, tr, res, decoded=None):
             "delays": delays, "missed": missed, "final": bool(maps and maps[-1] == truth[-1]),
             "true_sequence": seq_true, "observed_sequence": seq_map,
             "sequence_correct": seq_true == seq_map}
+
+
+def _calibration_counts(p, right, away) -> dict:
+    """Per reliability bin (:data:`CALIBRATION_BINS`): samples, their summed
+    probability and how many are right; and, away from true changes, the
+    samples and those wrong at :data:`CONFIDENT_P` or above."""
+    k = np.clip(np.searchsorted(CALIBRATION_BINS, p, side="right") - 1, 0,
+                len(CALIBRATION_BINS) - 2)
+    bins = [[int(np.sum(k == b)), float(np.sum(p[k == b])), int(np.sum(right[k == b]))]
+            for b in range(len(CALIBRATION_BINS) - 1)]
+    return {"bins": bins, "away": int(away.sum()),
+            "wrong_confident_away": int(np.sum(away & ~right & (p >= CONFIDENT_P)))}
+
+
+def _calibration(parts) -> dict:
+    """The reliability table, the expected calibration error (the samples'
+    weighted gap between each bin's mean probability and its fraction right)
+    and the fraction of samples away from true changes that are wrong at
+    :data:`CONFIDENT_P` or above."""
+    cal = [p["calibration"] for p in parts]
+    n_bins = len(CALIBRATION_BINS) - 1
+    rows, ece, total = [], 0.0, sum(c["bins"][b][0] for c in cal for b in range(n_bins))
+    for b in range(n_bins):
+        n = sum(c["bins"][b][0] for c in cal)
+        if n == 0:
+            continue
+        mean_p = sum(c["bins"][b][1] for c in cal) / n
+        right = sum(c["bins"][b][2] for c in cal) / n
+        ece += n / total * abs(mean_p - right)
+        rows.append({"p_from": CALIBRATION_BINS[b], "p_to": CALIBRATION_BINS[b + 1],
+                     "samples": n, "mean_p": mean_p, "fraction_right": right})
+    away = sum(c["away"] for c in cal)
+    return {"reliability": rows, "expected_calibration_error": ece,
+            "wrong_confident_away": sum(c["wrong_confident_away"] for c in cal) / away
+            if away else 0.0, "confident_p": CONFIDENT_P}
 
 
 def _add_counts(tables):
@@ -235,7 +308,10 @@ def _summarise(parts):
            "accuracy_explained": (ok - (flagged - wrong_flagged)) / (n - flagged)
            if n > flagged else 0.0,
            "misses_unexplained": wrong_flagged / (n - ok) if n > ok else 0.0}
-    return {**extra, **fit, "trials": len(parts), "samples": n,
+    state_ok = sum(p["correct_state"] for p in parts)
+    return {**extra, **fit, "calibration": _calibration(parts), "trials": len(parts),
+            "samples": n,
+            "contact_state_accuracy": state_ok / n if n else 0.0,
             "accuracy": ok / n if n else 0.0,
             "accuracy_up_to_equal_models": okm / n if n else 0.0,
             "accuracy_by_model": {k: (sum(p["correct_by_model"][k] for p in parts) / n

@@ -88,7 +88,19 @@ def group_of(node: dict) -> str:
     return node["manifold"] or node["id"]
 
 
+#: The motion words of a node's label (:mod:`.names`), which a group (a
+#: manifold's fixed and moving nodes) leaves out.
+_MOTIONS = (", fixed", ", sliding", ", at rest", ", moving")
+
+
 def _label(node: dict) -> str:
+    """A group's label: its node's readable label without the motion (the
+    contact keys for a graph that predates labels)."""
+    if node.get("label"):
+        text = node["label"]
+        for word in _MOTIONS:
+            text = text.replace(word, "")
+        return text
     keys = [c.get("key", c["type"]) for c in node["contacts"]]
     if not keys:
         return node["manifold"] or node["id"]
@@ -139,7 +151,8 @@ def summary_graph(doc: dict, action: str | None = None) -> nx.DiGraph:
         key = group_of(n)
         if key not in out:
             kind = "free" if n["kind"] == "free" else "contact"
-            label = _label(n) if n.get("action") is None else key
+            label = _label(n) if n.get("action") is None else \
+                f"free, the regions of {n['action']}" if n.get("label") else key
             out.add_node(key, group=Group(key, kind, label, int(n.get("dimension", 0))))
         grp = out.nodes[key]["group"]
         grp.members.append(n["id"])

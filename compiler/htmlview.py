@@ -38,22 +38,40 @@ svg { width: 100%; height: 100%; cursor: grab; }
 .e { fill: none; stroke-width: 1; }
 .e.path { stroke: #bbb; stroke-dasharray: 3 2; } .e.impact { stroke: #de2d26; }
 .e.action { stroke: #222; } .e.dim { opacity: 0.08; } .e.on { stroke-width: 2.5; }
+#legend { position: absolute; bottom: 8px; left: 8px; background: #fffe; padding: 6px;
+          border: 1px solid #ccc; border-radius: 4px; font-size: 12px; }
+#legend svg { width: 34px; height: 12px; vertical-align: middle; cursor: default; }
 table { border-collapse: collapse; } td { padding: 1px 4px; vertical-align: top; }
 h3 { margin: 10px 0 4px; } code { font-size: 12px; }
 </style></head><body>
 <div id="view"><div id="bar"><b>__TITLE__</b><br>
 action <select id="act"><option value="">all</option></select>
-search <input id="q" size="14" placeholder="node id or contact">
+search <input id="q" size="14" placeholder="label, node id or contact">
 <br><small>drag: pan · wheel: zoom · click a box: its nodes</small></div>
+<div id="legend">
+<svg><rect x="2" y="1" width="30" height="10" rx="3" fill="#c7e9c0" stroke="#777"/></svg>
+a contact state (its fixed and moving nodes)<br>
+<svg><rect x="2" y="1" width="30" height="10" rx="3" fill="#c6dbef" stroke="#777"/></svg>
+free space (or one back-projection region)<br>
+<svg><rect x="2" y="1" width="30" height="10" rx="3" fill="#fff" stroke="#08519c"
+stroke-width="2"/></svg> where the body may start<br>
+<svg><path d="M2,6H28" stroke="#222" marker-end="url(#ar)"/></svg> action edge
+(rollouts went there; thicker: more)<br>
+<svg><path d="M2,6H28" stroke="#de2d26" marker-end="url(#ar)"/></svg> through an
+impact<br>
+<svg><path d="M2,6H28" stroke="#bbb" stroke-dasharray="3 2" marker-end="url(#ar)"/></svg>
+path edge (adjacent in C-space)<br>
+<small>second line of a box: f fixed, m moving; the high-frequency class
+(S stationary, MF moving free, MC moving in contact, I impact)</small></div>
 <svg id="svg"><defs><marker id="ar" viewBox="0 0 10 10" refX="10" refY="5"
-markerWidth="6" markerHeight="6" orient="auto"><path d="M0,0L10,5L0,10z" fill="#555"/>
-</marker></defs><g id="root"></g></svg></div>
+markerUnits="userSpaceOnUse" markerWidth="9" markerHeight="9" orient="auto">
+<path d="M0,0L10,5L0,10z" fill="#555"/></marker></defs><g id="root"></g></svg></div>
 <div id="side"><p>Click a box to see its nodes.</p>__SUMMARY__</div>
 <script id="data" type="application/json">__DATA__</script>
 <script>
 "use strict";
 const D = JSON.parse(document.getElementById("data").textContent);
-const NS = "http://www.w3.org/2000/svg", W = 170, H = 34, DX = 260, DY = 52;
+const NS = "http://www.w3.org/2000/svg", W = 230, H = 34, DX = 320, DY = 52;
 const root = document.getElementById("root"), side = document.getElementById("side");
 const act = document.getElementById("act");
 D.actions.forEach(a => { const o = document.createElement("option");
@@ -61,10 +79,15 @@ D.actions.forEach(a => { const o = document.createElement("option");
 function el(tag, attrs, parent) { const e = document.createElementNS(NS, tag);
   for (const k in attrs) e.setAttribute(k, attrs[k]); parent.appendChild(e); return e; }
 const at = k => [D.groups[k].x * DX, -D.groups[k].y * DY];
+// an edge ends on its target box's border (the arrowhead outside the box)
+function border(x, y, mx, my) { const dx = x - mx, dy = y - my,
+  s = Math.min((W / 2 + 3) / Math.max(Math.abs(dx), 1e-9), (H / 2 + 3) / Math.max(Math.abs(dy), 1e-9));
+  return s < 1 ? [x - dx * s, y - dy * s] : [x, y]; }
 const edges = D.edges.map(e => { const [x0, y0] = at(e.s), [x1, y1] = at(e.t);
   const bend = x0 === x1 ? Math.min(0.5, 220 / Math.max(Math.abs(y1 - y0), 1)) : 0.08, mx = (x0 + x1) / 2 - (y1 - y0) * bend,
         my = (y0 + y1) / 2 + (x1 - x0) * bend;
-  const p = el("path", {d: `M${x0},${y0} Q${mx},${my} ${x1},${y1}`,
+  const [ex, ey] = border(x1, y1, mx, my);
+  const p = el("path", {d: `M${x0},${y0} Q${mx},${my} ${ex},${ey}`,
     class: "e " + e.kind, "marker-end": "url(#ar)"}, root);
   p.style.strokeWidth = e.kind === "action" ? 0.6 + 0.5 * Math.log10(1 + e.count) : "";
   return Object.assign({el: p}, e); });
@@ -72,8 +95,8 @@ const boxes = {};
 for (const k in D.groups) { const g = D.groups[k], [x, y] = at(k);
   const b = el("g", {class: "g " + g.kind + (g.start > 0 ? " start" : "")}, root);
   el("rect", {x: x - W / 2, y: y - H / 2, width: W, height: H}, b);
-  el("text", {x: x, y: y - 3}, b).textContent = g.label.length > 30 ?
-    g.label.slice(0, 28) + "\u2026" : g.label;
+  el("text", {x: x, y: y - 3}, b).textContent = g.label.length > 40 ?
+    g.label.slice(0, 38) + "\u2026" : g.label;
   el("text", {x: x, y: y + 11}, b).textContent = g.what;
   const t = el("title", {}, b); t.textContent = g.label;
   b.addEventListener("click", ev => { ev.stopPropagation(); show(k); });
@@ -90,7 +113,7 @@ function show(k) { const g = D.groups[k], a = act.value;
   let h = `<h3>${esc(g.label)}</h3><p>${g.members.length} node(s), start probability
     ${g.start.toPrecision(3)}</p>`;
   for (const id of g.members) { const n = D.nodes[id];
-    h += `<h3><code>${esc(id)}</code></h3><table><tr><td>kind</td><td>${n.kind},
+    h += `<h3>${esc(n.label || id)}</h3><p><code>${esc(id)}</code></p><table><tr><td>kind</td><td>${n.kind},
       ${n.velocity}</td></tr><tr><td>models</td><td>${Object.entries(n.models).map(
       ([s, m]) => `${s} <code>${esc(m)}</code> (${esc(D.models[m] || "?")})`).join("<br>")}
       </td></tr>`;
@@ -99,7 +122,8 @@ function show(k) { const g = D.groups[k], a = act.value;
     if (n.reach) h += `<tr><td>reaches</td><td>${n.reach.map(esc).join(", ")}</td></tr>`;
     const out = (D.out[id] || []).filter(e => !a || e.a === a);
     if (out.length) h += `<tr><td>action edges</td><td>${out.map(e => `${esc(e.a)} \u2192
-      <code>${esc(e.t)}</code> p=${e.p.toPrecision(3)} (${e.c})`).join("<br>")}</td></tr>`;
+      ${esc((D.nodes[e.t] || {}).label || e.t)} p=${e.p.toPrecision(3)} (${e.c})`)
+      .join("<br>")}</td></tr>`;
     h += "</table>"; }
   side.innerHTML = h; }
 act.addEventListener("change", () => { const a = act.value;
@@ -108,8 +132,8 @@ act.addEventListener("change", () => { const a = act.value;
 document.getElementById("q").addEventListener("input", ev => {
   const q = ev.target.value.trim().toLowerCase();
   for (const k in boxes) boxes[k].classList.toggle("hit", !!q &&
-    (k.toLowerCase().includes(q) || D.groups[k].members.some(m => m.toLowerCase()
-      .includes(q)))); });
+    (k.toLowerCase().includes(q) || D.groups[k].label.toLowerCase().includes(q) ||
+     D.groups[k].members.some(m => m.toLowerCase().includes(q)))); });
 const svg = document.getElementById("svg");
 let view = {x: 0, y: 0, s: 1}, drag = null;
 function apply() { root.setAttribute("transform",
@@ -187,14 +211,15 @@ def graph_page(graph, action=None) -> str:
             out.setdefault(e["source"], []).append({"a": e["action"], "t": e["target"],
                                                     "p": e["probability"], "c": e["count"]})
     shown = {m for g in groups.values() for m in g["members"]}
+    targets = {e["t"] for es in out.values() for e in es}
     data = {
         "groups": groups,
         "edges": [{"s": a, "t": b, "kind": d["kind"], "count": d["count"],
                    "actions": sorted(d["actions"])} for a, b, d in s.edges(data=True)],
         "nodes": {nid: {"kind": n["kind"], "velocity": n["velocity"], "models": n["models"],
-                        "contacts": n["contacts"],
+                        "contacts": n["contacts"], "label": n.get("label", nid),
                         "reach": (n.get("partition") or {}).get("reach")}
-                  for nid, n in nodes.items() if nid in shown},
+                  for nid, n in nodes.items() if nid in shown or nid in targets},
         "models": hf_type, "out": out,
         "actions": [a["name"] for a in doc["actions"]] if action is None else [action],
         "width": 1 + max((x for x, _ in pos.values()), default=0),

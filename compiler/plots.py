@@ -350,7 +350,9 @@ def _group_text(grp, graph):
         hf = {graph.models[graph.nodes[m].models["hf"]]["type"] for m in grp.members
               if graph.nodes[m].models.get("hf") in graph.models}
         what += "  " + "/".join(sorted(_HF_LETTER.get(h, "?") for h in hf))
-    label = grp.label if len(grp.label) <= 28 else grp.label[:26] + "…"
+    import textwrap
+    lines = textwrap.wrap(grp.label, 30) or [grp.label]
+    label = "\n".join(lines[:2]) + ("…" if len(lines) > 2 else "")
     return f"{label}\n{what}"
 
 
@@ -435,9 +437,11 @@ def plot_graph(graph, path, action=None):
         ax.text(x, top + 0.7, "not reachable\nfrom the start", ha="center", va="bottom",
                 fontsize=7, color="#777777", style="italic")
     import textwrap
-    note = ("boxes: a manifold's nodes, labelled by its contacts (E edge, V corner, B/A "
-            "moving vertex/edge contacts, F/L/P face, edge, corner in 3-D), f/m fixed/moving, "
-            "S/MF/MC/I high-frequency models; or the back-projection partitions of one action")
+    note = ("boxes: a contact state's fixed and moving nodes, named from the world's "
+            "obstacles and their faces (a graph from before labels: by its contact keys, "
+            "E edge, V corner, B/A moving vertex/edge, F/L/P face, edge, corner in 3-D); "
+            "f/m fixed/moving, S/MF/MC/I high-frequency models; or the back-projection "
+            "partitions of one action")
     fig.text(0.01, 0.005, textwrap.fill(note, int(18 * fig.get_figwidth())), fontsize=6.5,
              color="#444444", va="bottom")
     ax.set_xlim(-0.8, ncols - 0.2)

@@ -8,9 +8,13 @@ tqdm bar with a description that says what is being done.
 from __future__ import annotations
 
 import contextlib
+import shutil
 import sys
 
-__all__ = ["progress_bar", "ProgressBar"]
+__all__ = ["progress_bar", "ProgressBar", "Stages", "MIN_COLUMNS"]
+
+#: Below this terminal width the bars are drawn 80 columns wide.
+MIN_COLUMNS = 20
 
 
 class ProgressBar:
@@ -31,7 +35,7 @@ class ProgressBar:
     --------
     >>> bar = ProgressBar("rollouts", unit="rollout")   # draws on standard error
     >>> bar(0, 10)
-    >>> bar(4, 8, widest=0.5)                      # the work turned out shorter
+    >>> bar(4, 8, edges=3)                         # the work turned out shorter
     >>> bar.bar.n, bar.bar.total
     (4, 8)
     >>> bar.close()
@@ -43,8 +47,11 @@ class ProgressBar:
     def __call__(self, done, total, **status):
         if self.bar is None:
             from tqdm import tqdm
+            # a terminal that reports no width (or hardly any) gets 80-column lines
+            narrow = shutil.get_terminal_size(fallback=(80, 24)).columns < MIN_COLUMNS
             self.bar = tqdm(total=total, desc=self.desc, unit=self.unit, file=sys.stderr,
-                            leave=True, dynamic_ncols=True)
+                            leave=True, dynamic_ncols=not narrow,
+                            ncols=80 if narrow else None)
         if total != self.bar.total:
             self.bar.total = total
         if status:
@@ -57,6 +64,25 @@ class ProgressBar:
             self.bar.refresh()
             self.bar.close()
             self.bar = None
+
+
+class Stages:
+    """Names the stages of one long job in order: ``stage 2/4: rollouts``.
+
+    Examples
+    --------
+    >>> stages = Stages(["C-space", "rollouts from the start"])
+    >>> stages("rollouts from the start"), stages("something else")
+    ('stage 2/2: rollouts from the start', 'something else')
+    """
+
+    def __init__(self, labels):
+        self.labels = list(labels)
+
+    def __call__(self, label: str) -> str:
+        if label not in self.labels:
+            return label
+        return f"stage {self.labels.index(label) + 1}/{len(self.labels)}: {label}"
 
 
 @contextlib.contextmanager

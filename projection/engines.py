@@ -45,6 +45,8 @@ class PlanarEngine:
     """
 
     name = "planar"
+    #: whether :meth:`prepare` makes something, with progress, before the rollouts
+    prepares = False
 
     @staticmethod
     def labeller(world, manifolds, tol):
@@ -90,6 +92,7 @@ class SpatialEngine:
     """
 
     name = "spatial"
+    prepares = False
 
     @staticmethod
     def labeller(world, manifolds, tol):
@@ -136,6 +139,7 @@ class PolyhedralEngine:
     """
 
     name = "polyhedral"
+    prepares = True
 
     @staticmethod
     def labeller(world, manifolds, tol):

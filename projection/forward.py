@@ -157,6 +157,8 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
 
 #: Jobs per worker a batch of rollouts is cut into (progress moves per job).
 JOBS_PER_WORKER = 4
+#: The progress bar's word for the widest 95 % interval of the edge probabilities.
+WIDEST = "widest 95% interval"
 
 
 def _run_items(world, manifolds, action, items, duration, persist, tol, lab, on_done=None):
@@ -294,7 +296,8 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
         Processes (ignored when ``executor`` is given).
     executor : concurrent.futures.Executor, optional
     progress : callable, optional
-        ``progress(done, cap, edges=..., widest=...)`` as rollouts finish.
+        ``progress(done, cap, edges=..., **{WIDEST: ...})`` as rollouts finish:
+        the edges found so far and the widest 95 % interval of their probabilities.
     node_of : callable, optional
         See :class:`Tally`.
 
@@ -332,7 +335,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
                 running[0] += n
                 if progress is not None:
                     progress(running[0], rollouts, edges=len(tally.edges),
-                             widest=f"{tally.widest():.3f}")
+                             **{WIDEST: f"{tally.widest():.3f}"})
             results = _run_jobs(world, manifolds, action, seeds, duration, persist, tol,
                                 workers, executor, on_done=finished)
             before = set(tally.edges)
@@ -343,7 +346,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
             done += len(seeds)
             widest = tally.widest()
             if progress is not None:
-                progress(done, rollouts, edges=len(tally.edges), widest=f"{widest:.3f}")
+                progress(done, rollouts, edges=len(tally.edges), **{WIDEST: f"{widest:.3f}"})
             if set(tally.edges) == before and widest < interval_tol and done >= batch:
                 rule = "converged"
                 break
