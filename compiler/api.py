@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import re
 import warnings
 from pathlib import Path
@@ -91,9 +92,17 @@ class _Arguments:
             raise InputError(self.problems)
 
 
-def _world(world) -> World:
+def _world(world, function) -> World:
     """A :class:`World` as given, or loaded from a path or a bundled name."""
-    return world if isinstance(world, World) else load_world(world)
+    if isinstance(world, World):
+        return world
+    if not isinstance(world, (str, os.PathLike, dict)):
+        hint = " (a compiled graph: pass its world, e.g. fg.load_world(name))" \
+            if isinstance(world, FeatureGraph) else ""
+        raise InputError([Problem(f"{function}()", "world", "must be a World, a world file "
+                                  f"or a bundled world's name, got {type(world).__name__}"
+                                  + hint)])
+    return load_world(world)
 
 
 def _actions_list(actions, function):
@@ -253,7 +262,7 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
     ...
     featuregraph.geometry.errors.InputError: compile_graph(): rollouts: must be non-negative, got -1
     """
-    world = _world(world)
+    world = _world(world, "compile_graph")
     actions = _actions_list(actions, "compile_graph")
     _check_compile(world, seed, rollouts, workers, scheduler, actions, chain,
                    backprojection_cells, curved_pieces)
@@ -404,7 +413,7 @@ def simulate(world, actions, *, seed=0, duration=None, graph: FeatureGraph | Non
     >>> len(tr["fy"]) == len(tr) == 200
     True
     """
-    world = _world(world)
+    world = _world(world, "simulate")
     schedule = _action_schedule(actions, list(world.actions))
     _check_simulate(world, seed, duration, graph, explore, hold)
     if cspace is None:

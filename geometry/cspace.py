@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import time
 
+from .errors import InputError, Problem
 from .manifolds import CSpace, Manifold
+from .world import World
 
 __all__ = ["Manifold", "CSpace", "compute_cspace"]
 
@@ -54,6 +56,10 @@ def compute_cspace(world, progress=None, **options) -> CSpace:
     >>> cs.to_dict()["format"]
     'featuregraph.cspace'
     """
+    if not isinstance(world, World):
+        raise InputError([Problem("compute_cspace()", "world", "must be a World "
+                                  "(fg.load_world(path or name)), got "
+                                  f"{type(world).__name__}")])
     t0 = time.perf_counter()
     manifolds, adjacency = world.kind.cspace(world, progress=progress, **options)
     cs = CSpace(world, manifolds, adjacency)

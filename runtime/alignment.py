@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from featuregraph.geometry.errors import FormatError, ParameterValueError, Problem
+from featuregraph.geometry.errors import FormatError, InputError, ParameterValueError, Problem
 from featuregraph.geometry.kinds import kind_of
 
 from .frames import SensorFrame
@@ -167,6 +167,17 @@ def stationary_bias(t_s, wrench, pose_t_s, position, position_sigma_si, file):
     return Bias(wrench[use].mean(axis=0), float(t_s[0]), float(t_s[use][-1]), int(use.sum()))
 
 
+def _bias_problem(bias):
+    """What is wrong with a wrench bias (None: six finite numbers)."""
+    try:
+        b = np.asarray(bias, float).reshape(-1)
+    except (TypeError, ValueError):
+        return f"must be six numbers (fx, fy, fz, tx, ty, tz), got {bias!r}"
+    if len(b) != 6 or not np.all(np.isfinite(b)):
+        return f"must be six finite numbers (fx, fy, fz, tx, ty, tz), got {bias!r}"
+    return None
+
+
 class RobotFrame:
     """One robot sample at a time into the observer's units and frame: the path
     a control loop or a ROS node takes (:meth:`Observer.update` per sample).
@@ -195,6 +206,13 @@ class RobotFrame:
     """
 
     def __init__(self, world_doc, bias=None):
+        if not (isinstance(world_doc, dict) and "dimension" in world_doc):
+            raise InputError([Problem("RobotFrame()", "world_doc", "must be a world document "
+                                      "(a graph's graph.document['world'], or the world "
+                                      f"file's JSON), got {type(world_doc).__name__}")])
+        problem = None if bias is None else _bias_problem(bias)
+        if problem:
+            raise InputError([Problem("RobotFrame()", "bias", problem)])
         self.kind = kind_of(world_doc)
         self.units = units_of(world_doc)
         self.frame = SensorFrame(self.kind, mount_si(world_doc, self.units))

@@ -323,7 +323,11 @@ def load_graph(path, display_name: str | None = None) -> FeatureGraph:
     featuregraph.geometry.errors.FormatError: no-such.graph.json: (file): no such file
     """
     import json
+    import os
     from pathlib import Path
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError([Problem("load_graph()", "path", "must be a graph file's path, got "
+                                  f"{type(path).__name__}")])
     file = display_name or str(path)
     try:
         head = json.loads(Path(path).read_text(encoding="utf-8-sig"))

@@ -50,7 +50,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from featuregraph.geometry.errors import FormatError, ParameterValueError, Problem
+from featuregraph.geometry.errors import FormatError, InputError, Problem
 from featuregraph.geometry.world import trace_columns
 
 from .changedetect import PageHinkley, VarianceChangeDetector
@@ -68,6 +68,38 @@ BIAS_TIME_S = 5.0
 FIT_SAMPLES = 50
 #: The fit statistic above which no node explains the samples.
 FIT_LEVEL = 4.0
+
+
+def _check_options(graph, action, models, **numbers):
+    """Every problem of the Observer's options, raised together (InputError)."""
+    where = "Observer()"
+    problems = []
+    if action is not None and action not in graph.actions:
+        problems.append(Problem(where, "action", f"no action named {action!r} (the graph has "
+                                f"{', '.join(graph.actions)})"))
+    kinds = set(models) if not isinstance(models, str) else {models}
+    if not kinds or not kinds <= {"constraint", "velocity", "hf"}:
+        problems.append(Problem(where, "models", "must be a non-empty subset of constraint, "
+                                f"velocity, hf, got {models!r}"))
+    rules = {"p_prune": (0.0, 1.0, "a probability in (0, 1]"),
+             "gap": (0.0, math.inf, "a number > 0 (log-likelihood)"),
+             "threshold": (0.0, math.inf, "a number > 0"), "q": (0.0, math.inf, "a number > 0"),
+             "reset_level": (0.0, math.inf, "a number > 0"),
+             "fit_level": (0.0, math.inf, "a number > 0"),
+             "bias_time_s": (None, math.inf, "a number of seconds >= 0")}
+    for name, (low, high, what) in rules.items():
+        v = numbers[name]
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isnan(v) \
+            and (v > low if low is not None else v >= 0) and v <= high and \
+            (name == "gap" or math.isfinite(v))
+        if not ok:
+            problems.append(Problem(where, name, f"must be {what}, got {v!r}"))
+    for name in ("max_paths", "reset_samples", "fit_samples"):
+        v = numbers[name]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            problems.append(Problem(where, name, f"must be a whole number >= 1, got {v!r}"))
+    if problems:
+        raise InputError(problems)
 
 
 class ObservedRow(NamedTuple):
@@ -260,32 +292,26 @@ class Observer:
                  exhaustive=False, context_free=False,
                  models=("constraint", "velocity", "hf"), bias_time_s=BIAS_TIME_S,
                  fit_samples=FIT_SAMPLES, fit_level=FIT_LEVEL):
-        kinds = frozenset(models)
-        if not kinds or not kinds <= {"constraint", "velocity", "hf"}:
-            raise ParameterValueError("Observer: models must be a non-empty subset of "
-                                      "constraint, velocity, hf")
-        self.model_kinds = kinds
+        doc = require_graph(graph, "Observer").document
+        if action is None:
+            action = graph.actions[0] if graph.actions else None
+        _check_options(graph, action, models, p_prune=p_prune, gap=gap, threshold=threshold,
+                       q=q, max_paths=max_paths, reset_samples=reset_samples,
+                       reset_level=reset_level, bias_time_s=bias_time_s,
+                       fit_samples=fit_samples, fit_level=fit_level)
+        self.model_kinds = frozenset(models)
         self.exhaustive = bool(exhaustive)
         self.context_free = bool(context_free)
         if self.exhaustive:
             p_prune, gap, max_paths = 1.0, math.inf, 10 ** 9
-        doc = require_graph(graph, "Observer").document
         self.graph = graph
         self.world = doc["world"]
-        if action is None:
-            action = graph.actions[0] if graph.actions else None
-        if action is not None and action not in graph.actions:
-            raise ParameterValueError(f"Observer: unknown action {action!r} (the graph has "
-                                      f"{', '.join(graph.actions)})")
         self.p_prune, self.gap = float(p_prune), float(gap)
         self.threshold, self.q = float(threshold), float(q)
         self.max_paths = int(max_paths)
         self.transition_prior = bool(transition_prior)
         self.reset_samples, self.reset_level = int(reset_samples), float(reset_level)
         self.fit_samples, self.fit_level = int(fit_samples), float(fit_level)
-        if self.fit_samples < 1 or not (self.fit_level > 0 and math.isfinite(self.fit_level)):
-            raise ParameterValueError("Observer: fit_samples is a whole number >= 1 and "
-                                      "fit_level a finite number > 0")
         self.fit, self.unexplained = 0.0, False
         sensor = self.world["sensor"]
         self.pos_cols = trace_columns(self.world)[0]
@@ -315,8 +341,6 @@ class Observer:
         self.resets = 0                             # global resets so far
         self.action = action
         bias_time_s = float(bias_time_s)
-        if not (bias_time_s >= 0 and math.isfinite(bias_time_s)):
-            raise ParameterValueError("Observer: bias_time_s is a finite number of seconds >= 0")
         self._bias_gain = 1.0 / (bias_time_s * self.conditioner.output_rate_hz) \
             if bias_time_s > 0 else 0.0
         #: the force bias re-tared in free space (generalized force units)
@@ -416,8 +440,9 @@ class Observer:
     def set_action(self, action):
         """Switch the action in force (its edges govern the next branchings)."""
         if action not in self.graph.actions:
-            raise ParameterValueError(f"Observer: unknown action {action!r} (the graph has "
-                                      f"{', '.join(self.graph.actions)})")
+            raise InputError([Problem("Observer.set_action()", "action",
+                                      f"no action named {action!r} (the graph has "
+                                      f"{', '.join(self.graph.actions)})")])
         self.action = action
 
     def update(self, t, position, force):
@@ -450,13 +475,7 @@ class Observer:
         >>> abs(sum(probs.values()) - 1.0) < 1e-9
         True
         """
-        t = np.atleast_1d(np.asarray(t, float))
-        position = np.asarray(position, float).reshape(len(t), -1)
-        force = np.asarray(force, float).reshape(len(t), -1)
-        if position.shape[1] != self.dims or force.shape[1] != self.dims:
-            raise ParameterValueError(f"Observer.update: positions and forces need "
-                                      f"{self.dims} columns ({', '.join(self.pos_cols)}), "
-                                      f"got {position.shape[1]} and {force.shape[1]}")
+        t, position, force = self._samples("Observer.update()", t, position, force)
         cs = self.conditioner.process(t, position, force)
         for i in range(len(cs)):
             self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
@@ -484,6 +503,7 @@ class Observer:
         >>> [round(r[0], 3) for r in rows]                    # every fourth raw sample
         [0.003, 0.007]
         """
+        t, position, force = self._samples("Observer.feed()", t, position, force)
         start = self.conditioner.samples_seen
         cs = self.conditioner.process(t, position, force)
         for k in range(len(cs)):
@@ -521,6 +541,38 @@ class Observer:
         if progress is not None and n == 0:
             progress(n, n)
         return out
+
+    def _samples(self, where, t, position, force):
+        """``(t, position, force)`` as float arrays of shapes (n,), (n, d), (n, d),
+        checked: finite, ``d`` columns, ``t`` increasing (and after the last
+        sample seen)."""
+        problems = []
+        try:
+            t = np.atleast_1d(np.asarray(t, float))
+            position = np.asarray(position, float).reshape(len(t), -1)
+            force = np.asarray(force, float).reshape(len(t), -1)
+        except (TypeError, ValueError) as exc:
+            raise InputError([Problem(where, "t, position, force", "must be numbers of "
+                                      f"shapes (n,), (n, {self.dims}), (n, {self.dims}): "
+                                      f"{exc}")]) from None
+        for name, a in (("position", position), ("force", force)):
+            if a.shape[1] != self.dims:
+                problems.append(Problem(where, name, f"needs {self.dims} columns "
+                                        f"({', '.join(self.pos_cols)}), got {a.shape[1]}"))
+        for name, a in (("t", t), ("position", position), ("force", force)):
+            if not np.all(np.isfinite(a)):
+                k = int(np.flatnonzero(~np.isfinite(a).reshape(len(t), -1).all(axis=1))[0])
+                problems.append(Problem(where, name, f"sample {k} is not finite"))
+        last = self.conditioner.last_t
+        seq = t if last is None else np.concatenate([[last], t])
+        if np.all(np.isfinite(seq)) and np.any(np.diff(seq) <= 0):
+            k = int(np.flatnonzero(np.diff(seq) <= 0)[0])
+            problems.append(Problem(where, "t", "must increase: sample "
+                                    f"{k - (last is not None) + 1} at {float(seq[k + 1])!r} s "
+                                    f"comes after {float(seq[k])!r} s"))
+        if problems:
+            raise InputError(problems)
+        return t, position, force
 
     def observe(self, t, position, force, actions=None, progress=None, chunk=1 << 14):
         """Feed a whole trace; returns an :class:`ObservedRow` per conditioned

@@ -151,6 +151,8 @@ class Conditioner:
         self.sos = signal.butter(2, CORNER_FRACTION * rate_hz, fs=rate_hz, output="sos")
         self._zi_x = self._zi_f = None
         self._count = 0                         # raw samples seen
+        #: the time of the last raw sample seen (None before the first)
+        self.last_t = None
         self._last_f = None                     # previous raw force (for y_d)
         self._logs = np.zeros((0, self.dims))   # the last HF_BLOCK - 1 log values
         from collections import deque
@@ -172,6 +174,8 @@ class Conditioner:
         X = np.atleast_2d(np.asarray(position, float))
         Fr = np.atleast_2d(np.asarray(force, float))
         n = len(t)
+        if n:
+            self.last_t = float(t[-1])
         if self._zi_x is None:
             zi = signal.sosfilt_zi(self.sos)                     # steady state at the start
             self._zi_x = zi[:, :, None] * X[0][None, None, :]

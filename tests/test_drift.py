@@ -76,5 +76,5 @@ def test_bad_drift_and_bias_time(value):
     with pytest.raises(ParameterValueError):
         simulate_trace(world, fg.compute_cspace(world), [("down", 0.0)], duration=0.1,
                        sensor=SensorModel(bias_drift=value))
-    with pytest.raises(ParameterValueError):
+    with pytest.raises(fg.InputError, match="Observer.*bias_time_s"):
         fg.Observer(fg.compile_graph(world, rollouts=0), bias_time_s=value)

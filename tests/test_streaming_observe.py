@@ -322,5 +322,5 @@ def test_a_world_where_a_graph_is_wanted_names_function_and_parameter(call):
 def test_an_unknown_action_lists_the_graphs(graph):
     for make in (lambda: fg.Observer(graph, action="up2"),
                  lambda: fg.Observer(graph).set_action("up2")):
-        with pytest.raises(ValueError, match=r"unknown action 'up2' \(the graph has down, "):
+        with pytest.raises(fg.InputError, match=r"no action named 'up2' \(the graph has down, "):
             make()

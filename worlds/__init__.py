@@ -7,6 +7,7 @@ Each world file carries its own one-paragraph ``description``.
 from __future__ import annotations
 
 import json
+import os
 from importlib import resources
 from pathlib import Path
 
@@ -47,6 +48,10 @@ def load_world(path_or_name) -> World:
     Traceback (most recent call last):
     ...
     featuregraph.geometry.errors.InputError: no-such-world: (file): no such file, ...
+    >>> load_world(42)
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.InputError: load_world(): path_or_name: must be a world file, a bundled world's name or a world document, got int
     """
     if isinstance(path_or_name, dict):
         try:   # a private copy, as JSON would have it (tuples -> lists)
@@ -55,6 +60,12 @@ def load_world(path_or_name) -> World:
             raise InputError([Problem("(world)", "(root)", f"not a JSON document: "
                                                            f"{exc}")]) from None
         return world_from_dict(doc, file="(world)", folder=Path.cwd())
+    if isinstance(path_or_name, World):
+        return path_or_name
+    if not isinstance(path_or_name, (str, os.PathLike)):
+        raise InputError([Problem("load_world()", "path_or_name", "must be a world file, a "
+                                  "bundled world's name or a world document, got "
+                                  f"{type(path_or_name).__name__}")])
     arg = str(path_or_name)
     path = Path(path_or_name)
     if path.is_file():
