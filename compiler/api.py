@@ -27,10 +27,12 @@ from featuregraph.projection.engines import engine_for
 from featuregraph.projection.forward import ForwardProjection
 from featuregraph.projection.pool import worker_count
 from featuregraph.projection.sensing import simulate_trace
+from featuregraph.runtime import calibrated
 from featuregraph.runtime.graphio import FeatureGraph, graph_from_document, require_graph
 from featuregraph.runtime.traces import Trace
 from featuregraph.worlds import bundled_world_paths, load_world
 
+from .calibration import calibration_block
 from .evaluate import evaluate_graph, plot_trial
 from .graph import build_graph_document
 from .plots import picture_suffixes
@@ -128,8 +130,9 @@ def _workers(requested: int) -> int:
 
 
 def _check_compile(world, seed, rollouts, workers, scheduler, actions, chain,
-                   backprojection_cells, curved_pieces):
+                   backprojection_cells, curved_pieces, calibration_trials):
     args = _Arguments("compile_graph")
+    args.integer("calibration_trials", calibration_trials, 0, MAX_TRIALS)
     args.actions(actions, list(world.actions), "world")
     args.integer("rollouts", rollouts, 0, MAX_ROLLOUTS)
     args.integer("seed", seed, 0, MAX_SEED)
@@ -198,8 +201,8 @@ def _prepare(world, progress, stages):
 
 def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, actions=None,
                   progress=False, chain=20, backprojection_cells=64, curved_pieces=0,
-                  loss_impacts=False, coarse=False, cspace: CSpace | None = None
-                  ) -> FeatureGraph:
+                  loss_impacts=False, coarse=False, cspace: CSpace | None = None,
+                  calibration_trials=None) -> FeatureGraph:
     """Compile a world into its feature graph (what ``featuregraph compile`` writes).
 
     C-space manifolds (thesis ch. 8), their measurement models and feature
@@ -238,6 +241,12 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
         Merge nodes sharing all their models (Fig. 5.1's coarse graph).
     cspace : CSpace, optional
         The world's C-space, if already computed (:func:`compute_cspace`).
+    calibration_trials : int, optional
+        Simulated trials per action run through the observer to measure how
+        far its answers can be trusted (the graph's ``calibration`` block,
+        :mod:`featuregraph.compiler.calibration`; default
+        :data:`~featuregraph.runtime.calibrated.CALIBRATION_TRIALS`, 2; 0:
+        none, and none without rollouts).
 
     Returns
     -------
@@ -264,11 +273,14 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
     """
     world = _world(world, "compile_graph")
     actions = _actions_list(actions, "compile_graph")
+    if calibration_trials is None:
+        calibration_trials = calibrated.CALIBRATION_TRIALS
     _check_compile(world, seed, rollouts, workers, scheduler, actions, chain,
-                   backprojection_cells, curved_pieces)
+                   backprojection_cells, curved_pieces, calibration_trials)
     workers = _workers(workers)
     stages = Stages((["C-space"] if cspace is None else []) +
-                    (_projection_stages(world, rollouts, chain, actions, backprojection_cells)))
+                    _projection_stages(world, rollouts, chain, actions, backprojection_cells) +
+                    (["calibration trials"] if rollouts > 0 and calibration_trials > 0 else []))
     if cspace is None:
         with progress_bar(progress, stages("C-space"), "step") as prog:
             cspace = compute_cspace(world, progress=prog)
@@ -288,7 +300,14 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
                                    loss_impacts=loss_impacts, coarse=coarse,
                                    projection=projection)
     validate_document(doc, "graph", "(graph output)")
-    return graph_from_document(doc, "(graph output)")
+    graph = graph_from_document(doc, "(graph output)")
+    if rollouts > 0 and calibration_trials > 0:
+        with progress_bar(progress, stages("calibration trials"), "trial") as prog:
+            doc["calibration"] = calibration_block(graph, world, cspace, calibration_trials,
+                                                   seed=seed, progress=prog)
+        validate_document(doc, "graph", "(graph output)")
+        graph = graph_from_document(doc, "(graph output)")
+    return graph
 
 
 def _projection_stages(world, rollouts, chain, actions, backprojection_cells) -> list:

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import featuregraph
+from featuregraph.runtime.calibrated import CALIBRATION_TRIALS
 from featuregraph.geometry.errors import (FeatureGraphError, FeatureGraphWarning, InputError,
                                           Problem)
 from featuregraph.geometry.formats import check_output_path, dumps_document, save_text
@@ -170,7 +171,8 @@ def cmd_compile(args):
         world, seed=args.seed, rollouts=args.rollouts, workers=args.workers,
         scheduler=args.scheduler, actions=args.action, progress=not args.quiet,
         chain=args.chain, backprojection_cells=args.backprojection_cells,
-        curved_pieces=args.curved_pieces, loss_impacts=args.loss_impacts, coarse=args.coarse)
+        curved_pieces=args.curved_pieces, loss_impacts=args.loss_impacts, coarse=args.coarse,
+        calibration_trials=args.calibration_trials)
     graph.save(args.output)
     doc = graph.document
     _say(args, f"{world.name}: {len(doc['nodes'])} nodes, {len(doc['edges'])} edges, "
@@ -502,6 +504,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also impact nodes on leaving a constraint (stored elastic energy)")
     co.add_argument("--coarse", action="store_true",
                     help="merge nodes that share all their models (Fig 5.1's coarse graph)")
+    co.add_argument("--calibration-trials", type=int, default=None, metavar="N",
+                    help="simulated trials per action through the observer, to measure how "
+                         "far its answers can be trusted (the graph's calibration; default "
+                         f"{CALIBRATION_TRIALS}; 0: none)")
     _common(co, output=False)
     ins = _verb(sub, "inspect", cmd_inspect, "node, edge and model counts and branching "
                                              "factors of a graph")

@@ -53,6 +53,7 @@ import numpy as np
 from featuregraph.geometry.errors import FormatError, InputError, Problem
 from featuregraph.geometry.world import trace_columns
 
+from .calibrated import Calibration
 from .changedetect import PageHinkley, VarianceChangeDetector
 from .estimators import NodeEstimator, SensorNoise
 from .regions import EntryRegion
@@ -248,6 +249,9 @@ class Observer:
         all): an ablation, e.g. high-frequency-only recognition as in §7.3.
     bias_time_s : float
         Time constant (s) of the free-space re-tare of the force bias (0: off).
+    calibrated : bool
+        Report the probabilities through the graph's ``calibration`` block
+        (:meth:`node_probabilities`); False: the beam's own.
     exhaustive : bool
         Branch every path at every sample instead of on detected changes, and
         never prune: the exact Viterbi search over the lattice of feature
@@ -291,7 +295,7 @@ class Observer:
                  max_paths=40, transition_prior=False, reset_samples=50, reset_level=6.0,
                  exhaustive=False, context_free=False,
                  models=("constraint", "velocity", "hf"), bias_time_s=BIAS_TIME_S,
-                 fit_samples=FIT_SAMPLES, fit_level=FIT_LEVEL):
+                 fit_samples=FIT_SAMPLES, fit_level=FIT_LEVEL, calibrated=True):
         doc = require_graph(graph, "Observer").document
         if action is None:
             action = graph.actions[0] if graph.actions else None
@@ -313,6 +317,9 @@ class Observer:
         self.reset_samples, self.reset_level = int(reset_samples), float(reset_level)
         self.fit_samples, self.fit_level = int(fit_samples), float(fit_level)
         self.fit, self.unexplained = 0.0, False
+        block = doc.get("calibration")
+        self.calibration = Calibration(block) if calibrated and block else None
+        self._named, self._since = None, 0       # the raw answer and its samples so far
         sensor = self.world["sensor"]
         self.pos_cols = trace_columns(self.world)[0]
         self.dims = len(self.pos_cols)
@@ -640,7 +647,11 @@ class Observer:
         if self.fit > self.fit_level:               # the best path misfits: does any fit?
             self.fit = min(p.fit for p in self.paths)
         self.unexplained = self.fit > self.fit_level
-        probs = self.node_probabilities()
+        raw = self.raw_probabilities()
+        named = next(iter(raw), None)
+        self._since = self._since + 1 if named == self._named else 0
+        self._named = named
+        probs = self._calibrated(raw)
         for n in probs:
             self.ever.setdefault(n, k)
         return probs
@@ -771,12 +782,25 @@ class Observer:
         w /= w.sum()
         return list(zip(self.paths, w.tolist()))
 
-    def node_probabilities(self):
-        """Node id -> probability (sum over its paths), most probable first."""
+    def raw_probabilities(self):
+        """Node id -> the beam's probability (sum over its paths), most probable
+        first: the search's own, before the graph's calibration."""
         out = {}
         for p, w in self.path_probabilities():
             out[p.node] = out.get(p.node, 0.0) + w
         return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
+
+    def node_probabilities(self):
+        """Node id -> probability, most probable first: the beam's
+        (:meth:`raw_probabilities`) through the graph's calibration where it has
+        one (:mod:`.calibrated`: the nodes its compile-time trials confused
+        share the probability as they were confused)."""
+        return self._calibrated(self.raw_probabilities())
+
+    def _calibrated(self, raw):
+        if self.calibration is None:
+            return raw
+        return self.calibration.apply(raw, self._since < self.calibration.fresh_samples)
 
     def decoded(self):
         """The best path whole (Viterbi decoding, §6.4): its instances as

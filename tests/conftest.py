@@ -11,6 +11,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import pytest  # noqa: E402
 
+from featuregraph.runtime import calibrated  # noqa: E402
+
+# The compiler's calibration trials (2 simulated trials per action through the
+# observer) would run in every test that compiles; the suite skips them unless
+# a test asks (tests/test_calibration.py), to stay within its minutes.
+calibrated.CALIBRATION_TRIALS = 0
+
 
 @pytest.fixture(scope="session")
 def corner_graph():
