@@ -385,7 +385,7 @@ def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=
     return report, typical
 
 
-def plot_trial(typical, path):
+def plot_trial(typical, path, labels=None):
     """A trial in the layout of thesis Fig 9.1: position, force, log-energy and node
     probabilities against time, the true node's changes marked.
 
@@ -428,8 +428,10 @@ def plot_trial(typical, path):
         for nid, v in r[1].items():
             top[nid] = max(top.get(nid, 0.0), v)
     shown = [n for n, v in sorted(top.items(), key=lambda kv: -kv[1]) if v > 0.2][:10]
+    names = labels or {}
     for nid in shown:
-        axes[3].plot(times, [r[1].get(nid, 0.0) for r in res], lw=1.0, label=nid)
+        axes[3].plot(times, [r[1].get(nid, 0.0) for r in res], lw=1.0,
+                     label=names.get(nid, nid))
     flagged = np.array([len(r) > 3 and bool(r[3]) for r in res])
     if flagged.any():                           # where no node's models fit
         axes[3].fill_between(times, 0, 1, where=flagged, color="#d62728", alpha=0.15,

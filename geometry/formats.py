@@ -29,6 +29,7 @@ __all__ = [
     "check_input_file",
     "read_text_file",
     "load_schema",
+    "schema_fields",
     "schema_problems",
     "read_json_document",
     "validate_document",
@@ -73,6 +74,59 @@ def load_schema(name: str) -> dict:
     text = resources.files("featuregraph.geometry").joinpath(
         "schemas", f"{name}.schema.json").read_text(encoding="utf-8")
     return json.loads(text)
+
+
+def schema_fields(name: str) -> list:
+    """Every field of a shipped schema, in order: ``(path, required, what it
+    takes, description)``; ``[]`` marks a list's items.
+
+    Examples
+    --------
+    >>> rows = schema_fields("world")
+    >>> [r for r in rows if r[0] == "sensor.rate_hz"]
+    [('sensor.rate_hz', True, 'number > 0', 'samples per second (Hz)')]
+    """
+    schema = load_schema(name)
+    out = []
+
+    def visit(node, prefix, required):
+        for key, prop in node.get("properties", {}).items():
+            path = f"{prefix}{key}"
+            out.append((path, key in required, _takes(prop, schema),
+                        prop.get("description", "")))
+            body = prop["items"] if prop.get("type") == "array" and \
+                isinstance(prop.get("items"), dict) and "properties" in prop["items"] else prop
+            suffix = "[]." if body is not prop else "."
+            if "properties" in body:
+                visit(body, path + suffix, set(body.get("required", ())))
+
+    visit(schema, "", set(schema.get("required", ())))
+    return out
+
+
+def _takes(prop, schema) -> str:
+    """A short words-and-symbols form of what a schema node accepts."""
+    if "$ref" in prop:
+        return _takes(schema["$defs"][prop["$ref"].split("/")[-1]], schema)
+    if "const" in prop:
+        return json.dumps(prop["const"])
+    if "enum" in prop:
+        return " | ".join(json.dumps(v) for v in prop["enum"])
+    if "oneOf" in prop or "anyOf" in prop:
+        return " or ".join(_takes(p, schema) for p in prop.get("oneOf", prop.get("anyOf")))
+    t = prop.get("type")
+    if t == "array":
+        n = (prop.get("minItems"), prop.get("maxItems"))
+        count = f"{n[0]}" if n[0] == n[1] and n[0] else \
+            f"{n[0]}-{n[1]}" if n[0] and n[1] else f">= {n[0]}" if n[0] else "any"
+        return f"list ({count}) of {_takes(prop.get('items', {}), schema)}"
+    if t in ("number", "integer"):
+        bounds = [f"> {prop['exclusiveMinimum']}" if "exclusiveMinimum" in prop else
+                  f">= {prop['minimum']}" if "minimum" in prop else "",
+                  f"< {prop['exclusiveMaximum']}" if "exclusiveMaximum" in prop else
+                  f"<= {prop['maximum']}" if "maximum" in prop else ""]
+        return " ".join([t, *(b for b in bounds if b)])
+    return t or "any"
 
 
 def _error_sort_key(err):

@@ -1,5 +1,5 @@
-"""The README's Python examples run as written (the worked example of a world
-from scratch, and the lower-level modules)."""
+"""The README's and the reference's Python examples run as written (the worked
+example of a world from scratch, and the lower-level modules)."""
 
 import re
 from pathlib import Path
@@ -8,14 +8,17 @@ import pytest
 
 __all__: list = []
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-RUN = ("## Python API", "### Lower-level modules", "## Your robot's data")
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+#: The sections whose Python examples run, and the file each is in.
+RUN = {"## Python API": README, "### Lower-level modules": ROOT / "docs" / "reference.md",
+       "## Your robot's data": README}
 
 
 def _blocks():
-    text = README.read_text(encoding="utf-8")
     out = []
-    for title in RUN:
+    for title, path in RUN.items():
+        text = path.read_text(encoding="utf-8")
         start = text.index(title + "\n")
         nxt = re.search(r"^#{2,3} ", text[start + len(title):], re.M)
         section = text[start:start + len(title) + (nxt.start() if nxt else len(text))]

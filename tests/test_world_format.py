@@ -1,0 +1,37 @@
+"""The world file's reference (docs/world-format.md) is the shipped schema's: every
+field has a description (meaning, units), the page is what the schema gives, and
+its example is a valid world."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import featuregraph as fg
+from featuregraph.geometry.formats import schema_fields
+
+__all__: list = []
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def test_every_world_field_says_what_it_means():
+    rows = schema_fields("world")
+    assert len(rows) > 40
+    assert [path for path, _, _, text in rows if not text] == []
+
+
+def test_the_page_is_the_schemas():
+    proc = subprocess.run([sys.executable, str(DOCS / "scripts" / "world_format.py"),
+                           "--check"], capture_output=True, text=True)
+    assert proc.returncode == 0, "run python docs/scripts/world_format.py"
+
+
+def test_the_pages_example_is_a_world():
+    text = (DOCS / "world-format.md").read_text(encoding="utf-8")
+    doc = json.loads(re.search(r"```json\n(.*?)```", text, re.S).group(1))
+    world = fg.load_world(doc)
+    assert world.name == "table" and fg.compute_cspace(world).counts()["free"] == 1
