@@ -561,7 +561,8 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
                                          engine=sim_engine)
     report["engine"] = engine
     if picture is not None:
-        plot_trial(typical, str(picture), {nid: n.label for nid, n in graph.nodes.items()})
+        plot_trial(typical, str(picture), {nid: n.label for nid, n in graph.nodes.items()},
+                   (world.kind.position_columns, world.kind.force_columns))
         report["picture"] = str(picture)
     validate_document(report, "evaluation", "(evaluation report)")
     return report

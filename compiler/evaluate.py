@@ -385,7 +385,7 @@ def evaluate_graph(graph, world, cs, trials, seed=0, actions=None, context_free=
     return report, typical
 
 
-def plot_trial(typical, path, labels=None):
+def plot_trial(typical, path, labels=None, columns=None):
     """A trial in the layout of thesis Fig 9.1: position, force, log-energy and node
     probabilities against time, the true node's changes marked.
 
@@ -409,12 +409,15 @@ def plot_trial(typical, path, labels=None):
     action, tr, res = typical
     t = tr["t"]
     fig, axes = plt.subplots(4, 1, figsize=(9, 9), dpi=110, sharex=True)
+    pos_names, force_names = columns or ([f"q{j}" for j in range(tr["position"].shape[1])],
+                                         [f"f{j}" for j in range(tr["force"].shape[1])])
     for j in range(tr["position"].shape[1]):
-        axes[0].plot(t, tr["position"][:, j] - tr["position"][0, j], lw=0.8, label=f"q{j}")
+        axes[0].plot(t, tr["position"][:, j] - tr["position"][0, j], lw=0.8,
+                     label=pos_names[j])
     axes[0].set_ylabel("position - start")
     axes[0].legend(fontsize=7, loc="upper right")
     for j in range(tr["force"].shape[1]):
-        axes[1].plot(t, tr["force"][:, j], lw=0.5, label=f"f{j}")
+        axes[1].plot(t, tr["force"][:, j], lw=0.5, label=force_names[j])
     axes[1].set_ylabel("force")
     axes[1].legend(fontsize=7, loc="upper right")
     dt = t[1] - t[0]
