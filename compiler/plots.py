@@ -140,8 +140,9 @@ def _plot_cspace_slice(world, path, theta=None):
 
 
 def _draw_models(world, ax):
-    """Colour each manifold by its constraint model and label it with the model id
-    the compiler gives it (like thesis Figs 9.6/9.7)."""
+    """Colour each manifold by the constraint model the compiler gives it (like
+    thesis Figs 9.6/9.7) and label it with its id, the one the graph's nodes
+    carry (``ID|f``, ``ID|m``)."""
     cs = compute_cspace(world)
     ids = model_ids(world, cs)
     order = sorted(set(ids.values()), key=lambda m: int(m[1:]))
@@ -169,9 +170,9 @@ def _draw_models(world, ax):
         ax.plot(P[:, 0], P[:, 1], color=colour[mid], lw=2.0, zorder=3,
                 ls="--" if geo["type"] == "arc" else "-")
         c = P[len(P) // 2] if len(P) > 2 else P.mean(axis=0)
-        ax.annotate(mid, c, fontsize=5, color="#333333", zorder=7, ha="center", va="center")
+        ax.annotate(m.id, c, fontsize=5, color="#333333", zorder=7, ha="center", va="center")
     ax.plot([], [], color="#555555", lw=2, label=f"{len(order) - 1} constraint models "
-            "(colour, label)")
+            "(colour); label: manifold id (graph nodes ID|f, ID|m)")
     ax.plot([], [], color="#555555", lw=2, ls="--", label="curved contact (arc)")
 
 
@@ -179,7 +180,9 @@ def _finish_planar(world, ax, fig, path, theta):
     sp = world.start_pose
     ax.plot([sp[0]], [sp[1]], "*", color="#ff7f0e", ms=11, zorder=6, label="start")
     ax.set_aspect("equal")
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+    # below the axes: inside it would cover the manifolds' labels
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
+              frameon=False)
     what = "" if theta is None else f" at theta = {theta:.3f} rad"
     ax.set_title(f"{world.name}: C-space slice{what} (reference point of the body)",
                  fontsize=9)
