@@ -180,16 +180,18 @@ def _finish_planar(world, ax, fig, path, theta):
     sp = world.start_pose
     ax.plot([sp[0]], [sp[1]], "*", color="#ff7f0e", ms=11, zorder=6, label="start")
     ax.set_aspect("equal")
-    # below the axes: inside it would cover the manifolds' labels
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7,
-              frameon=False)
     what = "" if theta is None else f" at theta = {theta:.3f} rad"
     ax.set_title(f"{world.name}: C-space slice{what} (reference point of the body)",
                  fontsize=9)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
+    # the legend below the axes (inside, it would cover the manifolds' labels), and
+    # the picture cut to what is drawn (a wide, flat world leaves empty bands)
     fig.tight_layout()
-    fig.savefig(path)
+    below = 46.0 / (72.0 * fig.get_size_inches()[1])   # under the ticks and the x label
+    fig.legend(*ax.get_legend_handles_labels(), loc="upper center", ncol=2, fontsize=7,
+               frameon=False, bbox_to_anchor=(0.5, ax.get_position().y0 - below))
+    fig.savefig(path, bbox_inches="tight")
     plt.close(fig)
 
 
