@@ -192,10 +192,15 @@ def _add_edge(out, nodes, source, target, kind, e):
                      actions={e["action"]} if e.get("action") else set())
 
 
+#: Boxes in one column of the layered layout; a longer layer wraps.
+MAX_ROWS = 18
+
+
 def layered_layout(s: nx.DiGraph) -> dict:
     """Columns by breadth-first distance from the start groups (action edges
     first, then path edges), unreachable groups in a last column; within a
-    column free groups first, then by dimension (high to low) and key.
+    column free groups first, then by dimension (high to low) and key; a
+    layer of more than :data:`MAX_ROWS` groups wraps into several columns.
 
     Returns
     -------
@@ -227,9 +232,14 @@ def layered_layout(s: nx.DiGraph) -> dict:
     for k in s:
         cols.setdefault(layer.get(k, last), []).append(k)
     pos = {}
-    for x, keys in cols.items():
+    x = 0
+    for _, keys in sorted(cols.items()):
         keys.sort(key=lambda k: (s.nodes[k]["group"].kind != "free",
                                  -s.nodes[k]["group"].dimension, natural_key(k)))
-        for r, k in enumerate(keys):
-            pos[k] = (x, (len(keys) - 1) / 2 - r)
+        # a long layer wraps into columns of at most MAX_ROWS, side by side
+        for c in range(0, len(keys), MAX_ROWS):
+            part = keys[c:c + MAX_ROWS]
+            for r, k in enumerate(part):
+                pos[k] = (x, (len(part) - 1) / 2 - r)
+            x += 1
     return pos

@@ -344,6 +344,8 @@ _CSPACE_PICTURES = {"planar": _plot_cspace_planar, "slice": _plot_cspace_slice,
                     "spatial": _plot_cspace_3d}
 
 _HF_LETTER = {"stationary": "S", "moving-free": "MF", "moving-contact": "MC", "impact": "I"}
+#: Above this many groups the graph picture leaves the path edges out.
+CROWDED_GROUPS = 40
 
 
 def _group_text(grp, graph):
@@ -406,9 +408,16 @@ def plot_graph(graph, path, action=None):
     style = {"path": dict(color="#bbbbbb", lw=0.6, ls=(0, (3, 2))),
              "impact": dict(color="#de2d26", lw=1.0, ls="-"),
              "action": dict(color="black", lw=1.0, ls="-")}
+    # a large graph: path edges (C-space adjacency, which the labels say) left out, the
+    # action and impact edges are what a reader follows
+    crowded = len(s) > CROWDED_GROUPS
     for a, b, d in s.edges(data=True):
+        if crowded and d["kind"] == "path":
+            continue
         (x0, y0), (x1, y1) = pos[a], pos[b]
         st = dict(style[d["kind"]])
+        if crowded and d["kind"] == "impact":
+            st["lw"] = 0.5
         if d["kind"] == "action":
             st["lw"] = 0.6 + 0.5 * np.log10(1 + d["count"])
         # within a column: around the boxes between, bulging about 0.6 inch
@@ -423,7 +432,9 @@ def plot_graph(graph, path, action=None):
                 zorder=3, bbox=dict(boxstyle="round,pad=0.3", fc=colour[grp.kind],
                                     ec="#08519c" if grp.start > 0 else "#777777",
                                     lw=1.6 if grp.start > 0 else 0.6))
-    handles = [plt.Line2D([], [], color=v["color"], lw=1.2, ls=v["ls"], label=f"{k} edge")
+    handles = [plt.Line2D([], [], color=v["color"], lw=1.2, ls=v["ls"],
+                          label=f"{k} edge" + (" (not drawn: the HTML page has them)"
+                                               if crowded and k == "path" else ""))
                for k, v in style.items()]
     handles += [plt.Line2D([], [], marker="s", ls="", ms=9, color=c, label=k)
                 for k, c in colour.items()]
