@@ -115,6 +115,8 @@ def _takes(prop, schema) -> str:
     if "oneOf" in prop or "anyOf" in prop:
         return " or ".join(_takes(p, schema) for p in prop.get("oneOf", prop.get("anyOf")))
     t = prop.get("type")
+    if isinstance(t, list):
+        return " or ".join(t)
     if t == "array":
         n = (prop.get("minItems"), prop.get("maxItems"))
         count = f"{n[0]}" if n[0] == n[1] and n[0] else \

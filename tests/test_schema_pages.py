@@ -1,6 +1,6 @@
-"""The world file's reference (docs/world-format.md) is the shipped schema's: every
-field has a description (meaning, units), the page is what the schema gives, and
-its example is a valid world."""
+"""The world and graph files' references (docs/world-format.md, graph-format.md) are
+the shipped schemas': every field has a description (meaning, units), the pages
+are what the schemas give, and the world page's example is a valid world."""
 
 from __future__ import annotations
 
@@ -18,16 +18,17 @@ __all__: list = []
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
-def test_every_world_field_says_what_it_means():
-    rows = schema_fields("world")
-    assert len(rows) > 40
-    assert [path for path, _, _, text in rows if not text] == []
+def test_every_world_and_graph_field_says_what_it_means():
+    for name in ("world", "graph"):
+        rows = schema_fields(name)
+        assert len(rows) > 40
+        assert [path for path, _, _, text in rows if not text] == [], name
 
 
 def test_the_page_is_the_schemas():
-    proc = subprocess.run([sys.executable, str(DOCS / "scripts" / "world_format.py"),
+    proc = subprocess.run([sys.executable, str(DOCS / "scripts" / "schema_pages.py"),
                            "--check"], capture_output=True, text=True)
-    assert proc.returncode == 0, "run python docs/scripts/world_format.py"
+    assert proc.returncode == 0, "run python docs/scripts/schema_pages.py"
 
 
 def test_the_pages_example_is_a_world():
