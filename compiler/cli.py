@@ -15,6 +15,7 @@ internal error.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import json
 import math
@@ -29,11 +30,11 @@ from pathlib import Path
 import numpy as np
 
 import featuregraph
-from featuregraph.runtime.calibrated import CALIBRATION_TRIALS
 from featuregraph.geometry.errors import (FeatureGraphError, FeatureGraphWarning, InputError,
                                           Problem)
 from featuregraph.geometry.formats import check_output_path, dumps_document, save_text
 from featuregraph.geometry.progress import progress_bar
+from featuregraph.runtime.calibrated import CALIBRATION_TRIALS
 
 __all__ = ["main", "build_parser", "FLAGS"]
 
@@ -680,5 +681,20 @@ def main(argv=None) -> int:
         return 1
 
 
+def run() -> None:
+    """The ``featuregraph`` command: :func:`main`, then exit with its code.  After
+    an interrupt it exits at once (130) without the interpreter's exit handlers:
+    a process pool's management thread can wait there forever on workers that
+    were already terminated (the output files and workers are cleaned up before
+    :func:`main` returns)."""
+    code = main()
+    if code == 130:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(130)
+    raise SystemExit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())
+    run()
