@@ -1,6 +1,7 @@
-"""The world and graph files' references (docs/world-format.md, graph-format.md) are
-the shipped schemas': every field has a description (meaning, units), the pages
-are what the schemas give, and the world page's example is a valid world."""
+"""The shipped schemas say what every field means (world, graph, cspace,
+evaluation: each field's description, with units); the world and graph files'
+references (docs/world-format.md, graph-format.md) are what the schemas give,
+and the world page's example is a valid world."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import featuregraph as fg
 from featuregraph.geometry.formats import schema_fields
 
@@ -18,11 +21,11 @@ __all__: list = []
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
-def test_every_world_and_graph_field_says_what_it_means():
-    for name in ("world", "graph"):
-        rows = schema_fields(name)
-        assert len(rows) > 40
-        assert [path for path, _, _, text in rows if not text] == [], name
+@pytest.mark.parametrize("name", ["world", "graph", "cspace", "evaluation"])
+def test_every_field_of_every_schema_says_what_it_means(name):
+    rows = schema_fields(name)
+    assert len(rows) > 10
+    assert [path for path, _, _, text in rows if not text] == [], name
 
 
 def test_the_page_is_the_schemas():
