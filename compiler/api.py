@@ -22,9 +22,8 @@ from featuregraph.geometry.errors import FeatureGraphWarning, InputError, Proble
 from featuregraph.geometry.formats import check_output_path, validate_document
 from featuregraph.geometry.progress import ProgressBar, Stages, progress_bar
 from featuregraph.geometry.world import World, trace_columns, world_from_dict
-from featuregraph.projection.backproject import supports_backprojection
 from featuregraph.projection.engines import engine_for
-from featuregraph.projection.forward import ForwardProjection
+from featuregraph.projection.forward import ForwardProjection, projection_stages
 from featuregraph.projection.pool import worker_count
 from featuregraph.projection.sensing import simulate_trace
 from featuregraph.runtime import calibrated
@@ -316,10 +315,8 @@ def _projection_stages(world, rollouts, chain, actions, backprojection_cells) ->
     if rollouts <= 0:
         return []
     names = list(world.actions) if actions is None else list(actions)
-    back = backprojection_cells > 0 and supports_backprojection(world)
     return ((["contact features"] if engine_for(world).prepares else []) +
-            (["back-projection (actions)"] if back else []) + ["rollouts from the start"] +
-            (["chained rollouts"] if chain > 0 and len(names) > 1 else []))
+            projection_stages(world, names, chain, backprojection_cells))
 
 
 def _action_schedule(actions, known):

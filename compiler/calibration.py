@@ -71,12 +71,8 @@ def calibration_block(graph, world, cs, trials, seed=0, progress=None) -> dict:
             done += 1
             if progress is not None:
                 progress(done, len(names) * int(trials))
-    for part in confusion.values():
-        for named in list(part):
-            part[named] = dict(sorted(part[named].items()))
-        confusion_sorted = dict(sorted(part.items()))
-        part.clear()
-        part.update(confusion_sorted)
+    confusion = {part: {named: dict(sorted(row.items())) for named, row in sorted(rows.items())}
+                 for part, rows in confusion.items()}
     return {"trials_per_action": int(trials), "seed": int(seed), "samples": samples,
             "fresh_samples": FRESH_SAMPLES, "prior_samples": PRIOR_SAMPLES,
             "confusion": confusion}

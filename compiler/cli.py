@@ -404,7 +404,7 @@ def cmd_observe(args):
     best = next(iter(found.last), None)
     _say(args, f"{args.trace}: {what}, {found.samples} conditioned samples, {found.changes} "
                f"changes of the most probable node, last {best} "
-               f"({graph.label(best) + ', ' if best is not None else ''}"
+               f"({graph.label(best) + ', ' if graph.label(best) != best else ''}"
                f"p = {found.last.get(best, 0.0):.3f}); "
                f"{unexplained_note(found.unexplained, found.samples)}"
                + _wrote(started, args.output))

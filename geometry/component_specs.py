@@ -43,7 +43,8 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["ComponentSpec", "SPECS", "SIDES", "spec", "nominal", "side_sign", "cone_gap"]
+__all__ = ["ComponentSpec", "SPECS", "SIDES", "spec", "nominal", "side_sign", "cone_gap",
+           "rotation"]
 
 
 @dataclass(frozen=True)
@@ -154,9 +155,16 @@ def _cone(comp, x):
     return s * c, s * grad
 
 
-def _turn(th):
-    """R(theta) of eq. 8.30."""
-    c, s = math.cos(th), math.sin(th)
+def rotation(theta: float) -> np.ndarray:
+    """Planar rotation R(theta), eq. 8.30.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(rotation(np.pi / 2), 12).tolist()
+    [[0.0, -1.0], [1.0, 0.0]]
+    """
+    c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s], [s, c]])
 
 
@@ -168,7 +176,7 @@ def _type_b(comp, x):
     n = np.asarray(comp["n"], float)
     p = np.asarray(comp["moving_vertex"], float)
     x = np.asarray(x, float)
-    R = _turn(_angle(x))
+    R = rotation(_angle(x))
     value = float(n @ (R @ p + x[:2]) - float(comp["d"]))
     return value, np.concatenate([n, [n @ _X @ R @ p]])[:len(x)]
 
@@ -178,7 +186,7 @@ def _type_a(comp, x):
     m = np.asarray(comp["n"], float)
     q = np.asarray(comp["obstacle_vertex"], float)
     x = np.asarray(x, float)
-    R = _turn(_angle(x))
+    R = rotation(_angle(x))
     rel = q - x[:2]
     value = float(m @ (R.T @ rel) - float(comp["d"]))
     return value, np.concatenate([-R @ m, [m @ _X.T @ R.T @ rel]])[:len(x)]

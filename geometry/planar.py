@@ -32,6 +32,7 @@ import shapely
 from shapely.ops import unary_union
 
 from .arrangement import Curve, arrange
+from .component_specs import rotation
 from .contacts import Contact
 from .manifolds import Manifold, assign_ids, clean_float
 from .tolerances import SLACK
@@ -57,19 +58,6 @@ __all__ = [
 ]
 
 _X = np.array([[0.0, -1.0], [1.0, 0.0]])  # the cross-product matrix X of eq. 8.36
-
-
-def rotation(theta: float) -> np.ndarray:
-    """Planar rotation R(theta), eq. 8.30.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> np.round(rotation(np.pi / 2), 12).tolist()
-    [[0.0, -1.0], [1.0, 0.0]]
-    """
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
 
 
 def place_polygon(vertices, x, y, theta=0.0) -> np.ndarray:

@@ -912,7 +912,7 @@ def _ring_chains(world, feats, pi_, part, local, ring, chains, transitions):
         k = j
         if k == start:
             break
-    for (la, ca, _, enda), (lb, cb, startb, _) in zip(runs, runs[1:] + runs[:1]):
+    for (la, ca, _, _), (lb, cb, startb, _) in zip(runs, runs[1:] + runs[:1]):
         if la is not None and lb is not None and la != lb:
             transitions.append((frozenset([patch.contact, la, lb]),
                                 patch.to3d(pts[startb:startb + 1])[0], ca, cb))

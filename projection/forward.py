@@ -36,7 +36,7 @@ from .engines import engine_for, make_labeller
 from .labels import labelled_steps
 from .pool import worker_pool
 
-__all__ = ["project_action", "wilson_interval", "run_rollout", "make_simulation",
+__all__ = ["projection_stages", "project_action", "wilson_interval", "run_rollout", "make_simulation",
            "project_chained", "Tally", "ForwardProjection"]
 
 
@@ -490,7 +490,7 @@ class ForwardProjection:
             self.partitions = self._backproject(names, executor)
             node_of = {a: self._node_of(a, self.partitions[a], node_ids) for a in names}
             out = self._project(names, node_ids, node_of, executor)
-            if self.chain > 0 and len(names) > 1:
+            if _chains(self.chain, names):
                 self._chain(names, node_ids, node_of, executor, out)
         self.results = out
         return out
@@ -498,7 +498,7 @@ class ForwardProjection:
     def _backproject(self, names, executor):
         """Back-projection partitions per action (empty where none apply)."""
         parts = {a: {} for a in names}
-        if self.backprojection_cells <= 0 or not supports_backprojection(self.world):
+        if not _backprojects(self.world, self.backprojection_cells):
             return parts
         jobs = [(self.world, self.cs, a, self.backprojection_cells) for a in names]
         with self._progress("back-projection (actions)") as prog:
@@ -567,6 +567,33 @@ class ForwardProjection:
         if self.results is None or action not in self.results:
             self.run(node_ids)
         return self.results[action]
+
+
+def _backprojects(world, cells) -> bool:
+    """Whether :meth:`ForwardProjection.run` computes back-projection partitions."""
+    return cells > 0 and supports_backprojection(world)
+
+
+def _chains(chain, actions) -> bool:
+    """Whether :meth:`ForwardProjection.run` chains the actions' rollouts."""
+    return chain > 0 and len(actions) > 1
+
+
+def projection_stages(world, actions, chain, backprojection_cells) -> list:
+    """The labels of the stages :meth:`ForwardProjection.run` shows progress
+    for, in order (what a caller numbers "stage k/N").
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> projection_stages(fg.load_world("point-hole"), ["down", "up"], 20, 64)
+    ['back-projection (actions)', 'rollouts from the start', 'chained rollouts']
+    >>> projection_stages(fg.load_world("guarded-corner"), ["down"], 20, 64)
+    ['rollouts from the start']
+    """
+    return ((["back-projection (actions)"] if _backprojects(world, backprojection_cells)
+             else []) + ["rollouts from the start"] +
+            (["chained rollouts"] if _chains(chain, actions) else []))
 
 
 def _merge(into, extra):

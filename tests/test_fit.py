@@ -55,6 +55,7 @@ def test_the_graphs_own_world_is_explained(graph, action, seed):
 ])
 def test_each_fault_is_unexplained(graph, fault, action, least):
     t, P, F = _trace(action)
+    clean = max(r.fit for r in _unexplained(graph, action, t, P, F)[1])
     if fault == "millimetres":
         P = P * 1000.0
     elif fault == "quarter-turn mount":
@@ -63,7 +64,7 @@ def test_each_fault_is_unexplained(graph, fault, action, least):
         F = F + [float(fault.split()[1]), 0.0]
     frac, rows = _unexplained(graph, action, t, P, F)
     assert frac >= least, (fault, action, frac)
-    assert all(r.fit > 4.0 for r in rows if r.unexplained)
+    assert max(r.fit for r in rows) > 3.0 * clean       # well off the clean trace's worst
 
 
 @pytest.mark.parametrize("action", ["a1", "a2"])
@@ -81,7 +82,8 @@ def test_a_contact_the_world_does_not_have_is_unexplained(graph, tmp_path):
     path = tmp_path / "with-post.json"
     path.write_text(json.dumps(doc))
     tr = fg.simulate(fg.load_world(path), ["right"], seed=5)
-    assert any("1" in str(lab) or "E1" in str(lab) for lab in tr.label)    # it touched
+    assert any(key.startswith(("E1.", "V1.")) for lab in tr.label             # it touched
+               for key in str(lab).split("+"))
     frac, _ = _unexplained(graph, "right", tr.t, np.asarray(tr.position), np.asarray(tr.force))
     assert frac >= 0.3, frac
 
