@@ -3,6 +3,8 @@ back-projection partitions of free space."""
 
 from __future__ import annotations
 
+import textwrap
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -18,6 +20,7 @@ from featuregraph.geometry.world import world_from_dict  # noqa: E402
 from .graph import model_ids  # noqa: E402
 from .graphview import layered_layout, summary_graph  # noqa: E402
 from .htmlview import write_graph_html  # noqa: E402
+from .names import contact_phrases  # noqa: E402
 
 __all__ = ["plot_cspace", "plot_graph", "plot_backprojection", "picture_suffixes"]
 
@@ -301,6 +304,7 @@ def _draw_cspace_3d(ax, world, cs, clip=None):
             x, y, z = geo["point"]
             ax.scatter([x], [y], [z], color="#2ca02c", s=30, depthshade=False,
                        label=lab("multi-contact point"), **kw)
+    _label_patches(ax, world, cs, fill)
     sp = world.start_pose
     ax.scatter([sp[0]], [sp[1]], [sp[2]], marker="*", color="#ff7f0e", s=90,
                label="start", **kw)
@@ -309,6 +313,46 @@ def _draw_cspace_3d(ax, world, cs, clip=None):
         for a, b in {tuple(sorted((int(t[i]), int(t[(i + 1) % 3]))))
                      for t in world.moving.faces for i in range(3)}:
             ax.plot(*zip(V[a], V[b]), color="#ff7f0e", lw=0.8, **kw)
+
+
+#: Contact types whose patches are too thin to carry a label (a crease's
+#: cylinder, a corner's sphere): the patches beside them name the obstacle.
+_UNLABELLED_TYPES = frozenset({"edge", "vertex", "edge-edge", "line", "circle"})
+
+
+#: At most this many patch labels in one view, the largest patches'.
+MAX_PATCH_LABELS = 18
+
+
+def _label_patches(ax, world, cs, fill):
+    """Name each drawn face patch as the graph's node labels do
+    (:func:`~featuregraph.compiler.names.contact_phrases`: ``table top``,
+    ``body flat on wall-a +x side``), once per name, on its largest patch."""
+    ax.computed_zorder = False          # the labels over the translucent patches
+    best = {}
+    for m, geo in _drawn_pieces(cs):
+        if m.dimension != 2 or not m.contacts or \
+                any(c.type in _UNLABELLED_TYPES for c in m.contacts):
+            continue
+        B = np.asarray(geo["boundary"], float)
+        if not fill(B):
+            continue
+        phrases = contact_phrases(world, [c.to_json() for c in m.contacts])
+        if len(phrases) != 1:           # where flush faces meet: their own labels say it
+            continue
+        text = phrases[0]
+        size = float(np.prod(np.sort(np.ptp(B, axis=0))[1:]))
+        if size > best.get(text, (-1.0,))[0]:
+            best[text] = (size, B.mean(axis=0))
+    lead = "body flat on "               # a box in a corner: every label says it
+    cut = len(lead) if len(best) > 1 and all(t.startswith(lead) for t in best) else 0
+    if cut:
+        ax.plot([], [], ls="", label="label: the face the body lies flat on")
+    largest = sorted(best, key=lambda t: -best[t][0])[:MAX_PATCH_LABELS]
+    for text, (_, (x, y, z)) in sorted((t, best[t]) for t in largest):
+        ax.text(x, y, z, "\n".join(textwrap.wrap(text[cut:], 28)), fontsize=6, ha="center",
+                va="center", zorder=8, bbox={"boxstyle": "round,pad=0.15", "fc": "white",
+                                             "ec": "none", "alpha": 0.7})
 
 
 def _drawn_pieces(cs):

@@ -283,6 +283,25 @@ def test_cli_plot_zooms_in_on_small_features(tmp_path):
     assert widths["square-peg"] > 1.5 * widths["box-corner"]
 
 
+def test_3d_cspace_picture_names_faces_as_the_graph_does():
+    """The 3-D C-space picture labels its face patches with the words of the
+    graph's node labels (the box corner: the face the box lies flat on)."""
+    import matplotlib.pyplot as plt
+
+    from featuregraph.compiler.names import contact_phrases
+    from featuregraph.compiler.plots import _draw_cspace_3d
+    world = load_world(bundled_world_paths()["box-corner"])
+    cs = compute_cspace(world)
+    ax = plt.figure().add_subplot(projection="3d")
+    _draw_cspace_3d(ax, world, cs)
+    texts = {t.get_text().replace("\n", " ") for t in ax.texts}
+    plt.close("all")
+    faces = {contact_phrases(world, [c.to_json() for c in m.contacts])[0]
+             for m in cs.manifolds if m.dimension == 2}
+    assert "table top" in texts and len(texts) >= 8
+    assert {"body flat on " + t for t in texts} <= faces
+
+
 def test_cli_plot_zooms_in_on_a_round_bore(tmp_path):
     """Round parts meet in curves, not corners: the round peg's zoomed view
     frames the two-contact curves near the start (the chamfer's rings down to
