@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import shutil
 import sys
+import time
 
 __all__ = ["progress_bar", "ProgressBar", "Stages", "MIN_COLUMNS"]
 
@@ -67,7 +68,10 @@ class ProgressBar:
 
 
 class Stages:
-    """Names the stages of one long job in order: ``stage 2/4: rollouts``.
+    """Names the stages of one long job in order: ``stage 2/4: rollouts``,
+    and from the second stage on how long the job has run so far (``stage
+    3/4: chained rollouts, 14 s in``), so that with each stage's own bar and
+    its time left a person can judge the whole.
 
     Examples
     --------
@@ -78,11 +82,22 @@ class Stages:
 
     def __init__(self, labels):
         self.labels = list(labels)
+        self.started = None
 
     def __call__(self, label: str) -> str:
         if label not in self.labels:
             return label
-        return f"stage {self.labels.index(label) + 1}/{len(self.labels)}: {label}"
+        now = time.monotonic()
+        self.started = now if self.started is None else self.started
+        text = f"stage {self.labels.index(label) + 1}/{len(self.labels)}: {label}"
+        return text + (f", {_duration(now - self.started)} in"
+                       if now - self.started >= 1.0 else "")
+
+
+def _duration(seconds: float) -> str:
+    """``14 s``, ``3 min 05 s``."""
+    seconds = int(round(seconds))
+    return f"{seconds} s" if seconds < 60 else f"{seconds // 60} min {seconds % 60:02d} s"
 
 
 @contextlib.contextmanager
