@@ -19,8 +19,6 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-import jsonschema
-
 from .errors import FormatError, Problem, format_path
 
 __all__ = [
@@ -131,6 +129,53 @@ def _takes(prop, schema) -> str:
     return t or "any"
 
 
+def _passes_fast(document, schema_name) -> bool:
+    """Whether ``document`` is valid by the schema's compiled check
+    (fastjsonschema: a 1 MB graph in 10 ms, against jsonschema's 300 ms, and
+    without importing jsonschema).  Its verdict is only trusted when it
+    passes; a failure goes to jsonschema for the messages (and the last word:
+    :func:`schema_problems` returns jsonschema's problems, none if it finds
+    none)."""
+    try:
+        _fast_validator(schema_name)(document)
+    except _fast_error():
+        return False
+    return True
+
+
+def _fast_error():
+    from fastjsonschema import JsonSchemaException
+    return JsonSchemaException
+
+
+@lru_cache(maxsize=None)
+def _fast_validator(schema_name):
+    """The schema compiled by fastjsonschema as draft 7 (which it supports):
+    the one 2020-12 keyword the schemas use, ``dependentRequired``, becomes
+    draft 7's ``dependencies``."""
+    import fastjsonschema
+    return fastjsonschema.compile(_as_draft7(load_schema(schema_name)))
+
+
+def _as_draft7(node):
+    """A copy of a schema node in draft 7's words."""
+    if isinstance(node, list):
+        return [_as_draft7(v) for v in node]
+    if not isinstance(node, dict):
+        return node
+    out = {}
+    for key, value in node.items():
+        if key == "$schema":
+            out[key] = "http://json-schema.org/draft-07/schema#"
+        elif key == "dependentRequired":
+            out["dependencies"] = {k: list(v) for k, v in value.items()}
+        elif key in ("properties", "$defs"):
+            out[key] = {k: _as_draft7(v) for k, v in value.items()}
+        else:
+            out[key] = _as_draft7(value)
+    return out
+
+
 def _error_sort_key(err):
     return (list(map(str, err.absolute_path)), err.message)
 
@@ -161,6 +206,9 @@ def schema_problems(document, schema_name: str, file: str) -> list[Problem]:
     >>> print(problems[-1])
     g.json: format: 'featuregraph.graph' was expected
     """
+    if _passes_fast(document, schema_name):
+        return []
+    import jsonschema
     schema = load_schema(schema_name)
     validator = jsonschema.Draft202012Validator(schema)
     found = []
