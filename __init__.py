@@ -37,12 +37,6 @@ True
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import PackageNotFoundError, version as _dist_version
-
-try:
-    __version__ = _dist_version("featuregraph")
-except PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0+unknown"
 
 #: Top-level name -> the module that defines it.
 _API = {
@@ -68,7 +62,20 @@ _API = {
 __all__ = ["__version__", *_API]
 
 
+def _version() -> str:
+    """The installed distribution's version (importlib.metadata takes 25 ms:
+    read on first use)."""
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("featuregraph")
+    except PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"
+
+
 def __getattr__(name):
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     module = _API.get(name)
     if module is None:
         raise AttributeError(f"module 'featuregraph' has no attribute {name!r}")
@@ -78,4 +85,4 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_API))
+    return sorted(set(globals()) | set(_API) | {"__version__"})

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from shapely.geometry import Polygon
+
+if TYPE_CHECKING:                 # the world's loader makes them; the runtime needs no shapely
+    from shapely.geometry import Polygon
 
 __all__ = ["BOX_FACES", "MovingBody", "Obstacle2D", "Obstacle3D", "rpy_matrix"]
 

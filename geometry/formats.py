@@ -45,19 +45,26 @@ MAX_INPUT_BYTES = 2 * 2 ** 30
 MAX_JSON_DEPTH = 64
 
 
-def _depth(node) -> int:
-    """Nesting depth of a parsed JSON value, without recursion."""
-    deepest, stack = 0, [(node, 1)]
-    while stack:
-        n, d = stack.pop()
-        deepest = max(deepest, d)
-        if deepest > MAX_JSON_DEPTH:
-            return deepest
-        if isinstance(n, dict):
-            stack.extend((v, d + 1) for v in n.values())
-        elif isinstance(n, list):
-            stack.extend((v, d + 1) for v in n)
-    return deepest
+#: A JSON string (quotes and escapes), to be blanked out before counting brackets.
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+#: A number literal that may overflow to infinity (an exponent of 3+ digits).
+_HUGE_NUMBER = re.compile(r"[0-9][eE][+]?0*[0-9]{3,}")
+
+
+def _text_depth(text: str) -> int:
+    """Nesting depth of a JSON text (brackets outside strings), counted with
+    numpy instead of walking the parsed value (0.1 s on a 1 MB graph).
+
+    Examples
+    --------
+    >>> _text_depth('{"a": [1, {"b": "[[["}]}')
+    3
+    """
+    import numpy as np
+    codes = np.frombuffer(_JSON_STRING.sub('""', text).encode("utf-8"), np.uint8)
+    step = (np.isin(codes, (91, 123)).astype(np.int32) -
+            np.isin(codes, (93, 125)).astype(np.int32))
+    return int(np.max(np.cumsum(step), initial=0))
 
 
 @lru_cache(maxsize=None)
@@ -376,8 +383,14 @@ def read_json_document(path, schema_name: str, expected_format: str | None = Non
             seen[k] = v
         return seen
 
+    constants = []                      # NaN, Infinity, -Infinity literals
+
+    def constant_hook(name):
+        constants.append(name)
+        return float(name)
+
     try:
-        doc = json.loads(text, object_pairs_hook=pairs_hook)
+        doc = json.loads(text, object_pairs_hook=pairs_hook, parse_constant=constant_hook)
     except json.JSONDecodeError as exc:
         raise error_class([Problem(file, "(file)",
                                    f"not valid JSON: {exc.msg} at line {exc.lineno} "
@@ -388,12 +401,13 @@ def read_json_document(path, schema_name: str, expected_format: str | None = Non
     except ValueError as exc:   # an integer of more digits than Python converts
         raise error_class([Problem(file, "(file)", f"not readable JSON: {exc}; numbers "
                                    "of that many digits are not accepted")]) from None
-    if _depth(doc) > MAX_JSON_DEPTH:
+    if _text_depth(text) > MAX_JSON_DEPTH:
         raise error_class([Problem(file, "(file)", f"JSON nested deeper than "
                                    f"{MAX_JSON_DEPTH} levels: not a featuregraph file")])
     for k in duplicates:
         problems.append(Problem(file, "(file)", f"duplicate key {k!r}"))
-    _walk_nonfinite(doc, [], file, problems)
+    if constants or _HUGE_NUMBER.search(text):       # then find where (rare)
+        _walk_nonfinite(doc, [], file, problems)
     format_bad = (expected_format is not None and isinstance(doc, dict)
                   and doc.get("format") != expected_format)
     if format_bad:

@@ -27,14 +27,11 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-import shapely
-from shapely.geometry import Point, Polygon
 
 from .bodies import BOX_FACES, MovingBody, Obstacle2D, Obstacle3D, rpy_matrix
 from .errors import Problem, WorldError, format_path
 from .formats import read_json_document, schema_problems
 from .kinds import WorldKind, kind_of, kind_problems
-from .polytope import convexity_problem
 from .tolerances import (MAX_MAGNITUDE, MAX_RATE_HZ, MIN_POSITIVE, RELATIVE_LENGTH_TOL,
                          RELATIVE_MIN_FEATURE, RELATIVE_ROUNDING, SLACK, Tolerances)
 
@@ -364,6 +361,8 @@ class _Checker:
         return arr if ok else None
 
     def polygon(self, rings, path_of_ring):
+        import shapely
+        from shapely.geometry import Polygon
         if any(r is None for r in rings):
             return None
         poly = Polygon(rings[0], rings[1:])
@@ -379,6 +378,8 @@ class _Checker:
 
     def _locate(self, reason, rings, path_of_ring):
         # find which ring the reported location belongs to
+        import shapely
+        from shapely.geometry import Point
         import re
         m = re.search(r"\[([-0-9.eE+]+) ([-0-9.eE+]+)\]", reason)
         if not m:
@@ -438,6 +439,7 @@ class _Checker:
         """A convex polyhedron body's ``(vertices, faces)`` in its own frame: a
         box's (centred on the frame's origin, :data:`BOX_FACES`) or the file's,
         checked closed, outward and convex."""
+        from .polytope import convexity_problem
         if mv["shape"] == "box":
             bits = np.array([[(i >> 2) & 1, (i >> 1) & 1, i & 1] for i in range(8)], float)
             return (bits - 0.5) * np.asarray(mv["size"], float), BOX_FACES.copy()

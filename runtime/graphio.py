@@ -13,8 +13,6 @@ import copy
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import networkx as nx
-
 from featuregraph.geometry.errors import FormatError, InputError, Problem
 from featuregraph.geometry.formats import dumps_document, read_json_document, save_text
 from featuregraph.geometry.kinds import kind_of
@@ -139,8 +137,9 @@ class FeatureGraph:
         (:func:`graph_statistics`)."""
         return graph_statistics(self, action)
 
-    def to_networkx(self) -> nx.MultiDiGraph:
+    def to_networkx(self) -> "networkx.MultiDiGraph":
         """Nodes with their attributes; one edge per file edge, keyed by index."""
+        import networkx as nx
         g = nx.MultiDiGraph()
         for n in self.nodes.values():
             g.add_node(n.id, kind=n.kind, velocity=n.velocity, manifold=n.manifold,
@@ -387,6 +386,7 @@ def graph_statistics(graph: FeatureGraph, action: str | None = None) -> dict:
     >>> stats["nodes"], stats["nodes_by_kind"]["free"]
     (56, 2)
     """
+    import networkx as nx
     by_kind = {}
     for n in graph.nodes.values():
         by_kind[n.kind] = by_kind.get(n.kind, 0) + 1

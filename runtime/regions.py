@@ -16,11 +16,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import shapely
 
 from featuregraph.geometry.errors import ParameterValueError
 
 __all__ = ["EntryRegion", "region_geometry", "CHANGE_TIME_S"]
+
+
+def _inside(ring, p) -> bool:
+    """Whether ``p`` is inside the closed ``ring`` (even-odd crossings)."""
+    a, b = ring, np.roll(ring, -1, axis=0)
+    crosses = (a[:, 1] > p[1]) != (b[:, 1] > p[1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = a[:, 0] + (p[1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return bool(np.count_nonzero(crosses & (p[0] < x)) % 2)
 
 #: Uncertainty of an instance's start time (s): about the change detector's delay.
 CHANGE_TIME_S = 0.02
@@ -35,6 +43,7 @@ def region_geometry(region):
     >>> region_geometry([[[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]]).area
     1.0
     """
+    import shapely
     return shapely.union_all([shapely.Polygon(p[0], p[1:]) for p in region])
 
 
@@ -59,20 +68,36 @@ class EntryRegion:
     -1.0
     """
 
-    __slots__ = ("geometry", "position_sigma")
+    __slots__ = ("polygons", "starts", "steps", "position_sigma")
 
     def __init__(self, region, position_sigma):
         if not (position_sigma > 0 and math.isfinite(position_sigma)):
             raise ParameterValueError("EntryRegion: position_sigma must be a positive number")
-        self.geometry = region_geometry(region)
-        shapely.prepare(self.geometry)
+        #: each polygon's rings as ``(n, 2)`` arrays, outer first
+        self.polygons = [[np.asarray(r, float).reshape(-1, 2) for r in p] for p in region]
+        rings = [r for p in self.polygons for r in p]
+        self.starts = np.vstack(rings)                       # every ring's edges
+        self.steps = np.vstack([np.roll(r, -1, axis=0) - r for r in rings])
         self.position_sigma = float(position_sigma)
+
+    def distance(self, p) -> float:
+        """The distance of ``p`` outside the region (0 inside or on its
+        boundary): the nearest ring edge's, where no polygon holds ``p``."""
+        p = np.asarray(p, float)[:2]
+        if any(_inside(rings[0], p) and not any(_inside(h, p) for h in rings[1:])
+               for rings in self.polygons):
+            return 0.0
+        rel = p - self.starts
+        length2 = np.einsum("ij,ij->i", self.steps, self.steps)
+        u = np.clip(np.einsum("ij,ij->i", rel, self.steps) / np.where(length2 > 0, length2, 1.0),
+                    0.0, 1.0)
+        gap = rel - u[:, None] * self.steps
+        return float(np.sqrt(np.min(np.einsum("ij,ij->i", gap, gap))))
 
     def log_likelihood(self, x, velocity=None) -> float:
         """``-d^2 / (2 s^2)`` for the distance ``d`` of ``x[:2]`` outside, ``s``
         the position noise and the travel ``|v| CHANGE_TIME_S`` combined."""
-        p = np.asarray(x, float)
-        d = float(self.geometry.distance(shapely.Point(p[0], p[1])))
+        d = self.distance(x)
         if d <= 0:
             return 0.0
         speed = 0.0

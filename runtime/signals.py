@@ -25,12 +25,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from featuregraph.geometry.errors import ParameterValueError
 
 __all__ = ["Conditioner", "ConditionedSamples", "DECIMATION", "CORNER_FRACTION",
-           "HF_BLOCK", "LOG_FLOOR", "VELOCITY_SPAN", "SMALL_BLOCK", "sosfilt_rows"]
+           "HF_BLOCK", "LOG_FLOOR", "VELOCITY_SPAN", "SMALL_BLOCK", "sosfilt_rows",
+           "LOWPASS_SOS", "LOWPASS_ZI"]
 
 #: Decimation of the constraint/velocity signals (4:1, §7.1).
 DECIMATION = 4
@@ -44,6 +44,15 @@ HF_BLOCK = 8
 #: repeated sample would give minus infinity).
 LOG_FLOOR = 1e-3
 
+
+#: The low-pass filter, ``scipy.signal.butter(2, CORNER_FRACTION * fs, fs=fs,
+#: output="sos")``: the same for every rate ``fs`` (the corner is a fixed
+#: fraction of it), written out so that an observer imports no scipy.signal
+#: (350 ms); a test holds them to scipy's.
+LOWPASS_SOS = np.array([[0.09763107293781749, 0.19526214587563498, 0.09763107293781749,
+                         1.0, -0.9428090415820632, 0.3333333333333332]])
+#: ``scipy.signal.sosfilt_zi(LOWPASS_SOS)``: the state of the filter at rest at 1.
+LOWPASS_ZI = np.array([[0.9023689270621826, -0.23570226039551573]])
 
 #: Blocks up to this many raw samples are filtered by :func:`sosfilt_rows` (scipy's
 #: per-call overhead is ~0.15 ms; a streaming caller feeds one sample at a time).
@@ -80,6 +89,13 @@ def sosfilt_rows(sos, X, zi):
                 x = y
             row[j] = x
     return np.array(rows, float).reshape(np.shape(X)), np.array(state, float)
+
+
+def _sosfilt_block(sos, X, zi):
+    """scipy's C loop for a long block (a file's; a stream's samples come one
+    by one through :func:`sosfilt_rows`)."""
+    from scipy import signal
+    return signal.sosfilt(sos, X, axis=0, zi=zi)
 
 
 @dataclass
@@ -148,7 +164,7 @@ class Conditioner:
         self.rate_hz = rate_hz
         self.dims = int(dims)
         self.force_sigma = float(force_sigma)
-        self.sos = signal.butter(2, CORNER_FRACTION * rate_hz, fs=rate_hz, output="sos")
+        self.sos = LOWPASS_SOS
         self._zi_x = self._zi_f = None
         self._count = 0                         # raw samples seen
         #: the time of the last raw sample seen (None before the first)
@@ -177,12 +193,11 @@ class Conditioner:
         if n:
             self.last_t = float(t[-1])
         if self._zi_x is None:
-            zi = signal.sosfilt_zi(self.sos)                     # steady state at the start
+            zi = LOWPASS_ZI                                      # steady state at the start
             self._zi_x = zi[:, :, None] * X[0][None, None, :]
             self._zi_f = zi[:, :, None] * Fr[0][None, None, :]
             self._last_f = Fr[0].copy()
-        filt = sosfilt_rows if n <= SMALL_BLOCK else \
-            (lambda sos, x, zi: signal.sosfilt(sos, x, axis=0, zi=zi))
+        filt = sosfilt_rows if n <= SMALL_BLOCK else _sosfilt_block
         Xl, self._zi_x = filt(self.sos, X, self._zi_x)
         Fl, self._zi_f = filt(self.sos, Fr, self._zi_f)
         # high frequency: log |f(n) - f(n-1)|, the first sample's difference is 0
@@ -230,7 +245,7 @@ class Conditioner:
             difference of low-passed positions ``VELOCITY_SPAN`` decimated samples
             apart over their time), from the filter's impulse response.
         """
-        h = signal.sosfilt(self.sos, np.r_[1.0, np.zeros(4095)])
+        h = sosfilt_rows(self.sos, np.r_[1.0, np.zeros(4095)][:, None], np.zeros((1, 2, 1)))[0][:, 0]
         g = math.sqrt(float(np.sum(h * h)))
         lag = DECIMATION * VELOCITY_SPAN
         hd = h - np.r_[np.zeros(lag), h[:-lag]]

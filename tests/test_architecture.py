@@ -106,30 +106,51 @@ def test_the_cycle_check_sees_function_level_and_relative_imports(tmp_path):
     assert _cycles(import_graph(tmp_path, ("geometry",))) == []
 
 
-def test_the_runtime_api_runs_without_pymunk_or_the_compiler(tmp_path):
-    """An observer ships without pymunk: with pymunk made unimportable, the
-    top-level runtime names load a graph, read a trace and observe it, and
-    neither the compiler nor the projection is imported."""
+#: What an observer in a robot's process must not import: the physics engines,
+#: the geometry libraries, the plotting, graph and schema libraries, scipy
+#: (0.35 s for scipy.signal alone) and every C-space solver.
+RUNTIME_FORBIDDEN = ("pymunk", "shapely", "scipy", "networkx", "jsonschema", "trimesh", "fcl",
+                     "manifold3d", "matplotlib", "numba", "mujoco", "rtree", "contourpy",
+                     "featuregraph.compiler", "featuregraph.projection")
+#: The geometry modules the runtime may use: errors, file formats, tolerances,
+#: the contact types' formulas and the world kinds' descriptions.
+RUNTIME_GEOMETRY = {"featuregraph.geometry", "featuregraph.geometry.errors",
+                    "featuregraph.geometry.formats", "featuregraph.geometry.tolerances",
+                    "featuregraph.geometry.component_specs", "featuregraph.geometry.world",
+                    "featuregraph.geometry.bodies", "featuregraph.geometry.cones",
+                    "featuregraph.geometry.kinds", "featuregraph.geometry.kinds.base",
+                    *(f"featuregraph.geometry.kinds.{k}" for k in (
+                        "planar_point", "planar_polygon", "rotating_polygon", "spatial_point",
+                        "spatial_polyhedron"))}
+
+
+@pytest.mark.parametrize("name", ["point-hole", "triangle-block", "guarded-corner",
+                                  "box-corner"])
+def test_the_runtime_imports_no_solver_engine_or_heavy_library(tmp_path, name):
+    """An observer ships alone: with every heavy library made unimportable,
+    the top-level runtime names load a graph and observe it sample by sample
+    (how a control loop calls it), and only the light geometry modules load."""
     import subprocess
     import sys
     code = (
         "import sys\n"
-        "sys.modules['pymunk'] = None\n"           # import pymunk now raises ImportError
+        f"for m in {RUNTIME_FORBIDDEN!r}:\n"
+        "    sys.modules[m] = None\n"              # importing one now raises ImportError
         "import numpy as np, featuregraph as fg\n"
         f"g = fg.load_graph({str(tmp_path / 'g.json')!r})\n"
         "obs = fg.Observer(g)\n"
-        "t = np.arange(40) / 1000.0\n"
-        "p = obs.update(t, np.tile([-0.02, 0.02], (40, 1)), np.zeros((40, 2)))\n"
+        "d = len(obs.pos_cols)\n"
+        "x0 = np.asarray(g.document['world']['start']['pose'], float)\n"
+        "for k in range(60):\n"
+        "    p = obs.update(k / 1000.0, x0, np.zeros(d))\n"
         "assert abs(sum(p.values()) - 1) < 1e-9\n"
-        "bad = [m for m in sys.modules if m.startswith(('featuregraph.compiler',\n"
-        "                                              'featuregraph.projection'))]\n"
-        "assert not bad, bad\n"
-        "print('ok')\n")
+        "print(' '.join(m for m in sys.modules if m.startswith('featuregraph.geometry')))\n")
     import featuregraph as fg
-    fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0).save(tmp_path / "g.json")
+    fg.compile_graph(name, rollouts=0, backprojection_cells=0).save(tmp_path / "g.json")
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                        text=True)
-    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+    assert r.returncode == 0, r.stderr
+    assert set(r.stdout.split()) <= RUNTIME_GEOMETRY, set(r.stdout.split()) - RUNTIME_GEOMETRY
 
 
 def _kind_tests(source):

@@ -55,6 +55,24 @@ def test_region_distance_against_shapely():
         assert r.log_likelihood(x) == pytest.approx(-0.5 * (d / 0.05) ** 2)
 
 
+def test_region_distance_with_holes_and_overlaps_against_shapely():
+    """The runtime's own distance (no shapely in an observer's process) on
+    regions with holes, overlapping and touching polygons, and closed rings."""
+    from featuregraph.runtime.regions import region_geometry
+    rng = np.random.default_rng(11)
+    donut = [[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]],
+             [[1.0, 1.0], [3.0, 1.0], [3.0, 3.0], [1.0, 3.0]]]
+    star = [[[5.0 + np.cos(a) * (1.5 if k % 2 else 0.6), 2.0 + np.sin(a) * (1.5 if k % 2 else 0.6)]
+             for k, a in enumerate(np.linspace(0.0, 2 * np.pi, 10, endpoint=False))]]
+    closed = [[[3.5, 3.5], [6.0, 3.5], [6.0, 5.0], [3.5, 5.0], [3.5, 3.5]]]   # overlaps both
+    region = [donut, star, closed]
+    r = EntryRegion(region, 0.05)
+    union = region_geometry(region)
+    points = np.vstack([rng.uniform(-1.0, 7.0, size=(400, 2)), [[2.0, 2.0], [4.0, 2.0]]])
+    for x in points:
+        assert r.distance(x) == pytest.approx(union.distance(shapely.Point(x)), abs=1e-12)
+
+
 def test_decoded_covers_every_sample_and_ends_on_the_map():
     world = fg.load_world("point-hole")
     graph = fg.compile_graph(world, rollouts=0, seed=1)

@@ -324,3 +324,20 @@ def test_an_unknown_action_lists_the_graphs(graph):
                  lambda: fg.Observer(graph).set_action("up2")):
         with pytest.raises(fg.InputError, match=r"no action named 'up2' \(the graph has down, "):
             make()
+
+
+@pytest.mark.parametrize("rate_hz", [100.0, 333.3, 1000.0, 7000.0])
+def test_the_written_out_filter_is_scipys(rate_hz):
+    """The low-pass the observer uses without importing scipy.signal is the
+    Butterworth scipy designs at every rate, and its noise gains the same."""
+    from scipy import signal
+
+    from featuregraph.runtime.signals import (CORNER_FRACTION, LOWPASS_SOS, LOWPASS_ZI,
+                                              Conditioner)
+    sos = signal.butter(2, CORNER_FRACTION * rate_hz, fs=rate_hz, output="sos")
+    assert np.array_equal(sos, LOWPASS_SOS)
+    assert np.array_equal(signal.sosfilt_zi(sos), LOWPASS_ZI)
+    h = signal.sosfilt(sos, np.r_[1.0, np.zeros(4095)])
+    gain = float(np.sqrt(np.sum(h * h)))
+    noise = Conditioner(rate_hz, 2, 0.01).noise(0.001, 0.01)
+    assert noise["force"] == 0.01 * gain

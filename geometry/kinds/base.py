@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..cones import cone_direction, cone_direction_3d
-from ..constraints import constraint_for
 
 #: A face is named by the axis its normal is within 30 degrees of (cosine).
 FACING_COS = 0.8660254037844387
@@ -258,6 +257,7 @@ class WorldKind(ABC):
 
     def constraint(self, world, contact):
         """The constraint equations of one contact (:mod:`..constraints`)."""
+        from ..constraints import constraint_for
         return constraint_for(world, contact)
 
     def component_type(self, world, contact) -> str:

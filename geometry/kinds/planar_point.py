@@ -9,10 +9,6 @@ arc around each convex corner (a point for a point robot), arranged exactly
 
 from __future__ import annotations
 
-import shapely
-
-from ..planar import (planar_cspace, point_disk_candidates, point_disk_inside,
-                      signed_distance_2d)
 from ..tolerances import RELATIVE_POINT_RADIUS
 from .base import BodyOutline, PlanarKind, round_body_problems
 
@@ -63,15 +59,18 @@ class PlanarPointDisk(PlanarKind):
                 "center": [float(v) for v in contact.point], "radius": r}
 
     def cspace(self, world, progress=None, **options):
+        from ..planar import planar_cspace
         return planar_cspace(world, progress=progress)
 
     def start_problems(self, world, tol):
+        from ..planar import signed_distance_2d
         x, y = world.start_pose[:2]
         r = world.moving.radius
         return planar_start_problems(
             world, tol, lambda i: signed_distance_2d(world.obstacles[i].polygon, x, y) < r - tol)
 
     def free_inside(self, world, tol):
+        from ..planar import point_disk_inside
         return point_disk_inside(world, tol)
 
     def outline(self, world):
@@ -81,10 +80,12 @@ class PlanarPointDisk(PlanarKind):
                            size=r if r > 0 else rho, reach=0.0)
 
     def slice_problem(self, world, features, theta, body, tol):
+        from ..planar import point_disk_candidates, point_disk_inside
         return (point_disk_candidates(features, world.moving.radius),
                 point_disk_inside(world, tol))
 
     def c_obstacles(self, world):
+        import shapely
         polys = [ob.polygon for ob in world.obstacles]
         if world.moving.radius > 0:
             polys = [p.buffer(world.moving.radius, quad_segs=32) for p in polys]

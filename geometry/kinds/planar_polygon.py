@@ -8,11 +8,7 @@ eq. 8.35) at theta = 0, arranged exactly (:mod:`..planar`).
 from __future__ import annotations
 
 import numpy as np
-import shapely
 
-from ..constraints import X_MATRIX
-from ..planar import (body_features, place_polygon, planar_cspace, polygon_candidates,
-                      polygon_inside)
 from .base import BodyOutline, PlanarKind, solid_field_problems
 from .planar_point import planar_start_problems
 
@@ -30,6 +26,7 @@ def polygon_start_problems(world, tol, theta):
     >>> polygon_start_problems(peg, peg.tol.length, float(peg.start_pose[2]))
     []
     """
+    from ..planar import place_polygon
     from shapely.geometry import Polygon
     x, y = world.start_pose[:2]
     shrunk = Polygon(place_polygon(world.moving.vertices, x, y, theta)).buffer(-tol)
@@ -80,6 +77,7 @@ class PlanarPolygon(PlanarKind):
     def nominal_component(self, world, contact):
         """Type B (a body vertex on an obstacle edge) or A (an obstacle vertex
         on a body edge), with ``a = (n^T X p, n^T p)`` of eq. 8.37-8.38."""
+        from ..constraints import X_MATRIX
         if contact.type == "B":
             n = np.asarray(contact.normal, float)
             p = np.asarray(world.moving.vertices, float)[contact.moving]
@@ -92,12 +90,14 @@ class PlanarPolygon(PlanarKind):
                 "a": [float(n @ X_MATRIX @ q), float(n @ q)], "obstacle_vertex": q.tolist()}
 
     def cspace(self, world, progress=None, **options):
+        from ..planar import planar_cspace
         return planar_cspace(world, progress=progress)
 
     def start_problems(self, world, tol):
         return polygon_start_problems(world, tol, 0.0)
 
     def free_inside(self, world, tol):
+        from ..planar import polygon_inside
         return polygon_inside(world, 0.0, tol)
 
     def outline(self, world):
@@ -108,12 +108,14 @@ class PlanarPolygon(PlanarKind):
                            reach=float(np.max(np.linalg.norm(V, axis=1))))
 
     def slice_problem(self, world, features, theta, body, tol):
+        from ..planar import body_features, polygon_candidates, polygon_inside
         body = body_features(world.moving.vertices) if body is None else body
         return polygon_candidates(features, body, theta), polygon_inside(world, theta, tol)
 
     def c_obstacles(self, world):
         """The Minkowski sums obstacle (+) (-body), as the union of the convex
         hulls of their triangles' pairwise sums."""
+        import shapely
         body = shapely.Polygon(-np.asarray(world.moving.vertices, float))
         btri = [np.asarray(t.exterior.coords)[:-1] for t in
                 shapely.get_parts(shapely.constrained_delaunay_triangles(body))]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..rotating import rotating_cspace
 from .planar_polygon import PlanarPolygon, polygon_start_problems
 
 __all__ = ["RotatingPolygon"]
@@ -84,6 +83,7 @@ class RotatingPolygon(PlanarPolygon):
         return super().body_speed(world, v) + abs(float(v[2])) * self.rim(world)
 
     def cspace(self, world, progress=None, **options):
+        from ..rotating import rotating_cspace
         return rotating_cspace(world, progress=progress, **options)
 
     def start_problems(self, world, tol):

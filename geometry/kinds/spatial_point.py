@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..spatial import spatial_cspace
 from .base import SpatialKind, round_body_problems
 
 __all__ = ["SpatialPointSphere"]
@@ -56,6 +55,7 @@ class SpatialPointSphere(SpatialKind):
                 "center": [float(v) for v in contact.point], "radius": r}
 
     def cspace(self, world, progress=None, **options):
+        from ..spatial import spatial_cspace
         return spatial_cspace(world, progress=progress, **options)
 
     def start_problems(self, world, tol):

@@ -28,13 +28,6 @@ import dataclasses
 
 import numpy as np
 
-from ..bodies import MovingBody, Obstacle3D
-from ..mesh3d import winding_numbers
-from ..polytope import (c_obstacle, contact_plane, convexity_problem, mesh_facets,
-                        piece_c_obstacles)
-from ..polyunion import union_cspace
-from ..spatial import spatial_features
-from ..surface_cspace import surface_cspace
 from ..tolerances import SLACK
 from .base import SpatialKind
 from .spatial_point import SpatialPointSphere
@@ -92,6 +85,7 @@ class SpatialPolyhedron(SpatialKind):
     # ----------------------------------------------------------- C-obstacles
     def body_facets(self, world) -> list:
         """The moving body's flat faces (:func:`..polytope.mesh_facets`)."""
+        from ..polytope import mesh_facets
         return mesh_facets(world.moving.vertices, world.moving.faces, world.tol.length)
 
     def c_obstacles(self, world) -> list:
@@ -101,6 +95,7 @@ class SpatialPolyhedron(SpatialKind):
         return _derived(world, "c_obstacles", self._c_obstacles)
 
     def _c_obstacles(self, world) -> list:
+        from ..polytope import c_obstacle, convexity_problem, piece_c_obstacles
         M, Mf = world.moving.vertices, world.moving.faces
         tol = SLACK * world.tol.length
         out = []
@@ -135,10 +130,12 @@ class SpatialPolyhedron(SpatialKind):
         """The :func:`..spatial.spatial_features` of the :meth:`point_world`
         (made once per world; ``progress(done, total)`` per C-obstacle piece
         while it is made)."""
+        from ..spatial import spatial_features
         return _derived(world, "point_features",
                         lambda w: spatial_features(self.point_world(w), progress))
 
     def _point_world(self, world):
+        from ..bodies import MovingBody, Obstacle3D
         cos = self.c_obstacles(world)
         obstacles = [Obstacle3D(world.obstacles[co.obstacle].name + (
             f"#{k}" if len(cos) > len(world.obstacles) else ""), "faces", co.vertices,
@@ -181,11 +178,13 @@ class SpatialPolyhedron(SpatialKind):
         with the strata of smooth surfaces one manifold each
         (:func:`..surface_cspace.surface_cspace`); ``options`` (the point
         solver's grid) do not apply."""
+        from ..surface_cspace import surface_cspace
         return surface_cspace(world, *self.flat_cspace(world, progress))
 
     def flat_cspace(self, world, progress=None):
         """``(manifolds, adjacency)``: the exact polyhedral strata, one per
         facet pair, before the smooth ones are merged."""
+        from ..polyunion import union_cspace
         return union_cspace(world, self.c_obstacles(world), progress=progress,
                             filled=self._filled(world))
 
@@ -193,6 +192,8 @@ class SpatialPolyhedron(SpatialKind):
         """``filled(poses)``: the body wholly inside a non-convex obstacle (its
         centroid inside it and, the caller ensures, in none of its pieces);
         None when every obstacle is convex."""
+        from ..mesh3d import winding_numbers
+        from ..polytope import convexity_problem
         tol = SLACK * world.tol.length
         solids = [ob for ob in world.obstacles
                   if convexity_problem(ob.vertices, ob.faces, tol) is not None]
@@ -219,6 +220,7 @@ class SpatialPolyhedron(SpatialKind):
 
     def contact_plane(self, world, contact):
         """``(n, c)``: the contact's plane ``n . x = c`` in the C-space."""
+        from ..polytope import contact_plane
         surface = contact.surface
         if surface is not None:
             c = surface["c_surface"]
@@ -228,6 +230,7 @@ class SpatialPolyhedron(SpatialKind):
 
     # ----------------------------------------------------------- checks
     def start_problems(self, world, tol):
+        from ..mesh3d import winding_numbers
         x = np.asarray(world.start_pose, float)[:3]
         depth = {}
         for co in self.c_obstacles(world):
