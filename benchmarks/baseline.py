@@ -86,7 +86,9 @@ from featuregraph.projection.quasistatic import QuasiStaticSimulation
 from featuregraph.worlds import bundled_world_paths
 world = load_world(bundled_world_paths()["guarded-corner"])
 feats = spatial_features(world)
-QuasiStaticSimulation(world, sample_rollout(world, "combined", 0), features=feats).step()
+warm = QuasiStaticSimulation(world, sample_rollout(world, "combined", 0), features=feats)
+for _ in range(200):            # the compiled kernels load at the first contact
+    warm.step()
 best = 0.0
 for _ in range(int(sys.argv[2])):
     steps, t0 = 0, time.perf_counter()

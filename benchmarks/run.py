@@ -133,8 +133,11 @@ def _quasistatic_rate(n):
     from featuregraph.geometry.spatial import spatial_features
     from featuregraph.projection.quasistatic import QuasiStaticSimulation
     world = load_world(bundled_world_paths()["guarded-corner"])
-    # the compiled sweep and contact search load once per process: not the work
-    QuasiStaticSimulation(world, sample_rollout(world, "combined", 0)).step()
+    # the compiled kernels load once per process (the contact solve at the first
+    # contact): a whole rollout before the clock starts, so that is not the work
+    warm = QuasiStaticSimulation(world, sample_rollout(world, "combined", 0))
+    for _ in range(200):
+        warm.step()
     out = {}
     for key, shared in (("steps_per_s", True), ("steps_per_s_with_setup", False)):
         feats = spatial_features(world) if shared else None

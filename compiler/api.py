@@ -22,7 +22,7 @@ from featuregraph.geometry.errors import FeatureGraphWarning, InputError, Proble
 from featuregraph.geometry.formats import check_output_path, validate_document
 from featuregraph.geometry.progress import ProgressBar, Stages, progress_bar
 from featuregraph.geometry.world import World, trace_columns, world_from_dict
-from featuregraph.projection.engines import engine_for
+from featuregraph.projection.engines import PHYSICS, engine_for, physics_engine
 from featuregraph.projection.forward import ForwardProjection, projection_stages
 from featuregraph.projection.pool import worker_count
 from featuregraph.projection.sensing import simulate_trace
@@ -52,8 +52,8 @@ MAX_TRIALS = 10_000
 #: Largest seed (numpy's SeedSequence takes any non-negative integer; graphs
 #: record it as a JSON integer, kept within 64 bits).
 MAX_SEED = 2 ** 63 - 1
-#: Physics engines :func:`evaluate` can simulate trials with.
-ENGINES = ("native", "mujoco")
+#: Physics engines :func:`evaluate` can simulate trials with (the registry's).
+ENGINES = tuple(PHYSICS)
 _SCHEDULER = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s/:]+(:[0-9]{1,5})?/?$")
 
 
@@ -541,10 +541,7 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
     if picture is not None:
         check_output_path(picture, picture_suffixes(), "picture")
     world = graph_world(graph)
-    sim_engine = None
-    if engine == "mujoco":
-        from featuregraph.projection.mujoco_engine import MujocoEngine
-        sim_engine = MujocoEngine(world)
+    sim_engine = physics_engine(engine, world)
     stages = Stages(["C-space"] + (["contact features"] if engine_for(world).prepares else [])
                     + ["trials"])
     with progress_bar(progress, stages("C-space"), "step") as prog:

@@ -34,6 +34,7 @@ from featuregraph.geometry.errors import (FeatureGraphError, FeatureGraphWarning
                                           Problem)
 from featuregraph.geometry.formats import check_output_path, dumps_document, save_text
 from featuregraph.geometry.progress import progress_bar
+from featuregraph.projection.engines import PHYSICS
 from featuregraph.runtime.calibrated import CALIBRATION_TRIALS
 
 __all__ = ["main", "build_parser", "FLAGS"]
@@ -566,11 +567,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "every node, uniform start)")
     ev.add_argument("--duration", type=float, metavar="SECONDS",
                     help="seconds per trial (default: until the body rests)")
-    ev.add_argument("--engine", choices=["native", "mujoco"], default="native",
-                    help="the physics engine of the trials: native (pymunk in the plane, "
-                         "the quasi-static damper in space) or mujoco (pip install "
-                         "'featuregraph[mujoco]'; every world kind: polygons as prisms, "
-                         "non-convex meshes as convex pieces)")
+    ev.add_argument("--engine", choices=list(PHYSICS), default="native",
+                    help="the physics engine of the trials: " + "; ".join(
+                        f"{name} ({what})" for name, (_, what) in PHYSICS.items()))
     ev.add_argument("-o", "--output", metavar="REPORT.json",
                     help="the report, and the picture beside it as REPORT.png (default: "
                          "the report on standard output, no picture)")

@@ -36,6 +36,7 @@ import numpy as np
 from featuregraph.geometry.cones import cone_direction, cone_direction_3d
 from featuregraph.geometry.errors import GeometryError
 
+
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
            "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
            "rollout_duration"]
@@ -136,9 +137,9 @@ class DamperSimulation:
 
     def __init__(self, world, sample: RolloutSample, dt=None):
         import pymunk
-        if world.kind.engine != "planar":
-            raise GeometryError("DamperSimulation is planar; 3-D worlds use the "
-                                "quasi-static integrator")
+        if world.kind.obstacle_form != "polygon":
+            raise GeometryError(f"DamperSimulation moves a body among polygons; {world.name} "
+                                f"is a {world.kind.name} world (engine_for(world) runs it)")
         b = np.asarray(world.damping, float)
         if not math.isclose(b[0], b[1], rel_tol=1e-12):
             raise GeometryError(f"{world.source}: controller.damping: a planar damper "

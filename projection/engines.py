@@ -15,21 +15,97 @@ poses it visits:
 
 A world kind names its engine; nothing here tests a world's dimension or its
 body's shape.  A new family of motion adds an engine to :data:`ENGINES`.
+
+What the user picks (``evaluate --engine``, ``simulate --engine``) is the
+*physics* (:data:`PHYSICS`): ``native``, the world's engine above, or
+``mujoco`` (:class:`~.mujoco_engine.MujocoEngine`, which moves the body in
+MuJoCo and labels it with the native engine's labeller).  Every engine has
+the :class:`Engine` interface and every simulation the :class:`Simulation`
+interface; the command line's choices, the API's checks and MuJoCo's support
+check all read these two tables, and no engine name is compared elsewhere.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from featuregraph.geometry.errors import ParameterValueError
 
-from .damper import DamperSimulation
-from .labels import Labeller, PolyhedralLabeller, SpatialLabeller
-from .quasistatic import QuasiStaticSimulation
 
-__all__ = ["PlanarEngine", "SpatialEngine", "PolyhedralEngine", "ENGINES", "engine_for", "make_labeller"]
+__all__ = ["Engine", "Simulation", "PlanarEngine", "SpatialEngine", "PolyhedralEngine",
+           "ENGINES", "PHYSICS", "engine_for", "physics_engine", "make_labeller"]
+
+
+@runtime_checkable
+class Simulation(Protocol):
+    """What one rollout offers its caller (:func:`~.damper.trajectory`, the
+    labelled steps, the simulated sensor): a body under a commanded
+    generalized force.
+
+    Attributes: ``world``, ``dt`` (the contact step, s) and ``v_d`` (the
+    commanded velocity ``B^-1 F``, eq. 4.36).
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> from featuregraph.projection.damper import nominal_sample
+    >>> world = fg.load_world("guarded-corner")
+    >>> sim = engine_for(world).simulation(world, nominal_sample(world, "down"))
+    >>> isinstance(sim, Simulation), sim.step() > 0
+    (True, True)
+    """
+
+    world: object
+    dt: float
+    v_d: np.ndarray
+
+    def step(self) -> float:
+        """Advance; returns the seconds the step took."""
+
+    def pose(self) -> np.ndarray:
+        """The body's pose (the kind's position columns)."""
+
+    def velocity(self) -> np.ndarray:
+        """The body's generalized velocity."""
+
+    def contact_force(self) -> np.ndarray:
+        """The generalized contact force of the last step."""
+
+    def in_contact(self) -> bool:
+        """Whether a contact carried force in the last step."""
+
+    def escaped(self) -> bool:
+        """Out of every obstacle's reach and moving away (free flight for ever)."""
+
+    def set_force(self, force) -> None:
+        """Command another generalized force from now on (a new action)."""
+
+
+@runtime_checkable
+class Engine(Protocol):
+    """What an engine offers :mod:`.forward`, :mod:`.sensing` and the
+    evaluation: its simulations and the labeller of their poses.
+
+    Examples
+    --------
+    >>> all(isinstance(engine, Engine) for engine in ENGINES.values())
+    True
+    """
+
+    name: str
+
+    def labeller(self, world, manifolds, tol):
+        """The labeller of poses (contact keys, manifold ids)."""
+
+    def simulation(self, world, sample, labeller=None, dt=None,
+                   fixed_step=False) -> Simulation:
+        """A rollout of ``sample`` (start, obstacle offsets, command)."""
+
+    def label_within(self, labeller, sim, tol, steps=1) -> None:
+        """Set the labeller's tolerances for ``sim``'s contact model."""
 
 
 class PlanarEngine:
@@ -47,14 +123,18 @@ class PlanarEngine:
     name = "planar"
     #: whether :meth:`prepare` makes something, with progress, before the rollouts
     prepares = False
+    #: whether MuJoCo has a model of its worlds (:mod:`.mujoco_engine`)
+    mujoco_model = True
 
     @staticmethod
     def labeller(world, manifolds, tol):
+        from .labels import Labeller
         return Labeller(world, manifolds, tol)
 
     @staticmethod
     def simulation(world, sample, labeller=None, dt=None, fixed_step=False):
         """A rollout of ``sample`` (its start, obstacle offsets and command)."""
+        from .damper import DamperSimulation
         return DamperSimulation(world, sample) if dt is None else \
             DamperSimulation(world, sample, dt=dt)
 
@@ -93,14 +173,17 @@ class SpatialEngine:
 
     name = "spatial"
     prepares = False
+    mujoco_model = True
 
     @staticmethod
     def labeller(world, manifolds, tol):
+        from .labels import SpatialLabeller
         return SpatialLabeller(world, manifolds, tol)
 
     @staticmethod
     def simulation(world, sample, labeller=None, dt=None, fixed_step=False):
         """A rollout of ``sample``; it shares the labeller's features."""
+        from .quasistatic import QuasiStaticSimulation
         options = {} if dt is None else {"dt": dt, "fixed_step": fixed_step}
         return QuasiStaticSimulation(world, sample, features=getattr(labeller, "feats", None),
                                      **options)
@@ -140,9 +223,11 @@ class PolyhedralEngine:
 
     name = "polyhedral"
     prepares = True
+    mujoco_model = True
 
     @staticmethod
     def labeller(world, manifolds, tol):
+        from .labels import PolyhedralLabeller
         return PolyhedralLabeller(world, manifolds, tol)
 
     @staticmethod
@@ -204,6 +289,37 @@ def engine_for(world):
     except KeyError:
         raise ParameterValueError(f"no simulation engine {world.kind.engine!r} for world "
                                   f"kind {world.kind.name!r}") from None
+
+
+def _mujoco(world):
+    from .mujoco_engine import MujocoEngine
+    return MujocoEngine(world, engine_for(world))
+
+
+#: The physics a user picks: name -> (its engine for a world, what it is).
+PHYSICS = {
+    "native": (engine_for, "pymunk in the plane, the quasi-static damper in space"),
+    "mujoco": (_mujoco, "MuJoCo for every world kind; pip install 'featuregraph[mujoco]'"),
+}
+
+
+def physics_engine(name, world):
+    """The engine of the physics ``name`` (:data:`PHYSICS`) for ``world``.
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> physics_engine("native", fg.load_world("point-hole")).name
+    'planar'
+    >>> physics_engine("bullet", fg.load_world("point-hole"))
+    Traceback (most recent call last):
+    ...
+    featuregraph.geometry.errors.ParameterValueError: unknown engine 'bullet' (this release has native, mujoco)
+    """
+    if name not in PHYSICS:
+        raise ParameterValueError(f"unknown engine {name!r} (this release has "
+                                  f"{', '.join(PHYSICS)})")
+    return PHYSICS[name][0](world)
 
 
 def make_labeller(world, manifolds, tol):

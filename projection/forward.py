@@ -268,6 +268,14 @@ class Tally:
                 "visits": self.visits, "start": self.start}
 
 
+def _setup(world, cs, graph_nodes, action, node_of):
+    """What the rollouts of one action share, from the start or chained: the
+    manifolds, an empty tally, the rollouts' duration and label tolerance."""
+    manifolds = cs.manifolds
+    tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
+    return manifolds, tally, rollout_duration(world, action), world.tol.label
+
+
 def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=50,
                    interval_tol=0.2, persist=3, workers=1, executor=None, progress=None,
                    node_of=None):
@@ -318,10 +326,7 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
     >>> out["rollouts"], list(out["edges"].items())
     (10, [(('free#0|f', 'E0.0.6|f'), 10)])
     """
-    manifolds = cs.manifolds
-    tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
-    duration = rollout_duration(world, action)
-    tol = world.tol.label
+    manifolds, tally, duration, tol = _setup(world, cs, graph_nodes, action, node_of)
     root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
     children = root.spawn(int(rollouts))
     done, rule, rests = 0, "cap", []
@@ -386,10 +391,7 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
     >>> out["chained"], sorted(out["edges"])[:2]
     ({'down': 10}, [('E0.0.6|f', 'V0.0.6|f'), ('E0.0.6|f', 'free#0|f')])
     """
-    manifolds = cs.manifolds
-    tally = Tally({m.id: m.dimension for m in manifolds}, graph_nodes, node_of)
-    duration = rollout_duration(world, action)
-    tol = world.tol.label
+    manifolds, tally, duration, tol = _setup(world, cs, graph_nodes, action, node_of)
     names = sorted(world.actions)
     items, chained = [], {}
     for prev in sorted(rests, key=list(world.actions).index):

@@ -50,7 +50,6 @@ import numpy as np
 
 from featuregraph.geometry.errors import InputError, Problem
 
-from .engines import engine_for
 
 __all__ = ["MujocoEngine", "MujocoSimulation", "model_xml", "LAG_PERIODS",
            "IN_FORCE_SIGMAS", "MIN_SUBSTEPS", "IMPRATIO", "CONTACT_DAMPING_RATIO", "available"]
@@ -109,9 +108,11 @@ def _need_mujoco():
                                   "not installed (pip install 'featuregraph[mujoco]')")])
 
 
-def _supported(world):
-    """Every kind of the registry is modelled; a kind added later must say how."""
-    if world.kind.engine not in ("planar", "spatial", "polyhedral"):
+def _supported(world, native):
+    """Every native engine that says it has a MuJoCo model
+    (:data:`~.engines.ENGINES`' ``mujoco_model``); an engine added later must
+    say how."""
+    if not getattr(native, "mujoco_model", False):
         raise InputError([Problem(world.source, "moving", f"--engine mujoco has no model of "
                                   f"a {world.kind.name} body yet")])
 
@@ -176,7 +177,7 @@ def _body_pieces(world):
 
 def _body_triangles(world):
     """A polygon body cut into triangles (its frame; None for a round body)."""
-    outline = world.kind.outline(world) if world.kind.engine == "planar" else None
+    outline = world.kind.outline(world) if world.kind.obstacle_form == "polygon" else None
     if outline is None or outline.vertices is None:
         return None
     import shapely
@@ -287,22 +288,23 @@ class MujocoSimulation:
     >>> import featuregraph as fg
     >>> from featuregraph.projection.damper import nominal_sample
     >>> world = fg.load_world("point-hole")
-    >>> sim = MujocoSimulation(world, nominal_sample(world, "down"), 1e-3)
+    >>> from featuregraph.projection.engines import engine_for
+    >>> sim = MujocoSimulation(world, nominal_sample(world, "down"), 1e-3, engine_for(world))
     >>> for _ in range(300):
     ...     _ = sim.step()
     >>> bool(sim.pose()[1] < 0.02), sim.velocity().shape
     (True, (2,))
     """
 
-    def __init__(self, world, sample, dt):
+    def __init__(self, world, sample, dt, engine):
         import mujoco
-        _supported(world)
+        _supported(world, engine)
         self.world, self.sample, self.dt = world, sample, float(dt)
-        native = engine_for(world).simulation(world, sample, None, dt=self.dt)
+        native = engine.simulation(world, sample, None, dt=self.dt)
         self.label_obstacles = native.label_obstacles
         self.rho = float(getattr(native, "rho", 0.0))
         rings = native.label_obstacles if world.kind.obstacle_form == "polygon" else None
-        feats = engine_for(world).obstacle_features(native)
+        feats = engine.obstacle_features(native)
         xml, self.params, self.owners = model_xml(world, sample, self.dt, rings, feats)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
@@ -395,17 +397,17 @@ class MujocoEngine:
 
     name = "mujoco"
 
-    def __init__(self, world):
+    def __init__(self, world, native):
         _need_mujoco()
-        _supported(world)
-        self.native = engine_for(world)
+        _supported(world, native)
+        self.native = native
 
     def labeller(self, world, manifolds, tol):
         return _ForceFilteredLabeller(self.native.labeller(world, manifolds, tol), manifolds)
 
     def simulation(self, world, sample, labeller=None, dt=None, fixed_step=False):
         sim = MujocoSimulation(world, sample, dt if dt is not None else
-                               1.0 / float(world.sensor["rate_hz"]))
+                               1.0 / float(world.sensor["rate_hz"]), self.native)
         if labeller is not None:
             labeller.sim = sim
         return sim

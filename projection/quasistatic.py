@@ -31,8 +31,6 @@ independent check).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from featuregraph.geometry.errors import GeometryError
@@ -40,8 +38,9 @@ from featuregraph.geometry.mesh3d import closest_on_triangles
 from featuregraph.geometry.spatial import spatial_features
 from featuregraph.geometry.tolerances import RELATIVE_POINT_RADIUS
 
-from .nearest import near_features
-from .pgs import pgs_velocity
+from .jit import compiled
+from .nearest import _near, _nearest_per_feature
+from .pgs import _pgs
 
 __all__ = ["QuasiStaticSimulation", "REST_GAP", "PGS_ITERATIONS", "STEP_FRACTION",
            "CANDIDATE_REACH"]
@@ -60,6 +59,46 @@ CANDIDATE_REACH = 4.0
 
 #: Cap on projected Gauss-Seidel sweeps per step.
 PGS_ITERATIONS = 200
+
+
+@compiled
+def _contact_step(x, A, B, C, tri_normal, lo, hi, cand, r, band, touch, feature_ids,
+                  v_d, w, rest_gap, dt, warm_ids, warm_n, warm_t, mu, stop, iterations):
+    """One step's contact search and solve in one compiled call: the boxes of
+    the candidate triangles within reach, the near features
+    (:func:`~.nearest.near_features`), their warm start from the last step's
+    forces by feature number, and projected Gauss-Seidel (:func:`~.pgs._pgs`).
+    The same operations in the same order as those functions called one by one
+    from Python, so the same numbers, without 20 us of calls a step.
+
+    Returns the velocity, the features (ascending), their normals and gaps, the
+    normal and friction forces, and whether any feature was within reach."""
+    reach = r + band
+    sel = np.empty(cand.shape[0], np.int64)
+    m = 0
+    for j in range(cand.shape[0]):
+        t = cand[j]
+        if lo[t, 0] <= x[0] + reach and lo[t, 1] <= x[1] + reach and \
+                lo[t, 2] <= x[2] + reach and hi[t, 0] >= x[0] - reach and \
+                hi[t, 1] >= x[1] - reach and hi[t, 2] >= x[2] - reach:
+            sel[m] = t
+            m += 1
+    tris, region, gap, normal, gmin = _near(x, A, B, C, tri_normal, sel[:m], r, band, touch)
+    found, gaps, normals = _nearest_per_feature(tris, region, gap, normal, feature_ids)
+    k = found.shape[0]
+    if k == 0:
+        return v_d.copy(), found, normals, gaps, np.zeros(0), np.zeros((0, 3))
+    approach = (gaps - rest_gap) / dt
+    wn = np.zeros(k)
+    wt = np.zeros((k, 3))
+    for i in range(k):
+        for j in range(warm_ids.shape[0]):
+            if warm_ids[j] == found[i]:
+                wn[i] = warm_n[j]
+                wt[i, 0], wt[i, 1], wt[i, 2] = warm_t[j, 0], warm_t[j, 1], warm_t[j, 2]
+                break
+    v, ln, lt = _pgs(v_d, w, normals, approach, wn, wt, mu, stop, iterations)
+    return v, found, normals, gaps, ln, lt
 
 
 class QuasiStaticSimulation:
@@ -94,9 +133,10 @@ class QuasiStaticSimulation:
     """
 
     def __init__(self, world, sample, dt=None, features=None, fixed_step=False):
-        if world.kind.engine != "spatial":
-            raise GeometryError("QuasiStaticSimulation is spatial; planar worlds use "
-                                "DamperSimulation")
+        if world.kind.obstacle_form != "polyhedron" or world.kind.body_solid:
+            raise GeometryError(f"QuasiStaticSimulation moves a point or sphere among "
+                                f"polyhedra; {world.name} is a {world.kind.name} world "
+                                "(engine_for(world) runs it)")
         self.world, self.sample = world, sample
         feats = features if features is not None else spatial_features(world)
         self.feats = feats
@@ -123,16 +163,22 @@ class QuasiStaticSimulation:
         self.bounds = (self.lo.min(0) - margin, self.hi.max(0) + margin)
         self.x = np.asarray(sample.start, float)[:3].copy()
         self.v = np.zeros(3)
-        self.lam = {}                       # warm start: feature key -> (normal, tangent)
         self.fixed_step = bool(fixed_step)
-        self.last_contacts = []
         self._near = None                   # (reach, where, slack, candidate triangles)
+        self._feature_ids, self._keys = feats.feature_table()
+        self._stop = 1e-12 * (float(np.linalg.norm(self.force)) + 1e-300)
+        # the last step's contacts (feature numbers, normals, gaps, normal forces)
+        self._found = np.zeros(0, np.int64)
+        self._normals, self._gaps, self._ln = np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+        # the forces of the last step that had contacts: the next one's warm start
+        self._warm = (np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 3)))
 
     def set_force(self, force):
         """Command another force from now on (a new action)."""
         self.force = np.asarray(force, float)[:3].copy()
         self.v_d = self.force * self.w
         self.speed = float(np.linalg.norm(self.v_d))
+        self._stop = 1e-12 * (float(np.linalg.norm(self.force)) + 1e-300)
 
     # ------------------------------------------------------------------ state
     def pose(self) -> np.ndarray:
@@ -146,10 +192,23 @@ class QuasiStaticSimulation:
         """Contact force of the last step: ``B v - F`` (eq. 4.36)."""
         return self.b * self.v - self.force
 
+    @property
+    def last_contacts(self) -> list:
+        """The last step's contacts: ``[(key, normal, gap)]``, keys ascending."""
+        return [(self._keys[f], self._normals[i], float(self._gaps[i]))
+                for i, f in enumerate(self._found.tolist())]
+
+    @property
+    def lam(self) -> dict:
+        """The contact forces of the last step that had contacts (the next
+        one's warm start): feature key -> (normal force, friction force in
+        world axes)."""
+        ids, ln, lt = self._warm
+        return {self._keys[f]: (float(ln[i]), lt[i]) for i, f in enumerate(ids.tolist())}
+
     def in_contact(self) -> bool:
         """Whether a contact of the last step carries force or is within 10 rest gaps."""
-        return any(g < 10 * self.rest_gap or self.lam.get(k, (0.0,))[0] > 0
-                   for k, _, g in self.last_contacts)
+        return bool(np.any((self._gaps < 10 * self.rest_gap) | (self._ln > 0)))
 
     def escaped(self) -> bool:
         """Beyond every obstacle on some axis and moving further out on it."""
@@ -158,23 +217,6 @@ class QuasiStaticSimulation:
         return bool(np.any(out))
 
     # ------------------------------------------------------------------ geometry
-    def contacts(self, band):
-        """Features within ``band`` of the body: ``[(key, normal, gap)]`` and the
-        smallest gap to any triangle."""
-        x = self.x
-        reach = self.r + band
-        cand = self._candidates(reach)
-        lo, hi = self.lo[cand], self.hi[cand]
-        sel = cand[np.all((lo <= x + reach) & (hi >= x - reach), axis=1)]
-        if len(sel) == 0:
-            return [], math.inf
-        ids, keys = self.feats.feature_table()
-        found, gaps, normals, gap_min = near_features(
-            x, self.A, self.B, self.C, self.tri_normal, sel, self.r, band,
-            self.world.tol.length, ids)
-        return [(keys[f], normals[i], float(gaps[i])) for i, f in enumerate(found.tolist())], \
-            gap_min
-
     def _candidates(self, reach):
         """Triangles whose boxes come within ``reach`` of the body: those within
         ``reach + CANDIDATE_REACH * reach`` of where the list was made, kept
@@ -191,43 +233,21 @@ class QuasiStaticSimulation:
         return near[3]
 
     # ------------------------------------------------------------------ motion
-    def solve(self, contacts, dt):
-        """Velocity of one step: projected Gauss-Seidel on the contact forces
-        (:func:`~.pgs.pgs_velocity`).
-
-        Parameters
-        ----------
-        contacts : list of (key, normal, gap)
-        dt : float
-
-        Returns
-        -------
-        numpy.ndarray
-            The velocity; the contact forces are kept for the next step's warm start.
-        """
-        k = len(contacts)
-        normals = np.array([n for _, n, _ in contacts], float).reshape(k, 3)
-        approach = (np.array([g for _, _, g in contacts], float) - self.rest_gap) / dt
-        warm_n, warm_t = np.zeros(k), np.zeros((k, 3))
-        for i, (key, _, _) in enumerate(contacts):
-            if key in self.lam:
-                warm_n[i], warm_t[i] = self.lam[key]
-        stop = 1e-12 * (float(np.linalg.norm(self.force)) + 1e-300)
-        v, ln, lt = pgs_velocity(self.v_d, self.w, normals, approach, warm_n, warm_t,
-                                 self.mu, stop, PGS_ITERATIONS)
-        self.lam = {key: (float(ln[i]), lt[i]) for i, (key, _, _) in enumerate(contacts)}
-        return v
-
     def step(self):
         """Advance one step; returns the time it took (seconds).
 
-        Within reach of an obstacle the step is ``dt``; in open space the body
-        flies straight to within reach of the nearest triangle in one step.
+        Within reach of an obstacle the step is ``dt``: its contacts solved by
+        :func:`_contact_step`; in open space the body flies straight to within
+        reach of the nearest triangle in one step.
         """
         band = 2.0 * self.step_length + 10 * self.rest_gap
-        contacts, _ = self.contacts(band)
+        cand = self._candidates(self.r + band)
+        v, found, normals, gaps, ln, lt = _contact_step(
+            self.x, self.A, self.B, self.C, self.tri_normal, self.lo, self.hi, cand, self.r,
+            band, self.world.tol.length, self._feature_ids, self.v_d, self.w, self.rest_gap,
+            self.dt, *self._warm, self.mu, self._stop, PGS_ITERATIONS)
         dt = self.dt
-        if not contacts and self.speed > 0 and not self.fixed_step:
+        if len(found) == 0 and self.speed > 0 and not self.fixed_step:
             # the nearest of all triangles (those outside the box may be nearer
             # than the boxed ones)
             gmin = float(np.min(closest_on_triangles(self.x[None], self.A, self.B,
@@ -235,7 +255,9 @@ class QuasiStaticSimulation:
             free = gmin - band
             if free > self.step_length:
                 dt = free / self.speed
-        self.last_contacts = contacts
-        self.v = self.solve(contacts, dt) if contacts else self.v_d.copy()
+        self._found, self._normals, self._gaps, self._ln = found, normals, gaps, ln
+        if len(found):
+            self._warm = (found, ln, lt)
+        self.v = v
         self.x = self.x + self.v * dt
         return dt

@@ -11,6 +11,7 @@ import pytest
 import featuregraph as fg
 from featuregraph.compiler.cli import main
 from featuregraph.projection.damper import RolloutSample, nominal_sample
+from featuregraph.projection.engines import engine_for, physics_engine
 
 mujoco = pytest.importorskip("mujoco")
 
@@ -24,7 +25,7 @@ def _sim(world, start, force):
     return MujocoSimulation(world, RolloutSample(np.asarray(start, float),
                                                  s.obstacle_offsets,
                                                  np.asarray(force, float)),
-                            1.0 / float(world.sensor["rate_hz"]))
+                            1.0 / float(world.sensor["rate_hz"]), engine_for(world))
 
 
 def _settle(sim, periods):
@@ -38,7 +39,7 @@ def _settle(sim, periods):
 def test_models_build_and_start_free(name):
     world = fg.load_world(name)
     sample = nominal_sample(world, next(iter(world.actions)))
-    sim = MujocoSimulation(world, sample, 1e-3)
+    sim = MujocoSimulation(world, sample, 1e-3, engine_for(world))
     assert sim.model.ngeom == len(sim.owners) + 1
     assert set(sim.owners) == set(range(len(world.obstacles)))
     mujoco.mj_forward(sim.model, sim.data)
@@ -147,7 +148,7 @@ def test_turning_polygon_agrees_with_the_native_engine():
     world = fg.load_world("triangle-block")
     action = "down" if "down" in world.actions else next(iter(world.actions))
     sample = nominal_sample(world, action)
-    sim = MujocoSimulation(world, sample, 1e-3)
+    sim = MujocoSimulation(world, sample, 1e-3, engine_for(world))
     _settle(sim, 3000)
     from featuregraph.projection.damper import DamperSimulation, run_simulation
     native = run_simulation(DamperSimulation(world, sample), 3.0)
@@ -266,13 +267,12 @@ def test_a_round_peg_on_mujoco_is_labelled_by_its_surfaces():
     knew only a smooth stratum's surface contacts, never touched by name, and
     every label was free, the peg at rest on the bottom included."""
     from round_parts import round_peg_world
-    from featuregraph.projection.mujoco_engine import MujocoEngine
     from featuregraph.projection.sensing import simulate_trace
     world = fg.load_world(round_peg_world(24, start=(0.0005, 0.0, 0.02)))
     cs = fg.compute_cspace(world)
     graph = fg.compile_graph(world, rollouts=0, seed=1)
     tr = simulate_trace(world, cs, [("insert", 0.0)], seed=3, duration=4.0,
-                        graph_doc=graph.document, engine=MujocoEngine(world))
+                        graph_doc=graph.document, engine=physics_engine("mujoco", world))
     labels = list(tr["label"])
     assert labels[-1] == "S0.0/s0+S0.4/s1|f"
     assert sum(label.startswith("S0.0/s0|") for label in labels) > 100
