@@ -4,7 +4,9 @@ Usage: python benchmarks/run.py [--quick]
 
 Keys:
   projection_overhead_ratio  wall time of labelled rollouts / a bare pymunk stepping
-                             loop of the same world and number of steps (goal <= 1.5)
+                             loop of the same world and number of steps
+  planar_labelled_steps_per_s  body-steps per second of those labelled rollouts
+                             (the maze's a7, one core)
   worker_scaling_2v1         the full gear-shift maze compile (defaults) on 1 worker / on
                              2, each timed inside its own process, best of 2 alternating
                              (goal >= 1.8 on a 2-core machine; --quick: 20 rollouts)
@@ -18,9 +20,9 @@ Keys:
                              features shared by the rollouts as the projection does;
                              ..._with_setup: each rollout builds them (8f34057's way);
                              quasistatic_vs_8f34057: the same loop in both versions,
-                             alternating, side by side (not --quick; goal speedup >= 4)
+                             alternating, side by side (not --quick)
   observer_realtime_factor   trace duration / wall time of the observer on the compiled
-                             gear-shift maze graph, 1 kHz raw, one core (goal >= 20); the
+                             gear-shift maze graph, 1 kHz raw, one core; the
                              trace is a pymunk damper rollout of action a8 with the
                              world's sensor noise added
   observer_rss_growth_mb     peak RSS growth while streaming a long trace (1e6 raw
@@ -31,13 +33,16 @@ Keys:
   simulate_realtime_factor   simulated trace seconds / wall time of ``simulate`` (the
                              virtual fingertip with graph labels) per world: the maze's
                              a8 (pymunk) and the guarded corner's combined (quasi-static)
-  compile_speedup_vs_8f34057 the gear-shift maze compiled at the defaults on one worker
-                             by commit 8f34057 (installed from git into its own venv,
+  compile_speedup_vs_570e692 every bundled world compiled at the defaults on one worker
+                             by commit 570e692 (installed from git into its own venv,
                              see benchmarks/baseline.py) / by this code, side by side
-                             (goal >= 4; skipped with --quick)
+                             (skipped with --quick)
   observer_p99_update_ms     per-sample latency of the streaming ``update`` on the
-                             peg-in-hole graph, one sample per call: mean, p99, worst
-                             (goal p99 <= 1 ms, worst <= 10 ms)
+                             largest bundled graph, one sample per call: mean, p99,
+                             worst (ms)
+  runtime_import_seconds     a new process importing featuregraph, loading the largest
+                             bundled graph and making its observer (best of 3), and
+                             the heavy modules it imported (none)
   observe_peak_memory_mb     peak resident memory of ``featuregraph observe`` (its own
                              process) on a 1e6-row maze trace CSV (2e5 with --quick),
                              this code and (not --quick) commit 8f34057 side by side
@@ -49,8 +54,8 @@ Keys:
                              largest single one is in cspace_ngon; goal <= 2)
   observer_realtime_by_world trace seconds / observer wall seconds per bundled world's
                              graph (defaults; --quick: 10 rollouts) on a simulated trace
-                             of its first action, and their minimum (goal >= 20 each)
-  goals                      each key's goal (issue 14)
+                             of its first action, and their minimum
+  goals                      each key's goal (issue 29)
   total_seconds              wall time of the whole run (--quick: goal < 120)
 Ratios are measured within one run; compare them, not seconds.
 """
@@ -97,7 +102,7 @@ def _overhead(world, cs, action, n):
         sim = DamperSimulation(world, sample_rollout(world, action, s))
         sim.step(c)
     bare = time.perf_counter() - t0
-    return labelled / bare
+    return labelled / bare, sum(counts) / labelled
 
 
 def _projector(world, cs, n, chain, cells):
@@ -300,10 +305,11 @@ def _observer_realtime_by_world(quick):
     """Trace seconds / observer seconds on each bundled world's graph."""
     import featuregraph as fg
     from featuregraph.runtime.traces import observe_trace
-    out = {}
+    out, graphs = {}, {}
     for name in bundled_world_paths():
         world = fg.load_world(name)
-        graph = fg.compile_graph(world, seed=0, **({"rollouts": 10} if quick else {}))
+        graph = graphs[name] = fg.compile_graph(world, seed=0,
+                                                **({"rollouts": 10} if quick else {}))
         trace = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph)
         t0 = time.perf_counter()
         observe_trace(graph, trace)
@@ -311,7 +317,7 @@ def _observer_realtime_by_world(quick):
         out[name] = {"nodes": len(graph.nodes), "trace_seconds": float(trace.t[-1]),
                      "realtime_factor": float(trace.t[-1] / wall)}
     out["min"] = min(v["realtime_factor"] for v in out.values())
-    return out
+    return out, graphs
 
 
 def _ph_vs_river(n=200_000):
@@ -352,25 +358,30 @@ def _simulate_rates(quick):
     return out
 
 
+#: Each key's goal (issue 29; the observer's and the suite's too).
 GOALS = {
-    "projection_overhead_ratio": "<= 1.5",
-    "compile_speedup_vs_8f34057": ">= 4",
+    "compile_speedup_vs_570e692": ">= 4 on every bundled world, >= 8 on the maze "
+                                  "(defaults, 1 worker; not --quick)",
+    "planar_labelled_steps_per_s": ">= 500000 body-steps/s per core",
+    "projection_overhead_ratio": "labelled / bare one-body pymunk loop (a batched engine: < 1)",
+    "quasistatic_steps_per_s": ">= 50000",
     "worker_scaling_2v1": ">= 1.8 (full maze compile)",
-    "quasistatic_steps_per_s": ">= 14400 (4x the 3600 of 8f34057)",
-    "quasistatic_vs_8f34057": "speedup >= 4",
-    "observer_realtime_factor": ">= 20 on every bundled graph",
-    "observer_realtime_by_world": "min >= 20",
-    "observer_p99_update_ms": "p99 <= 1 ms, worst <= 10 ms",
+    "observer_realtime_by_world": "min >= 50",
+    "observer_p99_update_ms": "largest graph, one sample per call: p99 <= 0.15 ms, "
+                              "worst <= 2 ms, mean <= 0.143 ms (a 7 kHz stream)",
+    "runtime_import_seconds": "<= 0.5 (python -c 'fg.Observer(fg.load_graph(largest))')",
     "observe_peak_memory_mb": "<= 200 on a 1e6-row trace",
     "cspace_ngon_doubling_ratio": "<= 2 per doubling up to 1e5",
 }
 
 
-def _observer_latency(quick):
-    """Per-call latency of ``Observer.update`` with one raw sample per call."""
+def _observer_latency(graph, quick):
+    """Per-call latency of ``Observer.update`` with one raw sample per call, on
+    ``graph`` (the largest bundled one) and a simulated trace of its first
+    action."""
     import featuregraph as fg
-    world = fg.load_world("peg-in-hole")
-    graph = fg.compile_graph(world, rollouts=20 if quick else 100, seed=0)
+    from featuregraph.compiler.api import graph_world
+    world = graph_world(graph)
     trace = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph)
     obs = fg.Observer(graph, action=graph.actions[0])
     n = min(len(trace.t), 2000 if quick else 20000)
@@ -379,8 +390,44 @@ def _observer_latency(quick):
         t0 = time.perf_counter()
         obs.update(trace.t[i], trace.position[i], trace.force[i])
         lat[i] = time.perf_counter() - t0
-    return {"nodes": len(graph.nodes), "samples": n, "mean": float(lat.mean() * 1e3),
-            "p99": float(np.percentile(lat, 99) * 1e3), "worst": float(lat.max() * 1e3)}
+    return {"graph": world.name, "nodes": len(graph.nodes), "samples": n,
+            "mean": float(lat.mean() * 1e3), "p99": float(np.percentile(lat, 99) * 1e3),
+            "worst": float(lat.max() * 1e3)}
+
+
+def _runtime_import(graph) -> dict:
+    """Wall seconds of a new process that imports featuregraph, loads ``graph``
+    and makes its observer (best of 3), and whether a solver or a heavy
+    library was imported on the way."""
+    import subprocess
+    import sys
+    import tempfile
+    heavy = ("shapely", "scipy", "pymunk", "networkx", "jsonschema", "numba",
+             "featuregraph.compiler", "featuregraph.projection")
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/g.json"
+        graph.save(path)
+        code = ("import sys, featuregraph as fg\n"
+                f"fg.Observer(fg.load_graph({path!r}))\n"
+                f"print(sorted(m for m in sys.modules if m.startswith({heavy!r})))\n")
+        best, loaded = float("inf"), None
+        for _ in range(3):
+            t0 = time.perf_counter()
+            r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               check=True)
+            best = min(best, time.perf_counter() - t0)
+            loaded = r.stdout.strip()
+    return {"graph": graph.document["world"]["name"], "seconds": best, "heavy_modules": loaded}
+
+
+def _compile_vs(commit, quick) -> dict:
+    """Every bundled world compiled at the defaults on one worker by ``commit``
+    and by this code, alternating, each in its own process timed around the
+    CLI's main: seconds and the speed-up."""
+    from baseline import compare
+    out = {name: compare(commit, name) for name in bundled_world_paths()}
+    out["min_speedup"] = min(v["speedup"] for v in out.values())
+    return out
 
 
 def main(argv=None):
@@ -393,7 +440,8 @@ def main(argv=None):
     out = {"quick": args.quick}
     maze = load_world(paths["gearshift-maze"])
     cs = compute_cspace(maze)
-    out["projection_overhead_ratio"] = _overhead(maze, cs, "a7", n)
+    out["projection_overhead_ratio"], out["planar_labelled_steps_per_s"] = \
+        _overhead(maze, cs, "a7", n)
     out["worker_scaling_2v1"], out["worker_scaling_seconds"] = _worker_scaling(args.quick)
     qs = _quasistatic_rate(5 if args.quick else 20)
     out["quasistatic_steps_per_s"] = qs["steps_per_s"]
@@ -409,12 +457,13 @@ def main(argv=None):
         old, new = max(rates["baseline_8f34057"]), max(rates["this"])
         out["quasistatic_vs_8f34057"] = {"baseline_steps_per_s": old, "steps_per_s": new,
                                          "speedup": new / old}
-    out["observer_p99_update_ms"] = _observer_latency(args.quick)
     if not args.quick:
-        from baseline import compare
-        out["compile_speedup_vs_8f34057"] = compare("8f34057", "gearshift-maze")
+        out["compile_speedup_vs_570e692"] = _compile_vs("570e692", args.quick)
     out.update(_observer_benchmarks(args.quick))
-    out["observer_realtime_by_world"] = _observer_realtime_by_world(args.quick)
+    out["observer_realtime_by_world"], graphs = _observer_realtime_by_world(args.quick)
+    largest = max(graphs.values(), key=lambda g: len(g.nodes))
+    out["observer_p99_update_ms"] = _observer_latency(largest, args.quick)
+    out["runtime_import_seconds"] = _runtime_import(largest)
     out["cspace_ngon"], out["cspace_ngon_doubling_ratio"] = _cspace_ngon(args.quick)
     out.update(_ph_vs_river())
     out["simulate_realtime_factor"] = _simulate_rates(args.quick)
