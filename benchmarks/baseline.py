@@ -121,7 +121,7 @@ def time_compile(python, world: str, extra=()) -> dict:
         out = os.path.join(folder, "g.json")
         r = run_cli(python, ["compile", world, "--workers", "1", "--quiet", "-o", out,
                              *extra])
-        r["bytes"] = os.path.getsize(out)
+        r["bytes"] = os.path.getsize(out) if r["rc"] == 0 else None
     return r
 
 
@@ -131,7 +131,12 @@ def compare(commit="8f34057", world="gearshift-maze", repeat=1, extra=()) -> dic
     old_py = baseline_python(commit)
     old, new = [], []
     for _ in range(int(repeat)):
-        old.append(time_compile(old_py, world, extra)["seconds"])
+        first = time_compile(old_py, world, extra)
+        if first["rc"] != 0:            # a world (or a flag) the older commit lacks
+            return {"world": world, "baseline": commit, "baseline_seconds": None,
+                    "seconds": time_compile(sys.executable, world, extra)["seconds"],
+                    "speedup": None, "why": f"{commit} exits {first['rc']} on it"}
+        old.append(first["seconds"])
         new.append(time_compile(sys.executable, world, extra)["seconds"])
     return {"world": world, "baseline": commit, "baseline_seconds": min(old),
             "seconds": min(new), "speedup": min(old) / min(new)}

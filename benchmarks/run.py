@@ -426,7 +426,7 @@ def _compile_vs(commit, quick) -> dict:
     CLI's main: seconds and the speed-up."""
     from baseline import compare
     out = {name: compare(commit, name) for name in bundled_world_paths()}
-    out["min_speedup"] = min(v["speedup"] for v in out.values())
+    out["min_speedup"] = min(v["speedup"] for v in out.values() if v["speedup"] is not None)
     return out
 
 

@@ -24,7 +24,7 @@ from featuregraph.geometry.progress import ProgressBar, Stages, progress_bar
 from featuregraph.geometry.world import World, trace_columns, world_from_dict
 from featuregraph.projection.engines import PHYSICS, engine_for, physics_engine
 from featuregraph.projection.forward import ForwardProjection, projection_stages
-from featuregraph.projection.pool import worker_count
+from featuregraph.projection.pool import worker_count, worker_pool
 from featuregraph.projection.sensing import simulate_trace
 from featuregraph.runtime import calibrated
 from featuregraph.runtime.graphio import FeatureGraph, graph_from_document, require_graph
@@ -298,14 +298,17 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
                                    actions=actions, curved_pieces=curved_pieces,
                                    loss_impacts=loss_impacts, coarse=coarse,
                                    projection=projection)
-    validate_document(doc, "graph", "(graph output)")
-    graph = graph_from_document(doc, "(graph output)")
-    if rollouts > 0 and calibration_trials > 0:
-        with progress_bar(progress, stages("calibration trials"), "trial") as prog:
-            doc["calibration"] = calibration_block(graph, world, cspace, calibration_trials,
-                                                   seed=seed, progress=prog)
         validate_document(doc, "graph", "(graph output)")
         graph = graph_from_document(doc, "(graph output)")
+        if rollouts > 0 and calibration_trials > 0:
+            with progress_bar(progress, stages("calibration trials"), "trial") as prog, \
+                    worker_pool(workers if executor is None else 1) as pool:
+                doc["calibration"] = calibration_block(graph, world, cspace,
+                                                       calibration_trials, seed=seed,
+                                                       progress=prog,
+                                                       executor=executor or pool)
+            validate_document(doc, "graph", "(graph output)")
+            graph = graph_from_document(doc, "(graph output)")
     return graph
 
 

@@ -28,14 +28,35 @@ from featuregraph.runtime.observer import Observer
 __all__ = ["calibration_block"]
 
 
-def _count(confusion, named, truth, fresh):
-    row = confusion["fresh" if fresh else "settled"].setdefault(named, {})
-    row[truth] = row.get(truth, 0) + 1
+def _trial_counts(job):
+    """One calibration trial: ``(confusion counts, samples)`` of the raw
+    observer on a native trace of ``action`` (a job of its own, so that the
+    trials can run on worker processes)."""
+    graph, world, cs, action, trial_seed = job
+    tr = simulate_trace(world, cs, [(action, 0.0)], seed=trial_seed,
+                        graph_doc=graph.document, rest_time=0.5)
+    obs = Observer(graph, action=action, calibrated=False)
+    step = tr["t"][1] - tr["t"][0]
+    confusion = {"fresh": {}, "settled": {}}
+    last, since, samples = None, 0, 0
+    for t, probs in obs.feed(tr["t"], tr["position"], tr["force"], tr["action"]):
+        named = next(iter(probs), None)
+        since = since + 1 if named == last else 0
+        last = named
+        truth = tr["label"][min(int(round(t / step)), len(tr["label"]) - 1)]
+        if named is not None:
+            row = confusion["fresh" if since < FRESH_SAMPLES else "settled"] \
+                .setdefault(named, {})
+            row[truth] = row.get(truth, 0) + 1
+            samples += 1
+    return confusion, samples
 
 
-def calibration_block(graph, world, cs, trials, seed=0, progress=None) -> dict:
+def calibration_block(graph, world, cs, trials, seed=0, progress=None,
+                      executor=None) -> dict:
     """The graph's ``calibration`` block: the confusion counts of ``trials``
-    native trials per action (seeds from ``seed``, a spawn key of their own).
+    native trials per action (seeds from ``seed``, a spawn key of their own),
+    on ``executor``'s workers where one is given (the same counts).
 
     Examples
     --------
@@ -46,31 +67,23 @@ def calibration_block(graph, world, cs, trials, seed=0, progress=None) -> dict:
     >>> block["trials_per_action"], block["samples"] > 0, sorted(block["confusion"])
     (1, True, ['fresh', 'settled'])
     """
-    doc = graph.document
-    confusion = {"fresh": {}, "settled": {}}
-    samples = 0
-    names = list(graph.actions)
-    done = 0
-    for a in names:
+    jobs = []
+    for a in graph.actions:
         kids = np.random.SeedSequence([int(seed), 7, sorted(world.actions).index(a)]) \
             .spawn(int(trials))
-        for kid in kids:
-            tr = simulate_trace(world, cs, [(a, 0.0)], seed=int(kid.generate_state(1)[0]),
-                                graph_doc=doc, rest_time=0.5)
-            obs = Observer(graph, action=a, calibrated=False)
-            step = tr["t"][1] - tr["t"][0]
-            last, since = None, 0
-            for t, probs in obs.feed(tr["t"], tr["position"], tr["force"], tr["action"]):
-                named = next(iter(probs), None)
-                since = since + 1 if named == last else 0
-                last = named
-                truth = tr["label"][min(int(round(t / step)), len(tr["label"]) - 1)]
-                if named is not None:
-                    _count(confusion, named, truth, since < FRESH_SAMPLES)
-                    samples += 1
-            done += 1
-            if progress is not None:
-                progress(done, len(names) * int(trials))
+        jobs += [(graph, world, cs, a, int(kid.generate_state(1)[0])) for kid in kids]
+    results = map(_trial_counts, jobs) if executor is None else executor.map(_trial_counts, jobs)
+    confusion = {"fresh": {}, "settled": {}}
+    samples = 0
+    for done, (counts, n) in enumerate(results, 1):
+        for part, rows in counts.items():
+            for named, row in rows.items():
+                into = confusion[part].setdefault(named, {})
+                for truth, k in row.items():
+                    into[truth] = into.get(truth, 0) + k
+        samples += n
+        if progress is not None:
+            progress(done, len(jobs))
     confusion = {part: {named: dict(sorted(row.items())) for named, row in sorted(rows.items())}
                  for part, rows in confusion.items()}
     return {"trials_per_action": int(trials), "seed": int(seed), "samples": samples,

@@ -208,6 +208,8 @@ class QuasiStaticSimulation:
 
     def in_contact(self) -> bool:
         """Whether a contact of the last step carries force or is within 10 rest gaps."""
+        if not len(self._found):             # (most steps: in free flight)
+            return False
         return bool(np.any((self._gaps < 10 * self.rest_gap) | (self._ln > 0)))
 
     def escaped(self) -> bool:

@@ -83,3 +83,14 @@ def test_uncalibrated_is_the_beams_own(graph):
         assert abs(sum(r.probabilities.values()) - 1.0) < 1e-9
     assert np.mean([max(r.probabilities.values()) for r in rows_b]) <= \
         np.mean([max(r.probabilities.values()) for r in rows_a]) + 1e-12
+
+
+def test_calibration_trials_on_workers_give_the_same_block():
+    """The trials are jobs of their own: on two worker processes the block,
+    and the graph, are byte-identical to one process's."""
+    import featuregraph as fg
+    from featuregraph.geometry.formats import dumps_document
+    one = fg.compile_graph("point-hole", rollouts=10, seed=3, calibration_trials=1, workers=1)
+    two = fg.compile_graph("point-hole", rollouts=10, seed=3, calibration_trials=1, workers=2)
+    assert one.document["calibration"]["samples"] > 0
+    assert dumps_document(one.document) == dumps_document(two.document)
