@@ -334,7 +334,9 @@ class MujocoSimulation:
         normal push."""
         out = []
         d = self.data
-        ref = self.pose()[:2]
+        if d.ncon == 0:                       # (most substeps in free flight)
+            return out
+        ref = self.pose()[:2] if self.dof > self.ntr else None
         for i in range(d.ncon):
             c = d.contact[i]
             mine = c.geom2 in self.tips
