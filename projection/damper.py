@@ -247,6 +247,7 @@ class DamperSimulation:
         allpts = np.vstack([r for rings in self.obstacle_rings for r in rings])
         margin = 2.0 * (outline.radius + self.rho) + world.tol.margin + outline.reach
         self.bounds = (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
+        self._box = (self.bounds[0].tolist(), self.bounds[1].tolist())
 
     def set_force(self, force):
         """Command another generalized force from now on (a new action)."""
@@ -269,14 +270,14 @@ class DamperSimulation:
         return bool(found)
 
     def escaped(self) -> bool:
-        """Outside every obstacle's reach and moving away: free flight forever."""
-        p = self.pose()[:2]
-        lo, hi = self.bounds
-        if np.all(p >= lo) and np.all(p <= hi):
+        """Outside every obstacle's reach and moving away: free flight forever
+        (in Python floats: this runs on every free step)."""
+        p = self.body.position
+        (lx, ly), (hx, hy) = self._box
+        if lx <= p.x <= hx and ly <= p.y <= hy:
             return False
-        v = self.v_d[:2]
-        centre = 0.5 * (lo + hi)
-        return float(np.dot(p - centre, v)) > 0
+        vx, vy = self.v_d[:2].tolist()
+        return (p.x - 0.5 * (lx + hx)) * vx + (p.y - 0.5 * (ly + hy)) * vy > 0
 
     def velocity(self) -> np.ndarray:
         v = self.body.velocity
