@@ -187,24 +187,37 @@ def _batch(args):
     return _run_items(world, manifolds, action, items, duration, persist, tol, lab)
 
 
-def _run_jobs(world, manifolds, action, items, duration, persist, tol, workers, executor,
-              on_done=None):
-    """Run rollouts on the executor (in this process without one), results in the
-    items' order whatever the chunking; ``on_done(n)`` as each job finishes."""
+def _run_many(world, manifolds, work, persist, tol, workers, executor, on_done=None):
+    """Run the rollouts of several actions at once: ``work`` is a list of
+    ``(action, items, duration)``; returns each one's results in its items'
+    order, whatever the chunking.  On an executor every action's items are cut
+    into jobs and all the jobs go out together (no action waits for another's
+    stragglers); without one they run here in order.  ``on_done(n)`` as jobs
+    finish."""
     if executor is None:
         lab = make_labeller(world, manifolds, tol)
-        return _run_items(world, manifolds, action, items, duration, persist, tol, lab,
-                          on_done)
-    pieces = max(1, min(len(items), max(1, workers) * JOBS_PER_WORKER))
-    chunks = [items[i::pieces] for i in range(pieces)]
-    jobs = [(world, manifolds, action, ch, duration, persist, tol) for ch in chunks]
-    results = [None] * len(items)
-    for ci, part in enumerate(executor.map(_batch, jobs)):
+        return [_run_items(world, manifolds, action, items, duration, persist, tol, lab,
+                           on_done) for action, items, duration in work]
+    jobs, where = [], []
+    for w, (action, items, duration) in enumerate(work):
+        pieces = max(1, min(len(items), max(1, workers) * JOBS_PER_WORKER))
+        for ci in range(pieces):
+            jobs.append((world, manifolds, action, items[ci::pieces], duration, persist, tol))
+            where.append((w, ci, pieces))
+    results = [[None] * len(items) for _, items, _ in work]
+    for (w, ci, pieces), part in zip(where, executor.map(_batch, jobs)):
         for k, res in enumerate(part):      # restore the order whatever the chunking
-            results[ci + k * pieces] = res
+            results[w][ci + k * pieces] = res
         if on_done is not None:
             on_done(len(part))
     return results
+
+
+def _run_jobs(world, manifolds, action, items, duration, persist, tol, workers, executor,
+              on_done=None):
+    """Run one action's rollouts (:func:`_run_many`)."""
+    return _run_many(world, manifolds, [(action, items, duration)], persist, tol, workers,
+                     executor, on_done)[0]
 
 
 class Tally:
@@ -326,38 +339,68 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
     >>> out["rollouts"], list(out["edges"].items())
     (10, [(('free#0|f', 'E0.0.6|f'), 10)])
     """
-    manifolds, tally, duration, tol = _setup(world, cs, graph_nodes, action, node_of)
-    root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
-    children = root.spawn(int(rollouts))
-    done, rule, rests = 0, "cap", []
+    run = _ActionRun(world, cs, graph_nodes, action, seed, rollouts, batch, interval_tol,
+                     node_of)
     with worker_pool(workers if executor is None else 1) as own_pool:
         executor = executor or own_pool
-        while done < rollouts:
-            seeds = children[done:done + batch]
-            running = [done]
+        while not run.finished:
+            seeds = run.next_seeds()
+            running = [run.done]
 
             def finished(n, running=running):
                 running[0] += n
                 if progress is not None:
-                    progress(running[0], rollouts, edges=len(tally.edges),
-                             **{WIDEST: f"{tally.widest():.3f}"})
-            results = _run_jobs(world, manifolds, action, seeds, duration, persist, tol,
-                                workers, executor, on_done=finished)
-            before = set(tally.edges)
-            for sd, res in zip(seeds, results):
-                tally.add(res)
-                if res[1]:
-                    rests.append((sd, res[3]))
-            done += len(seeds)
-            widest = tally.widest()
+                    progress(running[0], rollouts, edges=len(run.tally.edges),
+                             **{WIDEST: f"{run.tally.widest():.3f}"})
+            results = _run_jobs(world, run.manifolds, action, seeds, run.duration, persist,
+                                run.tol, workers, executor, on_done=finished)
+            widest = run.take(seeds, results)
             if progress is not None:
-                progress(done, rollouts, edges=len(tally.edges), **{WIDEST: f"{widest:.3f}"})
-            if set(tally.edges) == before and widest < interval_tol and done >= batch:
-                rule = "converged"
-                break
-    out = tally.result()
-    out.update(rollouts=done, rule=rule, rests=rests)
-    return out
+                progress(run.done, rollouts, edges=len(run.tally.edges),
+                         **{WIDEST: f"{widest:.3f}"})
+    return run.result()
+
+
+class _ActionRun:
+    """One action's rollouts from the start under the stopping rule, a batch
+    at a time: :meth:`next_seeds` gives the next batch's seeds, :meth:`take`
+    its results (in seed order), :attr:`finished` says whether the cap or the
+    rule ended it (see :func:`project_action`)."""
+
+    def __init__(self, world, cs, graph_nodes, action, seed, rollouts, batch, interval_tol,
+                 node_of):
+        self.manifolds, self.tally, self.duration, self.tol = _setup(
+            world, cs, graph_nodes, action, node_of)
+        root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
+        self.children = root.spawn(int(rollouts))
+        self.action, self.rollouts, self.batch = action, int(rollouts), int(batch)
+        self.interval_tol = interval_tol
+        self.done, self.rule, self.rests = 0, "cap", []
+        self.finished = self.rollouts <= 0
+
+    def next_seeds(self):
+        return self.children[self.done:self.done + self.batch]
+
+    def take(self, seeds, results) -> float:
+        """Tally a batch; returns the widest 95 % interval after it."""
+        before = set(self.tally.edges)
+        for sd, res in zip(seeds, results):
+            self.tally.add(res)
+            if res[1]:
+                self.rests.append((sd, res[3]))
+        self.done += len(seeds)
+        widest = self.tally.widest()
+        if set(self.tally.edges) == before and widest < self.interval_tol and \
+                self.done >= self.batch:
+            self.rule, self.finished = "converged", True
+        elif self.done >= self.rollouts:
+            self.finished = True
+        return widest
+
+    def result(self) -> dict:
+        out = self.tally.result()
+        out.update(rollouts=self.done, rule=self.rule, rests=self.rests)
+        return out
 
 
 def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, workers=1,
@@ -391,7 +434,17 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
     >>> out["chained"], sorted(out["edges"])[:2]
     ({'down': 10}, [('E0.0.6|f', 'V0.0.6|f'), ('E0.0.6|f', 'free#0|f')])
     """
-    manifolds, tally, duration, tol = _setup(world, cs, graph_nodes, action, node_of)
+    items, chained = _chained_items(world, action, rests, seed)
+    with worker_pool(workers if executor is None and items else 1) as own_pool:
+        results = _run_jobs(world, cs.manifolds, action, items, rollout_duration(world, action),
+                            persist, world.tol.label, workers, executor or own_pool,
+                            on_done) if items else []
+    return _chained_result(world, cs, graph_nodes, action, node_of, results, chained)
+
+
+def _chained_items(world, action, rests, seed):
+    """The chained rollouts of ``action``: ``(seed, start, obstacle offsets)``
+    items from every other action's rests, and how many per other action."""
     names = sorted(world.actions)
     items, chained = [], {}
     for prev in sorted(rests, key=list(world.actions).index):
@@ -403,9 +456,12 @@ def project_chained(world, cs, graph_nodes, action, rests, seed=0, persist=3, wo
             offsets = sample_rollout(world, prev, psd).obstacle_offsets
             items.append((kid, np.asarray(pose, float), offsets))
         chained[prev] = len(rests[prev])
-    with worker_pool(workers if executor is None and items else 1) as own_pool:
-        results = _run_jobs(world, manifolds, action, items, duration, persist, tol,
-                            workers, executor or own_pool, on_done) if items else []
+    return items, chained
+
+
+def _chained_result(world, cs, graph_nodes, action, node_of, results, chained):
+    """The tally of chained rollouts' results (no ``start``), and ``chained``."""
+    _, tally, _, _ = _setup(world, cs, graph_nodes, action, node_of)
     for res in results:
         tally.add(res, count_start=False)
     out = tally.result()
@@ -515,42 +571,70 @@ class ForwardProjection:
         return parts
 
     def _project(self, names, node_ids, node_of, executor):
-        """Rollouts of every action from the start, one bar over all of them whose
-        total shrinks as actions stop early under the stopping rule."""
-        out = {}
+        """Rollouts of every action from the start, in rounds: each round runs
+        the next batch of every action still going, all at once on the workers
+        (:func:`_run_many`), so no action waits for another's stragglers; each
+        action's batches and stopping rule are those of :func:`project_action`,
+        so the results are too.  One bar over all of them, whose total shrinks
+        as actions stop early."""
+        opts = dict(self.options)
+        persist = opts.pop("persist", 3)
+        batch, interval_tol = opts.pop("batch", 50), opts.pop("interval_tol", 0.2)
+        if opts:
+            raise TypeError(f"ForwardProjection: unknown options {sorted(opts)}")
+        runs = {a: _ActionRun(self.world, self.cs, node_ids, a, self.seed, self.rollouts,
+                              batch, interval_tol, node_of[a]) for a in names}
+        manifolds, tol = self.cs.manifolds, self.world.tol.label
         with self._progress("rollouts from the start") as prog:
-            total, base = len(names) * self.rollouts, 0
-            for a in names:
-                def report(done, cap, base=base, a=a, **status):
-                    if prog is not None:
-                        prog(base + done, total, action=a, **status)
-                out[a] = project_action(self.world, self.cs, node_ids, a, seed=self.seed,
-                                        rollouts=self.rollouts, workers=self.workers,
-                                        executor=executor, progress=report,
-                                        node_of=node_of[a], **self.options)
-                out[a]["free_nodes"] = _free_nodes(a, self.partitions[a])
-                total -= self.rollouts - out[a]["rollouts"]     # stopped early
-                base += out[a]["rollouts"]
+            def total():
+                return sum(r.done if r.finished else r.rollouts for r in runs.values())
+            done = [0]
+
+            def finished(n):
+                done[0] += n
                 if prog is not None:
-                    prog(base, total, action=a, rule=out[a]["rule"])
+                    prog(done[0], total())
+            while any(not r.finished for r in runs.values()):
+                going = [r for r in runs.values() if not r.finished]
+                seeds = [r.next_seeds() for r in going]
+                results = _run_many(self.world, manifolds,
+                                    [(r.action, sd, r.duration) for r, sd in zip(going, seeds)],
+                                    persist, tol, self.workers, executor, on_done=finished)
+                for r, sd, res in zip(going, seeds, results):
+                    widest = r.take(sd, res)
+                    if prog is not None:
+                        prog(done[0], total(), action=r.action, edges=len(r.tally.edges),
+                             **({"rule": r.rule} if r.finished else
+                                {WIDEST: f"{widest:.3f}"}))
+        out = {}
+        for a in names:
+            out[a] = runs[a].result()
+            out[a]["free_nodes"] = _free_nodes(a, self.partitions[a])
         return out
 
     def _chain(self, names, node_ids, node_of, executor, out):
-        """Each action from where the others' rollouts came to rest, one bar."""
+        """Each action from where the others' rollouts came to rest: every
+        action's chained rollouts at once on the workers, one bar."""
         rests = {a: out[a]["rests"][:self.chain] for a in names}
-        total = sum(len(rests[p]) for a in names for p in names if p != a)
+        work = {a: _chained_items(self.world, a, rests, self.seed) for a in names}
+        total = sum(len(items) for items, _ in work.values())
+        persist = self.options.get("persist", 3)
         with self._progress("chained rollouts") as prog:
             done = [0]
-            for a in names:
-                def finished(n, a=a):
-                    done[0] += n
-                    if prog is not None:
-                        prog(done[0], total, action=a)
-                ch = project_chained(self.world, self.cs, node_ids, a, rests,
-                                     seed=self.seed, persist=self.options.get("persist", 3),
-                                     workers=self.workers, executor=executor,
-                                     node_of=node_of[a], on_done=finished)
-                _merge(out[a], ch)
+
+            def finished(n):
+                done[0] += n
+                if prog is not None:
+                    prog(done[0], total)
+            going = [a for a in names if work[a][0]]
+            results = _run_many(self.world, self.cs.manifolds,
+                                [(a, work[a][0], rollout_duration(self.world, a))
+                                 for a in going], persist, self.world.tol.label,
+                                self.workers, executor, on_done=finished)
+            by_action = dict(zip(going, results))
+        for a in names:
+            _merge(out[a], _chained_result(self.world, self.cs, node_ids, a, node_of[a],
+                                           by_action.get(a, []), work[a][1]))
 
     @staticmethod
     def _node_of(action, parts, node_ids):
