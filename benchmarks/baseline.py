@@ -39,7 +39,11 @@ try:
         peak = next(int(ln.split()[1]) for ln in fh if ln.startswith("VmHWM:")) / 1024.0
 except (OSError, StopIteration):
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-print(json.dumps({"rc": rc, "seconds": seconds, "peak_mb": peak}))
+# busy time: this process's own CPU seconds and its worker processes' (children)
+me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+print(json.dumps({"rc": rc, "seconds": seconds, "peak_mb": peak,
+                  "cpu_self": me.ru_utime + me.ru_stime,
+                  "cpu_workers": kids.ru_utime + kids.ru_stime}))
 """
 
 
@@ -68,8 +72,9 @@ def baseline_python(commit: str) -> Path:
 
 def run_cli(python, argv) -> dict:
     """``featuregraph ARGV`` in a new process of ``python``, timed inside it around
-    the CLI's ``main``: ``{"rc", "seconds", "peak_mb"}`` (the process's peak
-    resident memory, ``VmHWM``)."""
+    the CLI's ``main``: ``{"rc", "seconds", "peak_mb", "cpu_self", "cpu_workers"}``
+    (the process's peak resident memory, ``VmHWM``; its own CPU seconds and its
+    worker processes', which show how busy the workers were)."""
     env = dict(os.environ, PYTHONPATH="")
     r = subprocess.run([str(python), "-c", _DRIVER, *map(str, argv)], capture_output=True,
                        text=True, env=env, cwd=tempfile.gettempdir(), check=True)

@@ -113,21 +113,27 @@ def _projector(world, cs, n, chain, cells):
 def _worker_scaling(quick):
     """Full maze compile (the defaults; --quick: 20 rollouts) on 1 and on 2
     workers, each in its own process timed around the CLI's main, alternating,
-    best of 2: (1-worker seconds / 2-worker seconds, the seconds)."""
+    best of 2: (1-worker seconds / 2-worker seconds, the seconds and, for the
+    2-worker run, how busy each worker was and the main process's own CPU
+    seconds: what it does alone is what keeps the ratio under 2)."""
     import sys
     import tempfile
 
     from baseline import run_cli
     extra = ["--rollouts", "20"] if quick else []
-    secs = {1: [], 2: []}
+    runs = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as folder:
         for _ in range(2):
             for w in (1, 2):
-                secs[w].append(run_cli(sys.executable, [
+                runs[w].append(run_cli(sys.executable, [
                     "compile", "gearshift-maze", "--workers", str(w), "--quiet", "-o",
-                    f"{folder}/g{w}.json", *extra])["seconds"])
-    best = {w: min(v) for w, v in secs.items()}
-    return best[1] / best[2], {"1": best[1], "2": best[2]}
+                    f"{folder}/g{w}.json", *extra]))
+    best = {w: min(v, key=lambda r: r["seconds"]) for w, v in runs.items()}
+    two = best[2]
+    return best[1]["seconds"] / two["seconds"], {
+        "1": best[1]["seconds"], "2": two["seconds"],
+        "2_worker_busy_fraction": two["cpu_workers"] / (2 * two["seconds"]),
+        "2_main_cpu_seconds": two["cpu_self"]}
 
 
 def _quasistatic_rate(n):
