@@ -285,7 +285,9 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
             cspace = compute_cspace(world, progress=prog)
     if rollouts > 0:
         _prepare(world, progress, stages)
-    with _executor(scheduler if rollouts > 0 else None, workers) as (executor, workers):
+    with _executor(scheduler if rollouts > 0 else None, workers) as (executor, workers), \
+            worker_pool(workers if executor is None and rollouts > 0 else 1) as pool:
+        executor = executor or pool         # one pool: the rollouts', then the trials'
         projection = None
         if rollouts > 0:
             projection = ForwardProjection(world, cspace, seed=seed, rollouts=rollouts,
@@ -301,12 +303,10 @@ def compile_graph(world, *, seed=0, rollouts=100, workers=1, scheduler=None, act
         validate_document(doc, "graph", "(graph output)")
         graph = graph_from_document(doc, "(graph output)")
         if rollouts > 0 and calibration_trials > 0:
-            with progress_bar(progress, stages("calibration trials"), "trial") as prog, \
-                    worker_pool(workers if executor is None else 1) as pool:
+            with progress_bar(progress, stages("calibration trials"), "trial") as prog:
                 doc["calibration"] = calibration_block(graph, world, cspace,
                                                        calibration_trials, seed=seed,
-                                                       progress=prog,
-                                                       executor=executor or pool)
+                                                       progress=prog, executor=executor)
             validate_document(doc, "graph", "(graph output)")
             graph = graph_from_document(doc, "(graph output)")
     return graph

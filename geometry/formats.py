@@ -47,8 +47,9 @@ MAX_JSON_DEPTH = 64
 
 #: A JSON string (quotes and escapes), to be blanked out before counting brackets.
 _JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
-#: A number literal that may overflow to infinity (an exponent of 3+ digits).
-_HUGE_NUMBER = re.compile(r"[0-9][eE][+]?0*[0-9]{3,}")
+#: A number literal that may overflow to infinity: an exponent of 3+ digits, or
+#: more digits than a float's largest value has.
+_HUGE_NUMBER = re.compile(r"[0-9][eE][+]?0*[0-9]{3,}|[0-9]{309,}")
 
 
 def _text_depth(text: str) -> int:
@@ -62,8 +63,8 @@ def _text_depth(text: str) -> int:
     """
     import numpy as np
     codes = np.frombuffer(_JSON_STRING.sub('""', text).encode("utf-8"), np.uint8)
-    step = (np.isin(codes, (91, 123)).astype(np.int32) -
-            np.isin(codes, (93, 125)).astype(np.int32))
+    brackets = codes[np.isin(codes, (91, 93, 123, 125))]      # only they need memory
+    step = np.where((brackets == 91) | (brackets == 123), 1, -1).astype(np.int32)
     return int(np.max(np.cumsum(step), initial=0))
 
 

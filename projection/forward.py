@@ -341,24 +341,35 @@ def project_action(world, cs, graph_nodes, action, seed=0, rollouts=200, batch=5
     """
     run = _ActionRun(world, cs, graph_nodes, action, seed, rollouts, batch, interval_tol,
                      node_of)
-    with worker_pool(workers if executor is None else 1) as own_pool:
-        executor = executor or own_pool
-        while not run.finished:
-            seeds = run.next_seeds()
-            running = [run.done]
+    done = [0]
 
-            def finished(n, running=running):
-                running[0] += n
-                if progress is not None:
-                    progress(running[0], rollouts, edges=len(run.tally.edges),
-                             **{WIDEST: f"{run.tally.widest():.3f}"})
-            results = _run_jobs(world, run.manifolds, action, seeds, run.duration, persist,
-                                run.tol, workers, executor, on_done=finished)
-            widest = run.take(seeds, results)
-            if progress is not None:
-                progress(run.done, rollouts, edges=len(run.tally.edges),
-                         **{WIDEST: f"{widest:.3f}"})
+    def report(widest):
+        if progress is not None:
+            progress(done[0], rollouts, edges=len(run.tally.edges),
+                     **{WIDEST: f"{widest:.3f}"})
+
+    def finished(n):
+        done[0] += n
+        report(run.tally.widest())
+    with worker_pool(workers if executor is None else 1) as own_pool:
+        _rounds(world, [run], persist, workers, executor or own_pool, finished,
+                lambda r, widest: report(widest))
     return run.result()
+
+
+def _rounds(world, runs, persist, workers, executor, on_done, on_batch):
+    """Run :class:`_ActionRun` s to their end in rounds: each round the next
+    batch of every one still going, all at once (:func:`_run_many`);
+    ``on_done(n)`` as jobs finish, ``on_batch(run, widest)`` after each batch
+    is tallied."""
+    while any(not r.finished for r in runs):
+        going = [r for r in runs if not r.finished]
+        seeds = [r.next_seeds() for r in going]
+        results = _run_many(world, going[0].manifolds,
+                            [(r.action, sd, r.duration) for r, sd in zip(going, seeds)],
+                            persist, world.tol.label, workers, executor, on_done=on_done)
+        for r, sd, res in zip(going, seeds, results):
+            on_batch(r, r.take(sd, res))
 
 
 class _ActionRun:
@@ -369,7 +380,7 @@ class _ActionRun:
 
     def __init__(self, world, cs, graph_nodes, action, seed, rollouts, batch, interval_tol,
                  node_of):
-        self.manifolds, self.tally, self.duration, self.tol = _setup(
+        self.manifolds, self.tally, self.duration, _ = _setup(
             world, cs, graph_nodes, action, node_of)
         root = np.random.SeedSequence([int(seed), sorted(world.actions).index(action)])
         self.children = root.spawn(int(rollouts))
@@ -530,6 +541,9 @@ class ForwardProjection:
         self.chain, self.workers, self.executor = int(chain), workers, executor
         self.progress_factory = progress_factory
         self.backprojection_cells = int(options.pop("backprojection_cells", 64))
+        unknown = sorted(set(options) - {"persist", "batch", "interval_tol"})
+        if unknown:
+            raise TypeError(f"ForwardProjection: unknown options {unknown}")
         self.options = options
         self.partitions = {}
         self.results = None
@@ -577,14 +591,10 @@ class ForwardProjection:
         action's batches and stopping rule are those of :func:`project_action`,
         so the results are too.  One bar over all of them, whose total shrinks
         as actions stop early."""
-        opts = dict(self.options)
-        persist = opts.pop("persist", 3)
-        batch, interval_tol = opts.pop("batch", 50), opts.pop("interval_tol", 0.2)
-        if opts:
-            raise TypeError(f"ForwardProjection: unknown options {sorted(opts)}")
+        opts = self.options
         runs = {a: _ActionRun(self.world, self.cs, node_ids, a, self.seed, self.rollouts,
-                              batch, interval_tol, node_of[a]) for a in names}
-        manifolds, tol = self.cs.manifolds, self.world.tol.label
+                              opts.get("batch", 50), opts.get("interval_tol", 0.2), node_of[a])
+                for a in names}
         with self._progress("rollouts from the start") as prog:
             def total():
                 return sum(r.done if r.finished else r.rollouts for r in runs.values())
@@ -594,18 +604,13 @@ class ForwardProjection:
                 done[0] += n
                 if prog is not None:
                     prog(done[0], total())
-            while any(not r.finished for r in runs.values()):
-                going = [r for r in runs.values() if not r.finished]
-                seeds = [r.next_seeds() for r in going]
-                results = _run_many(self.world, manifolds,
-                                    [(r.action, sd, r.duration) for r, sd in zip(going, seeds)],
-                                    persist, tol, self.workers, executor, on_done=finished)
-                for r, sd, res in zip(going, seeds, results):
-                    widest = r.take(sd, res)
-                    if prog is not None:
-                        prog(done[0], total(), action=r.action, edges=len(r.tally.edges),
-                             **({"rule": r.rule} if r.finished else
-                                {WIDEST: f"{widest:.3f}"}))
+
+            def tallied(r, widest):
+                if prog is not None:
+                    prog(done[0], total(), action=r.action, edges=len(r.tally.edges),
+                         **({"rule": r.rule} if r.finished else {WIDEST: f"{widest:.3f}"}))
+            _rounds(self.world, list(runs.values()), opts.get("persist", 3), self.workers,
+                    executor, finished, tallied)
         out = {}
         for a in names:
             out[a] = runs[a].result()

@@ -71,8 +71,8 @@ def _contact_step(x, A, B, C, tri_normal, lo, hi, cand, r, band, touch, feature_
     The same operations in the same order as those functions called one by one
     from Python, so the same numbers, without 20 us of calls a step.
 
-    Returns the velocity, the features (ascending), their normals and gaps, the
-    normal and friction forces, and whether any feature was within reach."""
+    Returns the velocity, the features (ascending), their gaps, and the normal
+    and friction forces."""
     reach = r + band
     sel = np.empty(cand.shape[0], np.int64)
     m = 0
@@ -87,7 +87,7 @@ def _contact_step(x, A, B, C, tri_normal, lo, hi, cand, r, band, touch, feature_
     found, gaps, normals = _nearest_per_feature(tris, region, gap, normal, feature_ids)
     k = found.shape[0]
     if k == 0:
-        return v_d.copy(), found, normals, gaps, np.zeros(0), np.zeros((0, 3))
+        return v_d.copy(), found, gaps, np.zeros(0), np.zeros((0, 3))
     approach = (gaps - rest_gap) / dt
     wn = np.zeros(k)
     wt = np.zeros((k, 3))
@@ -98,7 +98,7 @@ def _contact_step(x, A, B, C, tri_normal, lo, hi, cand, r, band, touch, feature_
                 wt[i, 0], wt[i, 1], wt[i, 2] = warm_t[j, 0], warm_t[j, 1], warm_t[j, 2]
                 break
     v, ln, lt = _pgs(v_d, w, normals, approach, wn, wt, mu, stop, iterations)
-    return v, found, normals, gaps, ln, lt
+    return v, found, gaps, ln, lt
 
 
 class QuasiStaticSimulation:
@@ -143,9 +143,7 @@ class QuasiStaticSimulation:
         self.r = float(world.moving.radius)
         self.b = np.asarray(world.damping, float)[:3]
         self.w = 1.0 / self.b
-        self.force = np.asarray(sample.force, float)[:3]
-        self.v_d = self.force * self.w
-        self.speed = float(np.linalg.norm(self.v_d))
+        self.set_force(sample.force)
         size = self.r if self.r > 0 else RELATIVE_POINT_RADIUS * world.scale
         self.step_length = STEP_FRACTION * size
         self.dt = float(dt) if dt is not None else \
@@ -165,16 +163,14 @@ class QuasiStaticSimulation:
         self.v = np.zeros(3)
         self.fixed_step = bool(fixed_step)
         self._near = None                   # (reach, where, slack, candidate triangles)
-        self._feature_ids, self._keys = feats.feature_table()
-        self._stop = 1e-12 * (float(np.linalg.norm(self.force)) + 1e-300)
-        # the last step's contacts (feature numbers, normals, gaps, normal forces)
-        self._found = np.zeros(0, np.int64)
-        self._normals, self._gaps, self._ln = np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+        self._feature_ids = feats.feature_table()[0]
+        # the last step's contacts (feature numbers, gaps, normal forces)
+        self._found, self._gaps, self._ln = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
         # the forces of the last step that had contacts: the next one's warm start
         self._warm = (np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 3)))
 
     def set_force(self, force):
-        """Command another force from now on (a new action)."""
+        """Command a force (at the start, and from now on for a new action)."""
         self.force = np.asarray(force, float)[:3].copy()
         self.v_d = self.force * self.w
         self.speed = float(np.linalg.norm(self.v_d))
@@ -191,20 +187,6 @@ class QuasiStaticSimulation:
     def contact_force(self) -> np.ndarray:
         """Contact force of the last step: ``B v - F`` (eq. 4.36)."""
         return self.b * self.v - self.force
-
-    @property
-    def last_contacts(self) -> list:
-        """The last step's contacts: ``[(key, normal, gap)]``, keys ascending."""
-        return [(self._keys[f], self._normals[i], float(self._gaps[i]))
-                for i, f in enumerate(self._found.tolist())]
-
-    @property
-    def lam(self) -> dict:
-        """The contact forces of the last step that had contacts (the next
-        one's warm start): feature key -> (normal force, friction force in
-        world axes)."""
-        ids, ln, lt = self._warm
-        return {self._keys[f]: (float(ln[i]), lt[i]) for i, f in enumerate(ids.tolist())}
 
     def in_contact(self) -> bool:
         """Whether a contact of the last step carries force or is within 10 rest gaps."""
@@ -244,7 +226,7 @@ class QuasiStaticSimulation:
         """
         band = 2.0 * self.step_length + 10 * self.rest_gap
         cand = self._candidates(self.r + band)
-        v, found, normals, gaps, ln, lt = _contact_step(
+        v, found, gaps, ln, lt = _contact_step(
             self.x, self.A, self.B, self.C, self.tri_normal, self.lo, self.hi, cand, self.r,
             band, self.world.tol.length, self._feature_ids, self.v_d, self.w, self.rest_gap,
             self.dt, *self._warm, self.mu, self._stop, PGS_ITERATIONS)
@@ -257,7 +239,7 @@ class QuasiStaticSimulation:
             free = gmin - band
             if free > self.step_length:
                 dt = free / self.speed
-        self._found, self._normals, self._gaps, self._ln = found, normals, gaps, ln
+        self._found, self._gaps, self._ln = found, gaps, ln
         if len(found):
             self._warm = (found, ln, lt)
         self.v = v

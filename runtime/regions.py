@@ -68,7 +68,7 @@ class EntryRegion:
     -1.0
     """
 
-    __slots__ = ("polygons", "starts", "steps", "position_sigma")
+    __slots__ = ("polygons", "starts", "steps", "length2", "position_sigma")
 
     def __init__(self, region, position_sigma):
         if not (position_sigma > 0 and math.isfinite(position_sigma)):
@@ -78,6 +78,8 @@ class EntryRegion:
         rings = [r for p in self.polygons for r in p]
         self.starts = np.vstack(rings)                       # every ring's edges
         self.steps = np.vstack([np.roll(r, -1, axis=0) - r for r in rings])
+        length2 = np.einsum("ij,ij->i", self.steps, self.steps)
+        self.length2 = np.where(length2 > 0, length2, 1.0)   # (a repeated point: u = 0)
         self.position_sigma = float(position_sigma)
 
     def distance(self, p) -> float:
@@ -88,9 +90,7 @@ class EntryRegion:
                for rings in self.polygons):
             return 0.0
         rel = p - self.starts
-        length2 = np.einsum("ij,ij->i", self.steps, self.steps)
-        u = np.clip(np.einsum("ij,ij->i", rel, self.steps) / np.where(length2 > 0, length2, 1.0),
-                    0.0, 1.0)
+        u = np.clip(np.einsum("ij,ij->i", rel, self.steps) / self.length2, 0.0, 1.0)
         gap = rel - u[:, None] * self.steps
         return float(np.sqrt(np.min(np.einsum("ij,ij->i", gap, gap))))
 

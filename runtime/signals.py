@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -89,6 +90,18 @@ def sosfilt_rows(sos, X, zi):
                 x = y
             row[j] = x
     return np.array(rows, float).reshape(np.shape(X)), np.array(state, float)
+
+
+@lru_cache(maxsize=None)
+def _noise_gains():
+    """The low-pass filter's noise gain and that of the difference of its
+    outputs ``VELOCITY_SPAN`` decimated samples apart, from its impulse
+    response: constants of the filter, computed once."""
+    h = sosfilt_rows(LOWPASS_SOS, np.r_[1.0, np.zeros(4095)][:, None], np.zeros((1, 2, 1)))[0][:, 0]
+    g = math.sqrt(float(np.sum(h * h)))
+    lag = DECIMATION * VELOCITY_SPAN
+    hd = h - np.r_[np.zeros(lag), h[:-lag]]
+    return g, math.sqrt(float(np.sum(hd * hd)))
 
 
 def _sosfilt_block(sos, X, zi):
@@ -245,10 +258,7 @@ class Conditioner:
             difference of low-passed positions ``VELOCITY_SPAN`` decimated samples
             apart over their time), from the filter's impulse response.
         """
-        h = sosfilt_rows(self.sos, np.r_[1.0, np.zeros(4095)][:, None], np.zeros((1, 2, 1)))[0][:, 0]
-        g = math.sqrt(float(np.sum(h * h)))
-        lag = DECIMATION * VELOCITY_SPAN
-        hd = h - np.r_[np.zeros(lag), h[:-lag]]
-        gv = math.sqrt(float(np.sum(hd * hd))) * self.output_rate_hz / VELOCITY_SPAN
+        g, gd = _noise_gains()
+        gv = gd * self.output_rate_hz / VELOCITY_SPAN
         return {"position": position_sigma * g, "force": force_sigma * g,
                 "velocity": position_sigma * gv}

@@ -153,6 +153,20 @@ def test_non_finite_and_duplicate_keys(tmp_path):
     assert any("duplicate key 'friction'" in m for _, m in probs)
 
 
+def test_json_nesting_is_counted_outside_strings(tmp_path):
+    """Brackets and escaped quotes inside strings do not nest; 65 real levels are
+    refused before anything walks them; a number too long for a float is not
+    finite however it is written."""
+    name = 'a\\"' + "[" * 100 + '{"'
+    doc = mutate(lambda d: d["obstacles"][0].update(name=name))
+    assert load_world(write(tmp_path, doc)).obstacles[0].name == name
+    deep = json.dumps(BASE)[:-1] + ', "x": ' + "[" * 65 + "]" * 65 + "}"
+    assert problems_of(tmp_path, deep) == [
+        ("(file)", "JSON nested deeper than 64 levels: not a featuregraph file")]
+    long = json.dumps(BASE).replace('"rate_hz": 1000', '"rate_hz": 1' + "0" * 400 + ".0")
+    assert ("sensor.rate_hz", "not a finite number (inf)") in problems_of(tmp_path, long)
+
+
 def test_every_problem_is_reported(tmp_path):
     def many(d):
         d["friction"] = -1
