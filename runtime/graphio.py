@@ -137,8 +137,9 @@ class FeatureGraph:
         (:func:`graph_statistics`)."""
         return graph_statistics(self, action)
 
-    def to_networkx(self) -> "networkx.MultiDiGraph":
-        """Nodes with their attributes; one edge per file edge, keyed by index."""
+    def to_networkx(self):
+        """Nodes with their attributes; one edge per file edge, keyed by index
+        (a ``networkx.MultiDiGraph``)."""
         import networkx as nx
         g = nx.MultiDiGraph()
         for n in self.nodes.values():

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from featuregraph.geometry.formats import atomic_output, check_output_path
 
 from .alignment import Aligned
-from .observer import ObservedRow, Observer
+from .observer import Observer
 from .tracefile import BLOCK_ROWS, Trace, TraceFile
 
 __all__ = ["ProbabilityWriter", "ObserveSummary", "observe_file",

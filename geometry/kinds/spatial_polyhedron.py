@@ -258,9 +258,3 @@ def _union(groups) -> tuple:
     """The sorted union of contact tuples (by key: a key names one contact)."""
     by_key = {c.key: c for g in groups for c in g}
     return tuple(by_key[k] for k in sorted(by_key))
-
-
-def _natural(ident):
-    """A manifold id as a sort key with its ``#k`` suffix numeric."""
-    base, _, k = ident.partition("#")
-    return (base, int(k) if k.isdigit() else -1, k)
