@@ -375,6 +375,7 @@ GOALS = {
     "observer_realtime_by_world": "min >= 50",
     "observer_p99_update_ms": "largest graph, one sample per call: p99 <= 0.15 ms, "
                               "worst <= 2 ms, mean <= 0.143 ms (a 7 kHz stream)",
+    "observer_reset_worst_ms": "<= 2 (the update that resets, largest graph)",
     "runtime_import_seconds": "<= 0.5 (python -c 'fg.Observer(fg.load_graph(largest))')",
     "observe_peak_memory_mb": "<= 200 on a 1e6-row trace",
     "cspace_ngon_doubling_ratio": "<= 2 per doubling up to 1e5",
@@ -399,6 +400,27 @@ def _observer_latency(graph, quick):
     return {"graph": world.name, "nodes": len(graph.nodes), "samples": n,
             "mean": float(lat.mean() * 1e3), "p99": float(np.percentile(lat, 99) * 1e3),
             "worst": float(lat.max() * 1e3)}
+
+
+def _observer_started_in_contact(graph):
+    """An observer started while the body already rests in contact (its start
+    distribution is free space, so every path mismatches and it resets, §9.3),
+    one raw sample per call on ``graph`` (the largest bundled one): the worst
+    update, the reset's, and whether it then names the resting node."""
+    import featuregraph as fg
+    from featuregraph.compiler.api import graph_world
+    world = graph_world(graph)
+    trace = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph)
+    final = trace.label[-1]
+    i0 = min(trace.label.index(final) + 40, len(trace.t) - 300)
+    obs = fg.Observer(graph, action=graph.actions[0])
+    lat = []
+    for i in range(i0, len(trace.t)):
+        t0 = time.perf_counter()
+        obs.update(trace.t[i], trace.position[i], trace.force[i])
+        lat.append(time.perf_counter() - t0)
+    return {"graph": world.name, "samples": len(lat), "resets": obs.resets,
+            "worst_ms": max(lat) * 1e3, "names_the_resting_node": obs.best() == final}
 
 
 def _runtime_import(graph) -> dict:
@@ -469,6 +491,7 @@ def main(argv=None):
     out["observer_realtime_by_world"], graphs = _observer_realtime_by_world(args.quick)
     largest = max(graphs.values(), key=lambda g: len(g.nodes))
     out["observer_p99_update_ms"] = _observer_latency(largest, args.quick)
+    out["observer_reset_worst_ms"] = _observer_started_in_contact(largest)
     out["runtime_import_seconds"] = _runtime_import(largest)
     out["cspace_ngon"], out["cspace_ngon_doubling_ratio"] = _cspace_ngon(args.quick)
     out.update(_ph_vs_river())

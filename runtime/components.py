@@ -103,6 +103,9 @@ class Component:
 
     type = ""
     fields: dict = {}
+    #: Its normal and friction directions depend on neither the pose nor the
+    #: estimate (a plane's): its constraint model's contact frame is made once.
+    fixed_directions = False
     __slots__ = ("kind", "g", "kf", "radius", "axis", "n0", "pvar", "vertex", "sign",
                  "prior_inv")
 
@@ -165,6 +168,24 @@ class Component:
         # dimensionless (every hypothesis's residuals in units of their noise)
         return nu, var, ll + 0.5 * math.log(r), n
 
+    def gap_sigmas(self, x) -> float:
+        """How far pose ``x`` lies off this contact, in standard deviations of
+        the residual under the current estimate's uncertainty and the position
+        noise: ``|c| / sqrt(J P J' + n' Sigma_x n)`` (0: on it).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> c = make_component({"type": "line", "normal": [0.0, 1.0], "offset": 0.0,
+        ...                     "prior_cov": [[0.0, 0.0], [0.0, 1e-6]]}, 1e-12)
+        >>> round(c.gap_sigmas(np.array([0.3, 0.004])), 3)       # 4 mm off, sigma 1 mm
+        4.0
+        """
+        c, J, n = self.residual(x)
+        sj = self.kf.S.T @ J
+        var = float(sj @ sj) + float((n * n) @ np.broadcast_to(self.pvar, n.shape))
+        return abs(c) / math.sqrt(var) if var > 0 else (0.0 if c == 0 else math.inf)
+
     def deviation(self) -> float:
         """How far the estimate has moved from the graph's nominal geometry,
         in prior sigmas: ``sqrt((g - g0)' P0^-1 (g - g0))``.
@@ -219,6 +240,7 @@ class Plane(Component):
     """A plane ``n.x = d`` in space (a point or sphere on a face)."""
 
     type = "plane"
+    fixed_directions = True
     __slots__ = ()
 
     def initial(self, comp):

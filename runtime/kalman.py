@@ -87,7 +87,22 @@ class SqrtKalman:
         psi : array_like
             The regressor row ``psi(n)``.
         y : float
+
+        Notes
+        -----
+        One and two parameters (a plane's offset, an AR(1) level) are updated
+        in Python floats, five times faster than numpy on such small arrays;
+        one parameter gives the array form's bits, two differ in the last bits
+        where BLAS fuses a product and a sum.
         """
+        if len(self.theta) == 1:
+            return self._update_scalar(float(psi[0]), float(y))
+        if len(self.theta) == 2:
+            return self._update_pair(float(psi[0]), float(psi[1]), float(y))
+        return self._update_array(psi, y)
+
+    def _update_array(self, psi, y):
+        """:meth:`update` in numpy, for any number of parameters."""
         psi = np.asarray(psi, dtype=float)
         S = self.S
         # the array algorithm of eq. A.32-A.33 for one scalar measurement, in
@@ -104,6 +119,53 @@ class SqrtKalman:
         self.theta = self.theta + Sphi * (alpha / F)
         g = 1.0 / (var + F * math.sqrt(self.noise_var))
         self.S = S - g * (Sphi[:, None] * phi[None, :])      # np.outer's products
+        ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
+        self.n += 1
+        if self.adapt_noise:
+            self._v_sum += nu * nu
+            self.noise_var = max(self._v_sum / self.n, 1e-300)
+        return nu, var, ll
+
+
+    def _update_scalar(self, p, y):
+        """:meth:`update` for one parameter, in floats: each product and sum
+        of the array form is one here, so the bits are the same."""
+        s = float(self.S[0, 0])
+        nv = self.noise_var
+        phi = s * p
+        var = phi * phi + nv
+        F = math.sqrt(var)
+        sphi = s * phi
+        nu = y - p * float(self.theta[0])
+        alpha = nu / F
+        self.theta = np.array([float(self.theta[0]) + sphi * (alpha / F)])
+        g = 1.0 / (var + F * math.sqrt(nv))
+        self.S = np.array([[s - g * (sphi * phi)]])
+        ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
+        self.n += 1
+        if self.adapt_noise:
+            self._v_sum += nu * nu
+            self.noise_var = max(self._v_sum / self.n, 1e-300)
+        return nu, var, ll
+
+
+    def _update_pair(self, p0, p1, y):
+        """:meth:`update` for two parameters, in floats: the array form's
+        products and sums in its order."""
+        (s00, s01), (s10, s11) = self.S.tolist()
+        t0, t1 = self.theta.tolist()
+        nv = self.noise_var
+        phi0, phi1 = s00 * p0 + s10 * p1, s01 * p0 + s11 * p1
+        var = (phi0 * phi0 + phi1 * phi1) + nv
+        F = math.sqrt(var)
+        a0, a1 = s00 * phi0 + s01 * phi1, s10 * phi0 + s11 * phi1
+        nu = y - (p0 * t0 + p1 * t1)
+        alpha = nu / F
+        c = alpha / F
+        self.theta = np.array([t0 + a0 * c, t1 + a1 * c])
+        g = 1.0 / (var + F * math.sqrt(nv))
+        self.S = np.array([[s00 - g * (a0 * phi0), s01 - g * (a0 * phi1)],
+                           [s10 - g * (a1 * phi0), s11 - g * (a1 * phi1)]])
         ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
         self.n += 1
         if self.adapt_noise:

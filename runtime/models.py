@@ -86,7 +86,7 @@ class ConstraintModel:
 
     kind = "constraint"
     __slots__ = ("components", "null", "ncons", "noise", "dims", "at_rest", "_fsig",
-                 "_lam_max", "_theta_iv")
+                 "_lam_max", "_theta_iv", "_fixed", "_frame")
 
     def __init__(self, model, noise, dims, at_rest):
         self.noise, self.dims, self.at_rest = noise, dims, bool(at_rest)
@@ -95,6 +95,10 @@ class ConstraintModel:
         pos_var = np.asarray(noise.position, float) ** 2
         comps = constraint_components(model)
         self.components = [make_component(c, pos_var) for c in comps]
+        # contacts whose normals and friction directions depend on neither the
+        # pose nor the estimate (planes) share one frame over all samples
+        self._fixed = all(c.fixed_directions for c in self.components)
+        self._frame = None
         self._fsig = np.broadcast_to(np.asarray(noise.force, float), (dims,)).copy()
         self._lam_max = float(noise.force_max)
         ivs = next((c.get("theta_intervals") for c in comps if c.get("theta_intervals")),
@@ -131,7 +135,12 @@ class ConstraintModel:
             z += nu * nu / var
             m += 1
             normals.append(n)
-        l_f, q = self.force_terms(f, v, normals, x)
+        frame = self._frame
+        if frame is None:
+            frame = _ContactFrame(self, normals, x)
+            if self._fixed:                     # planes: the same at every sample
+                self._frame = frame
+        l_f, q = self._force_terms(f, v, frame)
         ll += l_f
         z += q[0]
         m += q[1]
@@ -162,37 +171,34 @@ class ConstraintModel:
           (a segment in the plane) where the contact point sticks, the half
           against its motion where it slides.
         """
+        return self._force_terms(f, v, _ContactFrame(self, normals, x))
+
+    def _force_terms(self, f, v, frame):
+        """:meth:`force_terms` on the contact geometry of ``frame``."""
         d = self.dims
-        sig = self._fsig
-        fs = f / sig                       # unit-variance, independent components
+        fs = f / self._fsig                # unit-variance, independent components
         if self.null:
             q = float(fs @ fs)
             return -0.5 * (d * LOG_2PI + q), (q, d)
-        F = self._lam_max
         ll = 0.0
-        # a push lambda along the (physical) normal n is lambda * n / sigma here
-        Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
-        k = Ns.shape[1]
+        k = frame.Ns.shape[1]
         pushes = np.zeros(k)
         pull = 0.0                         # pushes beyond [0, L]: a misfit (see friction)
-        if k and F > 0:
-            scale = np.sqrt(np.einsum("ij,ij->j", Ns, Ns))
-            Lk = F * scale                 # each push's range in noise units
+        if k and self._lam_max > 0:
             if k <= d:
-                lam = _pushes(Ns, fs) * scale
+                lam = frame.pushes(fs) * frame.scale
                 pull = float(np.sum(np.minimum(lam, 0.0) ** 2 +
-                                    np.maximum(lam - Lk, 0.0) ** 2))
-                ll += float(np.sum(-np.log(Lk))) - 0.5 * pull
-                pushes = np.maximum(lam, 0.0) / scale                 # physical
+                                    np.maximum(lam - frame.Lk, 0.0) ** 2))
+                ll += frame.neg_log_L - 0.5 * pull
+                pushes = np.maximum(lam, 0.0) / frame.scale                 # physical
             else:
-                ll -= float(np.sum(np.log(Lk)))
+                ll -= frame.log_L
         if self.ncons >= d or k >= d:
             return ll, (pull, 0)
-        T = _complement(Ns, d) if k else np.eye(d)
-        l_t, q = self.friction(fs, T, pushes, normals, x, v)
+        l_t, q = self.friction(fs, frame.tangents(d), pushes, frame, v)
         return ll + l_t, (q[0] + pull, q[1])
 
-    def friction(self, fs, T, pushes, normals, x, v):
+    def friction(self, fs, T, pushes, frame, v):
         """The tangential force in contact (noise units): Coulomb's law per contact.
 
         Contact ``i`` can carry friction ``W_i beta`` along its own tangent
@@ -211,7 +217,7 @@ class ConstraintModel:
         bound is widened by :data:`FRICTION_MARGIN` noise units, with unit
         Gaussian tails outside.
         """
-        sets = self._friction_sets(T, pushes, normals, x, v)
+        sets = self._friction_sets(pushes, frame, v)
         r = T.T @ fs
         m = T.shape[1]
         if m == 1:
@@ -249,15 +255,12 @@ class ConstraintModel:
         out = max(math.sqrt(float(r @ r)) - R, 0.0)
         return -math.log(math.pi * R * R) - 0.5 * out * out, (out * out, 0)
 
-    def _friction_sets(self, T, pushes, normals, x, v):
+    def _friction_sets(self, pushes, frame, v):
         """Per contact: its tangent directions on ``T`` (noise units), Coulomb's
         bound ``mu lambda_i`` and its sliding direction (None: sticking)."""
-        sig = self._fsig
         mu = self.noise.friction
         sets = []
-        for comp, n, lam in zip(self.components, normals, pushes):
-            W = comp.friction_directions(x, n)
-            A = T.T @ (W / sig[:, None])
+        for W, A, lam in zip(frame.W, frame.A, pushes):
             slide = None
             if v is not None and not self.at_rest:
                 s = W.T @ v
@@ -267,6 +270,24 @@ class ConstraintModel:
             sets.append((A, mu * float(lam), slide))
         return sets
 
+    def holds(self, x, sigmas) -> bool:
+        """Every contact of the model holds at pose ``x`` within ``sigmas``
+        standard deviations (:meth:`~.components.Component.gap_sigmas`; free
+        space: always).
+
+        Examples
+        --------
+        >>> from featuregraph.runtime.estimators import SensorNoise
+        >>> noise = SensorNoise(1e-4, 0.05, 1e-3, 0.1, 3e-3)
+        >>> wall = {"kind": "constraint", "type": "contact", "constraints": 1, "components": [
+        ...     {"type": "line", "normal": [0.0, 1.0], "offset": 0.0,
+        ...      "prior_cov": [[0.0, 0.0], [0.0, 1e-6]]}]}
+        >>> model = ConstraintModel(wall, noise, 2, True)
+        >>> model.holds(np.array([0.3, 0.002]), 5.0), model.holds(np.array([0.3, 0.02]), 5.0)
+        (True, False)
+        """
+        return all(comp.gap_sigmas(x) <= sigmas for comp in self.components)
+
     def parameters(self):
         """The current estimates of the contact geometry (per component)."""
         return [comp.estimate() for comp in self.components]
@@ -275,6 +296,52 @@ class ConstraintModel:
         """The largest of the components' :meth:`~.components.Component.deviation`
         (prior sigmas; 0 in free space)."""
         return max((comp.deviation() for comp in self.components), default=0.0)
+
+
+class _ContactFrame:
+    """A constraint model's contact geometry at one sample: the normals in
+    force-noise units, each push's range ``[0, L]`` (eq. 8.10-8.11), the
+    pushes' normal equations (eq. 8.69) and, when friction is scored, the
+    tangent space ``T`` with each contact's friction directions on it.  A
+    model whose contacts are all planes makes one for every sample
+    (:attr:`~.components.Component.fixed_directions`)."""
+
+    __slots__ = ("Ns", "scale", "Lk", "neg_log_L", "log_L", "T", "W", "A", "_gram",
+                 "_model", "_normals", "_x")
+
+    def __init__(self, model, normals, x):
+        d, sig = model.dims, model._fsig
+        self.Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
+        k = self.Ns.shape[1]
+        self._model, self._normals, self._x = model, normals, x
+        self.T = self.W = self.A = self._gram = None
+        if k and model._lam_max > 0:
+            # a push lambda along the (physical) normal n is lambda * n / sigma here
+            self.scale = np.sqrt(np.einsum("ij,ij->j", self.Ns, self.Ns))
+            self.Lk = model._lam_max * self.scale        # each push's range in noise units
+            if k <= d:
+                self.neg_log_L = float(np.sum(-np.log(self.Lk)))
+            else:
+                self.log_L = float(np.sum(np.log(self.Lk)))
+
+    def pushes(self, fs):
+        """The pushes nearest the scaled force ``fs`` (:func:`_pushes`)."""
+        if self._gram is None:
+            self._gram = _gram(self.Ns)
+        return _pushes(self.Ns, fs, self._gram)
+
+    def tangents(self, d):
+        """``T``, an orthonormal basis of the normals' complement (and each
+        contact's friction directions ``W`` and their projection ``A`` on it)."""
+        if self.T is None:
+            model = self._model
+            k = self.Ns.shape[1]
+            self.T = _complement(self.Ns, d) if k else np.eye(d)
+            self.W = [comp.friction_directions(self._x, n)
+                      for comp, n in zip(model.components, self._normals)]
+            self.A = [self.T.T @ (W / model._fsig[:, None]) for W in self.W]
+            self._model = self._normals = self._x = None
+        return self.T
 
 
 def _component_problems(comp, where):
@@ -646,10 +713,24 @@ def model_problems(model, where):
     return [] if cls is None else cls.problems(model, where)
 
 
-def _pushes(Ns, fs):
+def _gram(Ns):
+    """The pushes' normal equations ``G = Ns' Ns`` and whether they can be
+    trusted (the normals independent, :data:`DEPENDENT_NORMALS`)."""
+    G = Ns.T @ Ns
+    k = Ns.shape[1]
+    if k == 1:
+        return G, True
+    if k == 2:                         # (this runs for every node on every sample)
+        (a, b), (_, d) = G.tolist()
+        return G, abs(a * d - b * b) > DEPENDENT_NORMALS * a * d
+    return G, abs(np.linalg.det(G)) > DEPENDENT_NORMALS * float(np.prod(np.diag(G)))
+
+
+def _pushes(Ns, fs, gram=None):
     """The pushes ``lambda`` with ``Ns lambda`` nearest ``fs`` (eq. 8.69):
     the normal equations, or the least pushes when the normals are dependent,
     where those equations are singular or too ill-conditioned to trust.
+    ``gram``: :func:`_gram` of ``Ns``, where already known.
 
     Examples
     --------
@@ -657,15 +738,9 @@ def _pushes(Ns, fs):
     >>> _pushes(np.hstack([n, n]), np.array([0.0, 0.0, 2.0])).round(12).tolist()
     [1.0, 1.0]
     """
-    G = Ns.T @ Ns
-    k = Ns.shape[1]
-    if k == 1:
+    G, independent = _gram(Ns) if gram is None else gram
+    if Ns.shape[1] == 1:
         return (Ns.T @ fs) / G[0, 0]
-    if k == 2:                         # (this runs for every node on every sample)
-        (a, b), (_, d) = G.tolist()
-        independent = abs(a * d - b * b) > DEPENDENT_NORMALS * a * d
-    else:
-        independent = abs(np.linalg.det(G)) > DEPENDENT_NORMALS * float(np.prod(np.diag(G)))
     if independent:
         return np.linalg.solve(G, Ns.T @ fs)
     return np.linalg.lstsq(Ns, fs, rcond=1e-9)[0]

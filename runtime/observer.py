@@ -56,11 +56,13 @@ from featuregraph.geometry.world import trace_columns
 from .calibrated import Calibration
 from .changedetect import PageHinkley, VarianceChangeDetector
 from .estimators import NodeEstimator, SensorNoise
+from .models import ConstraintModel
 from .regions import EntryRegion
 from .signals import Conditioner
 from .graphio import require_graph
 
-__all__ = ["Observer", "ObservedRow", "Path", "BIAS_TIME_S", "FIT_SAMPLES", "FIT_LEVEL"]
+__all__ = ["Observer", "ObservedRow", "Path", "BIAS_TIME_S", "FIT_SAMPLES", "FIT_LEVEL",
+           "RESET_SIGMAS"]
 
 #: Time constant of the free-space re-tare of the force bias (s): a drift of
 #: r sigma a minute is followed within r / 12 sigma.
@@ -69,6 +71,9 @@ BIAS_TIME_S = 5.0
 FIT_SAMPLES = 50
 #: The fit statistic above which no node explains the samples.
 FIT_LEVEL = 4.0
+#: A global reset re-seeds the nodes whose contacts hold, within this many
+#: standard deviations, at the start or the end of the mismatch window.
+RESET_SIGMAS = 5.0
 
 
 def _check_options(graph, action, models, **numbers):
@@ -354,6 +359,7 @@ class Observer:
         self.force_bias = np.zeros(d)
         ntr = int(doc["observer_limits"]["translation_dims"])
         self._regions = {}
+        self._contacts = {}                         # node -> its nominal ConstraintModel
         self._region_sigma = float(np.max(np.broadcast_to(
             np.asarray(self.noise.position, float), (d,))[:ntr]))
         self._free_nodes = frozenset(
@@ -714,21 +720,28 @@ class Observer:
                 path.stopper.reset_statistic()
 
     def _global_reset(self, k):
-        """Every path mismatches: start again from every node of the action (§9.3).
+        """Every path mismatches: start again from every node of the action (§9.3)
+        whose contacts hold where the mismatch window starts or ends
+        (:data:`RESET_SIGMAS`; every node where none does).
 
         The new paths start where the mismatch began (the last ``reset_samples``
         samples, which no old path explains) and are scored on them before any
         is pruned - started after them, all would tie and the beam would keep an
-        arbitrary few."""
+        arbitrary few.  Each starts with the prior ``1 / (nodes of the action)``,
+        the contacts that do not hold having no probability.  The screen spares
+        the replay of the nodes whose positions alone rule them out: 478 of
+        peg-in-hole's nodes replayed on 50 samples took 1.9 s."""
         self.resets += 1
         recent = list(self.recent)
         r = recent[0][0] if recent else k + 1
         before = max(self.paths, key=lambda p: (p.ll_before(r), -p.start))
         best = before.ll_before(r)
         trail = (before.node, before.start, before.trail) if before.start < r else before.trail
-        cands = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
+        nodes = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
                  and self._allowed(n, self.action)]
-        u = 1.0 / len(cands)
+        ends = (recent[0][1], recent[-1][1]) if recent else ()
+        cands = [n for n in nodes if any(self._holds(n, x) for x in ends)] or nodes
+        u = 1.0 / len(nodes)
         self.paths = []
         for n in cands:
             new = self._new_path(n, r, best + math.log(u), parent=before)
@@ -739,6 +752,16 @@ class Observer:
         # the replayed samples must stay available to branch the new paths
         have = {kk for kk, *_ in self.buffer}
         self.buffer.extendleft(reversed([s for s in recent if s[0] not in have]))
+
+    def _holds(self, node, x):
+        """The node's contacts hold at pose ``x`` (:data:`RESET_SIGMAS`, the
+        graph's nominal geometry; free space: always)."""
+        model = self._contacts.get(node)
+        if model is None:
+            nd = self.nodes[node]
+            model = self._contacts[node] = ConstraintModel(
+                self.models[nd["models"]["constraint"]], self.noise, self.dims, False)
+        return model.holds(x, RESET_SIGMAS)
 
     def _prune(self):
         if not self.paths:

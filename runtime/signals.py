@@ -22,6 +22,7 @@ the conditioned signals follow exactly from the filter
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -30,8 +31,8 @@ import numpy as np
 from featuregraph.geometry.errors import ParameterValueError
 
 __all__ = ["Conditioner", "ConditionedSamples", "DECIMATION", "CORNER_FRACTION",
-           "HF_BLOCK", "LOG_FLOOR", "VELOCITY_SPAN", "SMALL_BLOCK", "sosfilt_rows",
-           "LOWPASS_SOS", "LOWPASS_ZI"]
+           "HF_BLOCK", "LOG_FLOOR", "VELOCITY_SPAN", "SMALL_BLOCK", "SCIPY_BLOCK",
+           "sosfilt_rows", "LOWPASS_SOS", "LOWPASS_ZI"]
 
 #: Decimation of the constraint/velocity signals (4:1, §7.1).
 DECIMATION = 4
@@ -58,6 +59,10 @@ LOWPASS_ZI = np.array([[0.9023689270621826, -0.23570226039551573]])
 #: Blocks up to this many raw samples are filtered by :func:`sosfilt_rows` (scipy's
 #: per-call overhead is ~0.15 ms; a streaming caller feeds one sample at a time).
 SMALL_BLOCK = 32
+#: Blocks below this many raw samples are filtered by :func:`sosfilt_rows` too
+#: unless scipy.signal is already loaded: its import (0.55 s) costs more than
+#: the Python loop's ~1 us a sample does on a short file.
+SCIPY_BLOCK = 8192
 
 
 def sosfilt_rows(sos, X, zi):
@@ -210,7 +215,8 @@ class Conditioner:
             self._zi_x = zi[:, :, None] * X[0][None, None, :]
             self._zi_f = zi[:, :, None] * Fr[0][None, None, :]
             self._last_f = Fr[0].copy()
-        filt = sosfilt_rows if n <= SMALL_BLOCK else _sosfilt_block
+        filt = sosfilt_rows if n <= SMALL_BLOCK or (
+            n < SCIPY_BLOCK and "scipy.signal" not in sys.modules) else _sosfilt_block
         Xl, self._zi_x = filt(self.sos, X, self._zi_x)
         Fl, self._zi_f = filt(self.sos, Fr, self._zi_f)
         # high frequency: log |f(n) - f(n-1)|, the first sample's difference is 0

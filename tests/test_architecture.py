@@ -129,7 +129,8 @@ RUNTIME_GEOMETRY = {"featuregraph.geometry", "featuregraph.geometry.errors",
 def test_the_runtime_imports_no_solver_engine_or_heavy_library(tmp_path, name):
     """An observer ships alone: with every heavy library made unimportable,
     the top-level runtime names load a graph and observe it sample by sample
-    (how a control loop calls it), and only the light geometry modules load."""
+    (how a control loop calls it) and as a short file's block, and only the
+    light geometry modules load."""
     import subprocess
     import sys
     code = (
@@ -143,6 +144,9 @@ def test_the_runtime_imports_no_solver_engine_or_heavy_library(tmp_path, name):
         "x0 = np.asarray(g.document['world']['start']['pose'], float)\n"
         "for k in range(60):\n"
         "    p = obs.update(k / 1000.0, x0, np.zeros(d))\n"
+        "assert abs(sum(p.values()) - 1) < 1e-9\n"
+        "n = 3000\n"                              # a short file's block: no scipy.signal either
+        "p = fg.Observer(g).update(np.arange(n) / 1000.0, np.tile(x0, (n, 1)), np.zeros((n, d)))\n"
         "assert abs(sum(p.values()) - 1) < 1e-9\n"
         "print(' '.join(m for m in sys.modules if m.startswith('featuregraph.geometry')))\n")
     import featuregraph as fg

@@ -104,3 +104,30 @@ def test_bad_parameters():
     assert isinstance(info.value, FeatureGraphError)
     with pytest.raises(ValueError):
         SqrtKalman([0.0], [[1.0]], 0.0)
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_the_float_updates_agree_with_the_array_form(n):
+    """One and two parameters are updated in Python floats: one parameter bit
+    for bit as the array form, two within 1e-11 of each result's scale after
+    40 updates (BLAS may fuse a product and a sum), over seeded random
+    filters, noise adaptation included."""
+    rng = np.random.default_rng(10 + n)
+    worst = 0.0
+    for trial in range(200):
+        theta = rng.standard_normal(n)
+        S = np.tril(rng.standard_normal((n, n))) + 2.0 * np.eye(n)
+        nv = float(rng.uniform(0.01, 2.0))
+        adapt = bool(trial % 2)
+        fast, slow = SqrtKalman(theta, S, nv, adapt), SqrtKalman(theta, S, nv, adapt)
+        for _ in range(40):
+            psi = np.r_[1.0, 3.0 * rng.standard_normal(n - 1)]
+            y = float(rng.standard_normal())
+            a, b = fast.update(psi, y), slow._update_array(psi, y)
+            if n == 1:
+                assert a == b and fast.theta.tolist() == slow.theta.tolist()
+                assert fast.S.tolist() == slow.S.tolist()
+            for u, v in ((np.array(a), np.array(b)), (fast.theta, slow.theta),
+                         (fast.S, slow.S)):
+                worst = max(worst, float(np.max(np.abs(u - v)) / np.max(np.abs(v))))
+    assert worst < 1e-11, worst

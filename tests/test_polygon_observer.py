@@ -193,8 +193,9 @@ def test_type_b_cotangent_is_the_constraints_gradient():
 
 
 def test_global_reset_scores_every_node_before_pruning():
-    """A global reset re-seeds every node on the samples none of the old paths
-    explained; the beam then keeps the node that fits, not the first forty ids."""
+    """A global reset re-seeds every node whose contacts hold on the samples
+    none of the old paths explained; the beam then keeps the node that fits,
+    not the first forty ids, and the nodes left out fit far worse."""
     from featuregraph.compiler.graph import build_graph_document
     from featuregraph.geometry.cspace import compute_cspace
     from featuregraph.geometry.world import load_world
@@ -221,7 +222,17 @@ def test_global_reset_scores_every_node_before_pruning():
     obs.run(tr["t"][i0:i0 + 400], tr["position"][i0:i0 + 400], tr["force"][i0:i0 + 400])
     # every path mismatching: the reset (what step() does after reset_samples of it)
     obs._global_reset(obs.k - 1)
-    assert len(obs.paths) == len(cands)
+    seeded = {p.node for p in obs.paths}
+    assert final in seeded and len(seeded) < len(cands)
+    # the nodes the reset screened out (their contacts hold at neither end of the
+    # window) score, replayed on the window as every node once was, below the
+    # beam's reach of the best seeded path: the beam would have dropped them too
+    best = max(p.ll for p in obs.paths)
+    r = obs.recent[0][0]
+    for node in sorted(set(cands) - seeded)[::7]:
+        path = obs._new_path(node, r, obs.paths[0].ll_start)
+        obs._replay(path, list(obs.recent))
+        assert path.ll < best - obs.gap, node
     obs._prune()
     # scored on the mismatch window, the resting node is the best right away
     assert obs.best() == final
