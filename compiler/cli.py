@@ -40,6 +40,10 @@ from featuregraph.runtime.calibrated import CALIBRATION_TRIALS
 __all__ = ["main", "build_parser", "FLAGS"]
 
 #: API parameter -> the flag that sets it (others: ``--`` + the name, dashed).
+#: A trace CSV smaller than this is checked without a bar: the check takes a
+#: fraction of a second, and the bar's rate would be noise.
+CHECK_BAR_BYTES = 8 << 20
+
 FLAGS = {"actions": "--action", "start_times": "--at", "action": "--action"}
 
 
@@ -365,7 +369,8 @@ def _csv_input(args, graph, warn):
     cols = parse_columns(args.columns or "", world)
     trace = TraceFile(args.trace, graph, display_name=args.trace, columns=cols)
     bias = _bias_arg(args.bias, len(trace.frc), ",".join(trace.frc) + " in the world's units")
-    with progress_bar(not args.quiet, "check trace", "B") as check:
+    big = os.path.getsize(args.trace) >= CHECK_BAR_BYTES
+    with progress_bar(not args.quiet and big, "check trace", "B") as check:
         trace.scan(check)
     if bias == "auto":
         first = next(iter(trace.blocks()))

@@ -30,6 +30,8 @@ maze wall under the cone's 0-1.7-sigma side push is seen), and a7 fell from
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from featuregraph.geometry.observability import MOTION_SIGMAS
@@ -84,7 +86,7 @@ class ObservableTruth:
     def moving(self, velocity) -> bool:
         """Whether the velocity is :data:`MOTION_SIGMAS` of its noise from rest."""
         v = np.asarray(velocity, float) / self.velocity_sigma
-        return bool(np.linalg.norm(v) >= MOTION_SIGMAS)
+        return math.sqrt(float(v @ v)) >= MOTION_SIGMAS          # numpy's norm, as it does it
 
     def _cotangent(self, key, pose):
         con = self._constraints.get(key)
@@ -99,8 +101,12 @@ class ObservableTruth:
         keys = sorted(k for k in keys if k in self.contacts)
         if not keys:
             return {}
-        Ns = np.array([self._cotangent(k, pose) for k in keys]).T / self.force_sigma[:, None]
         fs = np.asarray(force, float) / self.force_sigma
+        if len(keys) == 1:                 # one normal: the projection on it, in closed form
+            n = self._cotangent(keys[0], pose) / self.force_sigma
+            nn = float(n @ n)
+            return {keys[0]: float(n @ fs) / nn * math.sqrt(nn) if nn > 0 else 0.0}
+        Ns = np.array([self._cotangent(k, pose) for k in keys]).T / self.force_sigma[:, None]
         scale = np.linalg.norm(Ns, axis=0)
         lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
         return dict(zip(keys, lam.tolist()))
@@ -110,8 +116,8 @@ class ObservableTruth:
         kept: nothing to judge them by)."""
         kept = set(keys)
         # a push at the decomposition's rounding is none
-        floor = RELATIVE_ROUNDING * float(np.linalg.norm(np.asarray(force, float) /
-                                                         self.force_sigma))
+        fs = np.asarray(force, float) / self.force_sigma
+        floor = RELATIVE_ROUNDING * math.sqrt(float(fs @ fs))
         while True:
             push = self.pushes(kept, pose, force)
             if not push:

@@ -72,7 +72,7 @@ FIT_SAMPLES = 50
 #: The fit statistic above which no node explains the samples.
 FIT_LEVEL = 4.0
 #: A global reset re-seeds the nodes whose contacts hold, within this many
-#: standard deviations, at the start or the end of the mismatch window.
+#: standard deviations, at the last sample of the mismatch window.
 RESET_SIGMAS = 5.0
 
 
@@ -721,8 +721,8 @@ class Observer:
 
     def _global_reset(self, k):
         """Every path mismatches: start again from every node of the action (§9.3)
-        whose contacts hold where the mismatch window starts or ends
-        (:data:`RESET_SIGMAS`; every node where none does).
+        whose contacts hold at the last sample (:data:`RESET_SIGMAS`; every node
+        where none does).
 
         The new paths start where the mismatch began (the last ``reset_samples``
         samples, which no old path explains) and are scored on them before any
@@ -730,7 +730,9 @@ class Observer:
         arbitrary few.  Each starts with the prior ``1 / (nodes of the action)``,
         the contacts that do not hold having no probability.  The screen spares
         the replay of the nodes whose positions alone rule them out: 478 of
-        peg-in-hole's nodes replayed on 50 samples took 1.9 s."""
+        peg-in-hole's nodes replayed on 50 samples took 1.9 s; the 26 whose
+        contacts hold, 0.07 s.  (Nodes that held only where the window began
+        would have to branch before they could name where the body is now.)"""
         self.resets += 1
         recent = list(self.recent)
         r = recent[0][0] if recent else k + 1
@@ -739,8 +741,8 @@ class Observer:
         trail = (before.node, before.start, before.trail) if before.start < r else before.trail
         nodes = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
                  and self._allowed(n, self.action)]
-        ends = (recent[0][1], recent[-1][1]) if recent else ()
-        cands = [n for n in nodes if any(self._holds(n, x) for x in ends)] or nodes
+        now = recent[-1][1] if recent else None
+        cands = [n for n in nodes if now is None or self._holds(n, now)] or nodes
         u = 1.0 / len(nodes)
         self.paths = []
         for n in cands:

@@ -224,8 +224,8 @@ def test_global_reset_scores_every_node_before_pruning():
     obs._global_reset(obs.k - 1)
     seeded = {p.node for p in obs.paths}
     assert final in seeded and len(seeded) < len(cands)
-    # the nodes the reset screened out (their contacts hold at neither end of the
-    # window) score, replayed on the window as every node once was, below the
+    # the nodes the reset screened out (their contacts do not hold at the last
+    # sample) score, replayed on the window as every node once was, below the
     # beam's reach of the best seeded path: the beam would have dropped them too
     best = max(p.ll for p in obs.paths)
     r = obs.recent[0][0]

@@ -423,10 +423,13 @@ def test_every_verb_that_writes_says_what_where_and_how_long(tmp_path, capsys):
     for argv, paths in runs:
         capsys.readouterr()
         assert main(argv) == 0, argv
-        last = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
+        err = capsys.readouterr().err
+        last = err.replace("\r", "\n").strip().splitlines()[-1]
         written = " and ".join(str(p) for p in paths)
         assert f"; wrote {written} in " in last and last.endswith(" s"), (argv[0], last)
         assert all(p.exists() for p in paths)
+        # a tiny trace's check shows no bar (its rate, on a few kB, was noise)
+        assert argv[0] != "observe" or "check trace" not in err, err
 
 
 @pytest.mark.parametrize("where,field,typo,meant", [

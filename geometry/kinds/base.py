@@ -11,6 +11,7 @@ rolls it out.  Code outside the kind modules asks the world's kind
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -186,7 +187,8 @@ class WorldKind(ABC):
     def body_speed(self, world, v) -> float:
         """How fast the body moves for a pose-rate ``v``: its translation's speed
         (a rotating kind adds the turn's speed at the rim)."""
-        return float(np.linalg.norm(self.translation(v)))
+        u = self.translation(v)
+        return math.sqrt(float(u @ u))            # numpy's norm, as it does it
 
     def command_in_cone(self, force, half_angle_deg, rng) -> np.ndarray:
         """A commanded force with its direction drawn uniformly in the cone
