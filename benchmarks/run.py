@@ -52,9 +52,11 @@ Keys:
                              commit 8f34057's up to 12 800 (not --quick)
   cspace_ngon_doubling_ratio t(2n) / t(n) from n = 400 on, their geometric mean (the
                              largest single one is in cspace_ngon; goal <= 2)
-  observer_realtime_by_world trace seconds / observer wall seconds per bundled world's
-                             graph (defaults; --quick: 10 rollouts) on a simulated trace
-                             of its first action, and their minimum
+  observer_realtime_by_world trace seconds / observer wall seconds (best of 3) per
+                             bundled world's graph (defaults; --quick: 10 rollouts) on a
+                             simulated trace of its first action, and their minimum
+  observer_reset_worst_ms    the worst update of an observer started while the body
+                             rests in contact (so it resets), largest graph
   goals                      each key's goal (issue 29)
   total_seconds              wall time of the whole run (--quick: goal < 120)
 Ratios are measured within one run; compare them, not seconds.
@@ -64,6 +66,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 
 import numpy as np
@@ -308,7 +311,7 @@ def _observe_memory(graph_doc, quick):
 
 
 def _observer_realtime_by_world(quick):
-    """Trace seconds / observer seconds on each bundled world's graph."""
+    """Trace seconds / observer seconds (best of 3) on each bundled world's graph."""
     import featuregraph as fg
     from featuregraph.runtime.traces import observe_trace
     out, graphs = {}, {}
@@ -317,9 +320,11 @@ def _observer_realtime_by_world(quick):
         graph = graphs[name] = fg.compile_graph(world, seed=0,
                                                 **({"rollouts": 10} if quick else {}))
         trace = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph)
-        t0 = time.perf_counter()
-        observe_trace(graph, trace)
-        wall = time.perf_counter() - t0
+        wall = math.inf
+        for _ in range(3):                  # best of 3: these machines are noisy
+            t0 = time.perf_counter()
+            observe_trace(graph, trace)
+            wall = min(wall, time.perf_counter() - t0)
         out[name] = {"nodes": len(graph.nodes), "trace_seconds": float(trace.t[-1]),
                      "realtime_factor": float(trace.t[-1] / wall)}
     out["min"] = min(v["realtime_factor"] for v in out.values())

@@ -359,7 +359,7 @@ class Observer:
         self.force_bias = np.zeros(d)
         ntr = int(doc["observer_limits"]["translation_dims"])
         self._regions = {}
-        self._contacts = {}                         # node -> its nominal ConstraintModel
+        self._contacts = {}                 # constraint model id -> its nominal model
         self._region_sigma = float(np.max(np.broadcast_to(
             np.asarray(self.noise.position, float), (d,))[:ntr]))
         self._free_nodes = frozenset(
@@ -742,7 +742,8 @@ class Observer:
         nodes = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
                  and self._allowed(n, self.action)]
         now = recent[-1][1] if recent else None
-        cands = [n for n in nodes if now is None or self._holds(n, now)] or nodes
+        held = {}                                   # constraint model id -> it holds now
+        cands = [n for n in nodes if now is None or self._holds(n, now, held)] or nodes
         u = 1.0 / len(nodes)
         self.paths = []
         for n in cands:
@@ -755,15 +756,18 @@ class Observer:
         have = {kk for kk, *_ in self.buffer}
         self.buffer.extendleft(reversed([s for s in recent if s[0] not in have]))
 
-    def _holds(self, node, x):
+    def _holds(self, node, x, held):
         """The node's contacts hold at pose ``x`` (:data:`RESET_SIGMAS`, the
-        graph's nominal geometry; free space: always)."""
-        model = self._contacts.get(node)
-        if model is None:
-            nd = self.nodes[node]
-            model = self._contacts[node] = ConstraintModel(
-                self.models[nd["models"]["constraint"]], self.noise, self.dims, False)
-        return model.holds(x, RESET_SIGMAS)
+        graph's nominal geometry; free space: always), decided once per
+        constraint model (``held``: model id -> the answer at ``x``)."""
+        mid = self.nodes[node]["models"]["constraint"]
+        if mid not in held:
+            model = self._contacts.get(mid)
+            if model is None:
+                model = self._contacts[mid] = ConstraintModel(self.models[mid], self.noise,
+                                                              self.dims, False)
+            held[mid] = model.holds(x, RESET_SIGMAS)
+        return held[mid]
 
     def _prune(self):
         if not self.paths:
