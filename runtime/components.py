@@ -23,6 +23,7 @@ import numpy as np
 from featuregraph.geometry.component_specs import SPECS, cone_gap, side_sign
 
 from .kalman import SqrtKalman
+from .slots import copy_slots
 
 __all__ = ["Component", "COMPONENTS", "make_component", "constraint_components",
            "complement"]
@@ -124,6 +125,12 @@ class Component:
         # the position noise per coordinate (a scalar: the same for all)
         self.pvar = np.atleast_1d(np.asarray(pos_var, float))
         self.kf = SqrtKalman(g, S, float(np.mean(self.pvar)))
+
+    def copy(self) -> "Component":
+        """An independent component in this one's state (the geometry shared)."""
+        new = copy_slots(self)
+        new.kf = self.kf.copy()
+        return new
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .models import ConstraintModel, HFModel, VelocityModel
+from .slots import copy_slots
 
 __all__ = ["SensorNoise", "NodeEstimator", "DEVIATION_SIGMAS"]
 
@@ -114,6 +115,25 @@ class NodeEstimator:
         #: energy ``z``, the velocity's excess beyond the moving box and the
         #: contact geometry's beyond DEVIATION_SIGMAS prior sigmas (squared)
         self.misfit = 0.0
+
+    def copy(self) -> "NodeEstimator":
+        """An independent estimator in this one's state: what the observer
+        spawns a path with, from a never-updated one per node.
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> obs = fg.Observer(fg.compile_graph("point-hole", rollouts=0, seed=1))
+        >>> node = obs.nodes[next(iter(obs.graph.initial_distribution()))]
+        >>> est = NodeEstimator(node, obs.models, obs.noise, obs.dims)
+        >>> twin = est.copy()
+        >>> twin.hf.filters[0].kf is est.hf.filters[0].kf, twin.node_id == est.node_id
+        (False, True)
+        """
+        new = copy_slots(self)
+        new.velocity, new.hf = self.velocity.copy(), self.hf.copy()
+        new.constraint = None if self.constraint is None else self.constraint.copy()
+        return new
 
     @property
     def at_rest(self) -> bool:

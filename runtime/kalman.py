@@ -29,6 +29,8 @@ import numpy as np
 
 from featuregraph.geometry.errors import ParameterValueError
 
+from .slots import copy_slots
+
 __all__ = ["SqrtKalman", "ARFilter", "TrendFilter", "LOG_2PI"]
 
 LOG_2PI = math.log(2.0 * math.pi)
@@ -78,6 +80,11 @@ class SqrtKalman:
     def cov(self) -> np.ndarray:
         """The parameter covariance ``S S^T``."""
         return self.S @ self.S.T
+
+    def copy(self) -> "SqrtKalman":
+        """An independent filter in this one's state (its arrays are replaced,
+        never changed in place, by :meth:`update`)."""
+        return copy_slots(self)
 
     def update(self, psi, y):
         """One measurement: returns (innovation, innovation variance, log-likelihood).
@@ -233,6 +240,12 @@ class ARFilter:
             init = mean if initial is None else float(initial)
             self.past = [init] * self.order
 
+    def copy(self) -> "ARFilter":
+        """An independent filter in this one's state."""
+        new = copy_slots(self)
+        new.kf, new.past = self.kf.copy(), list(self.past)
+        return new
+
     def update(self, y):
         """One sample; (innovation, variance, log-likelihood) or None while filling."""
         y = float(y)
@@ -265,6 +278,12 @@ class TrendFilter:
     def __init__(self, theta, sqrt_cov, noise_var):
         self.kf = SqrtKalman(theta, sqrt_cov, noise_var)
         self.n = 0
+
+    def copy(self) -> "TrendFilter":
+        """An independent filter in this one's state."""
+        new = copy_slots(self)
+        new.kf = self.kf.copy()
+        return new
 
     def update(self, y):
         out = self.kf.update(np.array([1.0, float(self.n)]), y)

@@ -38,6 +38,7 @@ from .checks import is_number, vector_problem
 from .components import (COMPONENTS, complement as _complement, constraint_components,
                          make_component)
 from .kalman import LOG_2PI, ARFilter, TrendFilter
+from .slots import copy_slots
 
 __all__ = ["ConstraintModel", "VelocityModel", "FixedVelocity", "MovingVelocity",
            "HFModel", "ARLevel", "LinearDecay", "MODEL_KINDS", "model_problems",
@@ -270,6 +271,12 @@ class ConstraintModel:
             sets.append((A, mu * float(lam), slide))
         return sets
 
+    def copy(self) -> "ConstraintModel":
+        """An independent model in this one's state (its components copied)."""
+        new = copy_slots(self)
+        new.components = [c.copy() for c in self.components]
+        return new
+
     def holds(self, x, sigmas) -> bool:
         """Every contact of the model holds at pose ``x`` within ``sigmas``
         standard deviations (:meth:`~.components.Component.gap_sigmas`; free
@@ -471,6 +478,10 @@ class VelocityModel(ABC):
         self.stop_llr = 0.0
         self.excess = 0.0
 
+    def copy(self) -> "VelocityModel":
+        """An independent model in this one's state."""
+        return copy_slots(self)
+
     @classmethod
     def of(cls, model, noise, dims):
         """The velocity model of a graph's model dict."""
@@ -598,6 +609,12 @@ class HFModel(ABC):
 
     def __init__(self, model, channels):
         self.filters = [self._filter(model) for _ in range(channels)]
+
+    def copy(self) -> "HFModel":
+        """An independent model in this one's state (its filters copied)."""
+        new = copy_slots(self)
+        new.filters = [f.copy() for f in self.filters]
+        return new
 
     @classmethod
     def of(cls, model, channels):

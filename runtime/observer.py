@@ -360,6 +360,7 @@ class Observer:
         ntr = int(doc["observer_limits"]["translation_dims"])
         self._regions = {}
         self._contacts = {}                 # constraint model id -> its nominal model
+        self._prototypes = {}               # node -> its estimator in the prior state
         self._region_sigma = float(np.max(np.broadcast_to(
             np.asarray(self.noise.position, float), (d,))[:ntr]))
         self._free_nodes = frozenset(
@@ -426,8 +427,11 @@ class Observer:
         return self._regions[node]
 
     def _new_path(self, node, start, ll, parent=None):
-        est = NodeEstimator(self.nodes[node], self.models, self.noise, self.dims,
-                            self.model_kinds)
+        proto = self._prototypes.get(node)         # never updated: the prior state
+        if proto is None:
+            proto = self._prototypes[node] = NodeEstimator(
+                self.nodes[node], self.models, self.noise, self.dims, self.model_kinds)
+        est = proto.copy()
         if "constraint" in self.model_kinds:
             est.entry = self._entry_region(node)
         det = VarianceChangeDetector(self.threshold, self.q)
