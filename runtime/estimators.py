@@ -123,9 +123,7 @@ class NodeEstimator:
         Examples
         --------
         >>> import featuregraph as fg
-        >>> obs = fg.Observer(fg.compile_graph("point-hole", rollouts=0, seed=1))
-        >>> node = obs.nodes[next(iter(obs.graph.initial_distribution()))]
-        >>> est = NodeEstimator(node, obs.models, obs.noise, obs.dims)
+        >>> est = fg.Observer(fg.compile_graph("point-hole", rollouts=0)).paths[0].estimator
         >>> twin = est.copy()
         >>> twin.hf.filters[0].kf is est.hf.filters[0].kf, twin.node_id == est.node_id
         (False, True)

@@ -126,13 +126,7 @@ class SqrtKalman:
         self.theta = self.theta + Sphi * (alpha / F)
         g = 1.0 / (var + F * math.sqrt(self.noise_var))
         self.S = S - g * (Sphi[:, None] * phi[None, :])      # np.outer's products
-        ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
-        self.n += 1
-        if self.adapt_noise:
-            self._v_sum += nu * nu
-            self.noise_var = max(self._v_sum / self.n, 1e-300)
-        return nu, var, ll
-
+        return self._scored(nu, var, alpha)
 
     def _update_scalar(self, p, y):
         """:meth:`update` for one parameter, in floats: each product and sum
@@ -148,13 +142,7 @@ class SqrtKalman:
         self.theta = np.array([float(self.theta[0]) + sphi * (alpha / F)])
         g = 1.0 / (var + F * math.sqrt(nv))
         self.S = np.array([[s - g * (sphi * phi)]])
-        ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
-        self.n += 1
-        if self.adapt_noise:
-            self._v_sum += nu * nu
-            self.noise_var = max(self._v_sum / self.n, 1e-300)
-        return nu, var, ll
-
+        return self._scored(nu, var, alpha)
 
     def _update_pair(self, p0, p1, y):
         """:meth:`update` for two parameters, in floats: the array form's
@@ -173,6 +161,10 @@ class SqrtKalman:
         g = 1.0 / (var + F * math.sqrt(nv))
         self.S = np.array([[s00 - g * (a0 * phi0), s01 - g * (a0 * phi1)],
                            [s10 - g * (a1 * phi0), s11 - g * (a1 * phi1)]])
+        return self._scored(nu, var, alpha)
+
+    def _scored(self, nu, var, alpha):
+        """The update's log-likelihood (and the noise's re-estimate, eq. A.38)."""
         ll = -0.5 * (LOG_2PI + math.log(var) + alpha * alpha)
         self.n += 1
         if self.adapt_noise:
