@@ -726,7 +726,7 @@ class Observer:
     def _global_reset(self, k):
         """Every path mismatches: start again from every node of the action (§9.3)
         whose contacts hold at the last sample (:data:`RESET_SIGMAS`; every node
-        where none does).
+        where none does, or where the observer scores no constraints).
 
         The new paths start where the mismatch began (the last ``reset_samples``
         samples, which no old path explains) and are scored on them before any
@@ -745,7 +745,8 @@ class Observer:
         trail = (before.node, before.start, before.trail) if before.start < r else before.trail
         nodes = [n for n, nd in self.nodes.items() if nd["kind"] != "impact"
                  and self._allowed(n, self.action)]
-        now = recent[-1][1] if recent else None
+        # the screen reads positions: an ablation that scores no constraints skips it
+        now = recent[-1][1] if recent and "constraint" in self.model_kinds else None
         held = {}                                   # constraint model id -> it holds now
         cands = [n for n in nodes if now is None or self._holds(n, now, held)] or nodes
         u = 1.0 / len(nodes)

@@ -272,3 +272,26 @@ def test_a_translating_polygon_runs_through_the_observer():
     assert next(iter(probs)) == trace["label"][-1]
     report = fg.evaluate(graph, 1, actions=[action], seed=0)
     assert report["accuracy"] > 0.5, report["accuracy"]
+
+
+def test_a_reset_screens_by_position_only_where_constraints_are_scored():
+    """The reset's screen reads positions: the full observer seeds only the
+    nodes whose contacts hold; a high-frequency-only ablation (§7.3), which
+    scores no positions, seeds every node as before."""
+    import numpy as np
+
+    import featuregraph as fg
+    graph = fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0)
+    probe = fg.Observer(graph, action="down")
+    allowed = {n for n, nd in probe.nodes.items() if nd["kind"] != "impact"
+               and probe._allowed(n, "down")}
+    seeded = {}
+    for models in (("constraint", "velocity", "hf"), ("hf",)):
+        obs = fg.Observer(graph, action="down", models=models)
+        t = np.arange(400) / 1000.0
+        obs.update(t, np.tile([0.0, 0.03], (400, 1)), np.zeros((400, 2)))   # in free space
+        obs._global_reset(obs.k - 1)
+        seeded[models[0]] = {p.node for p in obs.paths}
+    assert seeded["hf"] == allowed
+    assert seeded["constraint"] < allowed
+    assert all(n.startswith("free") for n in seeded["constraint"])
