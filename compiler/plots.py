@@ -210,11 +210,11 @@ def _plot_cspace_3d(world, path, theta=None):
     fig = plt.figure(figsize=(8 * len(views), 6.5), dpi=120 if len(views) == 1 else 100)
     for k, (centre, half, where) in enumerate(views):
         ax = fig.add_subplot(1, len(views), k + 1, projection="3d")
-        box = (centre - half, centre + half) if k > 0 else None
-        _draw_cspace_3d(ax, world, cs, clip=box)
+        view = (centre - half, centre + half)
         for set_lim, c, h in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre,
                                  np.broadcast_to(half, (3,))):
             set_lim(c - h, c + h)
+        _draw_cspace_3d(ax, world, cs, clip=view if k > 0 else None, view=view)
         ax.set_xlabel("x")
         ax.set_ylabel("y")
         ax.set_zlabel("z")
@@ -261,10 +261,11 @@ def _near_start(world, cs):
     return (lo + hi) / 2, 0.6 * np.maximum(hi - lo, (hi - lo).max() / NEAR_START_ASPECT)
 
 
-def _draw_cspace_3d(ax, world, cs, clip=None):
+def _draw_cspace_3d(ax, world, cs, clip=None, view=None):
     """Obstacles, manifolds (faces, creases, corners), start and body on ``ax``;
     ``clip``, the ``(lo, hi)`` corners of a zoomed view, keeps the lines inside
-    the axes' limits and fills only the face pieces wholly inside them."""
+    the axes' limits and fills only the face pieces wholly inside them;
+    ``view``, the axes' limits, keeps the labels inside them."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     kw = {"axlim_clip": True} if clip is not None else {}
@@ -304,7 +305,7 @@ def _draw_cspace_3d(ax, world, cs, clip=None):
             x, y, z = geo["point"]
             ax.scatter([x], [y], [z], color="#2ca02c", s=30, depthshade=False,
                        label=lab("multi-contact point"), **kw)
-    _label_patches(ax, world, cs, fill)
+    _label_patches(ax, world, cs, fill, view)
     sp = world.start_pose
     ax.scatter([sp[0]], [sp[1]], [sp[2]], marker="*", color="#ff7f0e", s=90,
                label="start", **kw)
@@ -324,10 +325,12 @@ _UNLABELLED_TYPES = frozenset({"edge", "vertex", "edge-edge", "line", "circle"})
 MAX_PATCH_LABELS = 18
 
 
-def _label_patches(ax, world, cs, fill):
+def _label_patches(ax, world, cs, fill, view=None):
     """Name each drawn face patch as the graph's node labels do
     (:func:`~featuregraph.compiler.names.contact_phrases`: ``table top``,
-    ``body flat on wall-a +x side``), once per name, on its largest patch."""
+    ``body flat on wall-a +x side``), once per name, on its largest patch,
+    inside ``view`` (the axes' limits, :func:`_label_point`: a patch reaching
+    out of the picture is named where it can be seen)."""
     ax.computed_zorder = False          # the labels over the translucent patches
     best = {}
     for m, geo in _drawn_pieces(cs):
@@ -343,7 +346,7 @@ def _label_patches(ax, world, cs, fill):
         text = phrases[0]
         size = float(np.prod(np.sort(np.ptp(B, axis=0))[1:]))
         if size > best.get(text, (-1.0,))[0]:
-            best[text] = (size, B.mean(axis=0))
+            best[text] = (size, _label_point(ax, B, view))
     lead = "body flat on "               # a box in a corner: every label says it
     cut = len(lead) if len(best) > 1 and all(t.startswith(lead) for t in best) else 0
     if cut:
@@ -353,6 +356,33 @@ def _label_patches(ax, world, cs, fill):
         ax.text(x, y, z, "\n".join(textwrap.wrap(text[cut:], 28)), fontsize=6, ha="center",
                 va="center", zorder=8, bbox={"boxstyle": "round,pad=0.15", "fc": "white",
                                              "ec": "none", "alpha": 0.7})
+
+
+def _label_point(ax, B, view):
+    """Where a patch's label goes: the middle of its boundary ``B``; where that
+    falls outside the picture, the middle of the boundary's points inside
+    ``view`` (the axes' limits), else the middle pulled inside it (a tenth of
+    the view from its edge)."""
+    mid = B.mean(axis=0)
+    if view is None or _in_picture(ax, mid):
+        return mid
+    lo, hi = view
+    inside = np.all((B >= lo) & (B <= hi), axis=1)
+    if inside.any():
+        return B[inside].mean(axis=0)
+    margin = 0.1 * (hi - lo)
+    return np.clip(mid, lo + margin, hi - margin)
+
+
+def _in_picture(ax, point, margin=0.08):
+    """Whether a 3-D point projects inside the axes' box, ``margin`` of its
+    width and height from the edges (a label there is not cut)."""
+    from mpl_toolkits.mplot3d import proj3d
+    x, y, _ = proj3d.proj_transform(*point, ax.get_proj())
+    X, Y = ax.transData.transform((x, y))
+    b = ax.bbox
+    mx, my = margin * b.width, margin * b.height
+    return b.x0 + mx <= X <= b.x1 - mx and b.y0 + my <= Y <= b.y1 - my
 
 
 def _drawn_pieces(cs):

@@ -316,6 +316,35 @@ def test_3d_cspace_picture_names_faces_as_the_graph_does():
     assert {"body flat on " + t for t in texts} <= faces
 
 
+def test_3d_cspace_labels_stay_inside_the_picture(tmp_path, monkeypatch):
+    """A face patch that reaches out of the view is named where it can be
+    seen: on a 12-segment round peg the label of a face whose middle lies
+    beyond the view was cut at the picture's edge."""
+    from featuregraph.compiler import plots
+    sys.path.insert(0, str(Path(__file__).parent))
+    from round_parts import round_peg_world
+    figures = []
+    monkeypatch.setattr(plots.plt, "close", figures.append)
+    (tmp_path / "rp12.json").write_text(json.dumps(round_peg_world(12)))
+    plots._plot_cspace_3d(load_world(tmp_path / "rp12.json"), tmp_path / "c.png")
+    (fig,) = figures
+    from matplotlib.path import Path as Outline
+    from mpl_toolkits.mplot3d import proj3d
+    from scipy.spatial import ConvexHull
+    for ax in fig.axes:
+        # the view's box as drawn: the hull of its eight corners on the screen
+        corners = np.array([[x, y, z] for x in ax.get_xlim() for y in ax.get_ylim()
+                            for z in ax.get_zlim()])
+        flat = np.array([ax.transData.transform(proj3d.proj_transform(*c, ax.get_proj())[:2])
+                         for c in corners])
+        outline = Outline(flat[ConvexHull(flat).vertices])
+        for t in ax.texts:                     # centred on their 3-D anchor
+            x, y, _ = proj3d.proj_transform(*t.get_position_3d(), ax.get_proj())
+            assert outline.contains_point(ax.transData.transform((x, y))), t.get_text()
+    assert sum(len(ax.texts) for ax in fig.axes) >= 8
+    fig.clf()
+
+
 def test_cli_plot_zooms_in_on_a_round_bore(tmp_path):
     """Round parts meet in curves, not corners: the round peg's zoomed view
     frames the two-contact curves near the start (the chamfer's rings down to
