@@ -12,7 +12,8 @@ a disk in a corner, sliding out       ``block left side + block bottom, sliding`
 a triangle's vertex 1 on a table      ``body corner 1 on table top, fixed``
 a cube flat in a corner               ``body flat on table top + body flat on
                                       wall-a +x side, fixed``
-a round peg in its bore               ``block bore + block bore floor, sliding``
+a round peg on its bore's floor       ``block bore wall + block top, sliding``
+                                      (the floor faces up, as the top does)
 free space                            ``free, moving`` (a back-projection region:
                                       ``free, region 3 of down, moving``)
 an impact                             ``impact on block top``
