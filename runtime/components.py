@@ -166,9 +166,7 @@ class Component:
         """Update with one position; (innovation, variance, log-likelihood in
         units of the residual's position noise, gradient with respect to x)."""
         c, J, n = self.residual(x)
-        # the residual's noise: the positions' noise through the gradient
-        r = float((n * n) @ self.pvar) if self.pvar.size > 1 else \
-            self.pvar[0] * float(n @ n)
+        r = self._noise_var(n)
         self.kf.noise_var = r
         # linearised: 0 = c + J (g - g_hat) + noise  ->  y = J g_hat - c, psi = J
         nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
@@ -190,8 +188,13 @@ class Component:
         """
         c, J, n = self.residual(x)
         sj = self.kf.S.T @ J
-        var = float(sj @ sj) + float((n * n) @ np.broadcast_to(self.pvar, n.shape))
+        var = float(sj @ sj) + self._noise_var(n)
         return abs(c) / math.sqrt(var) if var > 0 else (0.0 if c == 0 else math.inf)
+
+    def _noise_var(self, n) -> float:
+        """The residual's noise: the positions' noise through its gradient ``n``."""
+        return float((n * n) @ self.pvar) if self.pvar.size > 1 else \
+            self.pvar[0] * float(n @ n)
 
     def deviation(self) -> float:
         """How far the estimate has moved from the graph's nominal geometry,

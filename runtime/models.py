@@ -196,7 +196,7 @@ class ConstraintModel:
                 ll -= frame.log_L
         if self.ncons >= d or k >= d:
             return ll, (pull, 0)
-        l_t, q = self.friction(fs, frame.tangents(d), pushes, frame, v)
+        l_t, q = self.friction(fs, frame.tangents(), pushes, frame, v)
         return ll + l_t, (q[0] + pull, q[1])
 
     def friction(self, fs, T, pushes, frame, v):
@@ -310,8 +310,8 @@ class _ContactFrame:
     force-noise units, each push's range ``[0, L]`` (eq. 8.10-8.11), the
     pushes' normal equations (eq. 8.69) and, when friction is scored, the
     tangent space ``T`` with each contact's friction directions on it.  A
-    model whose contacts are all planes makes one for every sample
-    (:attr:`~.components.Component.fixed_directions`)."""
+    model whose contacts are all planes makes one and keeps it for every
+    sample (:attr:`~.components.Component.fixed_directions`)."""
 
     __slots__ = ("Ns", "scale", "Lk", "neg_log_L", "log_L", "T", "W", "A", "_gram",
                  "_model", "_normals", "_x")
@@ -337,12 +337,12 @@ class _ContactFrame:
             self._gram = _gram(self.Ns)
         return _pushes(self.Ns, fs, self._gram)
 
-    def tangents(self, d):
+    def tangents(self):
         """``T``, an orthonormal basis of the normals' complement (and each
         contact's friction directions ``W`` and their projection ``A`` on it)."""
         if self.T is None:
             model = self._model
-            k = self.Ns.shape[1]
+            d, k = self.Ns.shape
             self.T = _complement(self.Ns, d) if k else np.eye(d)
             self.W = [comp.friction_directions(self._x, n)
                       for comp, n in zip(model.components, self._normals)]

@@ -279,6 +279,23 @@ def test_small_blocks_filter_to_the_same_bits_as_scipy():
         assert np.array_equal(np.vstack(got), want) and np.array_equal(z, want_z)
 
 
+def test_a_short_files_block_conditions_as_scipy_would(monkeypatch):
+    """A block under SCIPY_BLOCK rows goes through the Python loop (no
+    scipy.signal import for a short file); scipy's loop gives the same bits."""
+    from featuregraph.runtime import signals
+    rng = np.random.default_rng(6)
+    t = np.arange(5000) / 1000.0
+    P = 1e-3 * rng.standard_normal((5000, 3)).cumsum(axis=0)
+    F = rng.standard_normal((5000, 3))
+    monkeypatch.delitem(signals.sys.modules, "scipy.signal", raising=False)  # the loop
+    mine = signals.Conditioner(1000.0, 3, 0.02).process(t, P, F)
+    monkeypatch.setattr(signals, "SCIPY_BLOCK", signals.SMALL_BLOCK + 1)      # scipy's
+    theirs = signals.Conditioner(1000.0, 3, 0.02).process(t, P, F)
+    for a, b in ((mine.position, theirs.position), (mine.force, theirs.force),
+                 (mine.velocity, theirs.velocity), (mine.hf, theirs.hf)):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
 def test_one_sample_a_call_conditions_as_one_block():
     from featuregraph.runtime.signals import Conditioner
     rng = np.random.default_rng(5)
