@@ -156,6 +156,25 @@ class Component:
         ``x``: where friction acts (types A and B)."""
         raise NotImplementedError(f"a {self.type!r} component has no contact point")
 
+    def normal_floor(self) -> float:
+        """A lower bound of the length of the translational part of the
+        residual's gradient in ``x`` (:meth:`residual`'s third value) at any
+        pose: 1 where it is a unit vector (round parts; a point exactly at a
+        corner's centre, where it vanishes, excepted), a rotated or fixed
+        normal's own length otherwise.  What bounds a push's range from below
+        (:meth:`~.models.ConstraintModel.ll_bound`).
+
+        Examples
+        --------
+        >>> c = make_component({"type": "line", "normal": [0.0, 1.0], "offset": 0.0,
+        ...                     "prior_cov": [[0.0, 0.0], [0.0, 1e-8]]}, 1e-10)
+        >>> c.normal_floor()
+        1.0
+        """
+        if self.n0 is None:
+            return 1.0
+        return math.sqrt(float(self.n0 @ self.n0))
+
     def friction_directions(self, x, n) -> np.ndarray:
         """The directions (columns, pose space) friction can push along at this
         contact: the tangent plane of its normal ``n`` for a point, disk or
@@ -341,6 +360,10 @@ class Cone(Component):
     def residual(self, x):
         c, grad = cone_gap(self.kf.theta, self.axis, self.radius, x)
         return c, -grad, grad
+
+    def normal_floor(self):
+        # sin(alpha) u - cos(alpha) (radial unit): 1, or sin(alpha) on the axis
+        return abs(math.sin(self.radius))
 
     def estimate(self):
         return {"type": "cone", "apex": self.kf.theta.tolist(),

@@ -97,7 +97,7 @@ class NodeEstimator:
     """
 
     __slots__ = ("node_id", "constraint", "velocity", "hf", "_score_velocity", "entry",
-                 "misfit")
+                 "misfit", "ll_bound")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
                  kinds=("constraint", "velocity", "hf")):
@@ -115,6 +115,13 @@ class NodeEstimator:
         #: energy ``z``, the velocity's excess beyond the moving box and the
         #: contact geometry's beyond DEVIATION_SIGMAS prior sigmas (squared)
         self.misfit = 0.0
+        #: an upper bound of :meth:`update`'s log-likelihood on any sample
+        #: after the first (which also scores the entry region): the sum of
+        #: the models' bounds, a term that may be absent (no velocity yet, a
+        #: channel without a sample) counted at no less than 0
+        self.ll_bound = (0.0 if self.constraint is None else self.constraint.ll_bound()) + \
+            (max(0.0, self.velocity.ll_bound()) if self._score_velocity else 0.0) + \
+            self.hf.ll_bound()
 
     def copy(self) -> "NodeEstimator":
         """An independent estimator in this one's state: what the observer

@@ -271,6 +271,41 @@ class ConstraintModel:
             sets.append((A, mu * float(lam), slide))
         return sets
 
+    def ll_bound(self) -> float:
+        """An upper bound of the log-likelihood :meth:`update` adds on any
+        sample: each component's Gaussian at zero innovation (its variance is
+        at least the noise it is scaled by), each push's uniform density on
+        its shortest range (the normal's translational part at its
+        :meth:`~.components.Component.normal_floor`, over the largest force
+        sigma), friction's densest set (:data:`FRICTION_MARGIN` wide); the
+        theta-intervals' tails only subtract.  The observer drops a new path
+        whose bound cannot bring it back within its gap (:class:`~.observer.Observer`).
+
+        Examples
+        --------
+        >>> from featuregraph.runtime.estimators import SensorNoise
+        >>> noise = SensorNoise(1e-4, 0.05, 1e-3, 0.1, 3e-3)
+        >>> free = ConstraintModel({"kind": "constraint", "type": "null"}, noise, 2, False)
+        >>> free.update(np.zeros(2), np.zeros(2), None, 0.0, 0.0, 0)[0] <= free.ll_bound()
+        True
+        """
+        d = self.dims
+        if self.null:
+            return -0.5 * d * LOG_2PI
+        k = len(self.components)
+        out = -0.5 * LOG_2PI * k
+        if k and self._lam_max > 0:
+            t = self.noise.angle_index if 0 <= self.noise.angle_index < d else d
+            sig_max = float(np.max(self._fsig[:t]))
+            for comp in self.components:
+                floor = comp.normal_floor() * (1.0 - 1e-9)
+                if not floor > 0:
+                    return math.inf
+                out -= math.log(self._lam_max * floor / sig_max)
+        if self.ncons < d and k < d:
+            out += _FRICTION_LL_MAX
+        return out
+
     def copy(self) -> "ConstraintModel":
         """An independent model in this one's state (its components copied)."""
         new = copy_slots(self)
@@ -403,6 +438,14 @@ def _friction_interval(extent, direction):
     return (-reach, 0.0) if direction > 0 else (0.0, reach)
 
 
+#: The most any branch of :meth:`ConstraintModel.friction` can score: a
+#: uniform range at least FRICTION_MARGIN wide, a unit Gaussian, a disk of
+#: radius at least FRICTION_MARGIN.
+_FRICTION_LL_MAX = max(-math.log(FRICTION_MARGIN), -LOG_2PI,
+                       -math.log(FRICTION_MARGIN) - 0.5 * LOG_2PI,
+                       -math.log(math.pi * FRICTION_MARGIN ** 2))
+
+
 def _uniform_ll(y, lo, hi):
     """Log-density of ``y`` uniform on ``[lo, hi]`` with unit Gaussian tails."""
     return -math.log(max(hi - lo, 1e-12)) - 0.5 * _excess(y, lo, hi) ** 2
@@ -510,6 +553,10 @@ class VelocityModel(ABC):
     def update(self, v, ll, z, m):
         """Add this velocity sample's terms to the running ``ll, z, m``."""
 
+    @abstractmethod
+    def ll_bound(self) -> float:
+        """An upper bound of the log-likelihood :meth:`update` adds."""
+
 
 class FixedVelocity(VelocityModel):
     """``type: fixed``: the velocity is zero up to the conditioned noise,
@@ -543,6 +590,9 @@ class FixedVelocity(VelocityModel):
         l_, q = self._gaussian(v)
         self.stop_llr = 0.0
         return ll + l_, z + q, m + self._dims
+
+    def ll_bound(self):
+        return -0.5 * (self._dims * LOG_2PI + self._log_vvar)         # at v = 0
 
 
 class MovingVelocity(VelocityModel):
@@ -578,6 +628,9 @@ class MovingVelocity(VelocityModel):
             lm -= 0.5 * self.excess
         self.stop_llr = self._gaussian(v)[0] - lm
         return ll + lm, z, m
+
+    def ll_bound(self):
+        return self._log_box                                          # inside the box
 
 
 # -------------------------------------------------------------- high frequency
@@ -649,6 +702,25 @@ class HFModel(ABC):
     @abstractmethod
     def _filter(model):
         """One channel's filter of the model's form."""
+
+    def ll_bound(self) -> float:
+        """An upper bound of the log-likelihood :meth:`update` adds: each
+        channel's Gaussian at zero innovation (its variance is at least the
+        driving noise's), or nothing where the channel has no sample.
+
+        Examples
+        --------
+        >>> h = HFModel.of({"kind": "hf", "type": "stationary", "mean": -3.0,
+        ...                 "noise_var": 0.3}, 2)
+        >>> h.update(np.array([-3.0, -3.0]), 0.0, 0.0, 0)[0] <= h.ll_bound()
+        True
+        """
+        out = 0.0
+        for filt in self.filters:
+            if filt.kf.adapt_noise:
+                return math.inf
+            out += max(0.0, -0.5 * (LOG_2PI + math.log(filt.kf.noise_var)))
+        return out
 
     def update(self, hf, ll, z, m):
         """Add one high-frequency sample per channel (NaN: none this sample)."""

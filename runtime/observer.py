@@ -44,6 +44,7 @@ of a sigma, and free space is not split into many segments.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, insort
 from collections import deque
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -166,23 +167,33 @@ class Path:
     stop_base: int = 0
     trail: tuple = None
     fit_window: deque = None
+    #: the window's values in increasing order (its median is the fit)
+    fit_sorted: list = None
 
     def add_fit(self, k, misfit, m):
         """Keep sample ``k``'s squared normalised misfit per degree of freedom."""
-        self.fit_window.append((k, misfit / max(m, 1)))
+        window, values = self.fit_window, self.fit_sorted
+        if len(window) == window.maxlen:            # the oldest leaves the window
+            del values[bisect_left(values, window[0][1])]
+        value = misfit / max(m, 1)
+        if value != value:                          # NaN: no model scored it
+            value = math.inf
+        window.append((k, value))
+        insort(values, value)
 
     def inherit_fit(self, parent, before, window):
         """Start the window with ``parent``'s samples before ``before``: the
         fit is the path's, across its instances."""
         self.fit_window = deque((e for e in parent.fit_window if e[0] < before)
                                 if parent is not None else (), maxlen=window)
+        self.fit_sorted = sorted(v for _, v in self.fit_window)
 
     @property
     def fit(self) -> float:
         """The median, over the window, of the samples' squared normalised
         misfit per degree of freedom (about 1 where the path's models explain
         them; a transient shorter than half the window does not move it)."""
-        values = sorted(v for _, v in self.fit_window)
+        values = self.fit_sorted
         return values[len(values) // 2] if values else 0.0
 
     def ll_before(self, k):
@@ -644,9 +655,11 @@ class Observer:
                 r = max(p.stop_base + p.stopper.change_index, p.start + 1)
                 p.stopper.reset_statistic()
                 spawned.append((p, min(r, k)))
+        reset = all_mismatch and not self.exhaustive
         if spawned:
-            self._branch(spawned, k)
-        if all_mismatch and not self.exhaustive:
+            # (a reset reads every path's past: none is dropped before it)
+            self._branch(spawned, k, cut=not reset)
+        if reset:
             self._global_reset(k)
         self.k += 1
         self._prune()
@@ -666,8 +679,15 @@ class Observer:
             self.ever.setdefault(n, k)
         return probs
 
-    def _branch(self, spawned, k):
+    def _branch(self, spawned, k, cut=True):
+        """Spawn the successors of the alarmed paths ``spawned`` (``(path,
+        change time)``) and replay them to ``k``; with ``cut``, a new path is
+        dropped as soon as its :attr:`~.estimators.NodeEstimator.ll_bound`
+        cannot bring it within ``gap`` of the best (the prune would drop it:
+        the same beam, without the rest of its replay)."""
         index = {(p.node, p.start): p for p in self.paths}
+        best = max(p.ll for p in self.paths) if cut else None
+        dropped = {}                            # (node, start) -> the dropped path's start ll
         for p, r in spawned:
             base = p.ll_before(r)
             succ = dict(self.successors(p.node))
@@ -682,11 +702,21 @@ class Observer:
                         continue
                     # a better way into the same instance: replace it
                     self.paths.remove(old)
+                    del index[key]
+                    if best is not None and old.ll >= best:
+                        best = max((q.ll for q in self.paths), default=-math.inf)
+                elif dropped.get(key, -math.inf) >= init:
+                    continue                    # no better than one already dropped
                 new = self._new_path(nid, r, init, parent=p)
                 new.trail = (p.node, p.start, p.trail)
                 # a restart that fits no better keeps counting towards a global reset
                 new.mismatch = max(0, p.mismatch - (k - r + 1))
-                self._replay(new, self.buffer)
+                if not self._replay(new, self.buffer, None if best is None else
+                                    (best - self.gap, k)):
+                    dropped[key] = init
+                    continue
+                if best is not None:
+                    best = max(best, new.ll)
                 self.paths.append(new)
                 index[key] = new
             p.detector.reset_statistic()
@@ -707,9 +737,15 @@ class Observer:
             new.trail = trail
             self.paths.append(new)
 
-    def _replay(self, path, samples):
+    def _replay(self, path, samples, floor=None):
         """Feed a new path the buffered samples from its start on (no branching
-        inside a replay: its tests are reset on an alarm)."""
+        inside a replay: its tests are reset on an alarm).
+
+        ``floor``, ``(level, k)``: stop, returning False, once the path's
+        log-likelihood plus :attr:`~.estimators.NodeEstimator.ll_bound` for
+        each sample still to come up to ``k`` lies below ``level`` (with a
+        rounding margin); True when every sample was fed."""
+        bound = path.estimator.ll_bound
         for kk, x, f, v, hf in samples:
             if kk < path.start:
                 continue
@@ -722,6 +758,12 @@ class Observer:
                 path.detector.reset_statistic()
             if path.stopper is not None and path.stopper.update(path.estimator.stop_llr):
                 path.stopper.reset_statistic()
+            if floor is not None:
+                level, k = floor
+                reach = path.ll + (k - kk) * bound
+                if reach + 1e-9 * (1.0 + abs(reach)) < level:
+                    return False
+        return True
 
     def _global_reset(self, k):
         """Every path mismatches: start again from every node of the action (§9.3)
@@ -751,10 +793,13 @@ class Observer:
         cands = [n for n in nodes if now is None or self._holds(n, now, held)] or nodes
         u = 1.0 / len(nodes)
         self.paths = []
+        top = -math.inf                 # the best replayed so far: the beam's floor
         for n in cands:
             new = self._new_path(n, r, best + math.log(u), parent=before)
             new.trail = trail
-            self._replay(new, recent)
+            if not self._replay(new, recent, (top - self.gap, k)):
+                continue
+            top = max(top, new.ll)
             new.mismatch = 0            # the next reset needs a new mismatch window
             self.paths.append(new)
         # the replayed samples must stay available to branch the new paths
@@ -775,7 +820,7 @@ class Observer:
         return held[mid]
 
     def _prune(self):
-        if not self.paths:
+        if len(self.paths) < 2:                     # none, or one: kept as it is
             return
         self.paths.sort(key=lambda p: (-p.ll, p.node, p.start))
         if self.exhaustive:
@@ -809,8 +854,8 @@ class Observer:
 
     # ----------------------------------------------------------- results
     def path_probabilities(self):
-        if not self.paths:
-            return []
+        if len(self.paths) < 2:
+            return [(p, 1.0) for p in self.paths]
         best = max(p.ll for p in self.paths)
         w = np.exp(np.array([p.ll - best for p in self.paths]))
         w /= w.sum()

@@ -22,12 +22,20 @@ from featuregraph.geometry.errors import ParameterValueError
 __all__ = ["EntryRegion", "region_geometry", "CHANGE_TIME_S"]
 
 
-def _inside(ring, p) -> bool:
-    """Whether ``p`` is inside the closed ``ring`` (even-odd crossings)."""
-    a, b = ring, np.roll(ring, -1, axis=0)
-    crosses = (a[:, 1] > p[1]) != (b[:, 1] > p[1])
+def _edges(ring):
+    """A closed ring's edges for :func:`_inside`: their starts' coordinates,
+    whether each end lies above a height is read from them, and their steps."""
+    b = np.roll(ring, -1, axis=0)
+    return ring[:, 0], ring[:, 1], b[:, 1], b[:, 0] - ring[:, 0], b[:, 1] - ring[:, 1]
+
+
+def _inside(edges, p) -> bool:
+    """Whether ``p`` is inside the closed ring of ``edges`` (:func:`_edges`;
+    even-odd crossings)."""
+    ax, ay, by, dx, dy = edges
+    crosses = (ay > p[1]) != (by > p[1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        x = a[:, 0] + (p[1] - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+        x = ax + (p[1] - ay) * dx / dy
     return bool(np.count_nonzero(crosses & (p[0] < x)) % 2)
 
 #: Uncertainty of an instance's start time (s): about the change detector's delay.
@@ -68,7 +76,7 @@ class EntryRegion:
     -1.0
     """
 
-    __slots__ = ("polygons", "starts", "steps", "length2", "position_sigma")
+    __slots__ = ("polygons", "starts", "steps", "length2", "position_sigma", "_edges")
 
     def __init__(self, region, position_sigma):
         if not (position_sigma > 0 and math.isfinite(position_sigma)):
@@ -81,13 +89,14 @@ class EntryRegion:
         length2 = np.einsum("ij,ij->i", self.steps, self.steps)
         self.length2 = np.where(length2 > 0, length2, 1.0)   # (a repeated point: u = 0)
         self.position_sigma = float(position_sigma)
+        self._edges = [[_edges(r) for r in p] for p in self.polygons]
 
     def distance(self, p) -> float:
         """The distance of ``p`` outside the region (0 inside or on its
         boundary): the nearest ring edge's, where no polygon holds ``p``."""
         p = np.asarray(p, float)[:2]
         if any(_inside(rings[0], p) and not any(_inside(h, p) for h in rings[1:])
-               for rings in self.polygons):
+               for rings in self._edges):
             return 0.0
         rel = p - self.starts
         u = np.clip(np.einsum("ij,ij->i", rel, self.steps) / self.length2, 0.0, 1.0)

@@ -61,8 +61,9 @@ LOWPASS_ZI = np.array([[0.9023689270621826, -0.23570226039551573]])
 SMALL_BLOCK = 32
 #: Blocks below this many raw samples are filtered by :func:`sosfilt_rows` too
 #: unless scipy.signal is already loaded: its import (0.55 s) costs more than
-#: the Python loop's ~1 us a sample does on a short file.
-SCIPY_BLOCK = 8192
+#: the Python loop's ~0.1 us a sample and channel (20 ms for such a block of
+#: positions and forces) does on all but the longest files.
+SCIPY_BLOCK = 65536
 
 
 def sosfilt_rows(sos, X, zi):
@@ -84,17 +85,22 @@ def sosfilt_rows(sos, X, zi):
     True
     """
     sections = [(b0, b1, b2, a1, a2) for b0, b1, b2, _, a1, a2 in np.asarray(sos).tolist()]
-    rows = np.asarray(X, float).tolist()
+    X = np.asarray(X, float)
+    columns = X.reshape(len(X), -1).T.tolist()
     state = np.asarray(zi, float).tolist()          # (sections, 2, channels)
-    for row in rows:
-        for j, x in enumerate(row):
-            for (b0, b1, b2, a1, a2), (z0, z1) in zip(sections, state):
-                y = b0 * x + z0[j]
-                z0[j] = b1 * x - a1 * y + z1[j]
-                z1[j] = b2 * x - a2 * y
-                x = y
-            row[j] = x
-    return np.array(rows, float).reshape(np.shape(X)), np.array(state, float)
+    # channel by channel and section by section: each sample's operations are
+    # those of scipy's loop, in its order (a section's state is its own)
+    for j, col in enumerate(columns):
+        for (b0, b1, b2, a1, a2), (zs0, zs1) in zip(sections, state):
+            z0, z1 = zs0[j], zs1[j]
+            for i, x in enumerate(col):
+                y = b0 * x + z0
+                z0 = b1 * x - a1 * y + z1
+                z1 = b2 * x - a2 * y
+                col[i] = y
+            zs0[j], zs1[j] = z0, z1
+    out = np.array(columns, float).T if columns else np.empty((len(X), 0))
+    return out.reshape(X.shape), np.array(state, float)
 
 
 @lru_cache(maxsize=None)
@@ -114,6 +120,41 @@ def _sosfilt_block(sos, X, zi):
     by one through :func:`sosfilt_rows`)."""
     from scipy import signal
     return signal.sosfilt(sos, X, axis=0, zi=zi)
+
+
+def _block_means(logs, ends):
+    """Per end index ``e``, the mean over channels' non-NaN values of the rows
+    ``logs[e - HF_BLOCK:e]`` (fewer at the start; NaN where a block has no
+    finite value): ``numpy.nanmean``'s sums in its order, so its bits, in
+    Python floats for a few blocks (a stream's) and in arrays for many."""
+    if len(ends) <= 8:
+        out = np.empty((len(ends), logs.shape[1]))
+        for k, e in enumerate(ends.tolist()):
+            rows = logs[max(0, e - HF_BLOCK):e].tolist()
+            if not any(math.isfinite(v) for row in rows for v in row):
+                out[k] = np.nan
+                continue
+            for c in range(logs.shape[1]):
+                total, count = 0.0, 0
+                for row in rows:
+                    v = row[c]
+                    if v == v:
+                        total += v
+                        count += 1
+                out[k, c] = total / count if count else math.nan
+        return out
+    rows = ends[:, None] + np.arange(-HF_BLOCK, 0)[None, :]
+    blocks = logs[np.maximum(rows, 0)]                  # (blocks, HF_BLOCK, channels)
+    nan = np.isnan(blocks) | (rows < 0)[:, :, None]
+    values = np.where(nan, 0.0, blocks)
+    total = values[:, 0].copy()
+    for i in range(1, HF_BLOCK):                        # row by row, as nanmean sums
+        total += values[:, i]
+    count = HF_BLOCK - nan.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = total / count
+    out[~np.isfinite(np.where(nan, np.nan, blocks)).any(axis=(1, 2))] = np.nan
+    return out
 
 
 @dataclass
@@ -233,11 +274,7 @@ class Conditioner:
         # decimated outputs at raw indices 3, 7, 11, ... (the last of each group)
         sel = np.nonzero((idx + 1) % DECIMATION == 0)[0]
         base = len(self._logs)
-        hf = np.empty((len(sel), self.dims))
-        for k, j in enumerate(sel):
-            lo = max(0, base + j - HF_BLOCK + 1)
-            block = all_logs[lo:base + j + 1]
-            hf[k] = np.nanmean(block, axis=0) if np.isfinite(block).any() else np.nan
+        hf = _block_means(all_logs, base + sel + 1)
         keep = HF_BLOCK - 1
         self._logs = all_logs[-keep:] if keep else all_logs[:0]
         self._count += n

@@ -290,8 +290,12 @@ def test_a_reset_screens_by_position_only_where_constraints_are_scored():
         obs = fg.Observer(graph, action="down", models=models)
         t = np.arange(400) / 1000.0
         obs.update(t, np.tile([0.0, 0.03], (400, 1)), np.zeros((400, 2)))   # in free space
+        replayed, replay = set(), obs._replay
+        obs._replay = lambda path, samples, floor=None: (replayed.add(path.node),
+                                                         replay(path, samples, floor))[1]
         obs._global_reset(obs.k - 1)
-        seeded[models[0]] = {p.node for p in obs.paths}
+        seeded[models[0]] = replayed           # (those out of the beam's reach: cut short)
+        assert {p.node for p in obs.paths} <= replayed
     assert seeded["hf"] == allowed
     assert seeded["constraint"] < allowed
     assert all(n.startswith("free") for n in seeded["constraint"])

@@ -310,6 +310,30 @@ def test_one_sample_a_call_conditions_as_one_block():
         assert np.array_equal(got, getattr(whole, name), equal_nan=True), name
 
 
+@pytest.mark.parametrize("blocks", [3, 200])        # the Python floats' path, the arrays'
+def test_high_frequency_blocks_average_as_nanmean(blocks):
+    """The high-frequency signal's block means are numpy.nanmean's bits, with
+    NaN and infinite values, short blocks at the start and empty ones."""
+    import warnings
+
+    from featuregraph.runtime.signals import HF_BLOCK, _block_means
+    rng = np.random.default_rng(blocks)
+    for _ in range(300):
+        n, d = int(rng.integers(blocks, blocks + 40)), int(rng.integers(2, 4))
+        logs = rng.normal(-5.0, 2.0, (n, d))
+        logs[rng.random((n, d)) < 0.1] = np.nan
+        logs[rng.random((n, d)) < 0.02] = -np.inf
+        if rng.random() < 0.1:
+            logs[: HF_BLOCK + 2] = np.nan
+        ends = np.sort(rng.choice(np.arange(1, n + 1), size=blocks, replace=False))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)        # nanmean's empty slices
+            want = np.array([np.nanmean(logs[max(0, e - HF_BLOCK):e], axis=0)
+                             if np.isfinite(logs[max(0, e - HF_BLOCK):e]).any()
+                             else np.full(d, np.nan) for e in ends])
+        assert np.array_equal(_block_means(logs, ends), want, equal_nan=True)
+
+
 def test_checking_reports_progress_in_bytes_to_the_file_size(graph, long_trace):
     path, trace = long_trace
     calls = []
