@@ -244,8 +244,13 @@ class ARFilter:
         if len(self.past) < self.order:
             self.past.append(y)
             return None
-        psi = np.array([1.0] + [self.past[-i] for i in range(1, self.order + 1)])
-        out = self.kf.update(psi, y)
+        if self.order == 1:                 # the level's AR(1): the pair's own update
+            out = self.kf._update_pair(1.0, float(self.past[-1]), y)
+        elif self.order == 0:
+            out = self.kf._update_scalar(1.0, y)
+        else:
+            psi = np.array([1.0] + [self.past[-i] for i in range(1, self.order + 1)])
+            out = self.kf.update(psi, y)
         if self.order:
             self.past.append(y)
             self.past.pop(0)
@@ -278,6 +283,6 @@ class TrendFilter:
         return new
 
     def update(self, y):
-        out = self.kf.update(np.array([1.0, float(self.n)]), y)
+        out = self.kf._update_pair(1.0, float(self.n), float(y))
         self.n += 1
         return out

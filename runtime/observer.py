@@ -371,6 +371,11 @@ class Observer:
         ntr = int(doc["observer_limits"]["translation_dims"])
         self._regions = {}
         self._contacts = {}                 # constraint model id -> its nominal model
+        #: the reset screen's models not yet built: built a share a sample
+        #: while every path mismatches, so that the reset does not wait for them
+        self._screen_pending = list(dict.fromkeys(
+            nd["models"]["constraint"] for nd in self.nodes.values() if nd["kind"] != "impact")) \
+            if "constraint" in self.model_kinds and not self.exhaustive else []
         self._prototypes = {}               # node -> its estimator in the prior state
         self._region_sigma = float(np.max(np.broadcast_to(
             np.asarray(self.noise.position, float), (d,))[:ntr]))
@@ -636,14 +641,14 @@ class Observer:
         if self.exhaustive and k > 0:
             self._branch_all(k)
         spawned = []
-        all_mismatch = bool(self.paths)
+        least = self.reset_samples if self.paths else 0     # the fewest mismatches in a row
         for p in self.paths:
             ll, z, m = p.estimator.update(x, f, v, hf)
             p.ll += ll
             p.history.append((k, p.ll))
             p.add_fit(k, p.estimator.misfit, m)
             p.mismatch = p.mismatch + 1 if m and z / m > self.reset_level else 0
-            all_mismatch &= p.mismatch >= self.reset_samples
+            least = min(least, p.mismatch)
             stopped = p.stopper is not None and p.stopper.update(p.estimator.stop_llr)
             if p.detector.update(z, m) and m and not self.exhaustive:
                 r = p.det_base + p.detector.change_index
@@ -655,7 +660,9 @@ class Observer:
                 r = max(p.stop_base + p.stopper.change_index, p.start + 1)
                 p.stopper.reset_statistic()
                 spawned.append((p, min(r, k)))
-        reset = all_mismatch and not self.exhaustive
+        if least and self._screen_pending:
+            self._prepare_screen(self.reset_samples - least)
+        reset = bool(self.paths) and least >= self.reset_samples and not self.exhaustive
         if spawned:
             # (a reset reads every path's past: none is dropped before it)
             self._branch(spawned, k, cut=not reset)
@@ -793,11 +800,17 @@ class Observer:
         cands = [n for n in nodes if now is None or self._holds(n, now, held)] or nodes
         u = 1.0 / len(nodes)
         self.paths = []
-        top = -math.inf                 # the best replayed so far: the beam's floor
+        fresh = []
         for n in cands:
             new = self._new_path(n, r, best + math.log(u), parent=before)
             new.trail = trail
-            if not self._replay(new, recent, (top - self.gap, k)):
+            self._replay(new, recent[:1])
+            fresh.append(new)
+        # the rest of the window, the best after its first sample first: the
+        # best replayed so far is the floor the others are cut against
+        top = -math.inf
+        for new in sorted(fresh, key=lambda p: -p.ll):
+            if not self._replay(new, recent[1:], (top - self.gap, k)):
                 continue
             top = max(top, new.ll)
             new.mismatch = 0            # the next reset needs a new mismatch window
@@ -805,6 +818,18 @@ class Observer:
         # the replayed samples must stay available to branch the new paths
         have = {kk for kk, *_ in self.buffer}
         self.buffer.extendleft(reversed([s for s in recent if s[0] not in have]))
+
+    def _prepare_screen(self, samples_left):
+        """Build the reset screen's nominal constraint models, an equal share
+        on each of the ``samples_left`` samples before a reset can come (all
+        of them on its eve): peg-in-hole's 257 take some 25 ms."""
+        pending = self._screen_pending
+        n = -(-len(pending) // (max(samples_left, 0) + 1))
+        for mid in pending[:n]:
+            if mid not in self._contacts:
+                self._contacts[mid] = ConstraintModel(self.models[mid], self.noise,
+                                                      self.dims, False)
+        del pending[:n]
 
     def _holds(self, node, x, held):
         """The node's contacts hold at pose ``x`` (:data:`RESET_SIGMAS`, the
