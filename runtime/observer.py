@@ -21,7 +21,10 @@ its log-likelihood is the sum of its estimators' log-likelihood increments
    samples from the change time; resets the spawning test;
 4. prunes to probability mass ``p_prune``, drops paths more than ``gap``
    (the thesis: 20) below the best, caps their number at ``max_paths``, and
-   shortens the buffers to the earliest time a change could still be placed;
+   shortens the buffers to the earliest time a change could still be placed
+   (a new path's replay stops early once its estimators' log-likelihood
+   bound, :attr:`~.estimators.NodeEstimator.ll_bound`, shows the prune would
+   drop it: the beam is the same);
 5. reports node probabilities as the sum of path probabilities per node.
 
 Also: a *global reset* (§9.3) re-seeds every node when all paths have been
@@ -184,9 +187,13 @@ class Path:
     def inherit_fit(self, parent, before, window):
         """Start the window with ``parent``'s samples before ``before``: the
         fit is the path's, across its instances."""
-        self.fit_window = deque((e for e in parent.fit_window if e[0] < before)
-                                if parent is not None else (), maxlen=window)
-        self.fit_sorted = sorted(v for _, v in self.fit_window)
+        if parent is None:
+            self.fit_window, self.fit_sorted = deque(maxlen=window), []
+            return
+        self.fit_window = kept = deque(parent.fit_window, maxlen=window)
+        self.fit_sorted = values = list(parent.fit_sorted)
+        while kept and kept[-1][0] >= before:          # (the window is in time order)
+            del values[bisect_left(values, kept.pop()[1])]
 
     @property
     def fit(self) -> float:

@@ -9,6 +9,8 @@ state and shares the rest, through :func:`copy_slots`.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 __all__ = ["copy_slots"]
 
 
@@ -25,11 +27,17 @@ def copy_slots(obj):
     >>> q.a is p.a, hasattr(q, "b")
     (True, False)
     """
-    new = object.__new__(type(obj))
-    for cls in type(obj).__mro__:
-        for name in getattr(cls, "__slots__", ()):
-            try:
-                setattr(new, name, getattr(obj, name))
-            except AttributeError:
-                pass                                # a slot never set stays unset
+    cls = type(obj)
+    new = object.__new__(cls)
+    for name in _slot_names(cls):
+        try:
+            setattr(new, name, getattr(obj, name))
+        except AttributeError:
+            pass                                    # a slot never set stays unset
     return new
+
+
+@lru_cache(maxsize=None)
+def _slot_names(cls):
+    """Every slot of ``cls`` and its bases, once per class."""
+    return tuple(name for c in cls.__mro__ for name in c.__dict__.get("__slots__", ()))

@@ -98,3 +98,27 @@ def test_the_cut_beam_is_the_full_replays_beam(name, seed, dropped):
     assert cut[:3] == full[:3]
     assert all(full[3]) and len(cut[3]) > 50
     assert cut[3].count(False) > dropped * len(cut[3])
+
+
+def test_the_reset_screen_is_built_before_the_reset():
+    """While every path mismatches, the reset screen's nominal models are
+    built a share a sample, so the reset's own sample builds none; a reset
+    then re-seeds as the screen says."""
+    import numpy as np
+    graph = fg.compile_graph("point-hole", rollouts=0, backprojection_cells=0)
+    obs = Observer(graph, action="down")
+    wanted = {nd["models"]["constraint"] for nd in obs.nodes.values() if nd["kind"] != "impact"}
+    seen = []
+    reset = obs._global_reset
+
+    def watching(k):
+        seen.append((len(obs._screen_pending), set(obs._contacts)))
+        reset(k)
+    obs._global_reset = watching
+    n = 1200
+    t = np.arange(n) / 1000.0
+    push = np.tile([3.0, 0.0], (n, 1))          # a hard push in free space: nothing fits
+    obs.update(t, np.tile([0.0, 0.03], (n, 1)), push)
+    assert obs.resets >= 1 and seen
+    pending, built = seen[0]
+    assert pending == 0 and built == wanted
