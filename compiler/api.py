@@ -34,7 +34,6 @@ from featuregraph.worlds import bundled_world_paths, load_world
 from .calibration import calibration_block
 from .evaluate import evaluate_graph, plot_trial
 from .graph import build_graph_document
-from .plots import picture_suffixes
 
 __all__ = ["compile_graph", "simulate", "evaluate", "graph_world", "MAX_ROLLOUTS",
            "MAX_CURVED_PIECES", "MAX_BACKPROJECTION_CELLS", "BACKPROJECTION_BYTES_PER_CELL",
@@ -542,6 +541,7 @@ def evaluate(graph: FeatureGraph, trials, *, actions=None, context_free=False, s
                            f"{', '.join(ENGINES)})")
     args.check()
     if picture is not None:
+        from .plots import picture_suffixes         # (matplotlib: only for a picture)
         check_output_path(picture, picture_suffixes(), "picture")
     world = graph_world(graph)
     sim_engine = physics_engine(engine, world)

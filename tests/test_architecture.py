@@ -157,6 +157,22 @@ def test_the_runtime_imports_no_solver_engine_or_heavy_library(tmp_path, name):
     assert set(r.stdout.split()) <= RUNTIME_GEOMETRY, set(r.stdout.split()) - RUNTIME_GEOMETRY
 
 
+def test_compiling_and_simulating_import_no_plotting(tmp_path):
+    """matplotlib (0.3 s to import) loads only for a picture: a compile, a
+    simulated trace and an evaluation without one never import it."""
+    import subprocess
+    import sys
+    code = ("import sys, featuregraph as fg\n"
+            "g = fg.compile_graph('point-hole', rollouts=0, backprojection_cells=0)\n"
+            "fg.simulate('point-hole', ['down'], seed=1, duration=0.1)\n"
+            "fg.evaluate(g, 1, actions=['down'], duration=0.2)\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))\n")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]", r.stdout
+
+
 def _kind_tests(source):
     """``(line, text)`` of every comparison that tests a world's dimension or its
     moving body's shape (``world.dimension == 3``, ``w.moving.shape in (...)``,
