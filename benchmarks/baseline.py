@@ -22,7 +22,8 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-__all__ = ["baseline_python", "run_cli", "quasistatic_rate", "time_compile", "compare"]
+__all__ = ["baseline_python", "run_cli", "quasistatic_rate", "time_compile", "compare",
+           "evaluate_seconds"]
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -65,7 +66,8 @@ def baseline_python(commit: str) -> Path:
         with tarfile.open(fileobj=fh) as tar:
             tar.extractall(src, filter="data")
     subprocess.run([sys.executable, "-m", "venv", str(home / "venv")], check=True)
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet", str(src)], check=True)
+    subprocess.run([str(python), "-m", "pip", "install", "--quiet", f"{src}[mujoco]"],
+                   check=True)
     (home / "ready").write_text(full + "\n")
     return python
 
@@ -117,6 +119,32 @@ def quasistatic_rate(python, rollouts=20, repeat=3) -> float:
                        capture_output=True, text=True, env=env, cwd=tempfile.gettempdir(),
                        check=True)
     return json.loads(r.stdout.strip().splitlines()[-1])["steps_per_s"]
+
+
+_EVALUATE = """
+import json, sys, time
+import featuregraph as fg
+world = fg.load_world(sys.argv[1])
+graph = fg.compile_graph(world, rollouts=20, seed=0)
+actions, trials = graph.actions[:int(sys.argv[3])], int(sys.argv[4])
+fg.evaluate(graph, 1, actions=actions[:1], engine=sys.argv[2], duration=0.2)   # warm
+t0 = time.perf_counter()
+r = fg.evaluate(graph, trials, actions=actions, engine=sys.argv[2])
+print(json.dumps({"seconds_per_trial": (time.perf_counter() - t0) / (trials * len(actions)),
+                  "samples": r["samples"], "accuracy": r["accuracy"]}))
+"""
+
+
+def evaluate_seconds(python, world="gearshift-maze", engine="mujoco", actions=4,
+                     trials=2) -> dict:
+    """Seconds per trial of ``evaluate`` (the world compiled at 20 rollouts, its
+    first ``actions`` actions, ``trials`` each) by the featuregraph that
+    ``python`` imports, timed inside its process after a warm-up trial."""
+    env = dict(os.environ, PYTHONPATH="")
+    r = subprocess.run([str(python), "-c", _EVALUATE, world, engine, str(actions),
+                        str(trials)], capture_output=True, text=True, env=env,
+                       cwd=tempfile.gettempdir(), check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])
 
 
 def time_compile(python, world: str, extra=()) -> dict:

@@ -57,6 +57,10 @@ Keys:
                              simulated trace of its first action, and their minimum
   observer_reset_worst_ms    the worst update of an observer started while the body
                              rests in contact (so it resets), largest graph
+  evaluate_mujoco_seconds_per_trial  seconds per ``evaluate --engine mujoco`` trial (maze,
+                             4 actions x 2 trials, timed in its own process after a warm-up),
+                             the native engine's beside it, and (not --quick) 570e692's
+                             and the speed-up
   goals                      each key's goal (issue 29)
   total_seconds              wall time of the whole run (--quick: goal < 120)
 Ratios are measured within one run; compare them, not seconds.
@@ -384,6 +388,8 @@ GOALS = {
     "runtime_import_seconds": "<= 0.5 (python -c 'fg.Observer(fg.load_graph(largest))')",
     "observe_peak_memory_mb": "<= 200 on a 1e6-row trace",
     "cspace_ngon_doubling_ratio": "<= 2 per doubling up to 1e5",
+    "evaluate_mujoco_seconds_per_trial": "570e692 / this >= 3 (maze, 4 actions x 2 trials; "
+                                         "not --quick)",
 }
 
 
@@ -463,6 +469,25 @@ def _compile_vs(commit, quick) -> dict:
     return out
 
 
+def _evaluate_mujoco(quick):
+    """Seconds per ``evaluate --engine mujoco`` trial on the maze, this code and
+    (not --quick) 570e692 side by side, each in its own process (with the
+    native engine's beside it), or why not."""
+    import sys
+
+    from baseline import baseline_python, evaluate_seconds
+    from featuregraph.projection.mujoco_engine import available
+    if not available():
+        return {"skipped": "mujoco is not installed"}
+    out = {"this": evaluate_seconds(sys.executable),
+           "this_native": evaluate_seconds(sys.executable, engine="native")}
+    if not quick:
+        out["baseline_570e692"] = evaluate_seconds(baseline_python("570e692"))
+        out["speedup"] = out["baseline_570e692"]["seconds_per_trial"] / \
+            out["this"]["seconds_per_trial"]
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -492,6 +517,7 @@ def main(argv=None):
                                          "speedup": new / old}
     if not args.quick:
         out["compile_speedup_vs_570e692"] = _compile_vs("570e692", args.quick)
+    out["evaluate_mujoco_seconds_per_trial"] = _evaluate_mujoco(args.quick)
     out.update(_observer_benchmarks(args.quick))
     out["observer_realtime_by_world"], graphs = _observer_realtime_by_world(args.quick)
     largest = max(graphs.values(), key=lambda g: len(g.nodes))

@@ -25,6 +25,7 @@ sigmas is at rest.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,6 +123,26 @@ class _GraphLabels:
                 return f"{best}|{'m' if moving else 'f'}"
         nid = f"{manifold}|{'m' if moving else 'f'}"
         return nid if nid in self.nodes else f"{manifold}|f"
+
+
+#: The last few graphs' labels (graph document id -> (document, labels)): an
+#: evaluation's or a calibration's trials share one graph, whose partition
+#: regions (shapely unions, 67 ms for the maze's 248) are built once.
+_LABELS = OrderedDict()
+
+
+def _graph_labels(graph_doc) -> _GraphLabels:
+    """:class:`_GraphLabels` of ``graph_doc``, built once per document object
+    (the cache holds the document, so its id is not reused while cached)."""
+    hit = _LABELS.get(id(graph_doc))
+    if hit is not None and hit[0] is graph_doc:
+        _LABELS.move_to_end(id(graph_doc))
+        return hit[1]
+    labels = _GraphLabels(graph_doc)
+    _LABELS[id(graph_doc)] = (graph_doc, labels)
+    while len(_LABELS) > 4:
+        _LABELS.popitem(last=False)
+    return labels
 
 
 #: Scale of the differenced vibration: Var(e_n - 2 e_(n-1) + e_(n-2)) = 6 against
@@ -269,7 +290,7 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     # per coordinate (a rotating polygon's torque and angle have their own)
     fsig = np.broadcast_to(np.asarray(world.sensor["force_sigma"], float), (dims,)).copy()
     psig = np.broadcast_to(np.asarray(world.sensor["position_sigma"], float), (dims,)).copy()
-    labels_g = _GraphLabels(graph_doc) if graph_doc else None
+    labels_g = _graph_labels(graph_doc) if graph_doc else None
     seen = ObservableTruth(world, cs.manifolds)
     mdim = {m.id: m.dimension for m in cs.manifolds}
     # a smooth stratum is labelled by its surface contacts, not its flat pieces'
