@@ -38,3 +38,27 @@ def test_every_imported_name_exists(script, monkeypatch):
         if not hasattr(mod, name):
             missing.append(f"{script}:{line}: {module}.{name}")
     assert not missing, missing
+
+
+def test_the_acceptance_flags_an_edge_outside_the_old_interval(monkeypatch):
+    """benchmarks/acceptance.py's graph check: a graph against itself passes;
+    moving one edge's rollouts to another target is caught, with both counts."""
+    import copy
+
+    import featuregraph as fg
+    monkeypatch.syspath_prepend(str(BENCH))
+    from acceptance import compare_graphs, wilson
+    lo, hi = wilson(50, 100)
+    assert lo < 0.5 < hi and wilson(0, 100)[0] == 0.0 and 0.0 < wilson(0, 100)[1] < 0.07
+    doc = fg.compile_graph("point-hole", rollouts=50, backprojection_cells=0).document
+    same = compare_graphs(doc, doc)
+    assert same["edges_tested"] > 0 and not same["outside"] and not same["nodes_only_new"]
+    moved = copy.deepcopy(doc)
+    edges = [e for e in moved["edges"] if e["kind"] == "action"]
+    pair = next((a, b) for a in edges for b in edges if a is not b and a["action"] ==
+                b["action"] and a["source"] == b["source"] and a["count"] >= 20)
+    pair[1]["count"] += pair[0]["count"]
+    pair[0]["count"] = 0
+    out = compare_graphs(doc, moved)["outside"]
+    assert {o["target"] for o in out} >= {pair[0]["target"]}
+    assert all(o["old"][1] == o["new"][1] for o in out)

@@ -12,7 +12,7 @@ the same rule in both), each in its own process.  Then:
 * ``evaluate`` (native, and MuJoCo where installed) runs on each graph with
   its own code, the same trials and seeds: accuracy and its standard error.
 
-Usage: python docs/scripts/engine_acceptance.py [--rollouts 1000] [--trials 4]
+Usage: python benchmarks/acceptance.py [--rollouts 1000] [--trials 4]
        [--world NAME ...] [-o docs/results/engine_acceptance.json]
 """
 
@@ -28,7 +28,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 #: The commit the issue measures against.
