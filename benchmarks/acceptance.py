@@ -121,8 +121,11 @@ def world_row(name, rollouts, trials, engines, old_python, folder):
     for tag, python, extra in (("old", old_python, []),
                                ("new", Path(sys.executable), ["--calibration-trials", "0"])):
         files[tag] = folder / f"{name}.{tag}.graph.json"
-        seconds = float(_run(python, _COMPILE, ["compile", name, "--rollouts", rollouts,
-                                                "--quiet", "-o", files[tag], *extra]))
+        try:
+            seconds = float(_run(python, _COMPILE, ["compile", name, "--rollouts", rollouts,
+                                                    "--quiet", "-o", files[tag], *extra]))
+        except RuntimeError as exc:             # a world the old commit does not bundle
+            return {"skipped": f"{tag}: {str(exc).strip().splitlines()[-1][:300]}"}
         row[f"{tag}_compile_seconds"] = round(seconds, 1)
     docs = {t: json.loads(f.read_text()) for t, f in files.items()}
     row.update(compare_graphs(docs["old"], docs["new"]))
@@ -158,8 +161,10 @@ def main(argv=None):
             out["worlds"][name] = world_row(name, args.rollouts, args.trials, engines,
                                             old_python, Path(tmp))
             w = out["worlds"][name]
-            print(f"{name}: {len(w['outside'])} of {w['edges_tested']} edges outside, nodes "
-                  f"{w['nodes']}, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+            print(f"{name}: " + (w["skipped"] if "skipped" in w else
+                                 f"{len(w['outside'])} of {w['edges_tested']} edges outside, "
+                                 f"nodes {w['nodes']}") +
+                  f", {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
             args.output.parent.mkdir(parents=True, exist_ok=True)
             args.output.write_text(json.dumps(out, indent=1) + "\n")
     return 0

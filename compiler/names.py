@@ -12,8 +12,8 @@ a disk in a corner, sliding out       ``block left side + block bottom, sliding`
 a triangle's vertex 1 on a table      ``body corner 1 on table top, fixed``
 a cube flat in a corner               ``body flat on table top + body flat on
                                       wall-a +x side, fixed``
-a round peg on its bore's floor       ``block bore wall + block top, sliding``
-                                      (the floor faces up, as the top does)
+a round peg on its bore's floor       ``block bore wall + block floor, sliding``
+                                      (a face up short of the top: a floor)
 free space                            ``free, moving`` (a back-projection region:
                                       ``free, region 3 of down, moving``)
 an impact                             ``impact on block top``
@@ -31,16 +31,40 @@ from __future__ import annotations
 import math
 from collections import Counter
 
+import numpy as np
+
 __all__ = ["contact_phrases", "node_labels"]
+
+
+#: A face that faces up (down) but lies below the obstacle's top (above its
+#: bottom) is a floor (a ceiling): a bore's, a pocket's, a step's.
+_RECESSED = {"top": "floor", "underside": "ceiling"}
 
 
 def _obstacle(world, c) -> str:
     return world.obstacles[int(c["obstacle"])].name
 
 
+def _facing(world, c, normal=None, offset=None) -> str:
+    """The kind's word for a face of contact ``c`` (its ``normal`` and
+    ``offset``, ``n . x = offset``; ``c``'s own by default): ``floor`` or
+    ``ceiling`` for a top or underside short of the obstacle's extreme along
+    its normal."""
+    normal = c["normal"] if normal is None else normal
+    offset = c.get("offset") if offset is None else offset
+    word = world.kind.facing(normal)
+    if word in _RECESSED and offset is not None:
+        n = np.asarray(normal, float)
+        n = n / np.linalg.norm(n)
+        extreme = float(np.max(world.obstacles[int(c["obstacle"])].points @ n))
+        if float(offset) < extreme - world.tol.length:
+            return _RECESSED[word]
+    return word
+
+
 def _flat(world, c, how):
-    return f"{_obstacle(world, c)} {world.kind.facing(c['normal'])}" if how is None else \
-        f"body {how} on {_obstacle(world, c)} {world.kind.facing(c['normal'])}"
+    return f"{_obstacle(world, c)} {_facing(world, c)}" if how is None else \
+        f"body {how} on {_obstacle(world, c)} {_facing(world, c)}"
 
 
 def _surface(world, c):
@@ -52,7 +76,7 @@ def _surface(world, c):
              "cone": "chamfer" if inside else "cone", "sphere": "socket" if inside else "ball",
              "circle": "round edge", "line": "edge"}
     if c["type"] == "plane":
-        return f"{_obstacle(world, c)} {world.kind.facing(cs.get('normal', c.get('normal')))}"
+        return f"{_obstacle(world, c)} {_facing(world, c)}"
     return f"{_obstacle(world, c)} {words.get(c['type'], c['type'])}"
 
 
@@ -63,7 +87,7 @@ _PHRASES = {
     "face": lambda w, c: _flat(w, c, None),
     "vertex": lambda w, c: f"{_obstacle(w, c)} corner",
     "B": lambda w, c: f"body corner {c['moving_vertex']} on {_obstacle(w, c)} "
-                      f"{w.kind.facing(c['normal'])}",
+                      f"{_facing(w, c)}",
     "A": lambda w, c: f"{_obstacle(w, c)} corner on body side {c['moving_edge']}",
     "edge-edge": lambda w, c: f"{_obstacle(w, c)} edge across a body edge",
 }
@@ -184,7 +208,7 @@ def node_labels(world, nodes, manifolds=()) -> dict:
     >>> graph = fg.compile_graph(world, rollouts=0, seed=1)
     >>> labels = node_labels(world, graph.document["nodes"], graph.document["manifolds"])
     >>> labels["E0.0.3+E0.0.4|f"], labels["free#0|m"]
-    ('block-with-hole left-facing side + block-with-hole top, fixed', 'free, moving')
+    ('block-with-hole left-facing side + block-with-hole floor, fixed', 'free, moving')
     >>> labels["E0.0.2|f"]                         # the top's right half (two halves)
     'block-with-hole top, fixed, near (28, 0) mm'
     >>> len(set(labels.values())) == len(labels)

@@ -158,7 +158,7 @@ class FeatureGraph:
         --------
         >>> import featuregraph as fg
         >>> fg.compile_graph("point-hole", rollouts=0, seed=1).label("E0.0.3+E0.0.4|f")
-        'block-with-hole left-facing side + block-with-hole top, fixed'
+        'block-with-hole left-facing side + block-with-hole floor, fixed'
         """
         node = self.nodes.get(node_id)
         return node.label if node is not None else str(node_id)

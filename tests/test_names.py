@@ -48,8 +48,9 @@ def test_point_hole_words_follow_its_vertices(point_hole):
         label = point_hole.label(nid)
         horizontal = abs(a[1] - b[1]) < 1e-12
         # the solid is left of the counter-clockwise outline: each edge faces right
-        if horizontal:
-            word = "top" if b[0] < a[0] else "underside"
+        if horizontal:             # facing up: the top, or short of it the hole's floor
+            word = ("top" if a[1] == V[:, 1].max() else "floor") if b[0] < a[0] \
+                else "underside"
         else:
             word = "right-facing side" if b[1] > a[1] else "left-facing side"
         assert label.startswith(f"block-with-hole {word}, fixed"), (nid, label)
@@ -62,6 +63,9 @@ def test_the_round_pegs_states_are_named_as_a_person_would():
     assert any("bore wall" in x for x in labels)
     assert any("chamfer" in x for x in labels)
     assert any(x.startswith("block top") for x in labels)
+    # the bore's floor faces up as the top does, but lies 20 mm below it
+    assert any(x.startswith("block bore wall + block floor") for x in labels)
+    assert not any("bore wall + block top" in x for x in labels)
 
 
 def test_a_cube_flat_in_a_corner():
