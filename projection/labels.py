@@ -16,9 +16,6 @@ import math
 import numpy as np
 import shapely
 
-from featuregraph.geometry.spatial import spatial_features
-
-from .nearest import near_triangles
 
 __all__ = ["PolyhedralLabeller", "Labeller", "SpatialLabeller", "labelled_steps"]
 
@@ -350,6 +347,11 @@ class SpatialLabeller:
     """
 
     def __init__(self, world, manifolds, tol, features=None):
+        # (the spatial solver and the compiled kernels load only for a 3-D world)
+        from featuregraph.geometry.spatial import spatial_features
+
+        from .nearest import near_triangles
+        self._near_triangles = near_triangles
         self.world, self.tol = world, tol
         self.feats = features if features is not None else spatial_features(world)
         # a smooth stratum is found by its exact pieces (``Manifold.pieces``)
@@ -399,8 +401,8 @@ class SpatialLabeller:
         ids, names = self.feats.feature_table()
         out = []
         for x in P:
-            tris, region = near_triangles(x, A, B, C, self._no_normals, sel, self.r,
-                                          self.tol, 0.0)[:2]
+            tris, region = self._near_triangles(x, A, B, C, self._no_normals, sel, self.r,
+                                                self.tol, 0.0)[:2]
             keys = {names[i] for i in ids[tris, region].tolist()}
             out.append({k for k in keys if not (self.owners.get(k, set()) & keys)})
         return out

@@ -7,6 +7,7 @@ frequency §7.1-7.3), and the noise and bounds they share (:class:`SensorNoise`)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,7 +168,8 @@ class NodeEstimator:
         if self.entry is not None:
             ll += self.entry.log_likelihood(x, v)
             self.entry = None
-        has_v = bool(np.all(np.isfinite(v)))
+        has_v = all(map(math.isfinite, v.tolist())) if isinstance(v, np.ndarray) else \
+            bool(np.all(np.isfinite(v)))
         if self.constraint is not None:
             ll, z, m = self.constraint.update(x, f, v if has_v else None, ll, z, m)
         # velocity: none until the conditioner has a full span of samples

@@ -2,8 +2,9 @@
 bound (``NodeEstimator.ll_bound``) cannot bring it back within the beam's gap.
 That is exact only if no update ever scores above the bound, and only if the
 beam is then the same as with every replay run to the end: both are checked
-here, the bound on every node of worlds of each contact kind, fed their own
-samples and samples made to fit as well as a sample can."""
+here, the bound on some 80 nodes of each of six worlds (every contact
+component type among them), fed their own samples and samples made to fit as
+well as a sample can."""
 
 import math
 
