@@ -159,14 +159,16 @@ def test_the_runtime_imports_no_solver_engine_or_heavy_library(tmp_path, name):
 
 def test_compiling_and_simulating_import_no_plotting(tmp_path):
     """matplotlib (0.3 s to import) loads only for a picture: a compile, a
-    simulated trace and an evaluation without one never import it."""
+    simulated trace and an evaluation without one never import it; in the
+    plane neither do the spatial solver and numba's kernels (0.5 s more)."""
     import subprocess
     import sys
     code = ("import sys, featuregraph as fg\n"
             "g = fg.compile_graph('point-hole', rollouts=0, backprojection_cells=0)\n"
             "fg.simulate('point-hole', ['down'], seed=1, duration=0.1)\n"
             "fg.evaluate(g, 1, actions=['down'], duration=0.2)\n"
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))\n")
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'numba')\n"
+            "             or m == 'featuregraph.geometry.spatial'))\n")
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                        text=True)
     assert r.returncode == 0, r.stderr
