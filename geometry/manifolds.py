@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import networkx as nx
-
 from .formats import validate_document
 
 __all__ = ["Manifold", "CSpace", "assign_ids", "clean_float"]
@@ -125,6 +123,7 @@ class CSpace:
         Nodes are manifold ids with attributes ``dimension``, ``contacts``
         (tuple of keys) and ``manifold`` (the :class:`Manifold`).
         """
+        import networkx as nx                   # (only for this view: 0.1 s to import)
         g = nx.Graph()
         for m in self.manifolds:
             g.add_node(m.id, dimension=m.dimension, contacts=m.contact_keys, manifold=m)
