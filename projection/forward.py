@@ -570,6 +570,7 @@ class ForwardProjection:
     def _backproject(self, names, executor):
         """Back-projection partitions per action (empty where none apply)."""
         parts = {a: {} for a in names}
+        self.free_nodes = {a: [] for a in names}
         if not _backprojects(self.world, self.backprojection_cells):
             return parts
         jobs = [(self.world, self.cs, a, self.backprojection_cells) for a in names]
@@ -577,8 +578,8 @@ class ForwardProjection:
             results = executor.map(_backproject_job, jobs) if executor is not None \
                 else map(_backproject_job, jobs)
             found = 0
-            for i, (a, res) in enumerate(zip(names, results)):
-                parts[a] = res
+            for i, (a, (res, nodes)) in enumerate(zip(names, results)):
+                parts[a], self.free_nodes[a] = res, nodes
                 found += sum(len(fp.sets) for fp in res.values())
                 if prog is not None:
                     prog(i + 1, len(names), action=a, partitions=found)
@@ -614,7 +615,7 @@ class ForwardProjection:
         out = {}
         for a in names:
             out[a] = runs[a].result()
-            out[a]["free_nodes"] = _free_nodes(a, self.partitions[a])
+            out[a]["free_nodes"] = self.free_nodes[a]
         return out
 
     def _chain(self, names, node_ids, node_of, executor, out):
@@ -695,8 +696,11 @@ def _merge(into, extra):
 
 
 def _backproject_job(args):
+    """One action's back-projection partitions and their graph nodes (the
+    regions' unions too run on the worker)."""
     world, cs, action, cells = args
-    return backproject_action(world, cs, action, cells=cells)
+    parts = backproject_action(world, cs, action, cells=cells)
+    return parts, _free_nodes(action, parts)
 
 
 def _free_nodes(action, parts):
