@@ -39,11 +39,11 @@ from featuregraph.runtime.calibrated import CALIBRATION_TRIALS
 
 __all__ = ["main", "build_parser", "FLAGS"]
 
-#: API parameter -> the flag that sets it (others: ``--`` + the name, dashed).
 #: A trace CSV smaller than this is checked without a bar: the check takes a
 #: fraction of a second, and the bar's rate would be noise.
 CHECK_BAR_BYTES = 8 << 20
 
+#: API parameter -> the flag that sets it (others: ``--`` + the name, dashed).
 FLAGS = {"actions": "--action", "start_times": "--at", "action": "--action"}
 
 

@@ -65,6 +65,10 @@ SMOOTH_TURN_DEG : float
     Facets of a mesh that meet turning by at most this many degrees may be
     one smooth surface (:mod:`.surfaces`): the angle beyond which thesis
     Fig. 8.6 tells two contact frames apart 98 % of the time.
+BOUND_ROUNDING : float
+    The relative rounding allowed a log-likelihood bound (the observer's
+    replay cut, :attr:`featuregraph.runtime.estimators.NodeEstimator.ll_bound`):
+    a bound is widened by it, and a path is dropped only below it.
 DEPENDENT_NORMALS : float
     Contact normals whose Gram determinant is below this fraction of the
     product of its diagonal are dependent (one plane twice, two walls facing
@@ -98,6 +102,7 @@ __all__ = [
     "ARC_SEGMENTS_PER_RADIAN",
     "RELATIVE_POINT_RADIUS",
     "DEPENDENT_NORMALS",
+    "BOUND_ROUNDING",
     "SMOOTH_TURN_DEG",
     "RELATIVE_LABEL_TOL",
     "RELATIVE_MARGIN",
@@ -124,6 +129,7 @@ ANGLE_TOL = 1e-9
 ARC_SEGMENTS_PER_RADIAN = 64
 RELATIVE_POINT_RADIUS = 0.005
 DEPENDENT_NORMALS = 1e-12
+BOUND_ROUNDING = 1e-9
 SMOOTH_TURN_DEG = 20.0
 RELATIVE_LABEL_TOL = 1e-4
 RELATIVE_MARGIN = 1e-3

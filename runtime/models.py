@@ -32,7 +32,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from featuregraph.geometry.component_specs import SPECS
-from featuregraph.geometry.tolerances import DEPENDENT_NORMALS
+from featuregraph.geometry.tolerances import BOUND_ROUNDING, DEPENDENT_NORMALS
 
 from .checks import is_number, vector_problem
 from .components import (COMPONENTS, complement as _complement, constraint_components,
@@ -298,7 +298,7 @@ class ConstraintModel:
             t = self.noise.angle_index if 0 <= self.noise.angle_index < d else d
             sig_max = float(np.max(self._fsig[:t]))
             for comp in self.components:
-                floor = comp.normal_floor() * (1.0 - 1e-9)
+                floor = comp.normal_floor() * (1.0 - BOUND_ROUNDING)
                 if not floor > 0:
                     return math.inf
                 out -= math.log(self._lam_max * floor / sig_max)

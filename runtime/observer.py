@@ -55,6 +55,7 @@ from typing import NamedTuple
 import numpy as np
 
 from featuregraph.geometry.errors import FormatError, InputError, Problem
+from featuregraph.geometry.tolerances import BOUND_ROUNDING
 from featuregraph.geometry.world import trace_columns
 
 from .calibrated import Calibration
@@ -775,7 +776,7 @@ class Observer:
             if floor is not None:
                 level, k = floor
                 reach = path.ll + (k - kk) * bound
-                if reach + 1e-9 * (1.0 + abs(reach)) < level:
+                if reach + BOUND_ROUNDING * (1.0 + abs(reach)) < level:
                     return False
         return True
 

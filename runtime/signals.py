@@ -153,7 +153,7 @@ def _block_means(logs, ends):
     count = HF_BLOCK - nan.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         out = total / count
-    out[~np.isfinite(np.where(nan, np.nan, blocks)).any(axis=(1, 2))] = np.nan
+    out[~(np.isfinite(blocks) & ~nan).any(axis=(1, 2))] = np.nan     # no finite value
     return out
 
 
