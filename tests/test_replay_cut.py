@@ -2,8 +2,8 @@
 bound (``NodeEstimator.ll_bound``) cannot bring it back within the beam's gap.
 That is exact only if no update ever scores above the bound, and only if the
 beam is then the same as with every replay run to the end: both are checked
-here, the bound on some 80 nodes of each of six worlds (every contact
-component type among them), fed their own samples and samples made to fit as
+here, the bound on some 80 nodes of each of seven worlds (every contact
+component type among them, two of them tessellated CAD parts), fed their own samples and samples made to fit as
 well as a sample can."""
 
 import math
@@ -17,9 +17,19 @@ from featuregraph.runtime.observer import Observer
 
 #: every kind of contact component: lines and points, lines and circles,
 #: translating polygons' types A/B, rotating ones' with theta-intervals,
-#: planes, cylinders and spheres, and cones
+#: planes, cylinders and spheres; and a round peg and bore as CAD exports them at two tessellations (8
+#: segments: a non-convex polyhedron of planes; 24: cylinders and cones
+#: recognised in the mesh), worlds made elsewhere than the bundled files
 WORLDS = ["point-hole", "gearshift-maze", "triangle-block", "peg-in-hole", "wedge-ramp",
-          "round-peg"]
+          "round-peg-8", "round-peg-24"]
+
+
+def _world(name):
+    if name.startswith("round-peg-"):
+        from featuregraph.geometry.world import world_from_dict
+        from round_parts import round_peg_world
+        return world_from_dict(round_peg_world(int(name.rsplit("-", 1)[1])))
+    return fg.load_world(name)
 
 
 def _samples(obs, world, graph, cs):
@@ -42,7 +52,7 @@ def _samples(obs, world, graph, cs):
 
 @pytest.mark.parametrize("name", WORLDS)
 def test_no_update_scores_above_the_estimators_bound(name):
-    world = fg.load_world(name)
+    world = _world(name)
     cs = fg.compute_cspace(world)
     graph = fg.compile_graph(world, rollouts=0, backprojection_cells=0, cspace=cs)
     obs = Observer(graph)
