@@ -68,11 +68,14 @@ class ComponentSpec:
         What the component is.
     optional : dict
         Optional field name -> the values it may take.
+    flat : bool
+        The gradient is the same at every pose (a line or plane: ``c`` is
+        affine in ``x``).
 
     Examples
     --------
-    >>> SPECS["plane"].fields, SPECS["plane"].n_params({})
-    ({'normal': 3, 'offset': None}, 1)
+    >>> SPECS["plane"].fields, SPECS["plane"].n_params({}), SPECS["plane"].flat
+    ({'normal': 3, 'offset': None}, 1, True)
     """
 
     type: str
@@ -81,6 +84,7 @@ class ComponentSpec:
     constraint: Callable
     doc: str
     optional: dict = field(default_factory=dict)
+    flat: bool = False
 
     def n_params(self, comp) -> int:
         """Size of ``g`` for one component dict of this type."""
@@ -198,9 +202,11 @@ SIDES = ("outside", "inside")
 #: Component type -> its spec.
 SPECS = {s.type: s for s in (
     ComponentSpec("line", {"normal": 2, "offset": None}, ("phi", "d"), _flat,
-                  "a planar line n(phi).x = d: a point or disk on an edge (offset by r)"),
+                  "a planar line n(phi).x = d: a point or disk on an edge (offset by r)",
+                  flat=True),
     ComponentSpec("plane", {"normal": 3, "offset": None}, ("d",), _flat,
-                  "a plane n.x = d: a point or sphere on a face, a polyhedron's contact plane"),
+                  "a plane n.x = d: a point or sphere on a face, a polyhedron's contact plane",
+                  flat=True),
     ComponentSpec("circle", {"center": 2, "radius": None}, ("cx", "cy"), _round,
                   "a disk on a corner: the arc |x - c| = r"),
     ComponentSpec("point", {"center": (2, 3)}, (), _round,

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import null_space
 
-from .component_specs import nominal
+from .component_specs import nominal, spec
 from .errors import ParameterTypeError
 from .planar import rotation
 
@@ -83,6 +83,8 @@ class ComponentConstraint:
     >>> top = constraint_for(world, cs.by_id()["E0.0.2"].contacts[0])    # the block's top
     >>> top.kind, top.value(np.array([0.0, 0.001])), top.cotangent(np.array([0.0, 0.001])).tolist()
     ('line', 0.001, [0.0, 1.0])
+    >>> top.flat                                     # the same normal everywhere
+    True
     >>> abs(top.tangent(np.array([0.0, 0.001]))).ravel().tolist()     # along the top
     [1.0, 0.0]
     """
@@ -101,6 +103,11 @@ class ComponentConstraint:
         if x.shape != (self.dof,):
             raise ParameterTypeError(f"x must have shape ({self.dof},), got {x.shape}")
         return x
+
+    @property
+    def flat(self) -> bool:
+        """Whether :meth:`cotangent` is the same at every pose (a line or plane)."""
+        return spec(self.kind).flat
 
     def value(self, x) -> float:
         """C(g, x): signed gap, zero on the manifold, positive in free space."""

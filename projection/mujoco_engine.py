@@ -441,5 +441,19 @@ class _ForceFilteredLabeller:
             return keys
         return {k for k in keys if self.obstacle_of.get(k) in self.sim.touched}
 
+    def touching_many(self, obstacles, poses, states=None):
+        """:meth:`touching` at each of ``poses``, with the obstacles MuJoCo had in
+        force at each (``states``, :meth:`state` at the time; default now)."""
+        found = self.inner.touching_many(obstacles, poses)
+        if states is None:
+            states = [self.state()] * len(found)
+        return [keys if held is None else {k for k in keys if self.obstacle_of.get(k) in held}
+                for keys, held in zip(found, states)]
+
+    def state(self):
+        """What :meth:`touching` reads of the simulation beside the pose: the
+        obstacles in force now (None before a simulation is attached)."""
+        return None if self.sim is None else frozenset(self.sim.touched)
+
     def manifold_of(self, keys, pose):
         return self.inner.manifold_of(keys, pose)

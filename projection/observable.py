@@ -76,6 +76,7 @@ class ObservableTruth:
         self.velocity_sigma = np.asarray(noise["velocity"], float)
         self.contacts = {c.key: c for m in manifolds for p in m.pieces for c in p.contacts}
         self._constraints = {}
+        self._flat_sets = {}
 
     def vibration_sigmas(self, keys, default) -> float:
         """The loudest texture among the obstacles of ``keys`` (the world's
@@ -89,11 +90,14 @@ class ObservableTruth:
         return math.sqrt(float(v @ v)) >= MOTION_SIGMAS          # numpy's norm, as it does it
 
     def _cotangent(self, key, pose):
-        con = self._constraints.get(key)
+        """The contact's normal at ``pose`` (a flat one's computed once)."""
+        con, fixed = self._constraints.get(key, (None, None))
         if con is None:
-            con = self._constraints[key] = self.world.kind.constraint(self.world,
-                                                                      self.contacts[key])
-        return np.asarray(con.cotangent(pose), float).ravel()
+            con = self.world.kind.constraint(self.world, self.contacts[key])
+            if con.flat:
+                fixed = np.asarray(con.cotangent(np.asarray(pose, float)), float).ravel()
+            self._constraints[key] = (con, fixed)
+        return fixed if fixed is not None else np.asarray(con.cotangent(pose), float).ravel()
 
     def pushes(self, keys, pose, force):
         """Each contact's push in force-noise units along it (the observer's
@@ -106,15 +110,28 @@ class ObservableTruth:
             n = self._cotangent(keys[0], pose) / self.force_sigma
             nn = float(n @ n)
             return {keys[0]: float(n @ fs) / nn * math.sqrt(nn) if nn > 0 else 0.0}
-        Ns = np.array([self._cotangent(k, pose) for k in keys]).T / self.force_sigma[:, None]
-        scale = np.linalg.norm(Ns, axis=0)
+        Ns, scale = self._normals(tuple(keys), pose)
         lam = np.linalg.lstsq(Ns, fs, rcond=None)[0] * scale
         return dict(zip(keys, lam.tolist()))
+
+    def _normals(self, keys, pose):
+        """The contacts' normals in force-noise units (columns) and their
+        lengths; a set of flat contacts' once."""
+        hit = self._flat_sets.get(keys)
+        if hit is not None:
+            return hit
+        Ns = np.array([self._cotangent(k, pose) for k in keys]).T / self.force_sigma[:, None]
+        out = Ns, np.linalg.norm(Ns, axis=0)
+        if all(self._constraints[k][1] is not None for k in keys):
+            self._flat_sets[keys] = out
+        return out
 
     def in_force(self, keys, pose, force) -> set:
         """The contacts of ``keys`` that push (keys the nominal C-space lacks are
         kept: nothing to judge them by)."""
         kept = set(keys)
+        if not kept:
+            return kept
         # a push at the decomposition's rounding is none
         fs = np.asarray(force, float) / self.force_sigma
         floor = RELATIVE_ROUNDING * math.sqrt(float(fs @ fs))

@@ -24,6 +24,7 @@ sigmas is at rest.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -189,6 +190,206 @@ def _drift_per_sample(sensor, seed_seq, fsig, dt):
     return fsig * u / np.linalg.norm(u) * rate * dt / 60.0
 
 
+#: Samples a simulated trace's sensing pass handles at once (its arrays' rows).
+SENSE_BLOCK = 4096
+
+
+class _Motion:
+    """The first pass of :func:`simulate_trace`: the body stepped at the sensor
+    rate under the scheduled actions, its pose, velocity, contact force and
+    contact flag recorded per sample (arrays, no labels or noise yet)."""
+
+    def __init__(self, world, sim, labeller, actions, forces, speeds, vmax_ref, rate,
+                 hold_samples, explore):
+        self.world, self.sim, self.actions, self.forces = world, sim, actions, forces
+        self.labeller = labeller
+        self.speeds, self.vmax_ref, self.rate, self.nh = speeds, vmax_ref, rate, hold_samples
+        self.dt = 1.0 / rate
+        self.explore = None
+        if explore is not None:
+            amp, hz = (float(v) for v in explore)
+            ntr = world.kind.translation_dims
+            w_exp = 2.0 * math.pi * hz * np.asarray(EXPLORE_RATIOS[:ntr])
+            self.explore = (ntr, w_exp, np.asarray(world.damping, float)[:ntr] * amp * w_exp)
+
+    def run(self, most, rest_time=None):
+        """Step up to ``most`` samples; with ``rest_time``, stop once the body
+        has rested that long under the last action (that sample included)."""
+        dims = len(self.world.start_pose)
+        self.pose, self.velocity, self.force = (np.zeros((most, dims)) for _ in range(3))
+        self.contact = np.zeros(most, bool)
+        self.action, self.speed, self.sliding = [], [], []
+        # a labeller that reads the simulation's state beside the pose (MuJoCo's
+        # obstacles in force) has it recorded with each sample it labels
+        state = getattr(self.labeller, "state", None)
+        self.states = {} if state is not None else None
+        sim, world, actions, dt, nh = self.sim, self.world, self.actions, self.dt, self.nh
+        ai, rest, last = 0, 0, len(actions) - 1
+        k = -1
+        for k in range(most):
+            j = max(k - nh, 0)              # the motion's own step (0 while held)
+            tm = j * dt
+            while ai < last and tm >= actions[ai + 1][1]:
+                ai += 1
+                sim.set_force(self.forces[ai])
+            if self.explore is not None:
+                ntr, w_exp, b_exp = self.explore
+                f = np.array(self.forces[ai], float)
+                f[:ntr] += b_exp * np.cos(w_exp * tm)
+                sim.set_force(f)
+            if j:
+                sim.step()
+            self.pose[k] = sim.pose()
+            if j:
+                self.velocity[k] = v = sim.velocity()
+                self.force[k] = sim.contact_force()
+                self.contact[k] = sim.in_contact()
+                speed = world.kind.body_speed(world, v)        # turning counts as motion
+            else:
+                speed = 0.0
+            if state is not None and (self.contact[k] or k <= nh):
+                self.states[k] = state()
+            ref = self.speeds[ai] if self.speeds[ai] > 0 else self.vmax_ref
+            sliding = speed > 1e-3 * ref                   # physically: vibration, rest
+            self.action.append(ai)
+            self.speed.append(speed / ref)
+            self.sliding.append(sliding)
+            if rest_time is not None and ai == last:
+                rest = rest + 1 if (j and not sliding) else 0
+                if rest * dt >= rest_time:
+                    break
+        self.samples = k + 1
+
+
+class _Sensing:
+    """The second pass of :func:`simulate_trace`, a block of samples at a time:
+    the contact sets in force, the sensor's response, vibration and noise (the
+    random draws in the order a sample-by-sample pass makes them) and the
+    labels."""
+
+    def __init__(self, world, cs, lab, sim, motion, graph_doc, sensor, rng, fsig, psig, drift):
+        self.world, self.lab, self.sim, self.motion, self.sensor = world, lab, sim, motion, sensor
+        self.rng, self.fsig, self.psig, self.drift = rng, fsig, psig, drift
+        dims = len(world.start_pose)
+        self.Ad, self.Bd = _second_order(sensor.natural_hz, sensor.damping_ratio, motion.dt)
+        self.labels_g = _graph_labels(graph_doc) if graph_doc else None
+        self.seen = ObservableTruth(world, cs.manifolds)
+        self.mdim = {m.id: m.dimension for m in cs.manifolds}
+        # a smooth stratum is labelled by its surface contacts, not its flat pieces'
+        self.stratum_label = {m.id: "+".join(m.contact_keys) for m in cs.manifolds if m.members}
+        self.state = np.zeros((2, dims))                 # sensor spring state per channel
+        self.last_shake = np.zeros(dims)
+        self.prev_manifold, self.impact_until, self.impact_from = None, -1.0, None
+        self.entry, self.entry_pose = 0, None
+        self._nodes, self._loudness = {}, {}
+
+    def _contact_sets(self, lo, hi):
+        """The contact keys in force per sample (touched, with contact force or
+        at the motion's start, and pushing)."""
+        m, nh = self.motion, self.motion.nh
+        want = [k for k in range(lo, hi) if m.contact[k] or k <= nh]
+        if not want:
+            found = []
+        elif m.states is None:
+            found = self.lab.touching_many(self.sim.label_obstacles, m.pose[want])
+        else:
+            found = self.lab.touching_many(self.sim.label_obstacles, m.pose[want],
+                                           [m.states[k] for k in want])
+        touched = dict(zip(want, found))
+        return [self.seen.in_force(touched.get(k, ()), m.pose[k], m.force[k])
+                for k in range(lo, hi)]
+
+    def _response(self, lo, hi):
+        """The sensor's spring-damper response to the contact force (eq. 4.6)."""
+        Ad, Bd, state = self.Ad, self.Bd[:, None], self.state
+        out = np.empty((hi - lo, state.shape[1]))
+        for i, fc in enumerate(self.motion.force[lo:hi]):
+            state = Ad @ state + Bd * fc[None, :]
+            out[i] = state[0]
+        self.state = state
+        return out
+
+    def _vibration(self, keys, mid):
+        """The vibration level in force sigmas at the commanded speed."""
+        if mid.startswith("free"):
+            return self.sensor.free_vibration
+        key = frozenset(keys)
+        level = self._loudness.get(key)
+        if level is None:
+            level = self._loudness[key] = self.seen.vibration_sigmas(
+                keys, self.sensor.contact_vibration)
+        return level
+
+    def _label(self, k, mid, moving, ai):
+        """The sample's label (the graph's node id, or the contact set)."""
+        m, t = self.motion, k / self.motion.rate
+        pose = m.pose[k]
+        if mid != self.prev_manifold:
+            prev = self.prev_manifold
+            if prev is not None and mid.startswith("free"):
+                self.entry, self.entry_pose = k, pose
+            elif not mid.startswith("free"):
+                self.entry, self.entry_pose = None, None
+            if prev is not None and self.mdim.get(mid, 99) < self.mdim.get(prev, 99):
+                self.impact_until = t + (self.labels_g.impact_s if self.labels_g else 0.02)
+                self.impact_from = prev
+            self.prev_manifold = mid
+        if k == 0:
+            self.entry, self.entry_pose = 0, pose
+        key = (mid, moving, ai, self.entry)
+        label = self._nodes.get(key)
+        if label is None:
+            label = self._nodes[key] = self.labels_g.node(mid, moving, m.actions[ai][0],
+                                                          self.entry_pose)
+        if t < self.impact_until:
+            imp = f"{self.impact_from}>{mid}|i"
+            if imp in self.labels_g.nodes:
+                label = imp
+        return label
+
+    def block(self, lo, hi):
+        """Samples ``lo`` to ``hi``: the trace's columns for them."""
+        m, seen, lab, dims = self.motion, self.seen, self.lab, len(self.fsig)
+        keys = self._contact_sets(lo, hi)
+        mids = [lab.manifold_of(ks, m.pose[k]) for k, ks in zip(range(lo, hi), keys)]
+        sliding = m.sliding[lo:hi]
+        # the draws of each sample: its vibration's (when sliding), its position's, its force's
+        counts = [dims * (3 if s else 2) for s in sliding]
+        draws = self.rng.standard_normal(sum(counts))
+        ends = np.cumsum(counts)
+        starts = ends - np.asarray(counts)
+        fm = self._response(lo, hi)
+        for i, k in enumerate(range(lo, hi)):
+            if sliding[i]:
+                # vibration: variance grows with the speed squared (eq. 4.40)
+                g = self._vibration(keys[i], mids[i])
+                amp = math.sqrt(max(g * g - 1.0, 0.0)) * min(m.speed[k], 3.0)
+                # texture vibration is high-frequency: the first difference of white
+                # noise, scaled so that the raw force differences (the high-frequency
+                # signal) carry g^2 times the noise's energy; below the observer's
+                # low-pass corner it keeps a tenth of a white vibration's power
+                shake = draws[starts[i]:starts[i] + dims]
+                fm[i] = fm[i] + self.fsig * amp * VIBRATION_SCALE * (shake - self.last_shake)
+                self.last_shake = shake
+            else:
+                self.last_shake = np.zeros(dims)
+        ends = ends[:, None] + np.arange(-2 * dims, 0)[None, :]
+        pos_noise, force_noise = draws[ends[:, :dims]], draws[ends[:, dims:]]
+        index = np.arange(lo, hi)
+        if self.labels_g is None:
+            labels = [(self.stratum_label.get(mid) or "+".join(sorted(ks)))
+                      if (m.contact[k] and ks) else "free"
+                      for k, mid, ks in zip(range(lo, hi), mids, keys)]
+        else:
+            # the truth's motion: what the sensor sees
+            labels = [self._label(k, mid, seen.moving(m.velocity[k]), m.action[k])
+                      for k, mid in zip(range(lo, hi), mids)]
+        names = [m.actions[ai][0] for ai in m.action[lo:hi]]
+        return {"t": index / m.rate, "position": m.pose[lo:hi] + self.psig * pos_noise,
+                "force": fm + self.fsig * force_noise + index[:, None] * self.drift,
+                "true_force": m.force[lo:hi].copy(), "action": names, "label": labels}
+
+
 def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
                    sensor: SensorModel = SensorModel(), rest_time=0.3, explore=None,
                    hold=0.0, engine=None):
@@ -285,101 +486,19 @@ def simulate_trace(world, cs, actions, seed=0, duration=None, graph_doc=None,
     vmax_ref = max(vmax_ref, 1e-300)
     nh = int(round(hold * rate))
     n = _trace_samples(world, duration + nh * dt, rate, auto) - nh
-    Ad, Bd = _second_order(sensor.natural_hz, sensor.damping_ratio, dt)
     rng = np.random.default_rng(kid_noise)
     # per coordinate (a rotating polygon's torque and angle have their own)
     fsig = np.broadcast_to(np.asarray(world.sensor["force_sigma"], float), (dims,)).copy()
     psig = np.broadcast_to(np.asarray(world.sensor["position_sigma"], float), (dims,)).copy()
-    labels_g = _graph_labels(graph_doc) if graph_doc else None
-    seen = ObservableTruth(world, cs.manifolds)
-    mdim = {m.id: m.dimension for m in cs.manifolds}
-    # a smooth stratum is labelled by its surface contacts, not its flat pieces'
-    stratum_label = {m.id: "+".join(m.contact_keys) for m in cs.manifolds if m.members}
-    state = np.zeros((2, dims))                 # sensor spring state per channel
     drift = _drift_per_sample(sensor, kid_noise, fsig, dt)
-    last_shake = np.zeros(dims)
-    ts, P, F, Ftrue, acts, labels = [], [], [], [], [], []
-    ai = 0
-    prev_manifold, impact_until, entry_pose = None, -1.0, None
-    rest = 0
-    ntr = world.kind.translation_dims
-    if explore is not None:
-        w_exp = 2.0 * math.pi * hz * np.asarray(EXPLORE_RATIOS[:ntr])
-        b_exp = np.asarray(world.damping, float)[:ntr] * amp * w_exp
-    for k in range(n + nh):
-        t = k / rate                    # not k * dt: 43 * 0.001 is 0.043000000000000003
-        j = max(k - nh, 0)              # the motion's own step (0 while held)
-        tm = j * dt
-        while ai + 1 < len(actions) and tm >= actions[ai + 1][1]:
-            ai += 1
-            sim.set_force(forces[ai])
-        if explore is not None:
-            f = np.array(forces[ai], float)
-            f[:ntr] += b_exp * np.cos(w_exp * tm)
-            sim.set_force(f)
-        if j:
-            sim.step()
-        pose = sim.pose()
-        v = sim.velocity() if j else np.zeros(dims)
-        fc = sim.contact_force() if j else np.zeros(dims)
-        # the sensor's spring-damper response to the contact force (eq. 4.6)
-        state = Ad @ state + Bd[:, None] * fc[None, :]
-        fm = state[0].copy()
-        in_contact = bool(j) and sim.in_contact()
-        keys = lab.touching(sim.label_obstacles, pose) if (in_contact or j == 0) else set()
-        keys = seen.in_force(keys, pose, fc)           # the truth: contacts that push
-        mid = lab.manifold_of(keys, pose)
-        speed = world.kind.body_speed(world, v)        # turning counts as motion
-        ref = speeds[ai] if speeds[ai] > 0 else vmax_ref
-        sliding = speed > 1e-3 * ref                   # physically: vibration, rest
-        moving = seen.moving(v)                        # the truth: motion the sensor sees
-        # vibration: variance grows with the speed squared (eq. 4.40)
-        if sliding:
-            g = seen.vibration_sigmas(keys, sensor.contact_vibration) \
-                if not mid.startswith("free") else sensor.free_vibration
-            amp = math.sqrt(max(g * g - 1.0, 0.0)) * min(speed / ref, 3.0)
-            # texture vibration is high-frequency: the first difference of white
-            # noise, scaled so that the raw force differences (the high-frequency
-            # signal) carry g^2 times the noise's energy; below the observer's
-            # low-pass corner it keeps a tenth of a white vibration's power
-            shake = rng.standard_normal(dims)
-            fm = fm + fsig * amp * VIBRATION_SCALE * (shake - last_shake)
-            last_shake = shake
-        else:
-            last_shake = np.zeros(dims)
-        # labels
-        if mid != prev_manifold:
-            if prev_manifold is not None and mid.startswith("free"):
-                entry_pose = pose
-            elif not mid.startswith("free"):
-                entry_pose = None
-            if prev_manifold is not None and mdim.get(mid, 99) < mdim.get(prev_manifold, 99):
-                impact_until = t + (labels_g.impact_s if labels_g else 0.02)
-                impact_from = prev_manifold
-            prev_manifold = mid
-        if k == 0:
-            entry_pose = pose
-        if labels_g is not None:
-            label = labels_g.node(mid, moving, actions[ai][0], entry_pose)
-            if t < impact_until:
-                imp = f"{impact_from}>{mid}|i"
-                if imp in labels_g.nodes:
-                    label = imp
-        else:
-            label = (stratum_label.get(mid) or "+".join(sorted(keys))) \
-                if (in_contact and keys) else "free"
-        ts.append(t)
-        P.append(pose + psig * rng.standard_normal(dims))
-        F.append(fm + fsig * rng.standard_normal(dims) + k * drift)
-        Ftrue.append(fc)
-        acts.append(actions[ai][0])
-        labels.append(label)
-        if auto and ai == len(actions) - 1:
-            rest = rest + 1 if (j and not sliding) else 0
-            if rest * dt >= rest_time:
-                break
-    return {"t": np.array(ts), "position": np.array(P), "force": np.array(F),
-            "true_force": np.array(Ftrue), "action": acts, "label": labels}
+    motion = _Motion(world, sim, lab, actions, forces, speeds, vmax_ref, rate, nh, explore)
+    motion.run(n + nh, rest_time if auto else None)
+    sensing = _Sensing(world, cs, lab, sim, motion, graph_doc, sensor, rng, fsig, psig, drift)
+    blocks = [sensing.block(lo, min(lo + SENSE_BLOCK, motion.samples))
+              for lo in range(0, motion.samples, SENSE_BLOCK)]
+    return {key: (list(itertools.chain.from_iterable(b[key] for b in blocks))
+                  if key in ("action", "label") else np.concatenate([b[key] for b in blocks]))
+            for key in ("t", "position", "force", "true_force", "action", "label")}
 
 
 
