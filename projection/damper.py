@@ -39,7 +39,7 @@ from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
            "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
-           "rollout_duration"]
+           "rollout_duration", "obstacle_chains", "add_segments"]
 
 
 @dataclass(frozen=True)
@@ -217,36 +217,10 @@ class DamperSimulation:
     def _build_obstacles(self, offsets):
         """The obstacles moved by their sampled pose errors, as pymunk segment
         chains (shrunk by a point's simulation radius), and the escape box."""
-        import pymunk
-        world, space, outline = self.world, self.space, self._outline
         self._offsets = offsets
-        self.obstacle_rings = []
-        for i, ob in enumerate(world.obstacles):
-            c = np.asarray(ob.polygon.centroid.coords[0])
-            dx, dy, dth = offsets[i]
-            R = np.array([[math.cos(dth), -math.sin(dth)], [math.sin(dth), math.cos(dth)]])
-            rings = [(np.asarray(ring, float) - c) @ R.T + c + [dx, dy] for ring in ob.rings]
-            self.obstacle_rings.append(rings)
-            phys = rings
-            if self.rho > 0:
-                import shapely
-                shrunk = shapely.Polygon(rings[0], rings[1:]).buffer(-self.rho,
-                                                                     join_style="mitre")
-                phys = [np.asarray(r.coords)[:-1] for part in shapely.get_parts(shrunk)
-                        for r in (part.exterior, *part.interiors)]
-            for pts in phys:
-                n = len(pts)
-                for j in range(n):
-                    seg = pymunk.Segment(space.static_body, tuple(pts[j]),
-                                         tuple(pts[(j + 1) % n]), 0.0)
-                    # the chain's neighbours keep a body from catching on the
-                    # joint of two segments (a ghost contact at a convex corner)
-                    seg.set_neighbors(tuple(pts[(j - 1) % n]), tuple(pts[(j + 2) % n]))
-                    seg.friction = float(world.friction)
-                    space.add(seg)
-        allpts = np.vstack([r for rings in self.obstacle_rings for r in rings])
-        margin = 2.0 * (outline.radius + self.rho) + world.tol.margin + outline.reach
-        self.bounds = (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
+        self.obstacle_rings, chains, self.bounds = obstacle_chains(
+            self.world, offsets, self.rho, self._outline)
+        add_segments(self.space, chains, self.world.friction)
         self._box = (self.bounds[0].tolist(), self.bounds[1].tolist())
 
     def set_force(self, force):
@@ -305,6 +279,68 @@ class DamperSimulation:
         """Step for ``duration`` seconds or until at rest for ``rest_time``
         (see :func:`run_simulation`)."""
         return run_simulation(self, duration, rest_time)
+
+
+def obstacle_chains(world, offsets, rho, outline):
+    """A sampled world's obstacles: each obstacle's rings moved by its pose error
+    ``offsets[i]`` = (dx, dy, dtheta) about its centroid; the segment chains a
+    body of simulation radius ``rho`` collides with (the rings shrunk by it);
+    and the escape box ``(lo, hi)`` beyond every obstacle's reach.
+
+    Examples
+    --------
+    >>> import numpy as np, featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> outline = world.kind.outline(world)
+    >>> rings, chains, (lo, hi) = obstacle_chains(world, np.zeros((1, 3)), 0.0, outline)
+    >>> len(rings[0]), len(chains), bool(np.all(lo < hi))
+    (1, 1, True)
+    """
+    rings_all, chains = [], []
+    for i, ob in enumerate(world.obstacles):
+        c = np.asarray(ob.polygon.centroid.coords[0])
+        dx, dy, dth = offsets[i]
+        R = np.array([[math.cos(dth), -math.sin(dth)], [math.sin(dth), math.cos(dth)]])
+        rings = [(np.asarray(ring, float) - c) @ R.T + c + [dx, dy] for ring in ob.rings]
+        rings_all.append(rings)
+        if rho > 0:
+            import shapely
+            shrunk = shapely.Polygon(rings[0], rings[1:]).buffer(-rho, join_style="mitre")
+            chains += [np.asarray(r.coords)[:-1] for part in shapely.get_parts(shrunk)
+                       for r in (part.exterior, *part.interiors)]
+        else:
+            chains += rings
+    allpts = np.vstack([r for rings in rings_all for r in rings])
+    margin = 2.0 * (outline.radius + rho) + world.tol.margin + outline.reach
+    return rings_all, chains, (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
+
+
+def add_segments(space, chains, friction, shape_filter=None):
+    """Add closed segment chains to ``space``'s static body (each segment knows
+    its neighbours, so that a body cannot catch on the joint of two: a ghost
+    contact at a convex corner); returns the segments.
+
+    Examples
+    --------
+    >>> import numpy as np, pymunk
+    >>> space = pymunk.Space()
+    >>> square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> len(add_segments(space, [square], 0.3)), len(space.shapes)
+    (4, 4)
+    """
+    import pymunk
+    out = []
+    for pts in chains:
+        n = len(pts)
+        for j in range(n):
+            seg = pymunk.Segment(space.static_body, tuple(pts[j]), tuple(pts[(j + 1) % n]), 0.0)
+            seg.set_neighbors(tuple(pts[(j - 1) % n]), tuple(pts[(j + 2) % n]))
+            seg.friction = float(friction)
+            if shape_filter is not None:
+                seg.filter = shape_filter
+            out.append(seg)
+    space.add(*out)
+    return out
 
 
 def trajectory(sim, duration, rest_time=0.05, speed_tol=1e-6, min_rest_steps=1):

@@ -28,6 +28,7 @@ check all read these two tables, and no engine name is compared elsewhere.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -96,6 +97,10 @@ class Engine(Protocol):
     """
 
     name: str
+    #: rollouts it steps together: 1, one at a time (:meth:`simulation`); more,
+    #: and the engine has ``run_batch(world, action, samples, duration,
+    #: rest_time, speed_tol, persist)`` giving a :class:`~.batch.Recording` each
+    batch_width: int
 
     def labeller(self, world, manifolds, tol):
         """The labeller of poses (contact keys, manifold ids)."""
@@ -125,6 +130,29 @@ class PlanarEngine:
     prepares = False
     #: whether MuJoCo has a model of its worlds (:mod:`.mujoco_engine`)
     mujoco_model = True
+    #: rollouts sharing one pymunk space (:class:`~.batch.BatchedDamper`)
+    batch_width = 32
+
+    @staticmethod
+    def run_batch(world, action, samples, duration, rest_time, speed_tol, persist):
+        """The rollouts of ``samples`` in shared spaces (:mod:`.batch`), at the
+        action's step; a :class:`~.batch.Recording` each, in order.
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> from featuregraph.projection.damper import sample_rollout
+        >>> world = fg.load_world("point-hole")
+        >>> recs = PlanarEngine.run_batch(world, "down", [sample_rollout(world, "down", 1)],
+        ...                               3.0, 0.05, 1e-3, 3)
+        >>> recs[0].at_rest, recs[0].poses.shape[1]
+        (True, 2)
+        """
+        from .batch import BatchedDamper, batch_step
+        dt = batch_step(world, world.actions[action])
+        sim = BatchedDamper(world, samples, dt)
+        return sim.run(duration, rest_time, speed_tol,
+                       max(persist, int(math.ceil(rest_time / dt))))
 
     @staticmethod
     def labeller(world, manifolds, tol):
@@ -174,6 +202,7 @@ class SpatialEngine:
     name = "spatial"
     prepares = False
     mujoco_model = True
+    batch_width = 1
 
     @staticmethod
     def labeller(world, manifolds, tol):
@@ -224,6 +253,7 @@ class PolyhedralEngine:
     name = "polyhedral"
     prepares = True
     mujoco_model = True
+    batch_width = 1
 
     @staticmethod
     def labeller(world, manifolds, tol):

@@ -119,14 +119,22 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
     lab = labeller if labeller is not None else make_labeller(world, manifolds, tol)
     sim = make_simulation(world, sample, lab)
     engine_for(world).label_within(lab, sim, tol, steps=1)
-    vref = 1e-3 * float(np.linalg.norm(world.kind.translation(sim.v_d)) or 1.0)
+    steps = trajectory(sim, duration, rest_time=0.05, speed_tol=1e-3,
+                       min_rest_steps=max(persist, int(math.ceil(0.05 / sim.dt))))
+    return _states(world, lab, sim.v_d, persist, (
+        (k, pose, speed, at_rest, escaped, keys)
+        for k, _, pose, speed, at_rest, _, escaped, keys in labelled_steps(steps, sim, lab)))
+
+
+def _states(world, lab, v_d, persist, steps):
+    """The persistent states of a rollout's labelled ``steps`` (``(k, pose,
+    speed, at_rest, escaped, contact keys or None)``): see :func:`run_rollout`."""
+    vref = 1e-3 * float(np.linalg.norm(world.kind.translation(v_d)) or 1.0)
     states, entries = [], []
     current, candidate, run, cand_pose = None, None, 0, None
     free_label = None
     stuck = False
-    steps = trajectory(sim, duration, rest_time=0.05, speed_tol=1e-3,
-                       min_rest_steps=max(persist, int(math.ceil(0.05 / sim.dt))))
-    for k, _, pose, speed, at_rest, contact, escaped, keys in labelled_steps(steps, sim, lab):
+    for k, pose, speed, at_rest, escaped, keys in steps:
         if keys is None:
             # no contact force: free space, whatever the label tolerance says (a
             # body leaving a corner at a grazing angle stays within it a while);
@@ -155,27 +163,64 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
     return states, stuck, entries, pose
 
 
-#: Jobs per worker a batch of rollouts is cut into (progress moves per job).
-JOBS_PER_WORKER = 4
+def _recorded_states(world, lab, rec, persist, tol):
+    """:func:`_states` of a batched rollout's :class:`~.batch.Recording` (its
+    contact keys found at once, where it had a contact and at its start)."""
+    engine_for(world).label_within(lab, rec, tol, steps=1)
+    want = np.flatnonzero(rec.contact)
+    if not len(want) or want[0] != 0:
+        want = np.concatenate([[0], want])
+    keys = [None] * len(rec.poses)
+    for lo in range(0, len(want), LABEL_BLOCK):
+        part = want[lo:lo + LABEL_BLOCK]
+        for k, found in zip(part.tolist(), lab.touching_many(rec.label_obstacles,
+                                                              rec.poses[part])):
+            keys[k] = found
+    last = len(rec.poses) - 1
+    poses = list(rec.poses)
+    return _states(world, lab, rec.v_d, persist, (
+        (k, poses[k], speed, rec.at_rest and k == last, escaped, keys[k])
+        for k, (speed, escaped) in enumerate(zip(rec.speeds.tolist(),
+                                                 rec.escaped.tolist()))))
+
+
+#: Poses of a batched rollout labelled at once.
+LABEL_BLOCK = 1024
+#: Rollouts one job runs (a batched engine's batch: fixed by their place in
+#: the list, never by the number of workers, so that the bits never depend on it).
+JOB_ROLLOUTS = 64
+
+
 #: The progress bar's word for the widest 95 % interval of the edge probabilities.
 WIDEST = "widest 95% interval"
 
 
+def _sample(world, action, item):
+    """The draws of one rollout item: a seed, or a chained ``(seed, start,
+    offsets)`` (the start and obstacles of an earlier rollout's rest)."""
+    if isinstance(item, tuple):
+        seed, start, offsets = item
+        return RolloutSample(np.asarray(start, float), np.asarray(offsets, float),
+                             sample_rollout(world, action, seed).force)
+    return sample_rollout(world, action, item)
+
+
 def _run_items(world, manifolds, action, items, duration, persist, tol, lab, on_done=None):
-    """Run rollouts (seeds, or chained ``(seed, start, offsets)`` tuples) in order."""
+    """Run one job's rollouts (seeds, or chained ``(seed, start, offsets)``
+    tuples): together on an engine that batches them, else one by one."""
+    samples = [_sample(world, action, item) for item in items]
+    engine = engine_for(world)
+    if engine.batch_width > 1 and samples:
+        recs = engine.run_batch(world, action, samples, duration, rest_time=0.05,
+                                speed_tol=1e-3, persist=persist)
+        out = [_recorded_states(world, lab, rec, persist, tol) for rec in recs]
+        if on_done is not None:
+            on_done(len(out))
+        return out
     out = []
-    for item in items:
-        if isinstance(item, tuple):
-            # a chained rollout: the start and obstacles of an earlier rollout's rest
-            seed, start, offsets = item
-            s = sample_rollout(world, action, seed)
-            sample = RolloutSample(np.asarray(start, float), np.asarray(offsets, float),
-                                   s.force)
-            out.append(run_rollout(world, manifolds, action, seed, duration, persist, tol,
-                                   lab, sample=sample))
-        else:
-            out.append(run_rollout(world, manifolds, action, item, duration, persist, tol,
-                                   lab))
+    for item, sample in zip(items, samples):
+        out.append(run_rollout(world, manifolds, action, None, duration, persist, tol, lab,
+                               sample=sample))
         if on_done is not None:
             on_done(1)
     return out
@@ -194,20 +239,20 @@ def _run_many(world, manifolds, work, persist, tol, workers, executor, on_done=N
     into jobs and all the jobs go out together (no action waits for another's
     stragglers); without one they run here in order.  ``on_done(n)`` as jobs
     finish."""
-    if executor is None:
-        lab = make_labeller(world, manifolds, tol)
-        return [_run_items(world, manifolds, action, items, duration, persist, tol, lab,
-                           on_done) for action, items, duration in work]
     jobs, where = [], []
     for w, (action, items, duration) in enumerate(work):
-        pieces = max(1, min(len(items), max(1, workers) * JOBS_PER_WORKER))
-        for ci in range(pieces):
-            jobs.append((world, manifolds, action, items[ci::pieces], duration, persist, tol))
-            where.append((w, ci, pieces))
-    results = [[None] * len(items) for _, items, _ in work]
-    for (w, ci, pieces), part in zip(where, executor.map(_batch, jobs)):
-        for k, res in enumerate(part):      # restore the order whatever the chunking
-            results[w][ci + k * pieces] = res
+        for lo in range(0, len(items), JOB_ROLLOUTS):
+            jobs.append((world, manifolds, action, items[lo:lo + JOB_ROLLOUTS], duration,
+                         persist, tol))
+            where.append(w)
+    results = [[] for _ in work]
+    if executor is None:
+        lab = make_labeller(world, manifolds, tol)
+        for w, job in zip(where, jobs):
+            results[w] += _run_items(*job, lab, on_done)
+        return results
+    for w, part in zip(where, executor.map(_batch, jobs)):
+        results[w] += part                  # the jobs' order is the items' order
         if on_done is not None:
             on_done(len(part))
     return results

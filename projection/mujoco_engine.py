@@ -398,6 +398,8 @@ class MujocoEngine:
     """
 
     name = "mujoco"
+    #: MuJoCo runs the evaluation's trials, one at a time
+    batch_width = 1
 
     def __init__(self, world, native):
         _need_mujoco()
