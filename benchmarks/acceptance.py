@@ -7,7 +7,13 @@ the same rule in both), each in its own process.  Then:
 
 * every action edge of the new graph (an edge the old one lacks counts as
   probability 0 there, and the reverse) is tested against the old graph's
-  99 % Wilson interval of its source's rollouts under that action;
+  99 % Wilson interval of its source's rollouts under that action, and by a
+  two-sample test at 99 %;
+* where the rollouts differ at all (the counts are not the same), the old
+  commit also compiles the world at seed 1 and is tested against itself the
+  same way: the number outside when only the random draws differ (an
+  independent sample of the same size falls outside the other's 99 % interval
+  about 7 % of the time, not 1 %);
 * the node sets and the (source, action) pairs with rollouts are compared;
 * ``evaluate`` (native, and MuJoCo where installed) runs on each graph with
   its own code, the same trials and seeds: accuracy and its standard error.
@@ -82,25 +88,36 @@ def action_counts(doc):
     return out
 
 
+def two_sample_z(ka, na, kb, nb):
+    """The pooled two-proportion z statistic of ``ka / na`` against ``kb / nb``
+    (0 where both are 0 or 1)."""
+    p = (ka + kb) / (na + nb)
+    se = math.sqrt(p * (1.0 - p) * (1.0 / na + 1.0 / nb))
+    return 0.0 if se == 0 else (kb / nb - ka / na) / se
+
+
 def compare_graphs(old, new):
-    """The acceptance's graph half: edges outside the old 99 % intervals, and
-    the node and (action, source) differences."""
+    """The acceptance's graph half: edges outside the old 99 % intervals (and
+    those a two-sample test at 99 % separates: the old interval holds an
+    independent sample of the same size only about 93 % of the time), and the
+    node and (action, source) differences."""
     a, b = action_counts(old), action_counts(new)
-    tested, outside = 0, []
+    tested, outside, separated = 0, [], 0
     for key in sorted(set(a) & set(b)):
         na, nb = sum(a[key].values()), sum(b[key].values())
         for target in sorted(set(a[key]) | set(b[key])):
             ka, kb = a[key].get(target, 0), b[key].get(target, 0)
             lo, hi = wilson(ka, na)
             tested += 1
+            separated += abs(two_sample_z(ka, na, kb, nb)) > Z99
             if not lo - 1e-12 <= kb / nb <= hi + 1e-12:
                 outside.append({"action": key[0], "source": key[1], "target": target,
                                 "old": [ka, na], "new": [kb, nb],
                                 "old_interval": [round(lo, 4), round(hi, 4)]})
     nodes_a = {n["id"] for n in old["nodes"]}
     nodes_b = {n["id"] for n in new["nodes"]}
-    return {"edges_tested": tested, "outside": outside,
-            "nodes": [len(nodes_a), len(nodes_b)],
+    return {"edges_tested": tested, "outside": outside, "two_sample_separated": separated,
+            "same_counts": a == b, "nodes": [len(nodes_a), len(nodes_b)],
             "nodes_only_old": sorted(nodes_a - nodes_b),
             "nodes_only_new": sorted(nodes_b - nodes_a),
             "sources_only_old": sorted(map(list, set(a) - set(b))),
@@ -129,6 +146,16 @@ def world_row(name, rollouts, trials, engines, old_python, folder):
         row[f"{tag}_compile_seconds"] = round(seconds, 1)
     docs = {t: json.loads(f.read_text()) for t, f in files.items()}
     row.update(compare_graphs(docs["old"], docs["new"]))
+    if not row["same_counts"]:
+        # the rollouts differ: how many edges fall outside when only the draws do
+        # (the old commit against itself at another seed)
+        again = folder / f"{name}.old-seed1.graph.json"
+        _run(old_python, _COMPILE, ["compile", name, "--rollouts", rollouts, "--seed", 1,
+                                    "--quiet", "-o", again])
+        null = compare_graphs(docs["old"], json.loads(again.read_text()))
+        row["null_seed1"] = {"edges_tested": null["edges_tested"],
+                             "outside": len(null["outside"]),
+                             "two_sample_separated": null["two_sample_separated"]}
     if trials:
         for tag, python in (("old", old_python), ("new", Path(sys.executable))):
             row[f"{tag}_evaluate"] = json.loads(_run(python, _EVALUATE,
@@ -161,9 +188,14 @@ def main(argv=None):
             out["worlds"][name] = world_row(name, args.rollouts, args.trials, engines,
                                             old_python, Path(tmp))
             w = out["worlds"][name]
+            null = w.get("null_seed1")
             print(f"{name}: " + (w["skipped"] if "skipped" in w else
                                  f"{len(w['outside'])} of {w['edges_tested']} edges outside, "
-                                 f"nodes {w['nodes']}") +
+                                 f"{w['two_sample_separated']} separated, nodes {w['nodes']}"
+                                 + (f"; old at seed 1: {null['outside']} of "
+                                    f"{null['edges_tested']} outside, "
+                                    f"{null['two_sample_separated']} separated"
+                                    if null else "")) +
                   f", {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
             args.output.parent.mkdir(parents=True, exist_ok=True)
             args.output.write_text(json.dumps(out, indent=1) + "\n")

@@ -3,7 +3,8 @@
 Usage: python benchmarks/run.py [--quick]
 
 Keys:
-  projection_overhead_ratio  wall time of labelled rollouts / a bare pymunk stepping
+  projection_overhead_ratio  wall time of labelled rollouts (the compile's path: batched
+                             in shared pymunk spaces) / a bare one-body pymunk stepping
                              loop of the same world and number of steps
   planar_labelled_steps_per_s  body-steps per second of those labelled rollouts
                              (the maze's a7, one core)
@@ -79,7 +80,7 @@ from featuregraph.compiler.graph import build_graph_document
 from featuregraph.geometry.cspace import compute_cspace
 from featuregraph.geometry.world import load_world
 from featuregraph.projection.damper import DamperSimulation, sample_rollout
-from featuregraph.projection.forward import ForwardProjection, run_rollout
+from featuregraph.projection.forward import ForwardProjection, _run_many
 from featuregraph.worlds import bundled_world_paths
 
 __all__ = ["main"]
@@ -90,8 +91,9 @@ def _overhead(world, cs, action, n):
     duration = 3.0 * world.scale / speed
     seeds = np.random.SeedSequence(1).spawn(n)
     t0 = time.perf_counter()
-    for s in seeds:
-        run_rollout(world, cs.manifolds, action, s, duration, 3, 1e-4 * world.scale)
+    # the compile's own path: the world's engine, batched where it batches
+    _run_many(world, cs.manifolds, [(action, seeds, duration)], 3, 1e-4 * world.scale, 1,
+              None)
     labelled = time.perf_counter() - t0
     # the bare loop: the same rollouts, stepped for as long as they ran, no labels
     counts = []

@@ -30,7 +30,7 @@ import numpy as np
 
 from featuregraph.geometry.errors import GeometryError
 
-from .damper import add_segments, obstacle_chains
+from .damper import add_segments, obstacle_chains, shrunk_chains
 
 __all__ = ["BATCH_WIDTH", "Recording", "BatchedDamper", "batch_step"]
 
@@ -148,7 +148,8 @@ class BatchedDamper:
         space.iterations = 30
         space.collision_slop = world.tol.collision_slop
         self.space = space
-        self._segments = {}                 # bit -> (obstacle offsets, its segments)
+        self._segments = {}                 # bit -> [(centroid, static body)] per obstacle
+        self._chains = None
 
     def _start(self, index, bit):
         """Rollout ``index`` into the space in collision category ``bit``."""
@@ -156,9 +157,9 @@ class BatchedDamper:
         world, outline = self.world, self._outline
         sample = self.samples[index]
         offsets = np.asarray(sample.obstacle_offsets, float)
-        rings, chains, (lo, hi) = obstacle_chains(world, offsets, self.rho, outline)
+        rings, _, (lo, hi) = obstacle_chains(world, offsets, self.rho, outline, chains=False)
         only = pymunk.ShapeFilter(categories=1 << bit, mask=1 << bit)
-        self._place_segments(bit, offsets, chains, only)
+        self._place_segments(bit, offsets, only)
         rotating = world.kind.rotates
         body = pymunk.Body(self._b[0] * self.dt,
                            self._b[2] * self.dt if rotating else float("inf"))
@@ -177,18 +178,36 @@ class BatchedDamper:
                             np.zeros(1, bool), np.zeros(1, bool)))
         return slot
 
-    def _place_segments(self, bit, offsets, chains, only):
-        """Category ``bit``'s obstacle segments for a rollout of obstacle
-        ``offsets``: the last rollout's where they are the same (a world without
-        pose errors), else made afresh.  (pymunk cannot move a segment safely:
-        ``unsafe_set_endpoints`` turns its normal over.)"""
-        old_offsets, segments = self._segments.get(bit, (None, []))
-        if old_offsets is not None and np.array_equal(old_offsets, offsets):
-            return
-        if segments:
-            self.space.remove(*segments)
-        self._segments[bit] = (offsets, add_segments(self.space, chains, self.world.friction,
-                                                     only))
+    def _place_segments(self, bit, offsets, only):
+        """Category ``bit``'s obstacles at a rollout's ``offsets``: one static
+        body per obstacle, its segments made once in the obstacle's frame (about
+        its centroid) and moved by the body's pose (pymunk cannot move a
+        segment's endpoints safely: ``unsafe_set_endpoints`` turns its normal
+        over)."""
+        import pymunk
+        placed = self._segments.get(bit)
+        if placed is None:
+            placed = self._segments[bit] = []
+            for centre, chains in self._local_chains():
+                body = pymunk.Body(body_type=pymunk.Body.STATIC)
+                self.space.add(body)
+                add_segments(self.space, chains, self.world.friction, only, body)
+                placed.append((centre, body))
+        for (centre, body), (dx, dy, dth) in zip(placed, offsets.tolist()):
+            body.position = (centre[0] + dx, centre[1] + dy)
+            body.angle = dth
+            self.space.reindex_shapes_for_body(body)
+
+    def _local_chains(self):
+        """Per obstacle: its centroid, and its segment chains (its rings, shrunk
+        by a point's simulation radius) about it."""
+        if self._chains is None:
+            self._chains = []
+            for ob in self.world.obstacles:
+                c = np.asarray(ob.polygon.centroid.coords[0])
+                rings = shrunk_chains([np.asarray(r, float) for r in ob.rings], self.rho)
+                self._chains.append((c.tolist(), [r - c for r in rings]))
+        return self._chains
 
     def _stop(self, slot):
         self.space.remove(slot.body, *slot.shapes)
@@ -250,7 +269,8 @@ class BatchedDamper:
         slack = rest_time - 1e-12 * max(1.0, rest_time)
         read = fields.POSITION | fields.ANGLE | fields.VELOCITY
         write = fields.FORCE | fields.TORQUE
-        pair = batch.ArbiterFields.BODY_A_ID | batch.ArbiterFields.BODY_B_ID
+        pair = batch.ArbiterFields.BODY_A_ID | batch.ArbiterFields.BODY_B_ID | \
+            batch.ArbiterFields.CONTACT_COUNT
         columns = [1, 2, 0][:dof]                   # (x, y, angle) of (angle, x, y, vx, vy)
         poses, speeds, contacts, escapes = [], [], [], []
         space, step = self.space, self.space.step
@@ -263,7 +283,9 @@ class BatchedDamper:
             arb.clear()
             batch.get_space_arbiters(space, pair, arb)
             touching = np.zeros(n, bool)
-            held = np.frombuffer(arb.int_buf(), np.uint64)
+            # (the space keeps a separated pair's arbiter a few steps, without contacts)
+            found = np.frombuffer(arb.int_buf(), np.uint64).reshape(-1, 3)
+            held = found[found[:, 2] > 0, :2].ravel()
             if len(held):
                 at = np.searchsorted(sorted_ids, held).clip(0, n - 1)
                 touching[rank[at[sorted_ids[at] == held]]] = True

@@ -39,7 +39,7 @@ from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
            "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
-           "rollout_duration", "obstacle_chains", "add_segments"]
+           "rollout_duration", "obstacle_chains", "shrunk_chains", "add_segments"]
 
 
 @dataclass(frozen=True)
@@ -259,8 +259,7 @@ class DamperSimulation:
 
     def contact_force(self) -> np.ndarray:
         """Generalized contact force of the last step: ``B v - F`` (eq. 4.36)."""
-        b = np.asarray(self.world.damping, float)
-        return b * self.velocity() - self.force
+        return self._b * self.velocity() - self.force
 
     @property
     def label_obstacles(self):
@@ -281,11 +280,12 @@ class DamperSimulation:
         return run_simulation(self, duration, rest_time)
 
 
-def obstacle_chains(world, offsets, rho, outline):
+def obstacle_chains(world, offsets, rho, outline, chains=True):
     """A sampled world's obstacles: each obstacle's rings moved by its pose error
     ``offsets[i]`` = (dx, dy, dtheta) about its centroid; the segment chains a
-    body of simulation radius ``rho`` collides with (the rings shrunk by it);
-    and the escape box ``(lo, hi)`` beyond every obstacle's reach.
+    body of simulation radius ``rho`` collides with (the rings shrunk by it;
+    None unless ``chains``); and the escape box ``(lo, hi)`` beyond every
+    obstacle's reach.
 
     Examples
     --------
@@ -296,29 +296,43 @@ def obstacle_chains(world, offsets, rho, outline):
     >>> len(rings[0]), len(chains), bool(np.all(lo < hi))
     (1, 1, True)
     """
-    rings_all, chains = [], []
+    rings_all, out = [], [] if chains else None
     for i, ob in enumerate(world.obstacles):
         c = np.asarray(ob.polygon.centroid.coords[0])
         dx, dy, dth = offsets[i]
         R = np.array([[math.cos(dth), -math.sin(dth)], [math.sin(dth), math.cos(dth)]])
         rings = [(np.asarray(ring, float) - c) @ R.T + c + [dx, dy] for ring in ob.rings]
         rings_all.append(rings)
-        if rho > 0:
-            import shapely
-            shrunk = shapely.Polygon(rings[0], rings[1:]).buffer(-rho, join_style="mitre")
-            chains += [np.asarray(r.coords)[:-1] for part in shapely.get_parts(shrunk)
-                       for r in (part.exterior, *part.interiors)]
-        else:
-            chains += rings
+        if chains:
+            out += shrunk_chains(rings, rho)
     allpts = np.vstack([r for rings in rings_all for r in rings])
     margin = 2.0 * (outline.radius + rho) + world.tol.margin + outline.reach
-    return rings_all, chains, (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
+    return rings_all, out, (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
 
 
-def add_segments(space, chains, friction, shape_filter=None):
-    """Add closed segment chains to ``space``'s static body (each segment knows
-    its neighbours, so that a body cannot catch on the joint of two: a ghost
-    contact at a convex corner); returns the segments.
+def shrunk_chains(rings, rho):
+    """A polygon's rings (outer first, then holes) shrunk by ``rho`` (mitred):
+    the chains a point simulated as a disk of radius ``rho`` collides with.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> float(shrunk_chains([square], 0.1)[0].min())
+    0.1
+    """
+    if rho <= 0:
+        return list(rings)
+    import shapely
+    shrunk = shapely.Polygon(rings[0], rings[1:]).buffer(-rho, join_style="mitre")
+    return [np.asarray(r.coords)[:-1] for part in shapely.get_parts(shrunk)
+            for r in (part.exterior, *part.interiors)]
+
+
+def add_segments(space, chains, friction, shape_filter=None, body=None):
+    """Add closed segment chains to ``space`` on ``body`` (default its static
+    body; each segment knows its neighbours, so that a body cannot catch on the
+    joint of two: a ghost contact at a convex corner); returns the segments.
 
     Examples
     --------
@@ -333,7 +347,8 @@ def add_segments(space, chains, friction, shape_filter=None):
     for pts in chains:
         n = len(pts)
         for j in range(n):
-            seg = pymunk.Segment(space.static_body, tuple(pts[j]), tuple(pts[(j + 1) % n]), 0.0)
+            seg = pymunk.Segment(body if body is not None else space.static_body, tuple(pts[j]),
+                                 tuple(pts[(j + 1) % n]), 0.0)
             seg.set_neighbors(tuple(pts[(j - 1) % n]), tuple(pts[(j + 2) % n]))
             seg.friction = float(friction)
             if shape_filter is not None:
@@ -375,15 +390,16 @@ def trajectory(sim, duration, rest_time=0.05, speed_tol=1e-6, min_rest_steps=1):
     >>> abs(round(float(pose[1]), 4)), resting
     (0.0, True)
     """
-    vref = speed_tol * float(np.linalg.norm(sim.world.kind.translation(sim.v_d)) or 1.0)
+    translation = sim.world.kind.translation
+    vref = speed_tol * float(np.linalg.norm(translation(sim.v_d)) or 1.0)
     yield 0, 0.0, sim.pose(), 0.0, False
     t, k, still_since, still_steps = 0.0, 0, None, 0
     while t < duration:
         t_prev = t
         t += sim.step()
         k += 1
-        v = sim.velocity()
-        speed = float(np.linalg.norm(sim.world.kind.translation(v)))
+        u = translation(sim.velocity())
+        speed = math.sqrt(float(u @ u))             # numpy's norm, as it does it
         if speed < vref:
             still_steps += 1
             still_since = t_prev if still_since is None else still_since

@@ -53,12 +53,33 @@ def test_the_acceptance_flags_an_edge_outside_the_old_interval(monkeypatch):
     doc = fg.compile_graph("point-hole", rollouts=50, backprojection_cells=0).document
     same = compare_graphs(doc, doc)
     assert same["edges_tested"] > 0 and not same["outside"] and not same["nodes_only_new"]
+    assert same["same_counts"] and same["two_sample_separated"] == 0
     moved = copy.deepcopy(doc)
     edges = [e for e in moved["edges"] if e["kind"] == "action"]
     pair = next((a, b) for a in edges for b in edges if a is not b and a["action"] ==
                 b["action"] and a["source"] == b["source"] and a["count"] >= 20)
     pair[1]["count"] += pair[0]["count"]
     pair[0]["count"] = 0
-    out = compare_graphs(doc, moved)["outside"]
+    result = compare_graphs(doc, moved)
+    out = result["outside"]
     assert {o["target"] for o in out} >= {pair[0]["target"]}
     assert all(o["old"][1] == o["new"][1] for o in out)
+    assert not result["same_counts"] and result["two_sample_separated"] >= 2
+
+
+def test_the_two_sample_test_holds_its_level(monkeypatch):
+    """Two independent binomial samples of one proportion (seeded): the test at
+    99 % separates about 1 % of them, while the old interval misses the new
+    proportion far more often (the reason the acceptance reports both)."""
+    import numpy as np
+    monkeypatch.syspath_prepend(str(BENCH))
+    from acceptance import Z99, two_sample_z, wilson
+    rng = np.random.default_rng(29)
+    n, p, pairs = 400, 0.3, 4000
+    ka, kb = rng.binomial(n, p, pairs), rng.binomial(n, p, pairs)
+    separated = np.mean([abs(two_sample_z(a, n, b, n)) > Z99 for a, b in zip(ka, kb)])
+    outside = np.mean([not wilson(a, n)[0] <= b / n <= wilson(a, n)[1]
+                       for a, b in zip(ka, kb)])
+    assert 0.004 < separated < 0.02, separated
+    assert 0.04 < outside < 0.11, outside
+    assert two_sample_z(0, 50, 0, 80) == 0.0 and two_sample_z(50, 50, 80, 80) == 0.0
