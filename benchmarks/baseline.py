@@ -158,19 +158,22 @@ def time_compile(python, world: str, extra=()) -> dict:
     return r
 
 
-def compare(commit="8f34057", world="gearshift-maze", repeat=1, extra=()) -> dict:
+def compare(commit="8f34057", world="gearshift-maze", repeat=1, extra=(), new_extra=()) -> dict:
     """Best-of-``repeat`` compile seconds of ``commit`` and of this code, run
-    alternately, and their ratio (old / new: the speed-up)."""
+    alternately, and their ratio (old / new: the speed-up); ``new_extra``
+    flags go to this code only (``--calibration-trials 0``: the work the older
+    commit did, for a like-for-like ratio)."""
     old_py = baseline_python(commit)
     old, new = [], []
     for _ in range(int(repeat)):
         first = time_compile(old_py, world, extra)
         if first["rc"] != 0:            # a world (or a flag) the older commit lacks
             return {"world": world, "baseline": commit, "baseline_seconds": None,
-                    "seconds": time_compile(sys.executable, world, extra)["seconds"],
+                    "seconds": time_compile(sys.executable, world,
+                                            (*extra, *new_extra))["seconds"],
                     "speedup": None, "why": f"{commit} exits {first['rc']} on it"}
         old.append(first["seconds"])
-        new.append(time_compile(sys.executable, world, extra)["seconds"])
+        new.append(time_compile(sys.executable, world, (*extra, *new_extra))["seconds"])
     return {"world": world, "baseline": commit, "baseline_seconds": min(old),
             "seconds": min(new), "speedup": min(old) / min(new)}
 

@@ -468,6 +468,12 @@ def _compile_vs(commit, quick) -> dict:
     from baseline import compare
     out = {name: compare(commit, name) for name in bundled_world_paths()}
     out["min_speedup"] = min(v["speedup"] for v in out.values() if v["speedup"] is not None)
+    # like for like: without the calibration trials, which the old commit never ran
+    same_work = {name: compare(commit, name, new_extra=("--calibration-trials", "0"))
+                 for name in bundled_world_paths()}
+    out["without_calibration"] = same_work
+    out["without_calibration_min_speedup"] = min(
+        v["speedup"] for v in same_work.values() if v["speedup"] is not None)
     return out
 
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from featuregraph.geometry.errors import GeometryError
 
-from .damper import add_segments, obstacle_chains, shrunk_chains
+from .damper import add_segments, obstacle_chains
 
 __all__ = ["BATCH_WIDTH", "Recording", "BatchedDamper", "batch_step"]
 
@@ -148,8 +148,7 @@ class BatchedDamper:
         space.iterations = 30
         space.collision_slop = world.tol.collision_slop
         self.space = space
-        self._segments = {}                 # bit -> [(centroid, static body)] per obstacle
-        self._chains = None
+        self._segments = {}                 # bit -> (obstacle offsets, its segments)
 
     def _start(self, index, bit):
         """Rollout ``index`` into the space in collision category ``bit``."""
@@ -157,9 +156,9 @@ class BatchedDamper:
         world, outline = self.world, self._outline
         sample = self.samples[index]
         offsets = np.asarray(sample.obstacle_offsets, float)
-        rings, _, (lo, hi) = obstacle_chains(world, offsets, self.rho, outline, chains=False)
+        rings, chains, (lo, hi) = obstacle_chains(world, offsets, self.rho, outline)
         only = pymunk.ShapeFilter(categories=1 << bit, mask=1 << bit)
-        self._place_segments(bit, offsets, only)
+        self._place_segments(bit, offsets, chains, only)
         rotating = world.kind.rotates
         body = pymunk.Body(self._b[0] * self.dt,
                            self._b[2] * self.dt if rotating else float("inf"))
@@ -178,36 +177,22 @@ class BatchedDamper:
                             np.zeros(1, bool), np.zeros(1, bool)))
         return slot
 
-    def _place_segments(self, bit, offsets, only):
-        """Category ``bit``'s obstacles at a rollout's ``offsets``: one static
-        body per obstacle, its segments made once in the obstacle's frame (about
-        its centroid) and moved by the body's pose (pymunk cannot move a
-        segment's endpoints safely: ``unsafe_set_endpoints`` turns its normal
-        over)."""
-        import pymunk
-        placed = self._segments.get(bit)
-        if placed is None:
-            placed = self._segments[bit] = []
-            for centre, chains in self._local_chains():
-                body = pymunk.Body(body_type=pymunk.Body.STATIC)
-                self.space.add(body)
-                add_segments(self.space, chains, self.world.friction, only, body)
-                placed.append((centre, body))
-        for (centre, body), (dx, dy, dth) in zip(placed, offsets.tolist()):
-            body.position = (centre[0] + dx, centre[1] + dy)
-            body.angle = dth
-            self.space.reindex_shapes_for_body(body)
-
-    def _local_chains(self):
-        """Per obstacle: its centroid, and its segment chains (its rings, shrunk
-        by a point's simulation radius) about it."""
-        if self._chains is None:
-            self._chains = []
-            for ob in self.world.obstacles:
-                c = np.asarray(ob.polygon.centroid.coords[0])
-                rings = shrunk_chains([np.asarray(r, float) for r in ob.rings], self.rho)
-                self._chains.append((c.tolist(), [r - c for r in rings]))
-        return self._chains
+    def _place_segments(self, bit, offsets, chains, only):
+        """Category ``bit``'s obstacle segments for a rollout of obstacle
+        ``offsets``: the last rollout's where the offsets are the same, else
+        made afresh at their place on the space's static body.  (Two ways of
+        moving them were tried and change the physics: pymunk's
+        ``unsafe_set_endpoints`` turns a segment's normal over, and segments on
+        a static body per obstacle, placed by its pose, make the peg-in-hole's
+        sliding peg stop a quarter more often, 45 % against 36.5 % of 2 000
+        departures, where the one-body engine and these agree.)"""
+        old_offsets, segments = self._segments.get(bit, (None, []))
+        if old_offsets is not None and np.array_equal(old_offsets, offsets):
+            return
+        if segments:
+            self.space.remove(*segments)
+        self._segments[bit] = (offsets, add_segments(self.space, chains, self.world.friction,
+                                                     only))
 
     def _stop(self, slot):
         self.space.remove(slot.body, *slot.shapes)

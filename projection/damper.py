@@ -280,12 +280,11 @@ class DamperSimulation:
         return run_simulation(self, duration, rest_time)
 
 
-def obstacle_chains(world, offsets, rho, outline, chains=True):
+def obstacle_chains(world, offsets, rho, outline):
     """A sampled world's obstacles: each obstacle's rings moved by its pose error
     ``offsets[i]`` = (dx, dy, dtheta) about its centroid; the segment chains a
-    body of simulation radius ``rho`` collides with (the rings shrunk by it;
-    None unless ``chains``); and the escape box ``(lo, hi)`` beyond every
-    obstacle's reach.
+    body of simulation radius ``rho`` collides with (the rings shrunk by it);
+    and the escape box ``(lo, hi)`` beyond every obstacle's reach.
 
     Examples
     --------
@@ -296,15 +295,14 @@ def obstacle_chains(world, offsets, rho, outline, chains=True):
     >>> len(rings[0]), len(chains), bool(np.all(lo < hi))
     (1, 1, True)
     """
-    rings_all, out = [], [] if chains else None
+    rings_all, out = [], []
     for i, ob in enumerate(world.obstacles):
         c = np.asarray(ob.polygon.centroid.coords[0])
         dx, dy, dth = offsets[i]
         R = np.array([[math.cos(dth), -math.sin(dth)], [math.sin(dth), math.cos(dth)]])
         rings = [(np.asarray(ring, float) - c) @ R.T + c + [dx, dy] for ring in ob.rings]
         rings_all.append(rings)
-        if chains:
-            out += shrunk_chains(rings, rho)
+        out += shrunk_chains(rings, rho)
     allpts = np.vstack([r for rings in rings_all for r in rings])
     margin = 2.0 * (outline.radius + rho) + world.tol.margin + outline.reach
     return rings_all, out, (allpts.min(axis=0) - margin, allpts.max(axis=0) + margin)
