@@ -136,3 +136,39 @@ def test_compiled_graph_is_the_same_whatever_the_workers(tmp_path):
                      "--calibration-trials", "0", "--quiet", "-o", str(out)]) == 0
         outs.append(out.read_bytes())
     assert outs[0] == outs[1]
+
+
+@pytest.mark.slow
+def test_the_same_edge_statistics_as_the_one_body_engine():
+    """1 000 rollouts of the peg-in-hole's insert-right (a peg sliding and
+    catching in its hole: the most sensitive of the bundled actions) through the
+    batched engine and the one-body engine: the transitions out of the three
+    busiest states agree, edge by edge, within 4 standard errors of a
+    two-sample test.  (Obstacles placed as static bodies by their pose broke
+    this: the sliding peg stopped in 45 % of its departures, not 36.5 %.)"""
+    from featuregraph.projection.engines import make_labeller
+    from featuregraph.projection.forward import Tally, _run_items, run_rollout
+    world = fg.load_world("peg-in-hole")
+    cs = fg.compute_cspace(world)
+    action, n = "insert-right", 1000
+    seeds = np.random.SeedSequence([77, 1]).spawn(n)
+    duration = rollout_duration(world, action)
+    lab = make_labeller(world, cs.manifolds, world.tol.label)
+    dims = {m.id: m.dimension for m in cs.manifolds}
+    one, batched = Tally(dims, set()), Tally(dims, set())
+    for seed in seeds:
+        one.add(run_rollout(world, cs.manifolds, action, seed, duration, 3, world.tol.label,
+                            lab))
+    for lo in range(0, n, 64):
+        for res in _run_items(world, cs.manifolds, action, seeds[lo:lo + 64], duration, 3,
+                              world.tol.label, lab):
+            batched.add(res)
+    busiest = sorted(one.departures, key=lambda s: -one.departures[s])[:3]
+    for source in busiest:
+        na, nb = one.departures[source], batched.departures.get(source, 0)
+        assert 0.85 < nb / na < 1.15, (source, na, nb)          # as often visited
+        for target in {t for s, t in one.edges if s == source}:
+            ka, kb = one.edges[(source, target)], batched.edges.get((source, target), 0)
+            p = (ka + kb) / (na + nb)
+            z = (kb / nb - ka / na) / math.sqrt(p * (1 - p) * (1 / na + 1 / nb))
+            assert abs(z) < 4.0, (source, target, ka, na, kb, nb)
