@@ -30,7 +30,7 @@ import numpy as np
 
 from featuregraph.geometry.errors import GeometryError
 
-from .damper import add_segments, obstacle_chains
+from .damper import add_segments, damper_body, obstacle_chains
 
 __all__ = ["BATCH_WIDTH", "Recording", "BatchedDamper", "batch_step"]
 
@@ -159,17 +159,7 @@ class BatchedDamper:
         rings, chains, (lo, hi) = obstacle_chains(world, offsets, self.rho, outline)
         only = pymunk.ShapeFilter(categories=1 << bit, mask=1 << bit)
         self._place_segments(bit, offsets, chains, only)
-        rotating = world.kind.rotates
-        body = pymunk.Body(self._b[0] * self.dt,
-                           self._b[2] * self.dt if rotating else float("inf"))
-        body.position = (float(sample.start[0]), float(sample.start[1]))
-        if rotating:
-            body.angle = float(sample.start[2])
-        if outline.vertices is not None:
-            shape = pymunk.Poly(body, [tuple(v) for v in outline.vertices])
-        else:
-            shape = pymunk.Circle(body, outline.radius or self.rho)
-        shape.friction = 1.0
+        body, shape = damper_body(world, sample.start, self.dt, self.rho)
         shape.filter = only
         self.space.add(body, shape)
         slot = _Slot(index, bit, body, [shape], sample.force / self._b, (lo, hi), rings)

@@ -39,7 +39,8 @@ from featuregraph.geometry.errors import GeometryError
 
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
            "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
-           "rollout_duration", "obstacle_chains", "shrunk_chains", "add_segments"]
+           "rollout_duration", "obstacle_chains", "shrunk_chains", "add_segments",
+           "damper_body"]
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,6 @@ class DamperSimulation:
         """The body at ``sample``'s start under its command; the step ``dt``
         (default a tenth of the body's size at the commanded speed: the damper
         is exact per step, so the step is set by collision detection alone)."""
-        import pymunk
         world, b, outline = self.world, self._b, self._outline
         self.sample = sample
         vd = sample.force / b
@@ -199,20 +199,11 @@ class DamperSimulation:
         self.v_d = vd
         self.space.gravity = (vd[0] / self.dt, vd[1] / self.dt)
         rotating = world.kind.rotates
-        moment = b[2] * self.dt if rotating else float("inf")
-        body = pymunk.Body(b[0] * self.dt, moment)
-        body.position = (float(sample.start[0]), float(sample.start[1]))
-        if rotating:
-            body.angle = float(sample.start[2])
-        if outline.vertices is not None:
-            shape = pymunk.Poly(body, [tuple(v) for v in outline.vertices])
-        else:
-            shape = pymunk.Circle(body, outline.radius or self.rho)
-        shape.friction = 1.0
+        body, shape = damper_body(world, sample.start, self.dt, self.rho)
         self.space.add(body, shape)
-        self.body, self.shape, self.moment = body, shape, moment
+        self.body, self.shape, self.moment = body, shape, body.moment
         self.force = np.asarray(sample.force, float).copy()
-        self.torque = (moment * vd[2] / self.dt) if rotating else 0.0
+        self.torque = (body.moment * vd[2] / self.dt) if rotating else 0.0
 
     def _build_obstacles(self, offsets):
         """The obstacles moved by their sampled pose errors, as pymunk segment
@@ -278,6 +269,36 @@ class DamperSimulation:
         """Step for ``duration`` seconds or until at rest for ``rest_time``
         (see :func:`run_simulation`)."""
         return run_simulation(self, duration, rest_time)
+
+
+def damper_body(world, start, dt, rho):
+    """The pymunk body and shape of a damper body at ``start`` stepped at ``dt``:
+    mass ``b dt`` (a rotating polygon's moment ``b_theta dt``, else infinite: a
+    damper body does not roll), its outline (a point: a disk of radius ``rho``),
+    friction 1 (pymunk multiplies it by the obstacles').
+
+    Examples
+    --------
+    >>> import featuregraph as fg
+    >>> world = fg.load_world("point-hole")
+    >>> body, shape = damper_body(world, world.start_pose, 1e-3, 1e-4)
+    >>> round(body.mass / 1e-3, 9) == float(world.damping[0]), type(shape).__name__
+    (True, 'Circle')
+    """
+    import pymunk
+    b = np.asarray(world.damping, float)
+    outline = world.kind.outline(world)
+    rotating = world.kind.rotates
+    body = pymunk.Body(b[0] * dt, b[2] * dt if rotating else float("inf"))
+    body.position = (float(start[0]), float(start[1]))
+    if rotating:
+        body.angle = float(start[2])
+    if outline.vertices is not None:
+        shape = pymunk.Poly(body, [tuple(v) for v in outline.vertices])
+    else:
+        shape = pymunk.Circle(body, outline.radius or rho)
+    shape.friction = 1.0
+    return body, shape
 
 
 def obstacle_chains(world, offsets, rho, outline):

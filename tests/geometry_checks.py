@@ -32,6 +32,21 @@ def world_doc(moving, obstacles, start):
             "sensor": {"rate_hz": 1000, "force_sigma": 0.01, "position_sigma": 1e-5}}
 
 
+def wall_world(mu, angle_deg, cone=0.0, force=0.2, damping=20.0, radius=0.005):
+    """A disk of ``radius`` on the top (y = 0) of a wide block, pushed
+    ``angle_deg`` below +x through a damper of ``damping``, friction ``mu``."""
+    from featuregraph.geometry.world import world_from_dict
+    a = math.radians(angle_deg)
+    doc = world_doc({"shape": "disk", "radius": radius},
+                    [{"name": "block", "vertices": [[-1, -0.1], [1, -0.1], [1, 0], [-1, 0]]}],
+                    [0.0, radius])
+    doc["friction"] = mu
+    doc["controller"] = {"type": "generalized-damper", "damping": [damping, damping],
+                         "cone_half_angle_deg": cone}
+    doc["actions"] = [{"name": "push", "force": [force * math.cos(a), -force * math.sin(a)]}]
+    return world_from_dict(doc)
+
+
 def sample_geometry(geo, n=7):
     if geo["type"] == "segment":
         a, b = np.array(geo["start"]), np.array(geo["end"])

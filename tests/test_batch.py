@@ -10,29 +10,15 @@ import math
 import numpy as np
 import pytest
 
-from geometry_checks import world_doc
+from geometry_checks import wall_world
 
 import featuregraph as fg
-from featuregraph.geometry.world import world_from_dict
 from featuregraph.projection.batch import BATCH_WIDTH, BatchedDamper, batch_step
 from featuregraph.projection.damper import (DamperSimulation, RolloutSample, nominal_sample,
                                             rollout_duration, sample_rollout, trajectory)
 
 B = 20.0
 R = 0.005
-
-
-def wall_world(mu, angle_deg, force=0.2):
-    """A disk on the top of a wide block (y = 0), pushed ``angle_deg`` below +x."""
-    a = math.radians(angle_deg)
-    doc = world_doc({"shape": "disk", "radius": R},
-                    [{"name": "block", "vertices": [[-1, -0.1], [1, -0.1], [1, 0], [-1, 0]]}],
-                    [0.0, R])
-    doc["friction"] = mu
-    doc["controller"] = {"type": "generalized-damper", "damping": [B, B],
-                         "cone_half_angle_deg": 0.0}
-    doc["actions"] = [{"name": "push", "force": [force * math.cos(a), -force * math.sin(a)]}]
-    return world_from_dict(doc)
 
 
 def run(world, samples, duration=0.3, rest=0.05, dt=None):

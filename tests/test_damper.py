@@ -9,26 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from geometry_checks import world_doc
+from geometry_checks import wall_world
 
 from featuregraph.geometry.world import world_from_dict
 from featuregraph.projection.damper import DamperSimulation, nominal_sample, sample_rollout
 
 B = 20.0
 R = 0.005
-
-
-def wall_world(mu, angle_deg, cone=0.0, force=0.2):
-    """A disk resting on the top of a wide block, pushed at ``angle_deg`` below +x."""
-    a = math.radians(angle_deg)
-    doc = world_doc({"shape": "disk", "radius": R},
-                    [{"name": "block", "vertices": [[-1, -0.1], [1, -0.1], [1, 0], [-1, 0]]}],
-                    [0.0, R])
-    doc["friction"] = mu
-    doc["controller"] = {"type": "generalized-damper", "damping": [B, B],
-                         "cone_half_angle_deg": cone}
-    doc["actions"] = [{"name": "push", "force": [force * math.cos(a), -force * math.sin(a)]}]
-    return world_from_dict(doc)
 
 
 @pytest.mark.parametrize("mu,angle", [(0.5, 20), (0.5, 45), (0.3, 10), (0.8, 30)])
