@@ -13,12 +13,13 @@ The damper is the same (thesis eq. 4.36): each step starts at the commanded
 velocity ``v_d`` and the contact solver adds ``J / m``, ``m = b dt``.  Only
 the way each step's ``v_d`` comes about differs (a force ``m v_d / dt`` per
 body, where one body's space uses gravity ``v_d / dt``), and which contacts
-the solver takes first, so the low bits of a rollout differ from the one-space rollout's; the
-edge probabilities it gives are checked against them in
-``benchmarks/acceptance.py``.  A batch's rollouts are fixed by their place in
-the caller's list (never by how the work is spread over workers), and its
-step is the action's (:func:`batch_step`), so the same rollouts give the
-same bits whatever the workers.
+the solver takes first, so the low bits of a rollout may differ from the
+one-body rollout's.  The edge statistics are held to the one-body engine's
+by ``tests/test_batch.py`` and to ``570e692``'s by ``benchmarks/acceptance.py``.
+A batch's rollouts are fixed by their place in the caller's list (never by
+how the work is spread over workers), and its step is the action's
+(:func:`batch_step`), so the same rollouts give the same bits whatever the
+workers.
 """
 
 from __future__ import annotations
