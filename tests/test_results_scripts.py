@@ -135,9 +135,8 @@ def test_maze_script(tmp_path):
 @pytest.mark.slow
 def test_bag_vs_csv_script(tmp_path):
     d = run("bag_vs_csv", tmp_path)
-    assert set(d["worlds"]) == {"gearshift-maze", "guarded-corner", "peg-in-hole",
-                                "planar-assembly", "point-hole", "triangle-block",
-                                "wedge-ramp"}
+    from featuregraph.worlds import bundled_world_paths
+    assert set(d["worlds"]) == set(bundled_world_paths())       # every bundled world
     for w in d["worlds"].values():
         assert w["bag_accuracy"] >= w["csv_accuracy"] - 0.05
         assert w["bias_max_error"] < 0.01
