@@ -40,7 +40,7 @@ from featuregraph.geometry.errors import GeometryError
 __all__ = ["RolloutSample", "sample_rollout", "DamperSimulation", "cone_direction",
            "cone_direction_3d", "trajectory", "run_simulation", "nominal_sample",
            "rollout_duration", "obstacle_chains", "shrunk_chains", "add_segments",
-           "damper_body"]
+           "damper_body", "rest_steps"]
 
 
 @dataclass(frozen=True)
@@ -375,6 +375,18 @@ def add_segments(space, chains, friction, shape_filter=None, body=None):
             out.append(seg)
     space.add(*out)
     return out
+
+
+def rest_steps(persist, rest_time, dt) -> int:
+    """Steps a rollout must be still to be at rest: ``rest_time`` of them, and
+    at least ``persist`` (a state must last that long to count).
+
+    Examples
+    --------
+    >>> rest_steps(3, 0.05, 0.001), rest_steps(3, 0.05, 0.1)
+    (50, 3)
+    """
+    return max(persist, int(math.ceil(rest_time / dt)))
 
 
 def trajectory(sim, duration, rest_time=0.05, speed_tol=1e-6, min_rest_steps=1):

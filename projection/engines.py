@@ -28,7 +28,6 @@ check all read these two tables, and no engine name is compared elsewhere.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -149,10 +148,10 @@ class PlanarEngine:
         (True, 2)
         """
         from .batch import BatchedDamper, batch_step
+        from .damper import rest_steps
         dt = batch_step(world, world.actions[action])
         sim = BatchedDamper(world, samples, dt)
-        return sim.run(duration, rest_time, speed_tol,
-                       max(persist, int(math.ceil(rest_time / dt))))
+        return sim.run(duration, rest_time, speed_tol, rest_steps(persist, rest_time, dt))
 
     @staticmethod
     def labeller(world, manifolds, tol):

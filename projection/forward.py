@@ -31,7 +31,7 @@ import numpy as np
 import shapely
 
 from .backproject import backproject_action, supports_backprojection
-from .damper import RolloutSample, rollout_duration, sample_rollout, trajectory
+from .damper import RolloutSample, rest_steps, rollout_duration, sample_rollout, trajectory
 from .engines import engine_for, make_labeller
 from .labels import labelled_steps
 from .pool import worker_pool
@@ -70,6 +70,12 @@ def make_simulation(world, sample, labeller=None):
     'DamperSimulation'
     """
     return engine_for(world).simulation(world, sample, labeller)
+
+
+#: A rollout at rest this long (seconds) has come to rest for good.
+REST_TIME = 0.05
+#: Slower than this fraction of the commanded speed is still (the fixed model).
+STILL_SPEED = 1e-3
 
 
 def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller=None,
@@ -119,8 +125,8 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
     lab = labeller if labeller is not None else make_labeller(world, manifolds, tol)
     sim = make_simulation(world, sample, lab)
     engine_for(world).label_within(lab, sim, tol, steps=1)
-    steps = trajectory(sim, duration, rest_time=0.05, speed_tol=1e-3,
-                       min_rest_steps=max(persist, int(math.ceil(0.05 / sim.dt))))
+    steps = trajectory(sim, duration, rest_time=REST_TIME, speed_tol=STILL_SPEED,
+                       min_rest_steps=rest_steps(persist, REST_TIME, sim.dt))
     return _states(world, lab, sim.v_d, persist, (
         (k, pose, speed, at_rest, escaped, keys)
         for k, _, pose, speed, at_rest, _, escaped, keys in labelled_steps(steps, sim, lab)))
@@ -129,7 +135,7 @@ def run_rollout(world, manifolds, action, seed, duration, persist, tol, labeller
 def _states(world, lab, v_d, persist, steps):
     """The persistent states of a rollout's labelled ``steps`` (``(k, pose,
     speed, at_rest, escaped, contact keys or None)``): see :func:`run_rollout`."""
-    vref = 1e-3 * float(np.linalg.norm(world.kind.translation(v_d)) or 1.0)
+    vref = STILL_SPEED * float(np.linalg.norm(world.kind.translation(v_d)) or 1.0)
     states, entries = [], []
     current, candidate, run, cand_pose = None, None, 0, None
     free_label = None
@@ -211,8 +217,8 @@ def _run_items(world, manifolds, action, items, duration, persist, tol, lab, on_
     samples = [_sample(world, action, item) for item in items]
     engine = engine_for(world)
     if engine.batch_width > 1 and samples:
-        recs = engine.run_batch(world, action, samples, duration, rest_time=0.05,
-                                speed_tol=1e-3, persist=persist)
+        recs = engine.run_batch(world, action, samples, duration, rest_time=REST_TIME,
+                                speed_tol=STILL_SPEED, persist=persist)
         out = [_recorded_states(world, lab, rec, persist, tol) for rec in recs]
         if on_done is not None:
             on_done(len(out))

@@ -158,3 +158,16 @@ def test_the_same_edge_statistics_as_the_one_body_engine():
             p = (ka + kb) / (na + nb)
             z = (kb / nb - ka / na) / math.sqrt(p * (1 - p) * (1 / na + 1 / nb))
             assert abs(z) < 4.0, (source, target, ka, na, kb, nb)
+
+
+def test_a_refilled_slot_keeps_its_segments_and_its_physics():
+    """40 rollouts of one nominal world (no pose errors: a refilled slot keeps
+    the last rollout's segments) all slide the same way as the first 32, which
+    had theirs made afresh."""
+    world = wall_world(0.5, 30)
+    recs = run(world, [nominal_sample(world, "push")] * 40, duration=0.2, dt=1e-3)
+    first = recs[0]
+    for rec in recs[1:]:
+        assert len(rec.poses) == len(first.poses)
+        assert np.allclose(rec.poses, first.poses, rtol=0, atol=1e-12)
+        assert np.array_equal(rec.contact, first.contact)
