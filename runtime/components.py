@@ -34,16 +34,17 @@ def _rotated(n0, phi):
     return np.array([c * n0[0] - s * n0[1], s * n0[0] + c * n0[1]])
 
 
-def _cross(a, b):
-    """``numpy.cross`` of two 3-vectors (the same products and differences, so the
-    same bits) without its axis handling: this runs on every sample."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+def _cross3(a0, a1, a2, b0, b1, b2):
+    """The cross product of two 3-vectors given as floats (``numpy.cross``'s
+    products and differences)."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 def complement(N, d):
     """Orthonormal basis of the orthogonal complement of the columns of N.
+
+    One or two columns in two or three dimensions (what a contact frame has on
+    every sample) are done in floats; QR otherwise.
 
     Examples
     --------
@@ -62,19 +63,25 @@ def complement(N, d):
         if scale > 0 and abs(float(np.linalg.det(M))) > 1e-9 * scale:
             return np.zeros((d, 0))
     if d == 3 and k == 1:
-        n = N[:, 0] / math.sqrt(float(N[:, 0] @ N[:, 0]))
-        a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        t1 = _cross(n, a)
-        t1 /= math.sqrt(float(t1 @ t1))
-        return np.column_stack([t1, _cross(n, t1)])
-    if d == 3 and N.shape[1] == 2:
-        c = _cross(N[:, 0], N[:, 1])
-        L = float(np.linalg.norm(c))
+        n0, n1, n2 = N[:, 0].tolist()
+        L = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        n0, n1, n2 = n0 / L, n1 / L, n2 / L
+        a = (1.0, 0.0, 0.0) if abs(n0) < 0.9 else (0.0, 1.0, 0.0)
+        t0, t1, t2 = _cross3(n0, n1, n2, *a)
+        L = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        t0, t1, t2 = t0 / L, t1 / L, t2 / L
+        u0, u1, u2 = _cross3(n0, n1, n2, t0, t1, t2)
+        return np.array([[t0, u0], [t1, u1], [t2, u2]])
+    if d == 3 and k == 2:
+        (a0, b0), (a1, b1), (a2, b2) = N.tolist()
+        c0, c1, c2 = _cross3(a0, a1, a2, b0, b1, b2)
+        L = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
         if L > 1e-9:
-            return (c / L)[:, None]
-    if d == 2 and N.shape[1] == 1:
-        n = N[:, 0] / float(np.linalg.norm(N[:, 0]))
-        return np.array([[-n[1]], [n[0]]])
+            return np.array([[c0 / L], [c1 / L], [c2 / L]])
+    if d == 2 and k == 1:
+        n0, n1 = N[:, 0].tolist()
+        L = math.sqrt(n0 * n0 + n1 * n1)
+        return np.array([[-n1 / L], [n0 / L]])
     Q, R = np.linalg.qr(N, mode="complete")
     rank = int(np.sum(np.abs(np.diag(R[:min(R.shape)]) if R.ndim == 2 else R) > 1e-9))
     return Q[:, rank:]
@@ -252,12 +259,13 @@ class Line(Component):
         return np.array([0.0, float(comp["offset"])])          # (phi, d)
 
     def residual(self, x):
-        phi, d = self.kf.theta
-        n = _rotated(self.n0, phi)
-        dn = np.array([-n[1], n[0]])
-        full = np.zeros(len(x))
-        full[:2] = n
-        return float(n @ x[:2] - d), np.array([float(dn @ x[:2]), -1.0]), full
+        phi, d = self.kf.theta.tolist()
+        c, s = math.cos(phi), math.sin(phi)
+        m0, m1 = self.n0.tolist()
+        n0, n1 = c * m0 - s * m1, s * m0 + c * m1               # n(phi)
+        x0, x1 = x[:2].tolist()
+        full = [n0, n1] + [0.0] * (len(x) - 2)
+        return (n0 * x0 + n1 * x1) - d, np.array([-n1 * x0 + n0 * x1, -1.0]), np.array(full)
 
     def estimate(self):
         g = self.kf.theta
@@ -384,26 +392,30 @@ class TypeB(Component):
         return np.array([0.0, float(comp["d"]), *map(float, comp["a"])])
 
     def residual(self, x):
-        phi, d, a1, a2 = self.kf.theta
-        n = _rotated(self.n0, phi)
-        dn = np.array([-n[1], n[0]])
-        th = _angle(x)
+        phi, d, a1, a2 = self.kf.theta.tolist()
+        c, s = math.cos(phi), math.sin(phi)
+        m0, m1 = self.n0.tolist()
+        n0, n1 = c * m0 - s * m1, s * m0 + c * m1               # n(phi)
+        xs = x.tolist()
+        th = xs[2] if len(xs) > 2 else 0.0
         st, ct = math.sin(th), math.cos(th)
-        val = float(n @ x[:2]) + a1 * st + a2 * ct - d
-        grad_x = np.array([n[0], n[1], a1 * ct - a2 * st])[:len(x)]
-        return val, np.array([float(dn @ x[:2]), -1.0, st, ct]), grad_x
+        val = (n0 * xs[0] + n1 * xs[1]) + a1 * st + a2 * ct - d
+        grad_x = np.array([n0, n1, a1 * ct - a2 * st]) if len(xs) > 2 else np.array([n0, n1])
+        return val, np.array([-n1 * xs[0] + n0 * xs[1], -1.0, st, ct]), grad_x
 
     def friction_directions(self, x, n):
         return _contact_wrench(self, x)
 
     def contact(self, x):
-        th = _angle(x)
+        xs = x.tolist()
+        th = xs[2] if len(xs) > 2 else 0.0
         ct, st = math.cos(th), math.sin(th)
         phi = float(self.kf.theta[0])
         cp, sp = math.cos(phi), math.sin(phi)
-        n = (cp * self.n0[0] - sp * self.n0[1], sp * self.n0[0] + cp * self.n0[1])
-        p = self.vertex
-        c = (float(x[0]) + ct * p[0] - st * p[1], float(x[1]) + st * p[0] + ct * p[1])
+        m0, m1 = self.n0.tolist()
+        n = (cp * m0 - sp * m1, sp * m0 + cp * m1)
+        p0, p1 = self.vertex.tolist()
+        c = (xs[0] + ct * p0 - st * p1, xs[1] + st * p0 + ct * p1)
         return c, (-n[1], n[0])
 
 
@@ -411,8 +423,11 @@ def _contact_wrench(comp, x):
     """A polygon contact's friction direction: its tangent at the contact point
     with the moment it has about the pose's reference point, ``(t, (c - r) x t)``."""
     (cx, cy), (tx, ty) = comp.contact(x)
-    rx, ry = cx - float(x[0]), cy - float(x[1])
-    return np.array([[tx], [ty], [rx * ty - ry * tx]])[:len(x)]   # (x, y): no moment
+    if len(x) < 3:
+        return np.array([[tx], [ty]])                               # (x, y): no moment
+    x0, x1 = x[:2].tolist()
+    rx, ry = cx - x0, cy - x1
+    return np.array([[tx], [ty], [rx * ty - ry * tx]])
 
 
 def _angle(x) -> float:
@@ -433,14 +448,18 @@ class TypeA(Component):
         return np.asarray(comp["obstacle_vertex"], float).copy()
 
     def residual(self, x):
-        th = _angle(x)
+        xs = x.tolist()
+        th = xs[2] if len(xs) > 2 else 0.0
         ct, st = math.cos(th), math.sin(th)
-        Rm = np.array([ct * self.n0[0] - st * self.n0[1], st * self.n0[0] + ct * self.n0[1]])
-        rel = self.kf.theta - x[:2]
-        val = float(Rm @ rel) - self.radius
+        m0, m1 = self.n0.tolist()
+        r0, r1 = ct * m0 - st * m1, st * m0 + ct * m1          # R(theta) m
+        q0, q1 = self.kf.theta.tolist()
+        e0, e1 = q0 - xs[0], q1 - xs[1]                         # q - r
+        val = (r0 * e0 + r1 * e1) - self.radius
         # d/dtheta of (R m).rel: (X R m).rel
-        dth = float(np.array([-Rm[1], Rm[0]]) @ rel)
-        return val, Rm.copy(), np.array([-Rm[0], -Rm[1], dth])[:len(x)]
+        dth = -r1 * e0 + r0 * e1
+        grad = np.array([-r0, -r1, dth]) if len(xs) > 2 else np.array([-r0, -r1])
+        return val, np.array([r0, r1]), grad
 
     def friction_directions(self, x, n):
         return _contact_wrench(self, x)
@@ -448,10 +467,10 @@ class TypeA(Component):
     def contact(self, x):
         th = _angle(x)
         ct, st = math.cos(th), math.sin(th)
-        m = self.n0
-        nw = (ct * m[0] - st * m[1], st * m[0] + ct * m[1])
-        c = self.kf.theta
-        return (float(c[0]), float(c[1])), (-nw[1], nw[0])
+        m0, m1 = self.n0.tolist()
+        nw = (ct * m0 - st * m1, st * m0 + ct * m1)
+        c0, c1 = self.kf.theta.tolist()
+        return (c0, c1), (-nw[1], nw[0])
 
 
 #: Component type -> its class.

@@ -183,15 +183,16 @@ class ConstraintModel:
             return -0.5 * (d * LOG_2PI + q), (q, d)
         ll = 0.0
         k = frame.Ns.shape[1]
-        pushes = np.zeros(k)
+        pushes = [0.0] * k
         pull = 0.0                         # pushes beyond [0, L]: a misfit (see friction)
         if k and self._lam_max > 0:
             if k <= d:
-                lam = frame.pushes(fs) * frame.scale
-                pull = float(np.sum(np.minimum(lam, 0.0) ** 2 +
-                                    np.maximum(lam - frame.Lk, 0.0) ** 2))
+                scale = frame.scale
+                lam = [p * s for p, s in zip(frame.pushes(fs).tolist(), scale)]
+                for p, top in zip(lam, frame.Lk):
+                    pull += min(p, 0.0) ** 2 + max(p - top, 0.0) ** 2
                 ll += frame.neg_log_L - 0.5 * pull
-                pushes = np.maximum(lam, 0.0) / frame.scale                 # physical
+                pushes = [max(p, 0.0) / s for p, s in zip(lam, scale)]     # physical
             else:
                 ll -= frame.log_L
         if self.ncons >= d or k >= d:
@@ -268,7 +269,7 @@ class ConstraintModel:
                 speed = math.sqrt(float(s @ s))
                 if speed > self.noise.friction_speed:
                     slide = s / speed
-            sets.append((A, mu * float(lam), slide))
+            sets.append((A, mu * lam, slide))
         return sets
 
     def ll_bound(self) -> float:
@@ -353,18 +354,24 @@ class _ContactFrame:
 
     def __init__(self, model, normals, x):
         d, sig = model.dims, model._fsig
-        self.Ns = np.array([n / sig for n in normals]).T if normals else np.zeros((d, 0))
-        k = self.Ns.shape[1]
+        cols = [n / sig for n in normals]
+        self.Ns = np.array(cols).T if cols else np.zeros((d, 0))
+        k = len(cols)
         self._model, self._normals, self._x = model, normals, x
         self.T = self.W = self.A = self._gram = None
         if k and model._lam_max > 0:
             # a push lambda along the (physical) normal n is lambda * n / sigma here
-            self.scale = np.sqrt(np.einsum("ij,ij->j", self.Ns, self.Ns))
-            self.Lk = model._lam_max * self.scale        # each push's range in noise units
+            # (a handful of numbers: floats, not arrays)
+            scale = [math.sqrt(float(c @ c)) for c in cols]
+            lk = [model._lam_max * v for v in scale]  # each push's range in noise units
+            self.scale, self.Lk = scale, lk
+            log_l = 0.0
+            for v in lk:
+                log_l += math.log(v)
             if k <= d:
-                self.neg_log_L = float(np.sum(-np.log(self.Lk)))
+                self.neg_log_L = -log_l
             else:
-                self.log_L = float(np.sum(np.log(self.Lk)))
+                self.log_L = log_l
 
     def pushes(self, fs):
         """The pushes nearest the scaled force ``fs`` (:func:`_pushes`)."""
@@ -830,6 +837,11 @@ def _pushes(Ns, fs, gram=None):
     G, independent = _gram(Ns) if gram is None else gram
     if Ns.shape[1] == 1:
         return (Ns.T @ fs) / G[0, 0]
+    if independent and Ns.shape[1] == 2:          # two pushes (every sample): Cramer
+        (a, b), (_, d) = G.tolist()
+        r0, r1 = (Ns.T @ fs).tolist()
+        det = a * d - b * b
+        return np.array([(d * r0 - b * r1) / det, (a * r1 - b * r0) / det])
     if independent:
         return np.linalg.solve(G, Ns.T @ fs)
     return np.linalg.lstsq(Ns, fs, rcond=1e-9)[0]
