@@ -34,6 +34,11 @@ def _rotated(n0, phi):
     return np.array([c * n0[0] - s * n0[1], s * n0[0] + c * n0[1]])
 
 
+#: A plane's residual gradient in its offset (read, never written).
+_MINUS_ONE = np.array([-1.0])
+_MINUS_ONE.setflags(write=False)
+
+
 def _cross3(a0, a1, a2, b0, b1, b2):
     """The cross product of two 3-vectors given as floats (``numpy.cross``'s
     products and differences)."""
@@ -195,7 +200,10 @@ class Component:
         r = self._noise_var(n)
         self.kf.noise_var = r
         # linearised: 0 = c + J (g - g_hat) + noise  ->  y = J g_hat - c, psi = J
-        nu, var, ll = self.kf.update(J, float(J @ self.kf.theta) - c)
+        kf = self.kf
+        theta = kf.values()
+        y = (float(J[0]) * theta[0] if len(theta) == 1 else float(J @ kf.theta)) - c
+        nu, var, ll = kf.update(J, y)
         # dimensionless (every hypothesis's residuals in units of their noise)
         return nu, var, ll + 0.5 * math.log(r), n
 
@@ -235,6 +243,9 @@ class Component:
         >>> round(c.deviation(), 9)
         5.0
         """
+        if len(self.g) == 1:                                    # a plane's offset
+            d = self.kf.values()[0] - float(self.g[0])
+            return math.sqrt(max(d * float(self.prior_inv[0, 0]) * d, 0.0))
         d = self.kf.theta - self.g
         return math.sqrt(max(float(d @ self.prior_inv @ d), 0.0))
 
@@ -259,7 +270,7 @@ class Line(Component):
         return np.array([0.0, float(comp["offset"])])          # (phi, d)
 
     def residual(self, x):
-        phi, d = self.kf.theta.tolist()
+        phi, d = self.kf.values()
         c, s = math.cos(phi), math.sin(phi)
         m0, m1 = self.n0.tolist()
         n0, n1 = c * m0 - s * m1, s * m0 + c * m1               # n(phi)
@@ -285,7 +296,7 @@ class Plane(Component):
         return np.array([float(comp["offset"])])                # (d,)
 
     def residual(self, x):
-        return float(self.n0 @ x - self.kf.theta[0]), np.array([-1.0]), self.n0
+        return float(self.n0 @ x) - self.kf.values()[0], _MINUS_ONE, self.n0
 
     def estimate(self):
         return {"type": "plane", "normal": self.n0.tolist(), "offset": float(self.kf.theta[0]),
@@ -392,7 +403,7 @@ class TypeB(Component):
         return np.array([0.0, float(comp["d"]), *map(float, comp["a"])])
 
     def residual(self, x):
-        phi, d, a1, a2 = self.kf.theta.tolist()
+        phi, d, a1, a2 = self.kf.values()
         c, s = math.cos(phi), math.sin(phi)
         m0, m1 = self.n0.tolist()
         n0, n1 = c * m0 - s * m1, s * m0 + c * m1               # n(phi)
@@ -410,7 +421,7 @@ class TypeB(Component):
         xs = x.tolist()
         th = xs[2] if len(xs) > 2 else 0.0
         ct, st = math.cos(th), math.sin(th)
-        phi = float(self.kf.theta[0])
+        phi = self.kf.values()[0]
         cp, sp = math.cos(phi), math.sin(phi)
         m0, m1 = self.n0.tolist()
         n = (cp * m0 - sp * m1, sp * m0 + cp * m1)
@@ -453,7 +464,7 @@ class TypeA(Component):
         ct, st = math.cos(th), math.sin(th)
         m0, m1 = self.n0.tolist()
         r0, r1 = ct * m0 - st * m1, st * m0 + ct * m1          # R(theta) m
-        q0, q1 = self.kf.theta.tolist()
+        q0, q1 = self.kf.values()
         e0, e1 = q0 - xs[0], q1 - xs[1]                         # q - r
         val = (r0 * e0 + r1 * e1) - self.radius
         # d/dtheta of (R m).rel: (X R m).rel
@@ -469,7 +480,7 @@ class TypeA(Component):
         ct, st = math.cos(th), math.sin(th)
         m0, m1 = self.n0.tolist()
         nw = (ct * m0 - st * m1, st * m0 + ct * m1)
-        c0, c1 = self.kf.theta.tolist()
+        c0, c1 = self.kf.values()
         return (c0, c1), (-nw[1], nw[0])
 
 

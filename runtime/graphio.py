@@ -113,6 +113,32 @@ class FeatureGraph:
     models: dict = field(default_factory=dict)
     actions: list = field(default_factory=list)
     path: Path | None = None
+    #: what the observers of this graph build once and never change (their
+    #: nodes' estimators in the prior state, entry regions, nominal contact
+    #: models), by the observer's settings: a second observer of the graph (an
+    #: evaluation's next trial) does not build them again; not pickled
+    _shared: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_shared"] = {}
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+
+    def shared(self, key) -> dict:
+        """The dict the observers of this graph with settings ``key`` share
+        (what they build from the graph alone and never change).
+
+        Examples
+        --------
+        >>> import featuregraph as fg
+        >>> g = fg.compile_graph("point-hole", rollouts=0, seed=1)
+        >>> g.shared("a") is g.shared("a"), g.shared("a") is g.shared("b")
+        (True, False)
+        """
+        return self._shared.setdefault(key, {})
 
     def dumps(self) -> str:
         """The graph file's text (byte-identical to what the compiler wrote)."""

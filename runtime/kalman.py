@@ -63,11 +63,12 @@ class SqrtKalman:
     [2.0, 0.5]
     """
 
-    __slots__ = ("theta", "S", "noise_var", "adapt_noise", "n", "_v_sum")
+    __slots__ = ("_p", "_floats", "_theta", "_S", "noise_var", "adapt_noise", "n", "_v_sum")
 
     def __init__(self, theta, sqrt_cov, noise_var, adapt_noise=False):
-        self.theta = np.array(theta, dtype=float)
-        self.S = np.array(sqrt_cov, dtype=float).reshape(len(self.theta), len(self.theta))
+        theta = np.array(theta, dtype=float)
+        self._p = len(theta)
+        self._put(theta, np.array(sqrt_cov, dtype=float).reshape(self._p, self._p))
         noise_var = float(noise_var)
         if not noise_var > 0:
             raise ParameterValueError("SqrtKalman: noise_var must be positive")
@@ -76,13 +77,54 @@ class SqrtKalman:
         self.n = 0
         self._v_sum = 0.0
 
+    # One and two parameters (a plane's offset, an AR(1) level) live in
+    # floats, ``_floats = (*theta, *S.ravel())``: their updates run on every
+    # sample of every path, five times faster than numpy on such small
+    # arrays.  ``theta`` and ``S`` are made from them where read.
+    def _put(self, theta, S):
+        self._theta, self._S = theta, S
+        self._floats = (*theta.tolist(), *S.ravel().tolist()) if self._p <= 2 else None
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The parameter estimate (never changed in place: replaced)."""
+        if self._theta is None:
+            self._theta = np.array(self._floats[:self._p])
+        return self._theta
+
+    @theta.setter
+    def theta(self, value):
+        self._put(np.array(value, dtype=float).reshape(self._p), self.S)
+
+    @property
+    def S(self) -> np.ndarray:
+        """The square root of the parameter covariance (``S S^T``)."""
+        if self._S is None:
+            self._S = np.array(self._floats[self._p:]).reshape(self._p, self._p)
+        return self._S
+
+    @S.setter
+    def S(self, value):
+        self._put(self.theta, np.array(value, dtype=float).reshape(self._p, self._p))
+
+    def values(self) -> list:
+        """``theta`` as a list of floats (without making the array).
+
+        Examples
+        --------
+        >>> SqrtKalman([0.5], [[1.0]], 0.01).values()
+        [0.5]
+        """
+        return list(self._floats[:self._p]) if self._floats is not None else \
+            self._theta.tolist()
+
     @property
     def cov(self) -> np.ndarray:
         """The parameter covariance ``S S^T``."""
         return self.S @ self.S.T
 
     def copy(self) -> "SqrtKalman":
-        """An independent filter in this one's state (its arrays are replaced,
+        """An independent filter in this one's state (its state is replaced,
         never changed in place, by :meth:`update`)."""
         return copy_slots(self)
 
@@ -102,9 +144,9 @@ class SqrtKalman:
         one parameter gives the array form's bits, two differ in the last bits
         where BLAS fuses a product and a sum.
         """
-        if len(self.theta) == 1:
+        if self._p == 1:
             return self._update_scalar(float(psi[0]), float(y))
-        if len(self.theta) == 2:
+        if self._p == 2:
             return self._update_pair(float(psi[0]), float(psi[1]), float(y))
         return self._update_array(psi, y)
 
@@ -123,32 +165,31 @@ class SqrtKalman:
         Sphi = S @ phi
         nu = float(y - psi @ self.theta)
         alpha = nu / F
-        self.theta = self.theta + Sphi * (alpha / F)
         g = 1.0 / (var + F * math.sqrt(self.noise_var))
-        self.S = S - g * (Sphi[:, None] * phi[None, :])      # np.outer's products
+        self._put(self.theta + Sphi * (alpha / F),
+                  S - g * (Sphi[:, None] * phi[None, :]))         # np.outer's products
         return self._scored(nu, var, alpha)
 
     def _update_scalar(self, p, y):
         """:meth:`update` for one parameter, in floats: each product and sum
         of the array form is one here, so the bits are the same."""
-        s = float(self.S[0, 0])
+        t, s = self._floats
         nv = self.noise_var
         phi = s * p
         var = phi * phi + nv
         F = math.sqrt(var)
         sphi = s * phi
-        nu = y - p * float(self.theta[0])
+        nu = y - p * t
         alpha = nu / F
-        self.theta = np.array([float(self.theta[0]) + sphi * (alpha / F)])
         g = 1.0 / (var + F * math.sqrt(nv))
-        self.S = np.array([[s - g * (sphi * phi)]])
+        self._floats = (t + sphi * (alpha / F), s - g * (sphi * phi))
+        self._theta = self._S = None
         return self._scored(nu, var, alpha)
 
     def _update_pair(self, p0, p1, y):
         """:meth:`update` for two parameters, in floats: the array form's
         products and sums in its order."""
-        (s00, s01), (s10, s11) = self.S.tolist()
-        t0, t1 = self.theta.tolist()
+        t0, t1, s00, s01, s10, s11 = self._floats
         nv = self.noise_var
         phi0, phi1 = s00 * p0 + s10 * p1, s01 * p0 + s11 * p1
         var = (phi0 * phi0 + phi1 * phi1) + nv
@@ -157,10 +198,11 @@ class SqrtKalman:
         nu = y - (p0 * t0 + p1 * t1)
         alpha = nu / F
         c = alpha / F
-        self.theta = np.array([t0 + a0 * c, t1 + a1 * c])
         g = 1.0 / (var + F * math.sqrt(nv))
-        self.S = np.array([[s00 - g * (a0 * phi0), s01 - g * (a0 * phi1)],
-                           [s10 - g * (a1 * phi0), s11 - g * (a1 * phi1)]])
+        self._floats = (t0 + a0 * c, t1 + a1 * c,
+                        s00 - g * (a0 * phi0), s01 - g * (a0 * phi1),
+                        s10 - g * (a1 * phi0), s11 - g * (a1 * phi1))
+        self._theta = self._S = None
         return self._scored(nu, var, alpha)
 
     def _scored(self, nu, var, alpha):

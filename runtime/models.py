@@ -239,22 +239,24 @@ class ConstraintModel:
             e = _excess(float(r[0]), lo, hi)
             return _uniform_ll(float(r[0]), lo, hi), (e * e, 0)
         (A, b, slide), = sets                    # m == 2: one contact
+        r0, r1 = r.tolist()
         if A.shape[1] == 1 or slide is not None:
-            a = A[:, 0] if slide is None else A @ slide
-            na = math.sqrt(float(a @ a))
+            # (two numbers each: floats)
+            a0, a1 = (A[:, 0] if slide is None else A @ slide).tolist()
+            na = math.sqrt(a0 * a0 + a1 * a1)
             if na <= 1e-12:
-                q = float(r @ r)
+                q = r0 * r0 + r1 * r1
                 return -0.5 * (m * LOG_2PI + q), (q, m)
-            u = a / na
-            ra = float(u @ r)
-            ro = r - ra * u
-            q = float(ro @ ro)
+            u0, u1 = a0 / na, a1 / na
+            ra = u0 * r0 + u1 * r1
+            o0, o1 = r0 - ra * u0, r1 - ra * u1
+            q = o0 * o0 + o1 * o1
             lo, hi = _friction_interval(b * na, 0.0 if slide is None else 1.0)
             e = _excess(ra, lo, hi)
             return _uniform_ll(ra, lo, hi) - 0.5 * (LOG_2PI + q), (q + e * e, 1)
         # sticking on a tangent plane: uniform on the disk of friction
         R = b * math.sqrt(abs(float(np.linalg.det(A)))) + FRICTION_MARGIN
-        out = max(math.sqrt(float(r @ r)) - R, 0.0)
+        out = max(math.sqrt(r0 * r0 + r1 * r1) - R, 0.0)
         return -math.log(math.pi * R * R) - 0.5 * out * out, (out * out, 0)
 
     def _friction_sets(self, pushes, frame, v):

@@ -46,6 +46,7 @@ of a sigma, and free space is not split into many segments.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from bisect import bisect_left, insort
 from collections import deque
@@ -216,6 +217,11 @@ class Path:
         return self.ll_start
 
 
+def _noise_key(noise) -> tuple:
+    """``noise``'s values, exactly, as a dict key."""
+    return tuple(np.asarray(v, float).tobytes() for v in dataclasses.astuple(noise))
+
+
 def _sensor_noise(graph, nz) -> SensorNoise:
     """The estimators' noise and bounds: the conditioned sensor noise ``nz`` with
     the graph's ``observer_limits`` (what the compiler derived from the world:
@@ -377,14 +383,19 @@ class Observer:
         #: the force bias re-tared in free space (generalized force units)
         self.force_bias = np.zeros(d)
         ntr = int(doc["observer_limits"]["translation_dims"])
-        self._regions = {}
-        self._contacts = {}                 # constraint model id -> its nominal model
+        # built from the graph alone and never changed: shared by its observers
+        # of the same noise and model kinds
+        shared = graph.shared(("observer", self.model_kinds, self.dims,
+                               _noise_key(self.noise)))
+        self._regions = shared.setdefault("regions", {})
+        #: constraint model id -> its nominal model
+        self._contacts = shared.setdefault("contacts", {})
         #: the reset screen's models not yet built: built a share a sample
         #: while every path mismatches, so that the reset does not wait for them
         self._screen_pending = list(dict.fromkeys(
             nd["models"]["constraint"] for nd in self.nodes.values() if nd["kind"] != "impact")) \
             if "constraint" in self.model_kinds and not self.exhaustive else []
-        self._prototypes = {}               # node -> its estimator in the prior state
+        self._prototypes = shared.setdefault("prototypes", {})   # node -> prior state
         self._region_sigma = float(np.max(np.broadcast_to(
             np.asarray(self.noise.position, float), (d,))[:ntr]))
         self._free_nodes = frozenset(

@@ -22,21 +22,14 @@ from featuregraph.geometry.errors import ParameterValueError
 __all__ = ["EntryRegion", "region_geometry", "CHANGE_TIME_S"]
 
 
-def _edges(ring):
-    """A closed ring's edges for :func:`_inside`: their starts' coordinates,
-    whether each end lies above a height is read from them, and their steps."""
-    b = np.roll(ring, -1, axis=0)
-    return ring[:, 0], ring[:, 1], b[:, 1], b[:, 0] - ring[:, 0], b[:, 1] - ring[:, 1]
-
-
-def _inside(edges, p) -> bool:
-    """Whether ``p`` is inside the closed ring of ``edges`` (:func:`_edges`;
-    even-odd crossings)."""
-    ax, ay, by, dx, dy = edges
+def _crossings(starts, steps, end_y, p):
+    """Per edge (``starts``, ``steps``: ``(n, 2)``; ``end_y``: its end's y),
+    whether the ray from ``p`` towards +x crosses it (even-odd rule)."""
+    ax, ay, by = starts[:, 0], starts[:, 1], end_y
     crosses = (ay > p[1]) != (by > p[1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        x = ax + (p[1] - ay) * dx / dy
-    return bool(np.count_nonzero(crosses & (p[0] < x)) % 2)
+        x = ax + (p[1] - ay) * steps[:, 0] / steps[:, 1]
+    return crosses & (p[0] < x)
 
 #: Uncertainty of an instance's start time (s): about the change detector's delay.
 CHANGE_TIME_S = 0.02
@@ -76,7 +69,8 @@ class EntryRegion:
     -1.0
     """
 
-    __slots__ = ("polygons", "starts", "steps", "length2", "position_sigma", "_edges")
+    __slots__ = ("polygons", "starts", "steps", "length2", "position_sigma", "_firsts",
+                 "_end_y")
 
     def __init__(self, region, position_sigma):
         if not (position_sigma > 0 and math.isfinite(position_sigma)):
@@ -85,18 +79,27 @@ class EntryRegion:
         self.polygons = [[np.asarray(r, float).reshape(-1, 2) for r in p] for p in region]
         rings = [r for p in self.polygons for r in p]
         self.starts = np.vstack(rings)                       # every ring's edges
-        self.steps = np.vstack([np.roll(r, -1, axis=0) - r for r in rings])
+        ends = [np.roll(r, -1, axis=0) for r in rings]
+        self.steps = np.vstack([b - r for b, r in zip(ends, rings)])
+        self._end_y = np.concatenate([b[:, 1] for b in ends])
+        # each polygon's first edge: its rings' edges follow one another
+        sizes = [sum(len(r) for r in poly) for poly in self.polygons]
+        self._firsts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.intp)
         length2 = np.einsum("ij,ij->i", self.steps, self.steps)
         self.length2 = np.where(length2 > 0, length2, 1.0)   # (a repeated point: u = 0)
         self.position_sigma = float(position_sigma)
-        self._edges = [[_edges(r) for r in p] for p in self.polygons]
 
     def distance(self, p) -> float:
         """The distance of ``p`` outside the region (0 inside or on its
-        boundary): the nearest ring edge's, where no polygon holds ``p``."""
+        boundary): the nearest ring edge's, where no polygon holds ``p``.
+
+        A polygon holds ``p`` where a ray from it crosses the polygon's rings,
+        its holes' with its outer one's, an odd number of times (inside the
+        outer ring and in none of its holes: a valid polygon's holes lie
+        inside it and apart), every polygon's crossings counted in one pass."""
         p = np.asarray(p, float)[:2]
-        if any(_inside(rings[0], p) and not any(_inside(h, p) for h in rings[1:])
-               for rings in self._edges):
+        hits = _crossings(self.starts, self.steps, self._end_y, p).astype(np.intp)
+        if np.any(np.add.reduceat(hits, self._firsts) % 2):
             return 0.0
         rel = p - self.starts
         u = np.clip(np.einsum("ij,ij->i", rel, self.steps) / self.length2, 0.0, 1.0)
