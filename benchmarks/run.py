@@ -55,7 +55,9 @@ Keys:
                              largest single one is in cspace_ngon; goal <= 2)
   observer_realtime_by_world trace seconds / observer wall seconds (best of 3) per
                              bundled world's graph (defaults; --quick: 10 rollouts) on a
-                             simulated trace of its first action, and their minimum
+                             simulated trace of its first action, and their minimum: a
+                             graph no observer has used (realtime_factor) and a second
+                             observer of the same graph (warm_realtime_factor)
   observer_reset_worst_ms    the worst update of an observer started while the body
                              rests in contact (so it resets), largest graph
   evaluate_mujoco_seconds_per_trial  seconds per ``evaluate --engine mujoco`` trial (maze,
@@ -317,7 +319,13 @@ def _observe_memory(graph_doc, quick):
 
 
 def _observer_realtime_by_world(quick):
-    """Trace seconds / observer seconds (best of 3) on each bundled world's graph."""
+    """Trace seconds / observer seconds on each bundled world's graph: an
+    observer of a graph object no observer has used (``realtime_factor``, best
+    of 3, each on a fresh copy), and a second observer of the same graph
+    object (``warm_realtime_factor``: what it builds from the graph alone is
+    built already, as for an evaluation's or calibration's next trial)."""
+    import dataclasses
+
     import featuregraph as fg
     from featuregraph.runtime.traces import observe_trace
     out, graphs = {}, {}
@@ -326,13 +334,18 @@ def _observer_realtime_by_world(quick):
         graph = graphs[name] = fg.compile_graph(world, seed=0,
                                                 **({"rollouts": 10} if quick else {}))
         trace = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph)
-        wall = math.inf
+        cold = warm = math.inf
         for _ in range(3):                  # best of 3: these machines are noisy
+            fresh = dataclasses.replace(graph)          # nothing built for it yet
             t0 = time.perf_counter()
-            observe_trace(graph, trace)
-            wall = min(wall, time.perf_counter() - t0)
+            observe_trace(fresh, trace)
+            cold = min(cold, time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            observe_trace(fresh, trace)
+            warm = min(warm, time.perf_counter() - t0)
         out[name] = {"nodes": len(graph.nodes), "trace_seconds": float(trace.t[-1]),
-                     "realtime_factor": float(trace.t[-1] / wall)}
+                     "realtime_factor": float(trace.t[-1] / cold),
+                     "warm_realtime_factor": float(trace.t[-1] / warm)}
     out["min"] = min(v["realtime_factor"] for v in out.values())
     return out, graphs
 

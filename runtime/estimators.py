@@ -69,6 +69,32 @@ class SensorNoise:
     angle_index: int = -1
 
 
+class _Parts:
+    """A node estimator's models, built from the graph's model dicts or taken
+    from ``cache`` (model kind, id and what else the model depends on -> the
+    model in its prior state and its log-likelihood bound), where an observer
+    keeps the models its never-updated estimators share."""
+
+    __slots__ = ("models", "noise", "dims", "cache")
+
+    def __init__(self, models, noise, dims, cache):
+        self.models, self.noise, self.dims, self.cache = models, noise, dims, cache
+
+    def get(self, kind, mid, arg=None):
+        key = (kind, mid, arg)
+        out = self.cache.get(key)
+        if out is None:
+            spec = self.models[mid]
+            if kind == "velocity":
+                model = VelocityModel.of(spec, self.noise, self.dims)
+            elif kind == "constraint":
+                model = ConstraintModel(spec, self.noise, self.dims, arg)
+            else:
+                model = HFModel.of(spec, arg)
+            out = self.cache[key] = (model, model.ll_bound())
+        return out
+
+
 class NodeEstimator:
     """The estimators of one node instance (a node and its start time): one
     model of each kind (:mod:`.models`), their log-likelihoods summed.
@@ -86,6 +112,11 @@ class NodeEstimator:
         The model kinds scored (``constraint``, ``velocity``, ``hf``; default all):
         an ablation to measure what each contributes (e.g. the high-frequency-only
         recognition of §7.3).
+    parts : dict, optional
+        Where models already built are kept, by kind and model id: estimators
+        built with the same dict share their models, so such an estimator is
+        a prototype to :meth:`copy`, never to update itself (the observer's:
+        one per node, sharing the models nodes have in common).
 
     Examples
     --------
@@ -101,14 +132,16 @@ class NodeEstimator:
                  "misfit", "ll_bound")
 
     def __init__(self, node, models, noise: SensorNoise, dims,
-                 kinds=("constraint", "velocity", "hf")):
+                 kinds=("constraint", "velocity", "hf"), parts=None):
         self.node_id = node["id"]
-        self.velocity = VelocityModel.of(models[node["models"]["velocity"]], noise, dims)
+        ids = node["models"]
+        part = _Parts(models, noise, dims, {} if parts is None else parts)
+        self.velocity, v_bound = part.get("velocity", ids["velocity"])
         self._score_velocity = "velocity" in kinds
-        self.constraint = ConstraintModel(models[node["models"]["constraint"]], noise, dims,
-                                          self.velocity.at_rest) \
-            if "constraint" in kinds else None
-        self.hf = HFModel.of(models[node["models"]["hf"]], dims if "hf" in kinds else 0)
+        self.constraint, c_bound = part.get("constraint", ids["constraint"],
+                                            self.velocity.at_rest) \
+            if "constraint" in kinds else (None, 0.0)
+        self.hf, h_bound = part.get("hf", ids["hf"], dims if "hf" in kinds else 0)
         #: a free-space partition's region and its edge's uncertainty: the
         #: instance's first position must lie in it (set by the observer)
         self.entry = None
@@ -120,9 +153,8 @@ class NodeEstimator:
         #: after the first (which also scores the entry region): the sum of
         #: the models' bounds, a term that may be absent (no velocity yet, a
         #: channel without a sample) counted at no less than 0
-        self.ll_bound = (0.0 if self.constraint is None else self.constraint.ll_bound()) + \
-            (max(0.0, self.velocity.ll_bound()) if self._score_velocity else 0.0) + \
-            self.hf.ll_bound()
+        self.ll_bound = c_bound + (max(0.0, v_bound) if self._score_velocity else 0.0) + \
+            h_bound
 
     def copy(self) -> "NodeEstimator":
         """An independent estimator in this one's state: what the observer

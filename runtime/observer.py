@@ -375,6 +375,7 @@ class Observer:
         self.recent = deque(maxlen=max(1, int(reset_samples)))
         self.paths = []
         self.ever = {}                              # node -> first index with probability
+        self._probs = None                          # the last step's node probabilities
         self.resets = 0                             # global resets so far
         self.action = action
         bias_time_s = float(bias_time_s)
@@ -396,6 +397,7 @@ class Observer:
             nd["models"]["constraint"] for nd in self.nodes.values() if nd["kind"] != "impact")) \
             if "constraint" in self.model_kinds and not self.exhaustive else []
         self._prototypes = shared.setdefault("prototypes", {})   # node -> prior state
+        self._parts = shared.setdefault("parts", {})    # the models the prototypes share
         self._region_sigma = float(np.max(np.broadcast_to(
             np.asarray(self.noise.position, float), (d,))[:ntr]))
         self._free_nodes = frozenset(
@@ -465,7 +467,8 @@ class Observer:
         proto = self._prototypes.get(node)         # never updated: the prior state
         if proto is None:
             proto = self._prototypes[node] = NodeEstimator(
-                self.nodes[node], self.models, self.noise, self.dims, self.model_kinds)
+                self.nodes[node], self.models, self.noise, self.dims, self.model_kinds,
+                parts=self._parts)
         est = proto.copy()
         if "constraint" in self.model_kinds:
             est.entry = self._entry_region(node)
@@ -527,11 +530,18 @@ class Observer:
         >>> abs(sum(probs.values()) - 1.0) < 1e-9
         True
         """
-        t, position, force = self._samples("Observer.update()", t, position, force)
-        cs = self.conditioner.process(t, position, force)
-        for i in range(len(cs)):
-            self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
-        return self.node_probabilities()
+        one = self._one_sample(t, position, force)
+        if one is not None:                 # a stream's sample: floats, not a block
+            out = self.conditioner.process_one(*one)
+            if out is not None:
+                self.step(*out)
+        else:
+            t, position, force = self._samples("Observer.update()", t, position, force)
+            cs = self.conditioner.process(t, position, force)
+            for i in range(len(cs)):
+                self.step(cs.position[i], cs.force[i], cs.velocity[i], cs.hf[i])
+        # (what the last conditioned sample left: unchanged until the next)
+        return self.node_probabilities() if self._probs is None else dict(self._probs)
 
     def feed(self, t, position, force, actions=None):
         """Feed raw samples; yields ``(t, node probabilities)`` for each conditioned
@@ -593,6 +603,29 @@ class Observer:
         if progress is not None and n == 0:
             progress(n, n)
         return out
+
+    def _one_sample(self, t, position, force):
+        """One valid raw sample - a number ``t`` after the last, ``dims``
+        finite positions and forces - as ``(t, positions, forces)`` floats and
+        lists; None for anything else (a block, or what :meth:`_samples` will
+        name as wrong)."""
+        if not isinstance(t, (float, int, np.floating, np.integer)) or isinstance(t, bool):
+            return None
+        t = float(t)
+        last = self.conditioner.last_t
+        if not (math.isfinite(t) and (last is None or t > last)):
+            return None
+        try:
+            x = np.asarray(position, float)
+            f = np.asarray(force, float)
+        except (TypeError, ValueError):
+            return None
+        if x.shape != (self.dims,) or f.shape != (self.dims,):
+            return None
+        x, f = x.tolist(), f.tolist()
+        if not (all(map(math.isfinite, x)) and all(map(math.isfinite, f))):
+            return None
+        return t, x, f
 
     def _samples(self, where, t, position, force):
         """``(t, position, force)`` as float arrays of shapes (n,), (n, d), (n, d),
@@ -703,6 +736,7 @@ class Observer:
         probs = self._calibrated(raw)
         for n in probs:
             self.ever.setdefault(n, k)
+        self._probs = dict(probs)           # (update's answer until the next step)
         return probs
 
     def _branch(self, spawned, k, cut=True):

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import deque
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -224,13 +225,16 @@ class Conditioner:
         self.dims = int(dims)
         self.force_sigma = float(force_sigma)
         self.sos = LOWPASS_SOS
+        self._sections = [(b0, b1, b2, a1, a2) for b0, b1, b2, _, a1, a2 in
+                          LOWPASS_SOS.tolist()]
+        # the filters' states as nested lists (sections, 2, channels): a stream's
+        # samples, one per call, are filtered in floats (process_one)
         self._zi_x = self._zi_f = None
         self._count = 0                         # raw samples seen
         #: the time of the last raw sample seen (None before the first)
         self.last_t = None
-        self._last_f = None                     # previous raw force (for y_d)
-        self._logs = np.zeros((0, self.dims))   # the last HF_BLOCK - 1 log values
-        from collections import deque
+        self._last_f = None                     # previous raw force (for y_d): a list
+        self._logs = deque(maxlen=HF_BLOCK - 1)  # the last HF_BLOCK - 1 log rows (lists)
         self._recent = deque(maxlen=VELOCITY_SPAN)  # last decimated (t, position)
 
     @property
@@ -249,34 +253,34 @@ class Conditioner:
         X = np.atleast_2d(np.asarray(position, float))
         Fr = np.atleast_2d(np.asarray(force, float))
         n = len(t)
-        if n:
-            self.last_t = float(t[-1])
+        if not n:
+            d = self.dims
+            return ConditionedSamples(t, np.empty((0, d)), np.empty((0, d)),
+                                      np.empty((0, d)), np.empty((0, d)),
+                                      np.empty(0, dtype=np.int64))
+        self.last_t = float(t[-1])
         if self._zi_x is None:
-            zi = LOWPASS_ZI                                      # steady state at the start
-            self._zi_x = zi[:, :, None] * X[0][None, None, :]
-            self._zi_f = zi[:, :, None] * Fr[0][None, None, :]
-            self._last_f = Fr[0].copy()
+            self._start(X[0].tolist(), Fr[0].tolist())
         filt = sosfilt_rows if n <= SMALL_BLOCK or (
             n < SCIPY_BLOCK and "scipy.signal" not in sys.modules) else _sosfilt_block
-        Xl, self._zi_x = filt(self.sos, X, self._zi_x)
-        Fl, self._zi_f = filt(self.sos, Fr, self._zi_f)
+        Xl, zx = filt(self.sos, X, np.array(self._zi_x, float))
+        Fl, zf = filt(self.sos, Fr, np.array(self._zi_f, float))
+        self._zi_x, self._zi_f = np.asarray(zx).tolist(), np.asarray(zf).tolist()
         # high frequency: log |f(n) - f(n-1)|, the first sample's difference is 0
-        prev = np.vstack([self._last_f[None, :], Fr[:-1]])
+        prev = np.vstack([np.asarray(self._last_f, float)[None, :], Fr[:-1]])
         yd = np.abs(Fr - prev)
         if self._count == 0:
             yd[0] = np.nan                      # no difference for the very first sample
-        floor = LOG_FLOOR * self.force_sigma
-        with np.errstate(invalid="ignore"):
-            logs = np.log(np.maximum(yd, floor))
-        self._last_f = Fr[-1].copy()
-        all_logs = np.vstack([self._logs, logs])
+        logs = self._log_energy(yd)
+        self._last_f = Fr[-1].tolist()
+        all_logs = np.vstack([np.array(list(self._logs), float).reshape(-1, self.dims), logs])
         idx = self._count + np.arange(n)
         # decimated outputs at raw indices 3, 7, 11, ... (the last of each group)
         sel = np.nonzero((idx + 1) % DECIMATION == 0)[0]
         base = len(self._logs)
         hf = _block_means(all_logs, base + sel + 1)
-        keep = HF_BLOCK - 1
-        self._logs = all_logs[-keep:] if keep else all_logs[:0]
+        self._logs.clear()
+        self._logs.extend(all_logs[-(HF_BLOCK - 1):].tolist())
         self._count += n
         pos = Xl[sel]
         ts = t[sel]
@@ -290,6 +294,86 @@ class Conditioner:
                 vel[k] = (pos[k] - x0) / dt if dt > 0 else 0.0
             self._recent.append((ts[k], pos[k]))
         return ConditionedSamples(ts, pos, Fl[sel], vel, hf, idx[sel])
+
+    def _start(self, x, f):
+        """The filters' states at rest at the first sample (``x``, ``f``: lists)."""
+        zi = LOWPASS_ZI.tolist()                # steady state at the start
+        self._zi_x = [[[z * v for v in x] for z in sec] for sec in zi]
+        self._zi_f = [[[z * v for v in f] for z in sec] for sec in zi]
+        self._last_f = list(f)
+
+    def _log_energy(self, yd):
+        """``log max(|y_d|, floor)`` of an array of force differences (numpy's
+        log, whatever the block: the same bits for a sample fed alone)."""
+        with np.errstate(invalid="ignore"):
+            return np.log(np.maximum(yd, LOG_FLOOR * self.force_sigma))
+
+    def _filter_one(self, state, x):
+        """One sample ``x`` (a list) through the low-pass filter whose state is
+        ``state`` (changed in place): :func:`sosfilt_rows`' operations."""
+        out = list(x)
+        for (b0, b1, b2, a1, a2), (zs0, zs1) in zip(self._sections, state):
+            for j, v in enumerate(out):
+                y = b0 * v + zs0[j]
+                zs0[j] = b1 * v - a1 * y + zs1[j]
+                zs1[j] = b2 * v - a2 * y
+                out[j] = y
+        return out
+
+    def process_one(self, t, x, f):
+        """Feed one raw sample (``t`` a float, ``x`` and ``f`` lists of ``dims``
+        floats, already checked); returns the conditioned sample it completes,
+        ``(position, force, velocity, hf)`` arrays, or None.  The same numbers
+        as :meth:`process` gives for the sample in any block.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> a, b = Conditioner(1000.0, 2, 0.02), Conditioner(1000.0, 2, 0.02)
+        >>> rng = np.random.default_rng(1)
+        >>> X, F = rng.standard_normal((40, 2)), rng.standard_normal((40, 2))
+        >>> block = a.process(np.arange(40) / 1000.0, X, F)
+        >>> ones = [b.process_one(k / 1000.0, X[k].tolist(), F[k].tolist()) for k in range(40)]
+        >>> ones = [o for o in ones if o is not None]
+        >>> bool(np.array_equal(np.array([o[1] for o in ones]), block.force))
+        True
+        """
+        if self._zi_x is None:
+            self._start(x, f)
+        self.last_t = t
+        xl = self._filter_one(self._zi_x, x)
+        fl = self._filter_one(self._zi_f, f)
+        if self._count == 0:
+            yd = [math.nan] * self.dims         # no difference for the very first sample
+        else:
+            yd = [abs(a - b) for a, b in zip(f, self._last_f)]
+        self._last_f = list(f)
+        rows = list(self._logs)
+        rows.append(self._log_energy(np.array(yd)).tolist())
+        self._logs.append(rows[-1])
+        self._count += 1
+        if self._count % DECIMATION:
+            return None
+        # the block's mean per channel over its finite values (_block_means)
+        hf = [math.nan] * self.dims
+        if any(math.isfinite(v) for row in rows for v in row):
+            for c in range(self.dims):
+                total, count = 0.0, 0
+                for row in rows:
+                    v = row[c]
+                    if v == v:
+                        total += v
+                        count += 1
+                hf[c] = total / count if count else math.nan
+        pos = np.array(xl)
+        if len(self._recent) < VELOCITY_SPAN:
+            vel = np.full(self.dims, np.nan)    # not yet a full span: no velocity
+        else:
+            t0, x0 = self._recent[0]
+            dt = t - t0
+            vel = (pos - x0) / dt if dt > 0 else np.zeros(self.dims)
+        self._recent.append((t, pos))
+        return pos, np.array(fl), vel, np.array(hf)
 
     def noise(self, position_sigma, force_sigma):
         """Standard deviations of the conditioned signals for white raw noise.
