@@ -314,7 +314,7 @@ class _Round(Component):
 
     def residual(self, x):
         r = x - self.kf.theta
-        L = float(np.linalg.norm(r)) or 1e-300
+        L = math.sqrt(float(r @ r)) or 1e-300          # numpy's norm of a vector
         u = (self.sign / L) * r
         return self.sign * (L - self.radius), -u, u
 
@@ -358,7 +358,7 @@ class Cylinder(Component):
     def residual(self, x):
         r = x - self.kf.theta
         radial = r - (r @ self.axis) * self.axis
-        L = float(np.linalg.norm(radial)) or 1e-300
+        L = math.sqrt(float(radial @ radial)) or 1e-300
         u = (self.sign / L) * radial
         return self.sign * (L - self.radius), -u, u
 

@@ -148,6 +148,8 @@ class SqrtKalman:
             return self._update_scalar(float(psi[0]), float(y))
         if self._p == 2:
             return self._update_pair(float(psi[0]), float(psi[1]), float(y))
+        if self._p == 3:
+            return self._update_triple(*np.asarray(psi, float).tolist(), float(y))
         return self._update_array(psi, y)
 
     def _update_array(self, psi, y):
@@ -203,6 +205,30 @@ class SqrtKalman:
                         s00 - g * (a0 * phi0), s01 - g * (a0 * phi1),
                         s10 - g * (a1 * phi0), s11 - g * (a1 * phi1))
         self._theta = self._S = None
+        return self._scored(nu, var, alpha)
+
+    def _update_triple(self, p0, p1, p2, y):
+        """:meth:`update` for three parameters (a round part's centre or axis
+        point), in floats: the array form's products and sums in its order."""
+        S = self.S.tolist()
+        (s00, s01, s02), (s10, s11, s12), (s20, s21, s22) = S
+        t0, t1, t2 = self.theta.tolist()
+        nv = self.noise_var
+        phi0 = s00 * p0 + s10 * p1 + s20 * p2
+        phi1 = s01 * p0 + s11 * p1 + s21 * p2
+        phi2 = s02 * p0 + s12 * p1 + s22 * p2
+        var = (phi0 * phi0 + phi1 * phi1 + phi2 * phi2) + nv
+        F = math.sqrt(var)
+        a = (s00 * phi0 + s01 * phi1 + s02 * phi2, s10 * phi0 + s11 * phi1 + s12 * phi2,
+             s20 * phi0 + s21 * phi1 + s22 * phi2)
+        nu = y - (p0 * t0 + p1 * t1 + p2 * t2)
+        alpha = nu / F
+        c = alpha / F
+        g = 1.0 / (var + F * math.sqrt(nv))
+        phi = (phi0, phi1, phi2)
+        self._put(np.array([t0 + a[0] * c, t1 + a[1] * c, t2 + a[2] * c]),
+                  np.array([[S[i][j] - g * (a[i] * phi[j]) for j in range(3)]
+                            for i in range(3)]))
         return self._scored(nu, var, alpha)
 
     def _scored(self, nu, var, alpha):
