@@ -396,7 +396,7 @@ GOALS = {
     "projection_overhead_ratio": "labelled / bare one-body pymunk loop (a batched engine: < 1)",
     "quasistatic_steps_per_s": ">= 50000",
     "worker_scaling_2v1": ">= 1.8 (full maze compile)",
-    "observer_realtime_by_world": "min >= 50",
+    "observer_realtime_by_world": "min >= 50 (realtime_factor: a graph no observer has used)",
     "observer_p99_update_ms": "largest graph, one sample per call: p99 <= 0.15 ms, "
                               "worst <= 2 ms, mean <= 0.143 ms (a 7 kHz stream)",
     "observer_reset_worst_ms": "<= 2 (the update that resets, largest graph)",
