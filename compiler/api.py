@@ -353,9 +353,12 @@ def _action_schedule(actions, known):
     return [(n, float(s)) for n, s in schedule]
 
 
-def _check_simulate(world, seed, duration, graph, explore, hold):
+def _check_simulate(world, seed, duration, graph, explore, hold, engine):
     args = _Arguments("simulate")
     args.positive("duration", duration)
+    if engine not in ENGINES:
+        args.bad("engine", f"unknown engine {engine!r} (this release has "
+                           f"{', '.join(ENGINES)})")
     if isinstance(hold, bool) or not isinstance(hold, (int, float)) or \
             not (math.isfinite(hold) and hold >= 0):
         args.bad("hold", f"must be a number of seconds >= 0, got {hold!r}")
@@ -379,13 +382,13 @@ def _check_simulate(world, seed, duration, graph, explore, hold):
 
 def simulate(world, actions, *, seed=0, duration=None, graph: FeatureGraph | None = None,
              explore=None, progress=False, cspace: CSpace | None = None,
-             hold=0.0) -> Trace:
+             hold=0.0, engine="native") -> Trace:
     """A simulated, labelled sensor trace (what ``featuregraph simulate`` writes).
 
     The body follows the generalized damper (eq. 4.14) under each action in
-    turn, in pymunk in the plane and a quasi-static integrator in space,
-    sampled at the sensor's rate through a ringing spring-damper force sensor
-    with the sensor's noise.
+    turn, in pymunk in the plane and a quasi-static integrator in space (or in
+    MuJoCo, ``engine="mujoco"``), sampled at the sensor's rate through a
+    ringing spring-damper force sensor with the sensor's noise.
 
     Parameters
     ----------
@@ -410,6 +413,12 @@ def simulate(world, actions, *, seed=0, duration=None, graph: FeatureGraph | Non
         Seconds the body rests at its start before the first action (a
         recording's stationary lead-in, where ``observe --bias auto`` measures
         the sensor's offset); the action times count from its end.
+    engine : str
+        The physics (:data:`ENGINES`): ``"native"``, or ``"mujoco"`` (the
+        extra ``featuregraph[mujoco]``: the model ``evaluate --engine mujoco``
+        builds, the labels from the contacts MuJoCo has in force), so that a
+        trace from the second engine can be observed, or learned from, as a
+        robot's would.
 
     Returns
     -------
@@ -433,14 +442,15 @@ def simulate(world, actions, *, seed=0, duration=None, graph: FeatureGraph | Non
     """
     world = _world(world, "simulate")
     schedule = _action_schedule(actions, list(world.actions))
-    _check_simulate(world, seed, duration, graph, explore, hold)
+    _check_simulate(world, seed, duration, graph, explore, hold, engine)
+    physics = physics_engine(engine, world)
     if cspace is None:
         with progress_bar(progress, "C-space", "step") as prog:
             cspace = compute_cspace(world, progress=prog)
     tr = simulate_trace(world, cspace, schedule, seed=seed, duration=duration,
                         graph_doc=None if graph is None else graph.document,
                         explore=None if explore is None else tuple(float(v) for v in explore),
-                        hold=float(hold))
+                        hold=float(hold), engine=physics)
     pos, frc = trace_columns(world.document)
     return Trace(tr["t"], tr["position"], tr["force"], list(tr["action"]), list(tr["label"]),
                  position_columns=tuple(pos), force_columns=tuple(frc))

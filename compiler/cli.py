@@ -272,7 +272,8 @@ def cmd_simulate(args):
     explore = None if args.explore is None else (args.explore, args.explore_hz)
     trace = featuregraph.simulate(world, list(zip(args.action, [0.0] + at)), seed=args.seed,
                                   duration=args.duration, graph=graph, explore=explore,
-                                  hold=args.hold, progress=not args.quiet)
+                                  hold=args.hold, progress=not args.quiet,
+                                  engine=args.engine)
     if bag is None:
         trace.save(args.output)
     else:
@@ -282,7 +283,7 @@ def cmd_simulate(args):
     _say(args, f"{world.name}: {len(trace)} samples, {trace.t[-1] - trace.t[0]:.3f} s, "
                f"{len(args.action)} action{'s' if len(args.action) > 1 else ''}, "
                f"{visited} {'node' if graph is not None else 'contact set'}"
-               f"{'s' if visited != 1 else ''} visited"
+               f"{'s' if visited != 1 else ''} visited ({args.engine} physics)"
                + _wrote(started, args.output if bag is None else
                         f"{args.output} ({args.format})"))
     return 0
@@ -540,6 +541,9 @@ def build_parser() -> argparse.ArgumentParser:
     si.add_argument("--graph", metavar="GRAPH",
                     help="label samples with this compiled graph's node ids (default: the "
                          "contact sets)")
+    si.add_argument("--engine", choices=list(PHYSICS), default="native",
+                    help="the physics of the trace: " + "; ".join(
+                        f"{name} ({what})" for name, (_, what) in PHYSICS.items()))
     si.add_argument("--hold", type=float, default=0.0, metavar="SECONDS",
                     help="the body held at rest at its start before the first action (a "
                          "recording's stationary lead-in: what observe --bias auto measures)")

@@ -52,6 +52,9 @@ CALLS = {
                         ["simulate(): world: must be a World", "got FeatureGraph"]),
     "simulate(action)": (lambda w, g: fg.simulate(w, ["nope"]),
                          ["simulate(): actions: no action named 'nope'"]),
+    "simulate(engine)": (lambda w, g: fg.simulate(w, ["down"], engine="bullet"),
+                         ["simulate(): engine: unknown engine 'bullet' (this release has "
+                          "native, mujoco)"]),
     "compile(graph)": (lambda w, g: fg.compile_graph(g), ["compile_graph(): world: must be a World"]),
     "compile(rollouts)": (lambda w, g: fg.compile_graph(w, rollouts="a"),
                           ["compile_graph(): rollouts: must be an integer"]),
@@ -76,3 +79,19 @@ def test_a_wrong_call_names_the_function_and_parameter(world, graph, name):
     assert isinstance(info.value, ValueError)
     for want in wanted:
         assert want in text, (want, text)
+
+
+def test_simulate_on_mujoco_without_mujoco_says_how_to_get_it(world, monkeypatch, tmp_path,
+                                                              capsys):
+    """Where the mujoco package is missing, ``engine="mujoco"`` says what to
+    install, not an ImportError; the command line exits 2 with it and writes
+    nothing."""
+    from featuregraph.compiler.cli import main
+    from featuregraph.projection import mujoco_engine
+    monkeypatch.setattr(mujoco_engine, "available", lambda: False)
+    with pytest.raises(fg.InputError, match=r"pip install 'featuregraph\[mujoco\]'"):
+        fg.simulate(world, ["down"], engine="mujoco", duration=0.1)
+    out = tmp_path / "t.csv"
+    assert main(["simulate", "point-hole", "--action", "down", "--engine", "mujoco",
+                 "--duration", "0.1", "-o", str(out)]) == 2
+    assert "featuregraph[mujoco]" in capsys.readouterr().err and not out.exists()

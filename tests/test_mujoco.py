@@ -142,6 +142,41 @@ def test_evaluate_on_mujoco(tmp_path):
     assert report["accuracy"] >= 0.9
 
 
+def test_simulate_on_mujoco(tmp_path):
+    """``simulate --engine mujoco`` writes a trace of the trace format from the
+    second physics: the same columns, labels of the graph's nodes, the body
+    resting where the native engine's rests (the hole's floor under ``down``
+    from the world's start), the same bytes for the same seed, and a summary
+    line that names the physics."""
+    graph = tmp_path / "g.json"
+    assert main(["compile", "point-hole", "--rollouts", "10", "-o", str(graph),
+                 "--quiet", "--calibration-trials", "0"]) == 0
+    g = fg.load_graph(graph)
+    paths = {}
+    for engine in ("mujoco", "native"):
+        paths[engine] = tmp_path / f"{engine}.csv"
+        assert main(["simulate", "point-hole", "--action", "down", "--engine", engine,
+                     "--graph", str(graph), "--seed", "3", "-o", str(paths[engine]),
+                     "--quiet"]) == 0
+    again = tmp_path / "again.csv"
+    assert main(["simulate", "point-hole", "--action", "down", "--engine", "mujoco",
+                 "--graph", str(graph), "--seed", "3", "-o", str(again), "--quiet"]) == 0
+    assert again.read_bytes() == paths["mujoco"].read_bytes()
+    mj, nat = (fg.read_trace(paths[e]) for e in ("mujoco", "native"))
+    assert mj.columns == nat.columns
+    assert set(mj.label) <= set(g.nodes)
+    assert mj.label[-1] == nat.label[-1] and g.nodes[mj.label[-1]].kind == "contact"
+    assert not np.array_equal(mj.position, nat.position)        # another physics
+    np.testing.assert_allclose(mj.position[-1], nat.position[-1], atol=2e-3)
+
+
+def test_simulate_on_mujoco_says_its_physics(capsys, tmp_path):
+    out = tmp_path / "t.csv"
+    assert main(["simulate", "point-hole", "--action", "down", "--engine", "mujoco",
+                 "--duration", "0.1", "-o", str(out)]) == 0
+    assert "(mujoco physics)" in capsys.readouterr().err
+
+
 def test_turning_polygon_agrees_with_the_native_engine():
     """The triangle pushed down onto the block: both engines bring it to rest
     flat on a face under the command, the contact force balancing it."""
