@@ -382,3 +382,34 @@ def test_the_written_out_filter_is_scipys(rate_hz):
     gain = float(np.sqrt(np.sum(h * h)))
     noise = Conditioner(rate_hz, 2, 0.01).noise(0.001, 0.01)
     assert noise["force"] == 0.01 * gain
+
+
+@pytest.mark.parametrize("name", ["gearshift-maze", "peg-in-hole", "square-peg"])
+def test_a_sample_per_call_is_a_block(name):
+    """A robot's loop feeds one sample per call (floats, conditioned without
+    arrays: ``Conditioner.process_one``); mixed with blocks of any size, the
+    observer gives every conditioned sample the probabilities, fit and decoded
+    path of the whole trace fed at once, bit for bit (a planar point, a
+    turning polygon, a polyhedron)."""
+    world = fg.load_world(name)
+    graph = fg.compile_graph(world, rollouts=5, seed=1, calibration_trials=0)
+    tr = fg.simulate(world, [graph.actions[0]], seed=2, graph=graph, duration=0.6)
+    whole = fg.Observer(graph, action=graph.actions[0])
+    want = [(probs, whole.fit) for _, probs in whole.feed(tr.t, tr.position, tr.force)]
+    obs = fg.Observer(graph, action=graph.actions[0])
+    i, k, answered = 0, 0, {1: 0, "block": 0}
+    sizes = [1, 1, 1, 7, 1, 3, 1, 1, 64, 1, 2, 1, 1, 1, 5]
+    while i < len(tr.t):
+        n = sizes[k % len(sizes)]
+        k += 1
+        before = obs.k
+        if n == 1:                          # a scalar time and 1-D rows
+            probs = obs.update(float(tr.t[i]), tr.position[i].tolist(), tr.force[i])
+        else:
+            probs = obs.update(tr.t[i:i + n], tr.position[i:i + n], tr.force[i:i + n])
+        if obs.k > before:                  # the answer after its last conditioned sample
+            assert (probs, obs.fit) == want[obs.k - 1]
+            answered[1 if n == 1 else "block"] += 1
+        i += n
+    assert obs.k == len(want) and min(answered.values()) > 10
+    assert obs.decoded() == whole.decoded()
