@@ -123,27 +123,31 @@ def _sosfilt_block(sos, X, zi):
     return signal.sosfilt(sos, X, axis=0, zi=zi)
 
 
+def _rows_mean(rows, channels):
+    """One block's mean per channel over its non-NaN values (``rows``: lists),
+    in Python floats in ``numpy.nanmean``'s order; all NaN where no value of
+    the block is finite."""
+    out = [math.nan] * channels
+    if any(math.isfinite(v) for row in rows for v in row):
+        for c in range(channels):
+            total, count = 0.0, 0
+            for row in rows:
+                v = row[c]
+                if v == v:
+                    total += v
+                    count += 1
+            out[c] = total / count if count else math.nan
+    return out
+
+
 def _block_means(logs, ends):
     """Per end index ``e``, the mean over channels' non-NaN values of the rows
     ``logs[e - HF_BLOCK:e]`` (fewer at the start; NaN where a block has no
     finite value): ``numpy.nanmean``'s sums in its order, so its bits, in
     Python floats for a few blocks (a stream's) and in arrays for many."""
     if len(ends) <= 8:
-        out = np.empty((len(ends), logs.shape[1]))
-        for k, e in enumerate(ends.tolist()):
-            rows = logs[max(0, e - HF_BLOCK):e].tolist()
-            if not any(math.isfinite(v) for row in rows for v in row):
-                out[k] = np.nan
-                continue
-            for c in range(logs.shape[1]):
-                total, count = 0.0, 0
-                for row in rows:
-                    v = row[c]
-                    if v == v:
-                        total += v
-                        count += 1
-                out[k, c] = total / count if count else math.nan
-        return out
+        return np.array([_rows_mean(logs[max(0, e - HF_BLOCK):e].tolist(), logs.shape[1])
+                         for e in ends.tolist()], float).reshape(len(ends), logs.shape[1])
     rows = ends[:, None] + np.arange(-HF_BLOCK, 0)[None, :]
     blocks = logs[np.maximum(rows, 0)]                  # (blocks, HF_BLOCK, channels)
     nan = np.isnan(blocks) | (rows < 0)[:, :, None]
@@ -354,17 +358,7 @@ class Conditioner:
         self._count += 1
         if self._count % DECIMATION:
             return None
-        # the block's mean per channel over its finite values (_block_means)
-        hf = [math.nan] * self.dims
-        if any(math.isfinite(v) for row in rows for v in row):
-            for c in range(self.dims):
-                total, count = 0.0, 0
-                for row in rows:
-                    v = row[c]
-                    if v == v:
-                        total += v
-                        count += 1
-                hf[c] = total / count if count else math.nan
+        hf = _rows_mean(rows, self.dims)
         pos = np.array(xl)
         if len(self._recent) < VELOCITY_SPAN:
             vel = np.full(self.dims, np.nan)    # not yet a full span: no velocity
