@@ -331,38 +331,52 @@ class MujocoSimulation:
     def _contact_forces(self):
         """Per contact on the body: its obstacle, the generalized force on the
         body (a turning body adds the moment about its reference point) and the
-        normal push."""
+        normal push, in floats (this runs on every substep: numpy's
+        products and sums, in its order, on lists)."""
         out = []
         d = self.data
-        if d.ncon == 0:                       # (most substeps in free flight)
+        n = d.ncon
+        if n == 0:                            # (most substeps in free flight)
             return out
-        ref = self.pose()[:2] if self.dof > self.ntr else None
-        for i in range(d.ncon):
-            c = d.contact[i]
-            mine = c.geom2 in self.tips
-            if not mine and c.geom1 not in self.tips:
+        con, tips, f6, ntr = d.contact, self.tips, self._f6, self.ntr
+        g1, g2 = con.geom1.tolist(), con.geom2.tolist()
+        frames = pos = ref = None
+        for i in range(n):
+            a, b = g1[i], g2[i]
+            mine = b in tips
+            if not mine and a not in tips:
                 continue
-            self._mj.mj_contactForce(self.model, d, i, self._f6)
-            f = (c.frame.reshape(3, 3).T @ self._f6[:3]) * (1.0 if mine else -1.0)
-            g = np.zeros(self.dof)
-            g[:self.ntr] = f[:self.ntr]
-            if self.dof > self.ntr:
-                g[self.ntr] = (c.pos[0] - ref[0]) * f[1] - (c.pos[1] - ref[1]) * f[0]
-            out.append((self.owners[c.geom1 if mine else c.geom2], g, self._f6[0]))
+            if frames is None:
+                frames = con.frame.tolist()     # every contact's frame (rows: normal first)
+                pos = con.pos.tolist()
+                if self.dof > ntr:
+                    ref = self.pose()[:2].tolist()
+            self._mj.mj_contactForce(self.model, d, i, f6)
+            x, y, z, *_ = f6.tolist()
+            r = frames[i]
+            s = 1.0 if mine else -1.0
+            f = [(r[0] * x + r[3] * y + r[6] * z) * s, (r[1] * x + r[4] * y + r[7] * z) * s,
+                 (r[2] * x + r[5] * y + r[8] * z) * s]
+            g = f[:ntr]
+            if ref is not None:
+                p0, p1, _ = pos[i]
+                g.append((p0 - ref[0]) * f[1] - (p1 - ref[1]) * f[0])
+            out.append((self.owners[a if mine else b], g, x))
         return out
 
     def step(self, n=1):
         """Advance ``n`` sensor periods; returns the time taken."""
+        mj_step, model, data = self._mj.mj_step, self.model, self.data
+        k = self.params.substeps
         for _ in range(n):
-            total = np.zeros(self.dof)
+            total = [0.0] * self.dof
             push = {}
-            for _ in range(self.params.substeps):
-                self._mj.mj_step(self.model, self.data)
+            for _ in range(k):
+                mj_step(model, data)
                 for owner, f, normal in self._contact_forces():
-                    total += f
+                    total = [t + v for t, v in zip(total, f)]
                     push[owner] = push.get(owner, 0.0) + normal
-            k = self.params.substeps
-            self.force_avg = total / k
+            self.force_avg = np.array(total) / k
             self.touched = {o for o, v in push.items() if v / k > max(self.params.in_force, 0.0)}
         return n * self.dt
 
