@@ -233,3 +233,34 @@ def test_global_reset_recovers_from_a_wrong_start(graph):
     assert obs.resets >= 1
     tail = [next(iter(p)) for _, p in res[-100:]]
     assert tail.count("F0.10|m") > 90
+
+
+@pytest.mark.parametrize("name", ["peg-in-hole", "point-hole"])
+def test_observers_of_one_graph_share_only_what_never_changes(name):
+    """What an observer builds from the graph alone (the nodes' estimators in
+    the prior state, entry regions, contact models) is kept on the graph for
+    its next observer: a trace observed after another on the same graph object
+    gives what it gives on a fresh copy, bit for bit, the shared models are
+    never updated, and a pickled graph leaves them behind."""
+    import dataclasses
+    import pickle
+
+    import featuregraph as fg
+    world = fg.load_world(name)
+    graph = fg.compile_graph(world, rollouts=5, seed=1, calibration_trials=0)
+    first = fg.simulate(world, [graph.actions[0]], seed=1, graph=graph, duration=0.8)
+    second = fg.simulate(world, [graph.actions[-1]], seed=2, graph=graph, duration=0.8)
+    observe_trace(graph, first)                     # builds the shared prototypes
+    shared = graph.shared(next(iter(graph._shared)))
+    protos = dict(shared["prototypes"])
+    assert protos and all(p.constraint is None or all(c.kf.n == 0 for c in p.constraint.components)
+                          for p in protos.values())
+    warm = observe_trace(graph, second)
+    cold = observe_trace(dataclasses.replace(graph), second)
+    assert [(r.t, r.probabilities, r.fit) for r in warm] == \
+        [(r.t, r.probabilities, r.fit) for r in cold]
+    assert all(shared["prototypes"][n] is p for n, p in protos.items())
+    assert all(p.constraint is None or all(c.kf.n == 0 for c in p.constraint.components)
+               for p in shared["prototypes"].values())    # still the prior state
+    again = pickle.loads(pickle.dumps(graph))
+    assert again._shared == {} and again.document == graph.document
