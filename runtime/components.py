@@ -29,9 +29,15 @@ __all__ = ["Component", "COMPONENTS", "make_component", "constraint_components",
            "complement"]
 
 
+def _turned(v, angle):
+    """The plane vector ``v`` turned by ``angle`` (radians), as two floats."""
+    c, s = math.cos(angle), math.sin(angle)
+    v0, v1 = v.tolist()
+    return c * v0 - s * v1, s * v0 + c * v1
+
+
 def _rotated(n0, phi):
-    c, s = math.cos(phi), math.sin(phi)
-    return np.array([c * n0[0] - s * n0[1], s * n0[0] + c * n0[1]])
+    return np.array(_turned(n0, phi))
 
 
 #: A plane's residual gradient in its offset (read, never written).
@@ -271,9 +277,7 @@ class Line(Component):
 
     def residual(self, x):
         phi, d = self.kf.values()
-        c, s = math.cos(phi), math.sin(phi)
-        m0, m1 = self.n0.tolist()
-        n0, n1 = c * m0 - s * m1, s * m0 + c * m1               # n(phi)
+        n0, n1 = _turned(self.n0, phi)
         x0, x1 = x[:2].tolist()
         full = [n0, n1] + [0.0] * (len(x) - 2)
         return (n0 * x0 + n1 * x1) - d, np.array([-n1 * x0 + n0 * x1, -1.0]), np.array(full)
@@ -404,11 +408,9 @@ class TypeB(Component):
 
     def residual(self, x):
         phi, d, a1, a2 = self.kf.values()
-        c, s = math.cos(phi), math.sin(phi)
-        m0, m1 = self.n0.tolist()
-        n0, n1 = c * m0 - s * m1, s * m0 + c * m1               # n(phi)
+        n0, n1 = _turned(self.n0, phi)
         xs = x.tolist()
-        th = xs[2] if len(xs) > 2 else 0.0
+        th = _angle(x)
         st, ct = math.sin(th), math.cos(th)
         val = (n0 * xs[0] + n1 * xs[1]) + a1 * st + a2 * ct - d
         grad_x = np.array([n0, n1, a1 * ct - a2 * st]) if len(xs) > 2 else np.array([n0, n1])
@@ -419,12 +421,9 @@ class TypeB(Component):
 
     def contact(self, x):
         xs = x.tolist()
-        th = xs[2] if len(xs) > 2 else 0.0
+        th = _angle(x)
         ct, st = math.cos(th), math.sin(th)
-        phi = self.kf.values()[0]
-        cp, sp = math.cos(phi), math.sin(phi)
-        m0, m1 = self.n0.tolist()
-        n = (cp * m0 - sp * m1, sp * m0 + cp * m1)
+        n = _turned(self.n0, self.kf.values()[0])
         p0, p1 = self.vertex.tolist()
         c = (xs[0] + ct * p0 - st * p1, xs[1] + st * p0 + ct * p1)
         return c, (-n[1], n[0])
@@ -460,10 +459,7 @@ class TypeA(Component):
 
     def residual(self, x):
         xs = x.tolist()
-        th = xs[2] if len(xs) > 2 else 0.0
-        ct, st = math.cos(th), math.sin(th)
-        m0, m1 = self.n0.tolist()
-        r0, r1 = ct * m0 - st * m1, st * m0 + ct * m1          # R(theta) m
+        r0, r1 = _turned(self.n0, _angle(x))                    # R(theta) m
         q0, q1 = self.kf.values()
         e0, e1 = q0 - xs[0], q1 - xs[1]                         # q - r
         val = (r0 * e0 + r1 * e1) - self.radius
@@ -476,10 +472,7 @@ class TypeA(Component):
         return _contact_wrench(self, x)
 
     def contact(self, x):
-        th = _angle(x)
-        ct, st = math.cos(th), math.sin(th)
-        m0, m1 = self.n0.tolist()
-        nw = (ct * m0 - st * m1, st * m0 + ct * m1)
+        nw = _turned(self.n0, _angle(x))
         c0, c1 = self.kf.values()
         return (c0, c1), (-nw[1], nw[0])
 

@@ -121,11 +121,8 @@ class FeatureGraph:
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_shared"] = {}
+        state["_shared"] = {}                   # (rebuilt where it is unpickled)
         return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
 
     def shared(self, key) -> dict:
         """The dict the observers of this graph with settings ``key`` share

@@ -290,14 +290,20 @@ class Conditioner:
         ts = t[sel]
         vel = np.empty_like(pos)
         for k in range(len(sel)):
-            if len(self._recent) < VELOCITY_SPAN:
-                vel[k] = np.nan          # not yet a full span: no velocity
-            else:
-                t0, x0 = self._recent[0]
-                dt = ts[k] - t0
-                vel[k] = (pos[k] - x0) / dt if dt > 0 else 0.0
-            self._recent.append((ts[k], pos[k]))
+            vel[k] = self._velocity(ts[k], pos[k])
         return ConditionedSamples(ts, pos, Fl[sel], vel, hf, idx[sel])
+
+    def _velocity(self, t, pos):
+        """The velocity at the decimated sample ``(t, pos)`` (NaN until a full
+        span of samples, 0 where no time passed), which it then joins."""
+        if len(self._recent) < VELOCITY_SPAN:
+            vel = np.nan                        # not yet a full span: no velocity
+        else:
+            t0, x0 = self._recent[0]
+            dt = t - t0
+            vel = (pos - x0) / dt if dt > 0 else 0.0
+        self._recent.append((t, pos))
+        return vel
 
     def _start(self, x, f):
         """The filters' states at rest at the first sample (``x``, ``f``: lists)."""
@@ -360,13 +366,7 @@ class Conditioner:
             return None
         hf = _rows_mean(rows, self.dims)
         pos = np.array(xl)
-        if len(self._recent) < VELOCITY_SPAN:
-            vel = np.full(self.dims, np.nan)    # not yet a full span: no velocity
-        else:
-            t0, x0 = self._recent[0]
-            dt = t - t0
-            vel = (pos - x0) / dt if dt > 0 else np.zeros(self.dims)
-        self._recent.append((t, pos))
+        vel = np.broadcast_to(self._velocity(t, pos), (self.dims,)).astype(float)
         return pos, np.array(fl), vel, np.array(hf)
 
     def noise(self, position_sigma, force_sigma):
