@@ -22,6 +22,12 @@ def graph(world):
     return fg.compile_graph(world, rollouts=0, seed=1)
 
 
+def _twice(obs, t1, t2):
+    """Two single samples, the second at ``t2`` after the first at ``t1``."""
+    obs.update(t1, [0.0, 0.0], [0.0, 0.0])
+    return obs.update(t2, [0.0, 0.0], [0.0, 0.0])
+
+
 CALLS = {
     "Observer(world)": (lambda w, g: fg.Observer(w), ["Observer(): graph: must be a FeatureGraph"]),
     "Observer(action)": (lambda w, g: fg.Observer(g, action="upp"),
@@ -42,6 +48,16 @@ CALLS = {
     "update(time)": (lambda w, g: fg.Observer(g).update([0.001, 0.0], [[0.0, 0.0]] * 2,
                                                         [[0.0, 0.0]] * 2),
                      ["Observer.update(): t: must increase: sample 1 at 0.0 s comes after 0.001 s"]),
+    # one sample a call (the floats path) refuses what the block path refuses
+    "update(one, columns)": (lambda w, g: fg.Observer(g).update(0.0, [1.0, 2.0, 3.0],
+                                                                [0.0, 0.0]),
+                             ["Observer.update(): position: needs 2 columns (x, y), got 3"]),
+    "update(one, nan)": (lambda w, g: fg.Observer(g).update(0.0, [0.0, 0.0],
+                                                            [0.0, float("inf")]),
+                         ["Observer.update(): force: sample 0 is not finite"]),
+    "update(one, time)": (lambda w, g: _twice(fg.Observer(g), 0.002, 0.001),
+                          ["Observer.update(): t: must increase: sample 0 at 0.001 s comes "
+                           "after 0.002 s"]),
     "set_action": (lambda w, g: fg.Observer(g).set_action("fly"),
                    ["Observer.set_action(): action: no action named 'fly'"]),
     "evaluate(world)": (lambda w, g: fg.evaluate(w, 1), ["evaluate(): graph: must be a FeatureGraph"]),
